@@ -13,6 +13,7 @@ import math
 
 import numpy as np
 
+from propsched.bem.blocks import join, point_blocks, run_blocks
 from propsched.bem.cases import CasePolars, tabulated
 from propsched.bem.equations import (
     ElementGeometry,
@@ -219,10 +220,16 @@ def rotor_loads(rotor: Rotor, op: Operating, pitch, phi, region, loss: LossModel
 
 
 def analyze(rotor: Rotor, op: Operating, pitch=0.0, loss: LossModel = LossModel()) -> BEMResult:
-    """BEM analysis at collective pitch offset ``pitch`` [rad] (scalar or (D|1, P))."""
+    """BEM analysis at collective pitch offset ``pitch`` [rad] (scalar or (D|1, P)); a large
+    batch of points runs in blocks on threads (:mod:`propsched.bem.blocks`)."""
     pitch = np.broadcast_to(np.asarray(pitch, dtype=float),
                             np.broadcast_shapes(np.shape(pitch), op.velocity.shape,
                                                 (*rotor.r.shape[:1], 1)))
+    blocks = point_blocks(pitch.shape[1], pitch.shape[0] * rotor.r.shape[-1])
+    if blocks:
+        n = pitch.shape[1]
+        return join(run_blocks(lambda b: analyze(rotor, op.points(b, n), pitch[:, b], loss),
+                               blocks))
     phi, conv, region = solve_inflow(rotor, op, pitch, loss)
     s, thrust, torque = _loads(rotor, op, pitch, phi, loss)
     with np.errstate(divide="ignore", invalid="ignore"):

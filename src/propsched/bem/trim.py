@@ -18,6 +18,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from propsched.bem.blocks import block_of, join, point_blocks, run_blocks
 from propsched.bem.cases import Cases
 from propsched.bem.equations import LossModel
 from propsched.bem.inflow import analyze, rotor_loads, solve_inflow_near
@@ -229,6 +230,18 @@ def trim_pitch(rotor: Rotor, op: Operating, thrust_required, *,
     target = np.broadcast_to(np.asarray(thrust_required, dtype=float), shape)
     lo_b = np.broadcast_to(np.asarray(pitch_bounds[0], dtype=float), shape)
     hi_b = np.broadcast_to(np.asarray(pitch_bounds[1], dtype=float), shape)
+    n_sec = rotor.r.shape[-1]
+    blocks = point_blocks(shape[1], shape[0] * n_sec)
+    if blocks:  # a large batch: one block of points per thread (propsched.bem.blocks)
+        def block(b):
+            return trim_pitch(
+                rotor, op.points(b, shape[1]), target[:, b], pitch_bounds=(lo_b[:, b], hi_b[:, b]),
+                n_scan=n_scan, loss=loss, xtol=xtol, rtol=rtol,
+                pitch_guess=None if pitch_guess is None else block_of(pitch_guess, shape, b),
+                phi_guess=None if phi_guess is None else block_of(phi_guess, (*shape, n_sec), b),
+                first_step=first_step)
+
+        return join(run_blocks(block, blocks))
     cases = Cases.build(rotor, op)
     if cases is None:
         pitch, reachable, max_thrust = trim_scan(rotor, op, target, (lo_b, hi_b), n_scan,

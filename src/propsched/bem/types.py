@@ -98,6 +98,13 @@ class Operating:
         return cls(v, n * math.pi / 30.0, atm.density_kgpm3, atm.speed_of_sound_mps,
                    atm.kinematic_viscosity_m2ps)
 
+    def points(self, block: slice, n_points: int) -> Operating:
+        """The operating points ``block`` (a slice of the point axis, of ``n_points`` points
+        after broadcasting)."""
+        return Operating(*(np.broadcast_to(x, (x.shape[0], n_points))[:, block]
+                           for x in (self.velocity, self.omega, self.rho, self.speed_of_sound,
+                                     self.nu)))
+
     def with_omega(self, omega) -> Operating:
         shape = np.broadcast_shapes(np.shape(omega), self.velocity.shape)
         b = lambda x: np.broadcast_to(x, shape)  # noqa: E731
@@ -140,6 +147,12 @@ class BEMResult:
     def take(self, index) -> BEMResult:
         """Sub-select rotor cases with a numpy index on the (D, P) axes."""
         return BEMResult(**{f.name: getattr(self, f.name)[index] for f in fields(self)})
+
+    def put(self, index, other: BEMResult) -> None:
+        """Overwrite the rotor cases ``index`` (a numpy index on the (D, P) axes) with the
+        cases of ``other`` (in place; ``other`` holds exactly those cases)."""
+        for f in fields(self):
+            getattr(self, f.name)[index] = getattr(other, f.name)
 
 
 def alpha_in_range(alpha, lo, hi) -> np.ndarray:

@@ -1,0 +1,109 @@
+"""Large batches of operating points split into contiguous blocks evaluated on threads.
+
+The numpy BEM spends its time in whole-array loops over (design x point x section) blade
+elements, and numpy releases the GIL inside them, so a batch of many operating points — a
+mission of 10 000 steps, a power map — runs on several cores when its points are split into
+one block per thread. The BEM of an operating point does not depend on the other points of
+its batch (every iteration is element-wise with per-element stopping; tested:
+``tests/test_bem_blocks.py``), so the joined result equals the single-batch result exactly.
+
+* Threads: ``PROPSCHED_THREADS`` (an integer >= 1; ``1`` switches the splitting off), default
+  the number of CPUs this process may run on.
+* A batch is split only if every block keeps at least :data:`MIN_ELEMENTS_PER_BLOCK` blade
+  elements (smaller batches are dominated by per-call overhead), and never inside a block
+  (a trim calling :func:`~propsched.bem.inflow.analyze` from a block runs it on that thread).
+"""
+
+from __future__ import annotations
+
+import itertools
+import os
+import threading
+from concurrent.futures import ThreadPoolExecutor
+from dataclasses import fields, is_dataclass
+
+import numpy as np
+
+from propsched.errors import UserError
+
+ENV = "PROPSCHED_THREADS"
+#: Smallest block worth a thread [blade elements = designs x points x sections].
+MIN_ELEMENTS_PER_BLOCK = 30_000
+
+_state = threading.local()
+_pool: ThreadPoolExecutor | None = None
+_pool_size = 0
+_pool_lock = threading.Lock()
+
+
+def thread_count() -> int:
+    """Threads for large BEM batches: ``PROPSCHED_THREADS`` or the usable CPU count."""
+    text = os.environ.get(ENV, "").strip()
+    if text:
+        try:
+            n = int(text)
+        except ValueError:
+            n = 0
+        if n < 1:
+            raise UserError(f"{ENV}={text!r}: give a whole number of threads >= 1 "
+                            "(1 = no threading)")
+        return n
+    try:
+        return max(1, len(os.sched_getaffinity(0)))
+    except AttributeError:  # not on Linux
+        return max(1, os.cpu_count() or 1)
+
+
+def point_blocks(n_points: int, elements_per_point: int) -> list[slice] | None:
+    """Contiguous slices of the point axis, one per thread, or ``None`` (do not split: one
+    thread, a batch too small for two blocks, or already inside a block)."""
+    if getattr(_state, "inside", False):
+        return None
+    n = min(thread_count(), n_points,
+            (n_points * max(elements_per_point, 1)) // MIN_ELEMENTS_PER_BLOCK)
+    if n < 2:
+        return None
+    edges = np.linspace(0, n_points, n + 1).round().astype(int)
+    return [slice(int(a), int(b)) for a, b in itertools.pairwise(edges)]
+
+
+def _executor(n: int) -> ThreadPoolExecutor:
+    global _pool, _pool_size
+    with _pool_lock:
+        if _pool is None or _pool_size < n:
+            if _pool is not None:
+                _pool.shutdown(wait=True)
+            _pool, _pool_size = ThreadPoolExecutor(max_workers=n,
+                                                   thread_name_prefix="propsched-bem"), n
+        return _pool
+
+
+def run_blocks(fn, blocks: list[slice]):
+    """``fn(block)`` for every block on the thread pool; the results in block order (an
+    exception in a block is raised here)."""
+
+    def task(block):
+        _state.inside = True
+        try:
+            return fn(block)
+        finally:
+            _state.inside = False
+
+    return list(_executor(len(blocks)).map(task, blocks))
+
+
+def join(parts, axis: int = 1):
+    """The per-block results joined along the point ``axis``: arrays concatenated, dataclasses
+    (e.g. :class:`~propsched.bem.types.BEMResult`) field by field."""
+    first = parts[0]
+    if isinstance(first, np.ndarray):
+        return np.concatenate(parts, axis=axis)
+    if is_dataclass(first):
+        return type(first)(**{f.name: join([getattr(p, f.name) for p in parts], axis)
+                              for f in fields(first)})
+    raise TypeError(f"cannot join block results of type {type(first).__name__}")
+
+
+def block_of(x, shape, block: slice):
+    """``x`` broadcast to ``shape`` (leading axes (D, P)) and cut to the points ``block``."""
+    return np.broadcast_to(np.asarray(x, dtype=float), shape)[:, block]

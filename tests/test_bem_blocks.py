@@ -1,0 +1,84 @@
+"""Large BEM batches split into blocks of points on threads (:mod:`propsched.bem.blocks`).
+
+The BEM of an operating point does not depend on the other points of its batch, so the joined
+block results must equal the one-batch results exactly (every field, bit for bit), for the
+analysis and for the pitch trim with and without warm starts; the thread count comes from
+``PROPSCHED_THREADS`` and a bad value is a one-line user error.
+"""
+
+from dataclasses import fields, is_dataclass
+
+import numpy as np
+import pytest
+
+from propsched.bem import Operating, Rotor, analyze, blocks, trim_pitch
+from propsched.errors import UserError
+from propsched.geometry import load_propeller
+
+
+def _assert_identical(a, b, path=""):
+    for f in fields(a):
+        x, y = getattr(a, f.name), getattr(b, f.name)
+        if is_dataclass(x):
+            _assert_identical(x, y, f"{path}{f.name}.")
+        else:
+            assert np.array_equal(x, y, equal_nan=True), f"{path}{f.name} differs"
+
+
+@pytest.fixture(scope="module")
+def case():
+    prop = load_propeller(None)
+    rotor = Rotor.from_propellers([prop])
+    rng = np.random.default_rng(7)
+    n = 301  # not a multiple of the block count: uneven blocks
+    v = rng.uniform(40.0, 130.0, n)
+    rpm = rng.uniform(1100.0, 2800.0, n)
+    alt = rng.uniform(0.0, 7000.0, n)
+    thrust = rng.uniform(2000.0, 11000.0, n)
+    return rotor, Operating.flight(v, rpm, alt), thrust
+
+
+def _run(monkeypatch, threads, fn):
+    monkeypatch.setenv(blocks.ENV, str(threads))
+    monkeypatch.setattr(blocks, "MIN_ELEMENTS_PER_BLOCK", 100)  # split this small batch
+    return fn()
+
+
+@pytest.mark.parametrize("threads", [2, 3])
+def test_blocks_equal_one_batch(monkeypatch, case, threads):
+    rotor, op, thrust = case
+    pitch = np.linspace(-0.1, 0.4, op.velocity.shape[1])[None, :]
+    one = _run(monkeypatch, 1, lambda: analyze(rotor, op, pitch))
+    split = _run(monkeypatch, threads, lambda: analyze(rotor, op, pitch))
+    _assert_identical(one, split)
+    bounds = (np.radians(-10.0), np.radians(50.0))
+    tr1 = _run(monkeypatch, 1, lambda: trim_pitch(rotor, op, thrust, pitch_bounds=bounds))
+    trn = _run(monkeypatch, threads, lambda: trim_pitch(rotor, op, thrust, pitch_bounds=bounds))
+    _assert_identical(tr1, trn)
+    assert np.any(tr1.reachable) and not np.all(tr1.reachable)  # both trim paths are used
+    # warm-started trims (the schedule polish's): guesses cut into the same blocks
+    warm = dict(pitch_bounds=bounds, pitch_guess=tr1.pitch + 0.01, phi_guess=tr1.result.phi,
+                first_step=np.radians(0.05))
+    w1 = _run(monkeypatch, 1, lambda: trim_pitch(rotor, op, thrust, **warm))
+    wn = _run(monkeypatch, threads, lambda: trim_pitch(rotor, op, thrust, **warm))
+    _assert_identical(w1, wn)
+
+
+def test_blocks_split_only_large_batches_and_never_inside_a_block(monkeypatch):
+    monkeypatch.setenv(blocks.ENV, "4")
+    per_block = blocks.MIN_ELEMENTS_PER_BLOCK
+    assert blocks.point_blocks(10, per_block // 20) is None  # too small for two blocks
+    got = blocks.point_blocks(1001, per_block)
+    assert len(got) == 4 and got[0].start == 0 and got[-1].stop == 1001
+    assert sum(b.stop - b.start for b in got) == 1001
+    inner = blocks.run_blocks(lambda b: blocks.point_blocks(1001, per_block), got)
+    assert inner == [None] * 4
+    monkeypatch.setenv(blocks.ENV, "1")
+    assert blocks.point_blocks(10**6, per_block) is None
+
+
+@pytest.mark.parametrize("text", ["0", "two", "-3"])
+def test_a_bad_thread_count_is_a_user_error(monkeypatch, text):
+    monkeypatch.setenv(blocks.ENV, text)
+    with pytest.raises(UserError, match="PROPSCHED_THREADS"):
+        blocks.thread_count()
