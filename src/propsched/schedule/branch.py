@@ -18,7 +18,8 @@ is just a re-solve of the same NLP with changed bounds.
   first (nearer side first), pruning nodes whose NLP energy (a lower bound of their subtree) is
   not below the incumbent.
 
-A final solve with every variable's chosen interval returns one consistent NLP solution.
+A final solve with every variable's chosen interval returns one consistent NLP solution (none
+when no relaxed rpm lies inside a band: the relaxed solution is then the answer).
 """
 
 from __future__ import annotations
@@ -162,7 +163,15 @@ def enumerate_bands(problem: ModeProblem, relaxed: NLPSolution, bands: list[Band
 
 def _finish(problem, relaxed, bands, lb, ub, best_sol, nodes, solves0, strategy, log,
             label) -> BranchResult:
-    sol = problem.solve(lb, ub, warm=best_sol, label=f"{label} final")
+    """One consistent solution with every variable in its chosen interval: a final solve,
+    unless no variable was moved off the relaxation's bounds (no relaxed rpm inside a band):
+    the relaxed solution is then feasible for the band-constrained problem and, being optimal
+    for the relaxation of it, optimal for it too — the same NLP with the same bounds, which a
+    re-solve would only repeat."""
+    if np.array_equal(lb, problem.rpm_lb0) and np.array_equal(ub, problem.rpm_ub0):
+        sol = relaxed
+    else:
+        sol = problem.solve(lb, ub, warm=best_sol, label=f"{label} final")
     band_of_var = band_index(relaxed.rpm_var, bands)
     side = []
     for k in range(problem.n_var):

@@ -69,26 +69,39 @@ def take_rows(table: StepTable, other: StepTable, take) -> StepTable:
     return StepTable(**out)
 
 
-def retrim(rotor, mission, rpm, pitch0, iterations: int = 10, rtol: float = 1e-9):
+def retrim(rotor, mission, rpm, pitch0, iterations: int = 10, rtol: float = 1e-9, first=None):
     """Numpy BEM result with the pitch adjusted from ``pitch0`` (secant steps) so that the
-    thrust equals the mission's; returns ``(pitch, BEMResult)``."""
-    op = Operating.flight(mission.velocity_mps, rpm, mission.altitude_m)
-    target = mission.thrust_N[None, :]
-    p1 = np.asarray(pitch0, dtype=float)[None, :]
-    r1 = analyze(rotor, op, p1)
-    p0, t0 = p1 - 1e-3, analyze(rotor, op, p1 - 1e-3).thrust
+    thrust equals the mission's; returns ``(pitch, BEMResult)``. ``first``: the BEM result at
+    ``(rpm, pitch0)`` if already known. Each secant step analyses only the steps whose thrust
+    is still off (the BEM of a step does not depend on the other steps of the batch)."""
+    v, alt = mission.velocity_mps, mission.altitude_m
+    target = np.asarray(mission.thrust_N, dtype=float)
+    p1 = np.array(pitch0, dtype=float)
+    res = first if first is not None else analyze(rotor, Operating.flight(v, rpm, alt),
+                                                  p1[None, :])
+    todo = np.flatnonzero(~(np.abs(res.thrust[0] - target) <= rtol * target))
+    if todo.size == 0:
+        return p1, res
+    res = res.take(([0],))  # a copy (fancy index): ``first`` stays as it was
+    op = Operating.flight(v[todo], rpm[todo], alt[todo])
+    p0 = p1[todo] - 1e-3
+    t0 = analyze(rotor, op, p0[None, :]).thrust[0]
+    pk, tk = p1[todo], res.thrust[0, todo]
     for _ in range(iterations):
-        f1 = r1.thrust - target
-        if np.all(np.abs(f1) <= rtol * target):
-            break
-        slope = (r1.thrust - t0) / (p1 - p0)
+        f1 = tk - target[todo]
+        slope = (tk - t0) / (pk - p0)
         step = np.where(np.isfinite(slope) & (np.abs(slope) > 0), -f1 / slope, 0.0)
         step = np.clip(step, -0.02, 0.02)
-        done = np.abs(f1) <= rtol * target
-        p0, t0 = np.where(done, p0, p1), np.where(done, t0, r1.thrust)
-        p1 = np.where(done, p1, p1 + step)
-        r1 = analyze(rotor, op, p1)
-    return p1[0], r1
+        p0, t0, pk = pk, tk, pk + step
+        sub = analyze(rotor, op, pk[None, :])
+        res.put((0, todo), sub.take(0))
+        p1[todo], tk = pk, sub.thrust[0]
+        off = ~(np.abs(tk - target[todo]) <= rtol * target[todo])
+        todo, p0, t0, pk, tk = todo[off], p0[off], t0[off], pk[off], tk[off]
+        if todo.size == 0:
+            break
+        op = Operating.flight(v[todo], rpm[todo], alt[todo])
+    return p1, res
 
 
 def evaluate(problem, sol, sides=None, rpm=None, pitch0=None) -> StepTable:
@@ -97,11 +110,12 @@ def evaluate(problem, sol, sides=None, rpm=None, pitch0=None) -> StepTable:
     (:mod:`propsched.schedule.polish`) found from it; the ``nlp_*`` and
     ``power_at_nlp_pitch`` fields always describe the NLP's own solution."""
     m = problem.mission
-    rpm = sol.rpm if rpm is None else np.asarray(rpm, dtype=float)
-    pitch0 = sol.pitch if pitch0 is None else np.asarray(pitch0, dtype=float)
-    pitch, res = retrim(problem.rotor, m, rpm, pitch0)
     same = analyze(problem.rotor, Operating.flight(m.velocity_mps, sol.rpm, m.altitude_m),
                    sol.pitch[None, :])
+    at_nlp = rpm is None and pitch0 is None
+    rpm = sol.rpm if rpm is None else np.asarray(rpm, dtype=float)
+    pitch0 = sol.pitch if pitch0 is None else np.asarray(pitch0, dtype=float)
+    pitch, res = retrim(problem.rotor, m, rpm, pitch0, first=same if at_nlp else None)
     side_var = sides if sides is not None else ["free"] * problem.n_var
     return StepTable(
         rpm=np.array(rpm, dtype=float), pitch=pitch, beta75=pitch + problem.twist75,

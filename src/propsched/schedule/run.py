@@ -71,8 +71,10 @@ def _run_mode(mode, mission, prop, limits, bands, rotor, smooth, progress, start
     t_relax0, t_relax, pol_relax, _ = _polished(problem, relaxed, None, [], limits)
     sides = branch.side if branch is not None else None
     if bands:
+        known = (t_relax0, t_relax, pol_relax) if final is relaxed else None
         t_final0, t_final, pol_final, sides = _polished(problem, final, sides, bands, limits,
-                                                        branch=branch, reuse=pol_relax)
+                                                        branch=branch, reuse=pol_relax,
+                                                        known=known)
     else:
         t_final0, t_final, pol_final = t_relax0, t_relax, pol_relax
     t_near = None
@@ -121,15 +123,21 @@ def _start_from_rivals(multi: ModeOutcome, rivals) -> np.ndarray:
     return problem.nlp.pack(rpm, pitch, phi)
 
 
-def _polished(problem, sol, sides, bands, limits, pinned=None, branch=None, reuse=None):
+def _polished(problem, sol, sides, bands, limits, pinned=None, branch=None, reuse=None,
+              known=None):
     """``(exact table at the NLP rpm, exact table after the rpm polish, PolishResult, sides)``.
     The polish keeps every rpm variable on its side of every band, except that with a
     ``branch`` result the other side of each band the enumeration decided is polished too and
     taken where its exact energy is lower (:func:`~propsched.schedule.polish.side_check`;
     ``sides`` then follow); it is skipped with rate limits (:data:`COUPLED_NO_POLISH`).
     ``reuse``: an earlier polish of the problem whose variables are kept where the NLP left
-    them where they were (:func:`~propsched.schedule.polish.polish`)."""
-    t_nlp = export.evaluate(problem, sol, sides)
+    them where they were (:func:`~propsched.schedule.polish.polish`). ``known``: the
+    ``(table at the NLP rpm, polished table, PolishResult)`` of an earlier call on the same
+    solution ``sol`` without bands; its tables are returned again where every variable is
+    still free of the bands and the polish ends at the same rpm and pitch (the exact BEM
+    would only repeat them)."""
+    free = sides is None or all(s == "free" for s in sides)
+    t_nlp = known[0] if known is not None and free else export.evaluate(problem, sol, sides)
     if limits.coupled:
         return t_nlp, t_nlp, exact_polish.skipped(sol, COUPLED_NO_POLISH), sides
     lo, hi = exact_polish.allowed_segments(problem, sol.rpm_var, bands)
@@ -145,6 +153,10 @@ def _polished(problem, sol, sides, bands, limits, pinned=None, branch=None, reus
                 sides[k] = "below" if pol.rpm_var[k] <= b.rpm_min + 1e-3 else "above"
     if not pol.applied:
         return t_nlp, t_nlp, pol, sides
+    if (known is not None and free and (sides is None or all(s == "free" for s in sides))
+            and np.array_equal(pol.rpm, known[2].rpm)
+            and np.array_equal(pol.pitch, known[2].pitch)):
+        return t_nlp, known[1], pol, sides
     return (t_nlp, export.evaluate(problem, sol, sides, rpm=pol.rpm, pitch0=pol.pitch), pol,
             sides)
 
