@@ -60,19 +60,22 @@ class FastTrim:
     converged: np.ndarray  # thrust within rtol of the target, the case status would be OK
     max_thrust: np.ndarray
     phi: np.ndarray  # (K, S)
+    slope: np.ndarray  # (K,) d thrust / d pitch [N/rad], secant of the last two steps
     evaluations: int
 
 
 def trim_cases(cases: Cases, target, p_lo, p_hi, loss: LossModel, *, pitch0=None,
                 phi0=None, rtol: float = 1e-6, maxiter: int = 12,
                 first_step: float = math.radians(2.0),
-                max_step: float = math.radians(12.0)) -> FastTrim:
+                max_step: float = math.radians(12.0), first_slope=None) -> FastTrim:
     """Pitch of each case (arrays (K,)) giving ``target`` thrust: secant steps on
     thrust(pitch), Illinois once the target is bracketed, each BEM evaluation warm-started from
     the inflow angles of the previous ones and run on the still-active cases only. Cases that
     stall short of the target (thrust not rising with pitch on two steps), hit a pitch
     bound or do not converge in ``maxiter`` steps come back with ``converged`` False.
-    ``pitch0`` / ``phi0`` (K, S): optional first guesses."""
+    ``pitch0`` / ``phi0`` (K, S): optional first guesses; ``first_slope`` (K,): an estimate
+    of d thrust / d pitch there (e.g. from a trim at a nearby rpm), making the second step a
+    Newton step (at most ``first_step`` long) instead of a fixed ``first_step``."""
     n = cases.n
     n_s = cases.rotor.r.shape[-1]
     target = np.broadcast_to(np.asarray(target, dtype=float), (n,)).copy()
@@ -97,7 +100,13 @@ def trim_cases(cases: Cases, target, p_lo, p_hi, loss: LossModel, *, pitch0=None
     fb = tb - target
     max_thrust = np.where(okb, tb, -np.inf)
     sgn = np.where(fb < 0, 1.0, -1.0)
-    a = np.clip(b + sgn * first_step, p_lo, p_hi)
+    a = b + sgn * first_step
+    if first_slope is not None:
+        with np.errstate(divide="ignore", invalid="ignore"):
+            newton = -fb / np.broadcast_to(first_slope, (n,))
+        use = np.isfinite(newton) & (newton != 0.0) & (np.abs(newton) < first_step)
+        a = np.where(use, b + newton, a)
+    a = np.clip(a, p_lo, p_hi)
     a = np.where(a == b, b - sgn * first_step, a)
     step = np.abs(a - b)[:, None]
     # in attached flow d(phi)/d(theta) lies in (0, 1): predict half the pitch step
@@ -110,6 +119,8 @@ def trim_cases(cases: Cases, target, p_lo, p_hi, loss: LossModel, *, pitch0=None
     a, fa, b, fb = b, fb, a, fa
     qb, okb = qa, oka
     phi_old, phi = phi_b, phi_a
+    with np.errstate(divide="ignore", invalid="ignore"):
+        last_slope = (fb - fa) / (b - a)  # of the last two evaluations (Illinois scales fa)
     done = (np.abs(fb) <= tol) & okb
     failed = np.zeros(n, dtype=bool)
     n_stall = np.zeros(n, dtype=np.int8)
@@ -149,6 +160,8 @@ def trim_cases(cases: Cases, target, p_lo, p_hi, loss: LossModel, *, pitch0=None
                                       1.5 * np.abs(dp) + 2e-3)
         n_eval += 1
         fc = tc - target[act]
+        with np.errstate(divide="ignore", invalid="ignore"):
+            last_slope[act] = (fc - fb_) / (c - b[act])
         max_thrust[act] = np.maximum(max_thrust[act], np.where(okc, tc, -np.inf))
         # Illinois on a bracket, plain secant (a <- b) otherwise
         a[act], fa[act], keep_a = illinois_update(a[act], fa[act], b[act], fb_, fc, bracketed)
@@ -159,7 +172,8 @@ def trim_cases(cases: Cases, target, p_lo, p_hi, loss: LossModel, *, pitch0=None
         done[act] |= hit & okc
         failed[act] |= hit & ~okc  # on target but not a valid propeller state (status not OK)
     return FastTrim(pitch=b, thrust=fb + target, torque=qb, converged=done,
-                     max_thrust=max_thrust, phi=phi, evaluations=n_eval)
+                     max_thrust=max_thrust, phi=phi, slope=last_slope,
+                     evaluations=n_eval)
 
 
 def trim_scan(rotor: Rotor, op: Operating, target, pitch_bounds, n_scan: int, loss: LossModel,
@@ -211,7 +225,7 @@ def trim_pitch(rotor: Rotor, op: Operating, thrust_required, *,
                pitch_bounds=(math.radians(-15.0), math.radians(60.0)), n_scan: int = 10,
                loss: LossModel = LossModel(), xtol: float = 1e-7, rtol: float = 1e-6,
                pitch_guess=None, phi_guess=None,
-               first_step: float = math.radians(2.0)) -> TrimResult:
+               first_step: float = math.radians(2.0), slope_guess=None) -> TrimResult:
     """Collective pitch giving ``thrust_required`` [N] at each operating point.
 
     Fast path (:func:`trim_cases`, tabulated polars): secant/Illinois steps on
@@ -224,7 +238,8 @@ def trim_pitch(rotor: Rotor, op: Operating, thrust_required, *,
     lowest-pitch root, attached flow), refined by Illinois to ``xtol``. In attached flow
     thrust rises monotonically with pitch and both find the same root. ``phi_guess``
     (D, P, S): predicted inflow angles (e.g. of a trim at a nearby rpm), ``first_step``: the
-    first secant step from the guess (small when the guess is good).
+    first secant step from the guess (small when the guess is good), ``slope_guess`` (D, P):
+    d thrust / d pitch there (e.g. the ``slope`` of such a trim) for a Newton first step.
     """
     shape = np.broadcast_shapes(op.velocity.shape, (*rotor.r.shape[:1], 1))
     target = np.broadcast_to(np.asarray(thrust_required, dtype=float), shape)
@@ -239,7 +254,8 @@ def trim_pitch(rotor: Rotor, op: Operating, thrust_required, *,
                 n_scan=n_scan, loss=loss, xtol=xtol, rtol=rtol,
                 pitch_guess=None if pitch_guess is None else block_of(pitch_guess, shape, b),
                 phi_guess=None if phi_guess is None else block_of(phi_guess, (*shape, n_sec), b),
-                first_step=first_step)
+                first_step=first_step,
+                slope_guess=None if slope_guess is None else block_of(slope_guess, shape, b))
 
         return join(run_blocks(block, blocks))
     cases = Cases.build(rotor, op)
@@ -247,12 +263,14 @@ def trim_pitch(rotor: Rotor, op: Operating, thrust_required, *,
         pitch, reachable, max_thrust = trim_scan(rotor, op, target, (lo_b, hi_b), n_scan,
                                                   loss, xtol)
         return TrimResult(pitch=pitch, result=analyze(rotor, op, pitch, loss),
-                          reachable=reachable, max_thrust=max_thrust)
+                          reachable=reachable, max_thrust=max_thrust,
+                          slope=np.full(shape, np.nan))
     guess = None if pitch_guess is None else np.broadcast_to(pitch_guess, shape).ravel()
     phi0 = (None if phi_guess is None else
             np.broadcast_to(phi_guess, (*shape, rotor.r.shape[-1])).reshape(-1, rotor.r.shape[-1]))
+    slope0 = None if slope_guess is None else np.broadcast_to(slope_guess, shape).ravel()
     fast = trim_cases(cases, target.ravel(), lo_b.ravel(), hi_b.ravel(), loss, pitch0=guess,
-                       phi0=phi0, rtol=rtol, first_step=first_step)
+                       phi0=phi0, rtol=rtol, first_step=first_step, first_slope=slope0)
     pitch = fast.pitch.reshape(shape).copy()
     result = analyze(rotor, op, pitch, loss)
     good = fast.converged.reshape(shape) & (np.abs(result.thrust - target)
@@ -270,6 +288,9 @@ def trim_pitch(rotor: Rotor, op: Operating, thrust_required, *,
         reachable.reshape(-1)[redo] = r_s[:, 0]
         max_thrust.reshape(-1)[redo] = np.maximum(max_thrust.reshape(-1)[redo], mt_s[:, 0])
         result = analyze(rotor, op, pitch, loss)
+    slope = fast.slope.reshape(shape).copy()
+    slope.reshape(-1)[redo] = np.nan
     return TrimResult(pitch=pitch, result=result, reachable=reachable,
-                      max_thrust=np.where(np.isfinite(max_thrust), max_thrust, 0.0))
+                      max_thrust=np.where(np.isfinite(max_thrust), max_thrust, 0.0),
+                      slope=slope)
 

@@ -181,6 +181,7 @@ class TrimResult:
     result: BEMResult
     reachable: np.ndarray  # (D, P) bool
     max_thrust: np.ndarray  # (D, P) [N], largest thrust seen in the pitch scan
+    slope: np.ndarray  # (D, P) [N/rad], d thrust / d pitch near the trim (NaN: not known)
 
 
 @dataclass

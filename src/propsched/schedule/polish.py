@@ -25,7 +25,8 @@ search round over every step of every still-active variable):
   if its exact energy is lower, since the enumeration compared the sides on the smooth model
   (random missions showed wrong sides costing up to 0.1 % of a step's power);
 * method (vectorised over the variables, one trim call per round, every trim warm-started
-  from the step's last two trims: pitch extrapolated in rpm, inflow angles of the last): probes
+  from the step's last two trims: pitch extrapolated in rpm, inflow angles and the first
+  (Newton) pitch step from the slope d thrust / d pitch of the last): probes
   ``PROBE_FRACTION`` either side of the NLP rpm; parabolic steps downhill until the optimum is
   bracketed (or found on an rpm limit), then Brent's method from that bracket (parabolic
   interpolation, golden-section fallback: the exact energy has kinks where a section crosses a
@@ -172,11 +173,13 @@ class _Energy:
         self.pitch1 = self.pitch.copy()
         self.pitch2 = self.pitch.copy()
         self.phi1 = None
+        self.slope1 = np.full(n_steps, np.nan)  # d thrust / d pitch of the last trim [N/rad]
         self.evaluations = 0
         self.rounds = 0
 
     def _guesses(self, steps, rpm):
-        """Pitch and inflow-angle guesses (or None) of ``steps`` at ``rpm``."""
+        """Pitch and inflow-angle guesses (or None) of ``steps`` at ``rpm``, and whether the
+        trims are warm (every step trimmed before)."""
         r1, r2, p1, p2 = self.rpm1[steps], self.rpm2[steps], self.pitch1[steps], self.pitch2[steps]
         with np.errstate(divide="ignore", invalid="ignore"):
             slope = (p1 - p2) / (r1 - r2)
@@ -199,7 +202,8 @@ class _Energy:
         guess, phi, warm = self._guesses(steps, rpm)
         tr = trim_pitch(p.rotor, op, m.thrust_N[steps], pitch_bounds=p.pitch_bounds,
                         rtol=TRIM_RTOL, pitch_guess=guess[None, :], phi_guess=phi,
-                        first_step=WARM_FIRST_STEP_RAD if warm else COLD_FIRST_STEP_RAD)
+                        first_step=WARM_FIRST_STEP_RAD if warm else COLD_FIRST_STEP_RAD,
+                        slope_guess=self.slope1[steps][None, :] if warm else None)
         res = tr.result
         power = res.power[0]
         ok = (tr.reachable[0] & (res.status[0] == OK) & res.alpha_trusted[0].all(axis=-1)
@@ -212,6 +216,7 @@ class _Energy:
         if self.phi1 is None:
             self.phi1 = np.zeros((self.rpm1.size, res.phi.shape[-1]))
         self.phi1[good] = res.phi[0][raw_ok]
+        self.slope1[good] = tr.slope[0][raw_ok]
         dt = m.duration_s[steps]
         n = len(parts)
         bad = np.bincount(owner, weights=(~ok).astype(float), minlength=n) > 0
