@@ -104,18 +104,26 @@ def retrim(rotor, mission, rpm, pitch0, iterations: int = 10, rtol: float = 1e-9
     return p1, res
 
 
-def evaluate(problem, sol, sides=None, rpm=None, pitch0=None) -> StepTable:
+def evaluate(problem, sol, sides=None, rpm=None, pitch0=None,
+             at_nlp: StepTable | None = None) -> StepTable:
     """Exact numpy BEM at the NLP solution ``sol`` of ``problem`` (a ModeProblem), or at the
     per-step ``rpm`` (with the pitch re-trimmed from ``pitch0``) that the exact-BEM polish
     (:mod:`propsched.schedule.polish`) found from it; the ``nlp_*`` and
-    ``power_at_nlp_pitch`` fields always describe the NLP's own solution."""
+    ``power_at_nlp_pitch`` fields always describe the NLP's own solution (taken from
+    ``at_nlp``, this function's table at ``sol``, when given)."""
     m = problem.mission
-    same = analyze(problem.rotor, Operating.flight(m.velocity_mps, sol.rpm, m.altitude_m),
-                   sol.pitch[None, :])
-    at_nlp = rpm is None and pitch0 is None
+    if at_nlp is not None:
+        same_power = at_nlp.power_at_nlp_pitch
+        first = None
+    else:
+        first = analyze(problem.rotor, Operating.flight(m.velocity_mps, sol.rpm, m.altitude_m),
+                        sol.pitch[None, :])
+        same_power = first.power[0]
+    if rpm is not None or pitch0 is not None:
+        first = None  # the schedule is not the NLP's: analysed afresh
     rpm = sol.rpm if rpm is None else np.asarray(rpm, dtype=float)
     pitch0 = sol.pitch if pitch0 is None else np.asarray(pitch0, dtype=float)
-    pitch, res = retrim(problem.rotor, m, rpm, pitch0, first=same if at_nlp else None)
+    pitch, res = retrim(problem.rotor, m, rpm, pitch0, first=first)
     side_var = sides if sides is not None else ["free"] * problem.n_var
     return StepTable(
         rpm=np.array(rpm, dtype=float), pitch=pitch, beta75=pitch + problem.twist75,
@@ -123,7 +131,8 @@ def evaluate(problem, sol, sides=None, rpm=None, pitch0=None) -> StepTable:
         CP=res.CP[0], J=res.J[0], eta=res.eta[0], tip_mach=res.tip_mach[0],
         status=res.status[0], alpha_trusted=res.alpha_trusted[0].all(axis=-1),
         nogo_side=[side_var[k] for k in problem.var_of_step], nlp_power=sol.power.copy(),
-        nlp_pitch=sol.pitch.copy(), power_at_nlp_pitch=same.power[0], nlp_rpm=sol.rpm.copy())
+        nlp_pitch=sol.pitch.copy(), power_at_nlp_pitch=same_power.copy(),
+        nlp_rpm=sol.rpm.copy())
 
 
 def fixed_table(rotor, mission, rpm, pitch0, twist75_rad: float, reachable) -> StepTable:

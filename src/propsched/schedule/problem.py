@@ -84,8 +84,12 @@ class ModeProblem:
                               couple_pitch=limits.max_pitch_step_rad is not None,
                               ipopt_options=ipopt_options, var_names=self.var_names,
                               step_numbers=mission.step)
-        # energy scale of the objective: the numpy trim at the top of every step's rpm range
-        _, _, power, _, _ = self.trim(np.arange(N), self.rpm_ub0[self.var_of_step])
+        # the first start (every rpm variable at START_FRACTIONS[0] of its range, pitch and
+        # inflow angles from the numpy trim there) and, from the power of that trim, the
+        # energy scale of the objective
+        rpm0 = self.rpm_lb0 + START_FRACTIONS[0] * (self.rpm_ub0 - self.rpm_lb0)
+        pitch0, phi0, power, _, _ = self.trim(np.arange(N), rpm0[self.var_of_step])
+        self._first_start = self.nlp.pack(rpm0, pitch0, phi0)
         power = np.where(np.isfinite(power), power, np.nan)
         fill = np.nanmedian(power) if np.any(np.isfinite(power)) else 1e5
         e_ref = float(np.sum(np.where(np.isfinite(power), power, fill) * mission.duration_s))
@@ -123,6 +127,8 @@ class ModeProblem:
         thrust is reachable), pitch and inflow angles from the numpy BEM trim there."""
         lb = self.rpm_lb0 if rpm_lb is None else np.asarray(rpm_lb, dtype=float)
         ub = self.rpm_ub0 if rpm_ub is None else np.asarray(rpm_ub, dtype=float)
+        if choice == 0 and np.array_equal(lb, self.rpm_lb0) and np.array_equal(ub, self.rpm_ub0):
+            return self._first_start.copy()  # trimmed when the problem was built
         frac = START_FRACTIONS[min(choice, len(START_FRACTIONS) - 1)]
         rpm_var = lb + frac * (ub - lb)
         steps = np.arange(self.mission.n_steps)

@@ -223,8 +223,8 @@ def _polished(problem, sol, sides, bands, limits, pinned=None, branch=None, reus
             and np.array_equal(pol.rpm, known[2].rpm)
             and np.array_equal(pol.pitch, known[2].pitch)):
         return t_nlp, known[1], pol, sides
-    return (t_nlp, export.evaluate(problem, sol, sides, rpm=pol.rpm, pitch0=pol.pitch), pol,
-            sides)
+    return (t_nlp, export.evaluate(problem, sol, sides, rpm=pol.rpm, pitch0=pol.pitch,
+                                   at_nlp=t_nlp), pol, sides)
 
 
 def _no_worse_than_baselines(result, mission, prop, limits, bands, rotor, smooth, progress):
