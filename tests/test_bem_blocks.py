@@ -57,8 +57,8 @@ def test_blocks_equal_one_batch(monkeypatch, case, threads):
     _assert_identical(tr1, trn)
     assert np.any(tr1.reachable) and not np.all(tr1.reachable)  # both trim paths are used
     # warm-started trims (the schedule polish's): guesses cut into the same blocks
-    warm = dict(pitch_bounds=bounds, pitch_guess=tr1.pitch + 0.01, phi_guess=tr1.result.phi,
-                first_step=np.radians(0.05))
+    warm = {"pitch_bounds": bounds, "pitch_guess": tr1.pitch + 0.01,
+            "phi_guess": tr1.result.phi, "first_step": np.radians(0.05)}
     w1 = _run(monkeypatch, 1, lambda: trim_pitch(rotor, op, thrust, **warm))
     wn = _run(monkeypatch, threads, lambda: trim_pitch(rotor, op, thrust, **warm))
     _assert_identical(w1, wn)
@@ -82,3 +82,17 @@ def test_a_bad_thread_count_is_a_user_error(monkeypatch, text):
     monkeypatch.setenv(blocks.ENV, text)
     with pytest.raises(UserError, match="PROPSCHED_THREADS"):
         blocks.thread_count()
+
+
+def test_threads_option_sets_the_thread_count_and_refuses_bad_values(monkeypatch, capsys):
+    from propsched.commands.main import main
+
+    monkeypatch.delenv(blocks.ENV, raising=False)
+    assert main(["--threads", "3", "polars", "list", "--match", "naca0012"]) == 0
+    assert blocks.thread_count() == 3
+    monkeypatch.delenv(blocks.ENV)
+    with pytest.raises(SystemExit) as exc:
+        main(["--threads", "0", "polars", "list"])
+    assert exc.value.code == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "--threads" in err[0]

@@ -62,7 +62,7 @@ EXAMPLES = {
 }
 
 #: top-level options that take a value (skipped when finding the subcommand in argv)
-_VALUE_OPTIONS = ("--polars",)
+_VALUE_OPTIONS = ("--polars", "--threads")
 
 
 def _chosen(argv: list[str]) -> str | None:
@@ -108,6 +108,10 @@ def build_parser(chosen: str | None = None) -> argparse.ArgumentParser:
                         help="polar database (.npz) to use instead of the one shipped with "
                              f"propsched; same as setting ${DATABASE_ENV} "
                              "(default: the bundled database)")
+    parser.add_argument("--threads", metavar="N", type=_thread_count, default=None,
+                        help="threads for large batches of BEM operating points (long "
+                             "missions, power maps); same as setting $PROPSCHED_THREADS; 1 "
+                             "switches threading off (default: the usable CPUs)")
     sub = parser.add_subparsers(dest="command", metavar="SUBCOMMAND", required=True)
     for name, (module, text) in SUBCOMMANDS.items():
         p = sub.add_parser(name, help=text, description=text, epilog=examples_epilog(name),
@@ -115,6 +119,16 @@ def build_parser(chosen: str | None = None) -> argparse.ArgumentParser:
         if name == chosen:
             importlib.import_module(module).add_arguments(p)
     return parser
+
+
+def _thread_count(text: str) -> int:
+    try:
+        n = int(text)
+    except ValueError:
+        n = 0
+    if n < 1:
+        raise argparse.ArgumentTypeError(f"--threads {text!r}: give a whole number >= 1")
+    return n
 
 
 def use_polar_database(path: str) -> None:
@@ -156,6 +170,10 @@ def main(argv: list[str] | None = None) -> int:
             set_compressibility(args.compressibility == "on")
         if args.polars is not None:
             use_polar_database(args.polars)
+        if args.threads is not None:
+            from propsched.bem.blocks import ENV as THREADS_ENV
+
+            os.environ[THREADS_ENV] = str(args.threads)
         code = int(args.func(args) or 0)
         sys.stdout.flush()  # inside the try: a closed pipe is reported here, not at exit
         return code
