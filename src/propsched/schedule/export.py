@@ -69,39 +69,61 @@ def take_rows(table: StepTable, other: StepTable, take) -> StepTable:
     return StepTable(**out)
 
 
-def retrim(rotor, mission, rpm, pitch0, iterations: int = 10, rtol: float = 1e-9):
+def retrim(rotor, mission, rpm, pitch0, iterations: int = 10, rtol: float = 1e-9, first=None):
     """Numpy BEM result with the pitch adjusted from ``pitch0`` (secant steps) so that the
-    thrust equals the mission's; returns ``(pitch, BEMResult)``."""
-    op = Operating.flight(mission.velocity_mps, rpm, mission.altitude_m)
-    target = mission.thrust_N[None, :]
-    p1 = np.asarray(pitch0, dtype=float)[None, :]
-    r1 = analyze(rotor, op, p1)
-    p0, t0 = p1 - 1e-3, analyze(rotor, op, p1 - 1e-3).thrust
+    thrust equals the mission's; returns ``(pitch, BEMResult)``. ``first``: the BEM result at
+    ``(rpm, pitch0)`` if already known. Each secant step analyses only the steps whose thrust
+    is still off (the BEM of a step does not depend on the other steps of the batch)."""
+    v, alt = mission.velocity_mps, mission.altitude_m
+    target = np.asarray(mission.thrust_N, dtype=float)
+    p1 = np.array(pitch0, dtype=float)
+    res = first if first is not None else analyze(rotor, Operating.flight(v, rpm, alt),
+                                                  p1[None, :])
+    todo = np.flatnonzero(~(np.abs(res.thrust[0] - target) <= rtol * target))
+    if todo.size == 0:
+        return p1, res
+    res = res.take(([0],))  # a copy (fancy index): ``first`` stays as it was
+    op = Operating.flight(v[todo], rpm[todo], alt[todo])
+    p0 = p1[todo] - 1e-3
+    t0 = analyze(rotor, op, p0[None, :]).thrust[0]
+    pk, tk = p1[todo], res.thrust[0, todo]
     for _ in range(iterations):
-        f1 = r1.thrust - target
-        if np.all(np.abs(f1) <= rtol * target):
-            break
-        slope = (r1.thrust - t0) / (p1 - p0)
+        f1 = tk - target[todo]
+        slope = (tk - t0) / (pk - p0)
         step = np.where(np.isfinite(slope) & (np.abs(slope) > 0), -f1 / slope, 0.0)
         step = np.clip(step, -0.02, 0.02)
-        done = np.abs(f1) <= rtol * target
-        p0, t0 = np.where(done, p0, p1), np.where(done, t0, r1.thrust)
-        p1 = np.where(done, p1, p1 + step)
-        r1 = analyze(rotor, op, p1)
-    return p1[0], r1
+        p0, t0, pk = pk, tk, pk + step
+        sub = analyze(rotor, op, pk[None, :])
+        res.put((0, todo), sub.take(0))
+        p1[todo], tk = pk, sub.thrust[0]
+        off = ~(np.abs(tk - target[todo]) <= rtol * target[todo])
+        todo, p0, t0, pk, tk = todo[off], p0[off], t0[off], pk[off], tk[off]
+        if todo.size == 0:
+            break
+        op = Operating.flight(v[todo], rpm[todo], alt[todo])
+    return p1, res
 
 
-def evaluate(problem, sol, sides=None, rpm=None, pitch0=None) -> StepTable:
+def evaluate(problem, sol, sides=None, rpm=None, pitch0=None,
+             at_nlp: StepTable | None = None) -> StepTable:
     """Exact numpy BEM at the NLP solution ``sol`` of ``problem`` (a ModeProblem), or at the
     per-step ``rpm`` (with the pitch re-trimmed from ``pitch0``) that the exact-BEM polish
     (:mod:`propsched.schedule.polish`) found from it; the ``nlp_*`` and
-    ``power_at_nlp_pitch`` fields always describe the NLP's own solution."""
+    ``power_at_nlp_pitch`` fields always describe the NLP's own solution (taken from
+    ``at_nlp``, this function's table at ``sol``, when given)."""
     m = problem.mission
+    if at_nlp is not None:
+        same_power = at_nlp.power_at_nlp_pitch
+        first = None
+    else:
+        first = analyze(problem.rotor, Operating.flight(m.velocity_mps, sol.rpm, m.altitude_m),
+                        sol.pitch[None, :])
+        same_power = first.power[0]
+    if rpm is not None or pitch0 is not None:
+        first = None  # the schedule is not the NLP's: analysed afresh
     rpm = sol.rpm if rpm is None else np.asarray(rpm, dtype=float)
     pitch0 = sol.pitch if pitch0 is None else np.asarray(pitch0, dtype=float)
-    pitch, res = retrim(problem.rotor, m, rpm, pitch0)
-    same = analyze(problem.rotor, Operating.flight(m.velocity_mps, sol.rpm, m.altitude_m),
-                   sol.pitch[None, :])
+    pitch, res = retrim(problem.rotor, m, rpm, pitch0, first=first)
     side_var = sides if sides is not None else ["free"] * problem.n_var
     return StepTable(
         rpm=np.array(rpm, dtype=float), pitch=pitch, beta75=pitch + problem.twist75,
@@ -109,7 +131,8 @@ def evaluate(problem, sol, sides=None, rpm=None, pitch0=None) -> StepTable:
         CP=res.CP[0], J=res.J[0], eta=res.eta[0], tip_mach=res.tip_mach[0],
         status=res.status[0], alpha_trusted=res.alpha_trusted[0].all(axis=-1),
         nogo_side=[side_var[k] for k in problem.var_of_step], nlp_power=sol.power.copy(),
-        nlp_pitch=sol.pitch.copy(), power_at_nlp_pitch=same.power[0], nlp_rpm=sol.rpm.copy())
+        nlp_pitch=sol.pitch.copy(), power_at_nlp_pitch=same_power.copy(),
+        nlp_rpm=sol.rpm.copy())
 
 
 def fixed_table(rotor, mission, rpm, pitch0, twist75_rad: float, reachable) -> StepTable:
