@@ -131,19 +131,37 @@ def compiled_section_functions(tip: bool = True, hub: bool = True,
         return funs, f"casadi virtual machine (compilation failed: {str(exc)[:80]})"
 
 
-class BufferedMap:
-    """A CasADi function mapped over ``n`` instances, evaluated in place on numpy arrays
-    (rows = instances, C order = CasADi's column-major layout of the (k, n) inputs)."""
+#: Instances per mapped call of :class:`BufferedMap`. CasADi stores a dense (k, n) argument's
+#: pattern with one row index per entry, so one map over all n instances held ~40 bytes per
+#: input entry (150 MiB for the three maps at 10 000 steps); chunks of this size hold ~1 MiB
+#: whatever n, for a Python loop of n / CHUNK calls per evaluation (~1 us each).
+CHUNK = 4096
 
-    def __init__(self, fun, n: int, inputs: list[np.ndarray], out_width: int):
-        self.fun = fun.map(n)
-        self.buf, self._call = self.fun.buffer()
+
+class BufferedMap:
+    """A CasADi function evaluated in place on numpy arrays for ``n`` instances (rows =
+    instances, C order = CasADi's column-major layout of the (k, n) inputs), in chunks of
+    :data:`CHUNK` instances: one mapped function per chunk size (at most two), one buffer per
+    chunk, each bound once to its rows of the inputs and of ``out``."""
+
+    def __init__(self, fun, n: int, inputs: list[np.ndarray], out_width: int,
+                 chunk: int = CHUNK):
         self.inputs = inputs
         self.out = np.zeros((n, out_width))
-        for i, a in enumerate(inputs):
-            self.buf.set_arg(i, memoryview(a))
-        self.buf.set_res(0, memoryview(self.out))
+        mapped: dict[int, object] = {}
+        self._calls = []
+        for start in range(0, n, chunk):
+            rows = slice(start, min(start + chunk, n))
+            size = rows.stop - rows.start
+            if size not in mapped:
+                mapped[size] = fun.map(size)
+            buf, call = mapped[size].buffer()
+            for i, a in enumerate(inputs):
+                buf.set_arg(i, memoryview(a[rows]))
+            buf.set_res(0, memoryview(self.out[rows]))
+            self._calls.append((buf, call))  # the buffer must outlive its call
 
     def __call__(self) -> np.ndarray:
-        self._call()
+        for _, call in self._calls:
+            call()
         return self.out
