@@ -110,16 +110,35 @@ class Entry(NamedTuple):
         return f"{self.block} [{self.label}]"
 
 
+def index_dtype(n: int) -> type:
+    """Integer dtype of indices below ``n``: int32 (half the bytes of numpy's default int64,
+    for every per-instance index array and nonzero map of the layout) unless ``n`` needs
+    int64. Narrower types are not used: they save nothing that matters (small problems) and
+    would overflow in index arithmetic (``cols * nrow + rows``, offsets)."""
+    return np.int32 if n < np.iinfo(np.int32).max else np.int64
+
+
+def indices(n: int, start: int = 0, bound: int | None = None) -> np.ndarray:
+    """``start + arange(n)`` in :func:`index_dtype` of ``bound`` (default ``start + n``)."""
+    return np.arange(start, start + n, dtype=index_dtype(start + n if bound is None
+                                                         else bound))
+
+
 def _pattern(rows, cols, nrow, ncol):
-    """CSC pattern of the (row, col) entries (duplicates merged) and the map entry -> nz."""
+    """CSC pattern of the (row, col) entries (duplicates merged) and the map entry -> nz
+    (:func:`index_dtype`)."""
     import casadi as ca  # imported on use: the CLI starts without loading CasADi
 
     lin = cols.astype(np.int64) * nrow + rows
     uniq, inverse = np.unique(lin, return_inverse=True)
-    r, c = uniq % nrow, uniq // nrow
-    colind = np.concatenate(([0], np.cumsum(np.bincount(c, minlength=ncol))))
-    sp = ca.Sparsity(int(nrow), int(ncol), colind.astype(int).tolist(), r.astype(int).tolist())
-    return sp, inverse, uniq.size
+    del lin
+    nnz = uniq.size
+    inverse = inverse.astype(index_dtype(nnz))
+    colind = np.concatenate(([0], np.cumsum(np.bincount(uniq // nrow, minlength=ncol))))
+    # CasADi takes Python lists (a numpy array is converted element by element, ~40x slower);
+    # the lists live only for this call
+    sp = ca.Sparsity(int(nrow), int(ncol), colind.tolist(), (uniq % nrow).tolist())
+    return sp, inverse, nnz
 
 
 class Layout:
@@ -130,7 +149,7 @@ class Layout:
         self.variables = {b.name: b for b in variables}
         self.constraints = {b.name: b for b in constraints}
         self.n_inst = n_inst
-        self.step_numbers = (np.arange(1, n_steps + 1) if step_numbers is None
+        self.step_numbers = (indices(n_steps, 1) if step_numbers is None
                              else np.asarray(step_numbers))
         self.x = self._offsets(variables)
         self.g = self._offsets(constraints)
@@ -139,7 +158,7 @@ class Layout:
         self._inputs = sorted((b for b in variables if b.section_input is not None),
                               key=lambda b: b.section_input.slot)
         # ---- Jacobian: section-output entries (per section input), then linear terms
-        rows, cols, self._jac_parts = [], [], []
+        rows, cols, self._jac_parts = [], [], []  # the entries; rows, cols dropped once merged
         for con in constraints:
             out = con.section_output
             if out is not None:
@@ -151,23 +170,32 @@ class Layout:
                 rows.append(self.g[con.name][lin.rows])
                 cols.append(self.x[lin.var][lin.cols])
                 self._jac_parts.append((con, lin))
-        self._jac_rows, self._jac_cols = np.concatenate(rows), np.concatenate(cols)
         self.jac_sp, self._jac_inv, self._jac_nnz = _pattern(
-            self._jac_rows, self._jac_cols, self.ng, self.nx)
+            np.concatenate(rows), np.concatenate(cols), self.ng, self.nx)
+        del rows, cols
         # ---- Hessian (upper triangle): pairs of section inputs of every instance
         col_of = [self.x[v.name][v.section_input.member_of_inst] for v in self._inputs]
         h_rows = np.concatenate([col_of[a] for a, _ in HESS_PAIRS])
         h_cols = np.concatenate([col_of[b] for _, b in HESS_PAIRS])
+        del col_of
         if np.any(h_rows > h_cols):
             raise ValueError("section inputs must be declared in z order (upper triangle)")
         self.hess_sp, self._hess_inv, self._hess_nnz = _pattern(h_rows, h_cols, self.nx,
                                                                 self.nx)
 
+    def release_derivatives(self) -> None:
+        """Drop the Jacobian and Hessian patterns and nonzero maps (what only the solver's
+        callbacks use); offsets, pack/unpack, bounds and the lookup stay."""
+        self.jac_sp = self.hess_sp = None
+        self._jac_inv = self._hess_inv = None
+        self._jac_parts = []
+
     @staticmethod
     def _offsets(blocks) -> dict[str, np.ndarray]:
+        total = sum(b.size for b in blocks)
         out, start = {}, 0
         for b in blocks:
-            out[b.name] = start + np.arange(b.size)
+            out[b.name] = indices(b.size, start, total)
             start += b.size
         return out
 

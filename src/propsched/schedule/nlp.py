@@ -78,6 +78,8 @@ from propsched.schedule.layout import (
     Linear,
     SectionInput,
     SectionOutput,
+    index_dtype,
+    indices,
 )
 from propsched.schedule.sections import (
     MODEL_COLUMNS,
@@ -165,24 +167,27 @@ class MissionNLP:
 
         self.geom = rotor_geometry
         self.smooth = smooth
-        self.var_of_step = np.asarray(var_of_step, dtype=int)
-        N = self.n_steps = self.var_of_step.size
+        var_of_step = np.asarray(var_of_step)
+        N = self.n_steps = var_of_step.size
         S = self.n_sections = smooth.n_sections
-        self.n_u = int(self.var_of_step.max()) + 1
         M = self.n_inst = N * S
+        # step and instance indices in the smallest dtype holding them (layout.index_dtype)
+        idx = self.index_dtype = index_dtype(M + 1)
+        self.var_of_step = var_of_step.astype(idx)
+        self.n_u = int(self.var_of_step.max()) + 1
         self.loss = loss
         self.var_names = list(var_names) if var_names is not None else None
-        self.step_of_inst = np.repeat(np.arange(N), S)
-        self.sec_of_inst = np.tile(np.arange(S), N)
-        pairs = np.arange(N - 1)
+        self.step_of_inst = np.repeat(indices(N, bound=M + 1), S)
+        self.sec_of_inst = np.tile(indices(S, bound=M + 1), N)
+        pairs = indices(N - 1, bound=M + 1)
         self.rpm_pairs = pairs[self.var_of_step[1:] != self.var_of_step[:-1]] if couple_rpm \
-            else np.zeros(0, dtype=int)
+            else pairs[:0]
         # every rpm variable's first step carries its bounds; the others follow by the tie chain
-        order = np.argsort(self.var_of_step, kind="stable")
+        order = np.argsort(self.var_of_step, kind="stable").astype(idx)
         first = np.r_[True, self.var_of_step[order][1:] != self.var_of_step[order][:-1]]
         self.step_of_var = order[first]
         self.tie_next, self.tie_prev = order[1:][~first[1:]], order[:-1][~first[1:]]
-        self.pitch_pairs = pairs if couple_pitch else np.zeros(0, dtype=int)
+        self.pitch_pairs = pairs if couple_pitch else pairs[:0]
         variables, constraints = self._blocks()
         self.layout = Layout(variables, constraints, N, M, step_numbers)
         self.nx, self.ng = self.layout.nx, self.layout.ng
@@ -223,7 +228,8 @@ class MissionNLP:
         N, M = self.n_steps, self.n_inst
         st, sec = self.step_of_inst, self.sec_of_inst
         vos = self.var_of_step
-        steps, inst = np.arange(N), np.arange(M)
+        idx = self.index_dtype
+        steps, inst = np.arange(N, dtype=idx), np.arange(M, dtype=idx)
         pr, pp = self.rpm_pairs, self.pitch_pairs
         rep, nxt, prv = self.step_of_var, self.tie_next, self.tie_prev
         names = self.var_names
@@ -284,18 +290,18 @@ class MissionNLP:
                   linear=(Linear("pitch", inst, st, 1.0), Linear("phi", inst, inst, -1.0))),
             Block("rpm_level_tie", nxt, label=tie_label, bounds=zero,
                   value=lambda pt: pt.var["rpm"][nxt] - pt.var["rpm"][prv],
-                  linear=(Linear("rpm", np.arange(nxt.size), nxt, 1.0),
-                          Linear("rpm", np.arange(nxt.size), prv, -1.0))),
+                  linear=(Linear("rpm", np.arange(nxt.size, dtype=idx), nxt, 1.0),
+                          Linear("rpm", np.arange(nxt.size, dtype=idx), prv, -1.0))),
             Block("rpm_rate", pr + 1, label=pair_label(pr),
                   bounds=rate_bounds(lambda lim: lim.max_rpm_step / RPM_SCALE),
                   value=lambda pt: pt.var["rpm"][pr + 1] - pt.var["rpm"][pr],
-                  linear=(Linear("rpm", np.arange(pr.size), pr + 1, 1.0),
-                          Linear("rpm", np.arange(pr.size), pr, -1.0))),
+                  linear=(Linear("rpm", np.arange(pr.size, dtype=idx), pr + 1, 1.0),
+                          Linear("rpm", np.arange(pr.size, dtype=idx), pr, -1.0))),
             Block("pitch_rate", pp + 1, label=pair_label(pp),
                   bounds=rate_bounds(lambda lim: lim.max_pitch_step_rad),
                   value=lambda pt: pt.var["pitch"][pp + 1] - pt.var["pitch"][pp],
-                  linear=(Linear("pitch", np.arange(pp.size), pp + 1, 1.0),
-                          Linear("pitch", np.arange(pp.size), pp, -1.0))),
+                  linear=(Linear("pitch", np.arange(pp.size, dtype=idx), pp + 1, 1.0),
+                          Linear("pitch", np.arange(pp.size, dtype=idx), pp, -1.0))),
         ]
         return variables, constraints
 
@@ -343,6 +349,8 @@ class MissionNLP:
 
     def _point(self, x) -> Point:
         """Section values (and inputs) at ``x``, cached for repeated calls at the same point."""
+        if self.released:
+            raise InternalError(self._released_message("evaluated"))
         x = np.asarray(x, dtype=float).ravel()
         key = x.tobytes()
         if key == self._cache_key:
@@ -416,6 +424,28 @@ class MissionNLP:
             return f"variable {self.layout.describe_x(k)} outside its bounds by {xv[k]:.3g}"
         return f"largest constraint violation {worst[0]}: {worst[1]:.3g}"
 
+    # ------------------------------------------------------------------ release
+    @property
+    def released(self) -> bool:
+        return self.solver is None
+
+    def release(self) -> None:
+        """Free what only solves need: the Ipopt solver (its KKT structures and MUMPS
+        factors, ~64 KB per step), the callbacks, the section maps and their per-instance
+        buffers, the cached point and the layout's derivative patterns. ``pack``, ``unpack``,
+        the bounds and the layout's lookup keep working; a later solve or evaluation raises
+        an :class:`InternalError` (build a new NLP instead)."""
+        self.solver = self._callbacks = None
+        self._val = self._jac = self._hes = None
+        self._z = self._q = self._w = None
+        self._cache = self._cache_key = None
+        self.layout.release_derivatives()
+        self.jac_sp = self.hess_sp = None
+
+    def _released_message(self, what: str) -> str:
+        return (f"the mission NLP ({self.n_steps} steps, {self.n_u} rpm variables) was released "
+                f"(MissionNLP.release) and cannot be {what}; build a new one to solve again")
+
     # ------------------------------------------------------------------ solve
     def constraint_bounds(self, limits) -> tuple[np.ndarray, np.ndarray]:
         """``(lbg, ubg)``: equalities, trusted alpha ranges and coupling limits."""
@@ -433,6 +463,8 @@ class MissionNLP:
         (:class:`propsched.errors.InternalError`, or ``KeyboardInterrupt`` as itself); with
         ``PROPSCHED_CHECK_DERIVATIVES=1`` the derivatives at ``x0`` are first checked against
         finite differences and an :class:`InternalError` names the wrong entries."""
+        if self.released:
+            raise InternalError(self._released_message("solved"))
         x0 = np.clip(np.asarray(x0, dtype=float), lbx, ubx)
         if os.environ.get(DEBUG_ENV, "") not in ("", "0"):
             bad = check_derivatives(self, x0)
