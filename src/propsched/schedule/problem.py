@@ -92,6 +92,12 @@ class ModeProblem:
         self.n_solves = 0
         self.solve_log: list[dict] = []
 
+    def release_nlp(self) -> None:
+        """Free the NLP's solver structures once this mode solves no more
+        (:meth:`~propsched.schedule.nlp.MissionNLP.release`): the numpy trim, the starts and
+        packing keep working, a later :meth:`solve` raises an InternalError."""
+        self.nlp.release()
+
     # ------------------------------------------------------------------ numpy warm start
     def trim(self, steps, rpm):
         """Numpy BEM trim of ``steps`` at ``rpm`` (arrays): ``(pitch, phi, power, feasible,
