@@ -68,6 +68,7 @@ def _run_mode(mode, mission, prop, limits, bands, rotor, smooth, progress, start
         nearest = nearest_edge_rule(problem, relaxed, bands, label=mode)
         if nearest is not None and nearest.infeasible_steps().size:
             nearest = None  # the nearest edge cannot deliver the thrust: no comparison
+    problem.release_nlp()  # the mode's last solve: the polish and the outcome need the trim only
     t_relax0, t_relax, pol_relax, _ = _polished(problem, relaxed, None, [], limits)
     sides = branch.side if branch is not None else None
     if bands:
