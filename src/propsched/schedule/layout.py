@@ -135,9 +135,10 @@ def _pattern(rows, cols, nrow, ncol):
     nnz = uniq.size
     inverse = inverse.astype(index_dtype(nnz))
     colind = np.concatenate(([0], np.cumsum(np.bincount(uniq // nrow, minlength=ncol))))
-    # CasADi takes Python lists (a numpy array is converted element by element, ~40x slower);
-    # the lists live only for this call
-    sp = ca.Sparsity(int(nrow), int(ncol), colind.tolist(), (uniq % nrow).tolist())
+    # memoryviews: CasADi reads them as fast as Python lists (a numpy array itself goes element
+    # by element through numpy scalars, ~10x slower) without a list of ints alive (36 B/entry)
+    sp = ca.Sparsity(int(nrow), int(ncol), memoryview(colind.astype(np.int64)),
+                     memoryview((uniq % nrow).astype(np.int64)))
     return sp, inverse, nnz
 
 
@@ -172,6 +173,13 @@ class Layout:
                 self._jac_parts.append((con, lin))
         self.jac_sp, self._jac_inv, self._jac_nnz = _pattern(
             np.concatenate(rows), np.concatenate(cols), self.ng, self.nx)
+        # the entries' values, sized once: linear coefficients set here, section parts per call
+        ends = np.cumsum([r.size for r in rows])
+        self._jac_slices = [slice(int(e - r.size), int(e)) for r, e in zip(rows, ends, strict=True)]
+        self._jac_entries = np.empty(int(ends[-1]) if ends.size else 0)
+        for (_, part), sl in zip(self._jac_parts, self._jac_slices, strict=True):
+            if isinstance(part, Linear):
+                self._jac_entries[sl] = part.coef
         del rows, cols
         # ---- Hessian (upper triangle): pairs of section inputs of every instance
         col_of = [self.x[v.name][v.section_input.member_of_inst] for v in self._inputs]
@@ -187,8 +195,8 @@ class Layout:
         """Drop the Jacobian and Hessian patterns and nonzero maps (what only the solver's
         callbacks use); offsets, pack/unpack, bounds and the lookup stay."""
         self.jac_sp = self.hess_sp = None
-        self._jac_inv = self._hess_inv = None
-        self._jac_parts = []
+        self._jac_inv = self._hess_inv = self._jac_entries = None
+        self._jac_parts, self._jac_slices = [], []
 
     @staticmethod
     def _offsets(blocks) -> dict[str, np.ndarray]:
@@ -226,16 +234,16 @@ class Layout:
     def jac_values(self, sec_jac) -> np.ndarray:
         """Jacobian nonzeros (order of ``jac_sp``) from the section Jacobian ``sec_jac``
         (9, M): column-major ``d out / d z``, entry ``3 slot + output``."""
-        entries = []
-        for con, part in self._jac_parts:
+        entries = self._jac_entries  # the linear coefficients are already in place
+        for (con, part), sl in zip(self._jac_parts, self._jac_slices, strict=True):
             if isinstance(part, Linear):
-                entries.append(np.full(part.rows.size, part.coef))
                 continue
             out = con.section_output
-            d = sec_jac[3 * part.section_input.slot + out.output] * part.section_input.scale
-            entries.append(d if out.divisor is None else d * (1.0 / out.divisor()))
-        return np.bincount(self._jac_inv, weights=np.concatenate(entries),
-                           minlength=self._jac_nnz)
+            d = np.multiply(sec_jac[3 * part.section_input.slot + out.output],
+                            part.section_input.scale, out=entries[sl])
+            if out.divisor is not None:
+                d *= 1.0 / out.divisor()
+        return np.bincount(self._jac_inv, weights=entries, minlength=self._jac_nnz)
 
     def section_gradient(self, sec_jac, weight) -> np.ndarray:
         """Gradient of ``sum_i weight[i] out[POWER, i]`` over ``x`` (section inputs only)."""

@@ -82,6 +82,7 @@ from propsched.schedule.layout import (
     indices,
 )
 from propsched.schedule.sections import (
+    CHUNK,
     MODEL_COLUMNS,
     SECTION_FIELDS,
     SMOOTHING,
@@ -358,8 +359,12 @@ class MissionNLP:
         var = self.layout.unpack(x)
         for slot, z in enumerate(self.layout.z(var)):
             self._z[:, slot] = z
-        alpha = self.alpha(var["pitch"], var["phi"].reshape(self.n_steps, self.n_sections))
-        self._q[:, MODEL_COLUMNS] = self.smooth.model_inputs(alpha).reshape(7, -1).T
+        S = self.n_sections
+        alpha = self.alpha(var["pitch"], var["phi"].reshape(self.n_steps, S))
+        rows = max(1, CHUNK // S)  # the spline's temporaries (~240 B per instance) in chunks
+        for a in range(0, self.n_steps, rows):
+            self._q[a * S:(a + rows) * S, MODEL_COLUMNS] = \
+                self.smooth.model_inputs(alpha[a:a + rows]).reshape(7, -1).T
         self._cache_key = key
         self._cache = Point(x=x, var=var, vals=self._val().T.copy())
         return self._cache
