@@ -110,16 +110,36 @@ class Entry(NamedTuple):
         return f"{self.block} [{self.label}]"
 
 
+def index_dtype(n: int) -> type:
+    """Integer dtype of indices below ``n``: int32 (half the bytes of numpy's default int64,
+    for every per-instance index array and nonzero map of the layout) unless ``n`` needs
+    int64. Narrower types are not used: they save nothing that matters (small problems) and
+    would overflow in index arithmetic (``cols * nrow + rows``, offsets)."""
+    return np.int32 if n < np.iinfo(np.int32).max else np.int64
+
+
+def indices(n: int, start: int = 0, bound: int | None = None) -> np.ndarray:
+    """``start + arange(n)`` in :func:`index_dtype` of ``bound`` (default ``start + n``)."""
+    return np.arange(start, start + n, dtype=index_dtype(start + n if bound is None
+                                                         else bound))
+
+
 def _pattern(rows, cols, nrow, ncol):
-    """CSC pattern of the (row, col) entries (duplicates merged) and the map entry -> nz."""
+    """CSC pattern of the (row, col) entries (duplicates merged) and the map entry -> nz
+    (:func:`index_dtype`)."""
     import casadi as ca  # imported on use: the CLI starts without loading CasADi
 
     lin = cols.astype(np.int64) * nrow + rows
     uniq, inverse = np.unique(lin, return_inverse=True)
-    r, c = uniq % nrow, uniq // nrow
-    colind = np.concatenate(([0], np.cumsum(np.bincount(c, minlength=ncol))))
-    sp = ca.Sparsity(int(nrow), int(ncol), colind.astype(int).tolist(), r.astype(int).tolist())
-    return sp, inverse, uniq.size
+    del lin
+    nnz = uniq.size
+    inverse = inverse.astype(index_dtype(nnz))
+    colind = np.concatenate(([0], np.cumsum(np.bincount(uniq // nrow, minlength=ncol))))
+    # memoryviews: CasADi reads them as fast as Python lists (a numpy array itself goes element
+    # by element through numpy scalars, ~10x slower) without a list of ints alive (36 B/entry)
+    sp = ca.Sparsity(int(nrow), int(ncol), memoryview(colind.astype(np.int64)),
+                     memoryview((uniq % nrow).astype(np.int64)))
+    return sp, inverse, nnz
 
 
 class Layout:
@@ -130,7 +150,7 @@ class Layout:
         self.variables = {b.name: b for b in variables}
         self.constraints = {b.name: b for b in constraints}
         self.n_inst = n_inst
-        self.step_numbers = (np.arange(1, n_steps + 1) if step_numbers is None
+        self.step_numbers = (indices(n_steps, 1) if step_numbers is None
                              else np.asarray(step_numbers))
         self.x = self._offsets(variables)
         self.g = self._offsets(constraints)
@@ -139,7 +159,7 @@ class Layout:
         self._inputs = sorted((b for b in variables if b.section_input is not None),
                               key=lambda b: b.section_input.slot)
         # ---- Jacobian: section-output entries (per section input), then linear terms
-        rows, cols, self._jac_parts = [], [], []
+        rows, cols, self._jac_parts = [], [], []  # the entries; rows, cols dropped once merged
         for con in constraints:
             out = con.section_output
             if out is not None:
@@ -151,23 +171,39 @@ class Layout:
                 rows.append(self.g[con.name][lin.rows])
                 cols.append(self.x[lin.var][lin.cols])
                 self._jac_parts.append((con, lin))
-        self._jac_rows, self._jac_cols = np.concatenate(rows), np.concatenate(cols)
         self.jac_sp, self._jac_inv, self._jac_nnz = _pattern(
-            self._jac_rows, self._jac_cols, self.ng, self.nx)
+            np.concatenate(rows), np.concatenate(cols), self.ng, self.nx)
+        # the entries' values, sized once: linear coefficients set here, section parts per call
+        ends = np.cumsum([r.size for r in rows])
+        self._jac_slices = [slice(int(e - r.size), int(e)) for r, e in zip(rows, ends, strict=True)]
+        self._jac_entries = np.empty(int(ends[-1]) if ends.size else 0)
+        for (_, part), sl in zip(self._jac_parts, self._jac_slices, strict=True):
+            if isinstance(part, Linear):
+                self._jac_entries[sl] = part.coef
+        del rows, cols
         # ---- Hessian (upper triangle): pairs of section inputs of every instance
         col_of = [self.x[v.name][v.section_input.member_of_inst] for v in self._inputs]
         h_rows = np.concatenate([col_of[a] for a, _ in HESS_PAIRS])
         h_cols = np.concatenate([col_of[b] for _, b in HESS_PAIRS])
+        del col_of
         if np.any(h_rows > h_cols):
             raise ValueError("section inputs must be declared in z order (upper triangle)")
         self.hess_sp, self._hess_inv, self._hess_nnz = _pattern(h_rows, h_cols, self.nx,
                                                                 self.nx)
 
+    def release_derivatives(self) -> None:
+        """Drop the Jacobian and Hessian patterns and nonzero maps (what only the solver's
+        callbacks use); offsets, pack/unpack, bounds and the lookup stay."""
+        self.jac_sp = self.hess_sp = None
+        self._jac_inv = self._hess_inv = self._jac_entries = None
+        self._jac_parts, self._jac_slices = [], []
+
     @staticmethod
     def _offsets(blocks) -> dict[str, np.ndarray]:
+        total = sum(b.size for b in blocks)
         out, start = {}, 0
         for b in blocks:
-            out[b.name] = start + np.arange(b.size)
+            out[b.name] = indices(b.size, start, total)
             start += b.size
         return out
 
@@ -198,16 +234,16 @@ class Layout:
     def jac_values(self, sec_jac) -> np.ndarray:
         """Jacobian nonzeros (order of ``jac_sp``) from the section Jacobian ``sec_jac``
         (9, M): column-major ``d out / d z``, entry ``3 slot + output``."""
-        entries = []
-        for con, part in self._jac_parts:
+        entries = self._jac_entries  # the linear coefficients are already in place
+        for (con, part), sl in zip(self._jac_parts, self._jac_slices, strict=True):
             if isinstance(part, Linear):
-                entries.append(np.full(part.rows.size, part.coef))
                 continue
             out = con.section_output
-            d = sec_jac[3 * part.section_input.slot + out.output] * part.section_input.scale
-            entries.append(d if out.divisor is None else d * (1.0 / out.divisor()))
-        return np.bincount(self._jac_inv, weights=np.concatenate(entries),
-                           minlength=self._jac_nnz)
+            d = np.multiply(sec_jac[3 * part.section_input.slot + out.output],
+                            part.section_input.scale, out=entries[sl])
+            if out.divisor is not None:
+                d *= 1.0 / out.divisor()
+        return np.bincount(self._jac_inv, weights=entries, minlength=self._jac_nnz)
 
     def section_gradient(self, sec_jac, weight) -> np.ndarray:
         """Gradient of ``sum_i weight[i] out[POWER, i]`` over ``x`` (section inputs only)."""
