@@ -183,24 +183,3 @@ def test_exact_side_check_takes_the_band_side_the_smooth_model_got_wrong():
     assert oc.table.power[0] <= np.min(np.where(ok, r.power[0], np.inf)) * (1 + 1e-6)
     cost = next(c for c in result.band_costs() if c["moved"])
     assert cost["sides"] == ["above"] and cost["cost_kWh"] > 0
-
-
-def test_modes_on_two_threads_give_the_sequential_results(monkeypatch):
-    """``mode="both"`` solves the 3-speed mode on a second thread and runs large BEM batches
-    in blocks on threads; one thread and one mode after the other give the same tables, bit
-    for bit (branching with bands and the polish included)."""
-    import propsched.schedule.run as run
-    from propsched.bem import blocks
-
-    result, bands = _reference(True)
-    monkeypatch.setattr(run, "CONCURRENT_MODES", False)
-    monkeypatch.setenv(blocks.ENV, "1")
-    m = load_mission(ROOT / "missions" / "reference_103.csv")
-    serial = schedule_mission(m, _prop(), Limits(), mode="both", bands=bands, progress=False)
-    for mode in ("multi", "three"):
-        a, b = result.modes[mode], serial.modes[mode]
-        for name in ("table", "table_relaxed"):
-            ta, tb = getattr(a, name), getattr(b, name)
-            for field in ("rpm", "pitch", "power", "thrust"):
-                assert np.array_equal(getattr(ta, field), getattr(tb, field)), (mode, name)
-        assert a.sides == b.sides

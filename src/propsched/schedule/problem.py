@@ -8,7 +8,6 @@ The rpm *variables* of a mode are what the no-go enumeration branches on: one pe
 from __future__ import annotations
 
 import math
-import threading
 
 import numpy as np
 
@@ -29,10 +28,6 @@ from propsched.schedule.nlp import (
 from propsched.schedule.reach import thrust_reach
 
 INFEASIBLE = "Infeasible_Problem_Detected"
-#: Ipopt solves take turns: the modes of a schedule may run on two threads
-#: (:class:`propsched.schedule.run.InThread`), and MUMPS, Ipopt's linear solver, is not
-#: documented to be thread-safe; the numpy work of the modes still overlaps.
-IPOPT_LOCK = threading.Lock()
 #: Starting rpm of each attempt as a fraction of the rpm variable's range (lb + f (ub - lb)).
 START_FRACTIONS = (0.75, 0.45, 0.95)
 
@@ -199,8 +194,7 @@ class ModeProblem:
         for how, start in attempts:
             if not isinstance(start, np.ndarray):
                 start = self.start(lb, ub, start)
-            with IPOPT_LOCK:
-                sol = self.nlp.solve(start, lbx, ubx, self.lbg, self.ubg)
+            sol = self.nlp.solve(start, lbx, ubx, self.lbg, self.ubg)
             n_attempts += 1
             self.n_solves += 1
             self.solve_log.append({"label": label, "start": how, "status": sol.status,

@@ -9,9 +9,7 @@ Library entry point: :func:`schedule_mission`, returning a
 
 from __future__ import annotations
 
-import threading
 import time
-from concurrent.futures import Future
 
 import numpy as np
 
@@ -38,11 +36,6 @@ COUPLED_NO_POLISH = ("--max-rpm-step/--max-pitch-step couple consecutive steps; 
                      "move could break a rate limit, so the NLP's rpm are kept")
 
 
-#: ``mode="both"``: the 3-speed mode on a second thread (:class:`InThread`); False runs the
-#: modes one after the other (the same results: tested).
-CONCURRENT_MODES = True
-
-
 class ModeUnreachable(UserError):
     """A mode's schedule cannot make the thrust of some steps within the limits."""
 
@@ -55,18 +48,8 @@ def _run_mode(mode, mission, prop, limits, bands, rotor, smooth, progress, start
               start=None):
     """One mode's outcome; the relaxed solve starts at ``start`` (a packed NLP point) or with
     the rpm variables at ``start_rpm``, else from the problem's own starts."""
-    relaxation = _relax(mode, mission, prop, limits, rotor, smooth, start_rpm, start)
-    return _complete(relaxation, mission, limits, bands, progress)
-
-
-def _relax(mode, mission, prop, limits, rotor, smooth, start_rpm=None, start=None):
-    """The mode's problem and its relaxed (band-free) solution: ``(problem, relaxed, t0)``;
-    :class:`ModeUnreachable` if some step's thrust is out of reach. ``start_rpm`` may be a
-    function giving the start rpm, called once the problem is built."""
     t0 = time.perf_counter()
     problem = ModeProblem(mode, mission, prop, limits, rotor=rotor, smooth=smooth)
-    if callable(start_rpm):
-        start_rpm = start_rpm()
     x0 = start if start is not None else (
         problem.start_at(start_rpm) if start_rpm is not None else None)
     relaxed = problem.solve(x0=x0, label="relaxation")
@@ -77,14 +60,6 @@ def _relax(mode, mission, prop, limits, rotor, smooth, start_rpm=None, start=Non
                               steps=[int(mission.step[i]) for i in bad],
                               variables=sorted({problem.var_names[problem.var_of_step[i]]
                                                 for i in bad}))
-    return problem, relaxed, t0
-
-
-def _complete(relaxation, mission, limits, bands, progress) -> ModeOutcome:
-    """The rest of a mode after its relaxation: the no-go branching, the nearest-edge rule,
-    the exact-BEM polish and the tables."""
-    problem, relaxed, t0 = relaxation
-    mode = problem.mode
     branch = nearest = None
     final = relaxed
     if bands:
@@ -117,47 +92,6 @@ def _complete(relaxation, mission, limits, bands, progress) -> ModeOutcome:
                      polish=pol_final, polish_relaxed=pol_relax, sides=sides)
     oc.wall_s = time.perf_counter() - t0
     return oc
-
-
-def _level_start(mission: Mission, relaxed) -> np.ndarray:
-    """Start rpm of each rpm level: the energy-weighted rpm of a multi-rpm solution over the
-    level's steps."""
-    idx, _ = mission.level_index()
-    w = relaxed.power * mission.duration_s
-    return np.bincount(idx, weights=w * relaxed.rpm) / np.bincount(idx, weights=w)
-
-
-class InThread:
-    """``fn(*args, **kwargs)`` on a daemon thread when ``background`` (else at once, here);
-    :meth:`result` returns its value or raises its exception. The multi-rpm schedule's
-    exact-BEM work (branching, polish, tables) runs while the 3-speed NLP is solved: CasADi
-    releases the GIL inside Ipopt, numpy inside its array loops, and Ipopt solves take turns
-    (:data:`propsched.schedule.problem.IPOPT_LOCK`). The results do not depend on it (the two
-    modes share only read-only inputs). A daemon thread, so that Ctrl-C ends the run at
-    once."""
-
-    def __init__(self, fn, *args, background: bool = True, **kwargs):
-        self._value = self._error = None
-        self._thread = None
-        if not background:
-            self._call(fn, args, kwargs)
-            return
-        self._thread = threading.Thread(target=self._call, args=(fn, args, kwargs),
-                                        daemon=True, name="propsched-mode")
-        self._thread.start()
-
-    def _call(self, fn, args, kwargs):
-        try:
-            self._value = fn(*args, **kwargs)
-        except BaseException as exc:  # noqa: BLE001 - handed to the waiting thread
-            self._error = exc
-
-    def result(self):
-        if self._thread is not None:
-            self._thread.join()
-        if self._error is not None:
-            raise self._error
-        return self._value
 
 
 def _lowest_rival(power, rivals, which: str):
@@ -301,34 +235,21 @@ def schedule_mission(mission: Mission, prop, limits: Limits | None = None, *, mo
                                                                  limits, bands)
             if not fo.reachable.all():  # reported; the multi schedule goes on
                 result.infeasible_baselines[b.name] = fo.infeasible_report(mission)
-    both = mode == "both"
-    multi_relaxed = Future()  # the multi relaxation: "both" starts each 3-speed level at the
-    # energy-weighted multi rpm of its steps
-
-    def three_mode(background: bool) -> InThread:
-        start = (lambda: _level_start(mission, multi_relaxed.result())) if both else None
-        return InThread(_run_mode, "three", mission, prop, limits, bands, rotor, smooth,
-                        progress, start_rpm=start, background=background)
-
-    # "both": the 3-speed problem is built while the multi relaxation is solved, and solved
-    # while the multi schedule is branched and polished
-    three = three_mode(True) if both and CONCURRENT_MODES else None
     if mode in ("multi", "both"):
+        result.modes["multi"] = _run_mode("multi", mission, prop, limits, bands, rotor, smooth,
+                                          progress)
+    if mode in ("three", "both"):
+        start = None
+        if "multi" in result.modes:  # start each level at the energy-weighted multi rpm
+            mu = result.modes["multi"]
+            idx, _ = mission.level_index()
+            w = mu.relaxed.power * mission.duration_s
+            start = np.bincount(idx, weights=w * mu.relaxed.rpm) / np.bincount(idx, weights=w)
         try:
-            multi = _relax("multi", mission, prop, limits, rotor, smooth)
-        except BaseException as exc:
-            multi_relaxed.set_exception(exc)
-            raise
-        multi_relaxed.set_result(multi[1])
-    if three is None and mode in ("three", "both"):
-        three = three_mode(False)
-    if mode in ("multi", "both"):
-        result.modes["multi"] = _complete(multi, mission, limits, bands, progress)
-    if three is not None:
-        try:
-            result.modes["three"] = three.result()
+            result.modes["three"] = _run_mode("three", mission, prop, limits, bands, rotor,
+                                              smooth, progress, start_rpm=start)
         except UserError as exc:
-            if not both:  # the only schedule asked for
+            if "multi" not in result.modes:  # the only schedule asked for
                 raise
             # a baseline that cannot fly the mission does not stop the multi-rpm schedule
             result.infeasible_baselines["three"] = _infeasible("three", exc)
