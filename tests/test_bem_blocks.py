@@ -38,29 +38,35 @@ def case():
     return rotor, Operating.flight(v, rpm, alt), thrust
 
 
-def _run(monkeypatch, threads, fn):
+def _run(monkeypatch, threads, fn, max_elements=10**9):
     monkeypatch.setenv(blocks.ENV, str(threads))
     monkeypatch.setattr(blocks, "MIN_ELEMENTS_PER_BLOCK", 100)  # split this small batch
+    monkeypatch.setattr(blocks, "MAX_ELEMENTS_PER_BLOCK", max_elements)
     return fn()
 
 
-@pytest.mark.parametrize("threads", [2, 3])
+@pytest.mark.parametrize("threads", [2, 3, "1, blocks of at most 40 points"])
 def test_blocks_equal_one_batch(monkeypatch, case, threads):
     rotor, op, thrust = case
+    cap = 10**9
+    if isinstance(threads, str):  # one thread, the batch cut for bounded memory (8 blocks)
+        threads, cap = 1, 40 * rotor.r.shape[-1]
+        assert len(_run(monkeypatch, 1, lambda: blocks.point_blocks(301, 31), cap)) == 8
     pitch = np.linspace(-0.1, 0.4, op.velocity.shape[1])[None, :]
     one = _run(monkeypatch, 1, lambda: analyze(rotor, op, pitch))
-    split = _run(monkeypatch, threads, lambda: analyze(rotor, op, pitch))
+    split = _run(monkeypatch, threads, lambda: analyze(rotor, op, pitch), cap)
     _assert_identical(one, split)
     bounds = (np.radians(-10.0), np.radians(50.0))
     tr1 = _run(monkeypatch, 1, lambda: trim_pitch(rotor, op, thrust, pitch_bounds=bounds))
-    trn = _run(monkeypatch, threads, lambda: trim_pitch(rotor, op, thrust, pitch_bounds=bounds))
+    trn = _run(monkeypatch, threads, lambda: trim_pitch(rotor, op, thrust, pitch_bounds=bounds),
+               cap)
     _assert_identical(tr1, trn)
     assert np.any(tr1.reachable) and not np.all(tr1.reachable)  # both trim paths are used
     # warm-started trims (the schedule polish's): guesses cut into the same blocks
     warm = {"pitch_bounds": bounds, "pitch_guess": tr1.pitch + 0.01,
             "phi_guess": tr1.result.phi, "first_step": np.radians(0.05)}
     w1 = _run(monkeypatch, 1, lambda: trim_pitch(rotor, op, thrust, **warm))
-    wn = _run(monkeypatch, threads, lambda: trim_pitch(rotor, op, thrust, **warm))
+    wn = _run(monkeypatch, threads, lambda: trim_pitch(rotor, op, thrust, **warm), cap)
     _assert_identical(w1, wn)
 
 
@@ -68,13 +74,17 @@ def test_blocks_split_only_large_batches_and_never_inside_a_block(monkeypatch):
     monkeypatch.setenv(blocks.ENV, "4")
     per_block = blocks.MIN_ELEMENTS_PER_BLOCK
     assert blocks.point_blocks(10, per_block // 20) is None  # too small for two blocks
-    got = blocks.point_blocks(1001, per_block)
+    got = blocks.point_blocks(1001, 200)  # 200 200 elements: one block per thread
     assert len(got) == 4 and got[0].start == 0 and got[-1].stop == 1001
     assert sum(b.stop - b.start for b in got) == 1001
-    inner = blocks.run_blocks(lambda b: blocks.point_blocks(1001, per_block), got)
+    inner = blocks.run_blocks(lambda b: blocks.point_blocks(1001, 200), got)
     assert inner == [None] * 4
     monkeypatch.setenv(blocks.ENV, "1")
-    assert blocks.point_blocks(10**6, per_block) is None
+    assert blocks.point_blocks(10, 200) is None  # one thread, within the largest block
+    cap = blocks.MAX_ELEMENTS_PER_BLOCK
+    got = blocks.point_blocks(10**4, 31)  # one thread: cut for bounded memory only
+    assert len(got) == -(-10**4 * 31 // cap) and all((b.stop - b.start) * 31 <= cap + 31
+                                                     for b in got)
 
 
 @pytest.mark.parametrize("text", ["0", "two", "-3"])

@@ -9,9 +9,13 @@ its batch (every iteration is element-wise with per-element stopping; tested:
 
 * Threads: ``PROPSCHED_THREADS`` (an integer >= 1; ``1`` switches the splitting off), default
   the number of CPUs this process may run on.
-* A batch is split only if every block keeps at least :data:`MIN_ELEMENTS_PER_BLOCK` blade
-  elements (smaller batches are dominated by per-call overhead), and never inside a block
-  (a trim calling :func:`~propsched.bem.inflow.analyze` from a block runs it on that thread).
+* A batch is split over threads only if every block keeps at least
+  :data:`MIN_ELEMENTS_PER_BLOCK` blade elements (smaller batches are dominated by per-call
+  overhead), and never inside a block (a trim calling :func:`~propsched.bem.inflow.analyze`
+  from a block runs it on that thread).
+* A batch larger than :data:`MAX_ELEMENTS_PER_BLOCK` elements is cut into blocks of at most
+  that size even on one thread, so that the BEM's temporaries (~1 KB per element) stay bounded
+  for any batch (a 10 000-step mission trimmed at once would otherwise hold ~0.4 GB of them).
 """
 
 from __future__ import annotations
@@ -29,6 +33,8 @@ from propsched.errors import UserError
 ENV = "PROPSCHED_THREADS"
 #: Smallest block worth a thread [blade elements = designs x points x sections].
 MIN_ELEMENTS_PER_BLOCK = 30_000
+#: Largest block [blade elements] (bounded memory; ~2 100 points of a 31-section blade).
+MAX_ELEMENTS_PER_BLOCK = 65_536
 
 _state = threading.local()
 _pool: ThreadPoolExecutor | None = None
@@ -55,12 +61,15 @@ def thread_count() -> int:
 
 
 def point_blocks(n_points: int, elements_per_point: int) -> list[slice] | None:
-    """Contiguous slices of the point axis, one per thread, or ``None`` (do not split: one
-    thread, a batch too small for two blocks, or already inside a block)."""
+    """Contiguous slices of the point axis — one per thread, more where a block would exceed
+    :data:`MAX_ELEMENTS_PER_BLOCK` — or ``None`` (do not split: a batch small enough for one
+    block on one thread, or already inside a block)."""
     if getattr(_state, "inside", False):
         return None
-    n = min(thread_count(), n_points,
-            (n_points * max(elements_per_point, 1)) // MIN_ELEMENTS_PER_BLOCK)
+    total = n_points * max(elements_per_point, 1)
+    n = max(min(thread_count(), total // MIN_ELEMENTS_PER_BLOCK),
+            -(-total // MAX_ELEMENTS_PER_BLOCK))
+    n = min(n, n_points)
     if n < 2:
         return None
     edges = np.linspace(0, n_points, n + 1).round().astype(int)
@@ -79,8 +88,8 @@ def _executor(n: int) -> ThreadPoolExecutor:
 
 
 def run_blocks(fn, blocks: list[slice]):
-    """``fn(block)`` for every block on the thread pool; the results in block order (an
-    exception in a block is raised here)."""
+    """``fn(block)`` for every block, on the thread pool (in this thread with one thread); the
+    results in block order (an exception in a block is raised here)."""
 
     def task(block):
         _state.inside = True
@@ -89,7 +98,10 @@ def run_blocks(fn, blocks: list[slice]):
         finally:
             _state.inside = False
 
-    return list(_executor(len(blocks)).map(task, blocks))
+    threads = min(thread_count(), len(blocks))
+    if threads == 1:  # blocks for bounded memory only: one after the other, here
+        return [task(b) for b in blocks]
+    return list(_executor(threads).map(task, blocks))
 
 
 def join(parts, axis: int = 1):
