@@ -76,9 +76,28 @@ def point_blocks(n_points: int, elements_per_point: int) -> list[slice] | None:
     return [slice(int(a), int(b)) for a, b in itertools.pairwise(edges)]
 
 
+#: glibc's ``mallopt`` parameter number of ``M_ARENA_MAX`` (malloc.h).
+_M_ARENA_MAX = -8
+
+
+def _one_malloc_arena() -> None:
+    """Let the BEM threads share the main malloc arena (glibc ``mallopt(M_ARENA_MAX, 1)``):
+    with an arena per thread, each kept the freed blocks of its BEM temporaries (measured:
+    +70 MiB peak at 2 000 steps on two threads, none with one arena, no slower). Elsewhere
+    than glibc, nothing is done."""
+    try:
+        import ctypes
+
+        ctypes.CDLL("libc.so.6").mallopt(_M_ARENA_MAX, 1)
+    except (OSError, AttributeError):
+        pass
+
+
 def _executor(n: int) -> ThreadPoolExecutor:
     global _pool, _pool_size
     with _pool_lock:
+        if _pool is None:
+            _one_malloc_arena()
         if _pool is None or _pool_size < n:
             if _pool is not None:
                 _pool.shutdown(wait=True)
