@@ -65,6 +65,7 @@ def _phase_marks(ax, mission, labels: bool = True):
 
 def _save(fig, path: Path) -> Path:
     fig.tight_layout()
+    fig.set_layout_engine(None)  # laid out: savefig then draws once, not a dry run first
     with atomic_path(path) as tmp:
         fig.savefig(tmp, dpi=110, format="png")
     plt.close(fig)
