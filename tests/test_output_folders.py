@@ -73,15 +73,18 @@ def test_clean_stale_keeps_ordinary_files(tmp_path):
     assert sorted(p.name for p in tmp_path.iterdir()) == [".hidden_config", "data.tmp"]
 
 
-def test_an_interrupted_write_leaves_no_mission_folder(tmp_path, mission, monkeypatch):
-    """Ctrl-C while the figures are drawn (CSVs and summary.json already written): the
-    mission folder is absent, not half-written, and no staging folder remains."""
+@pytest.mark.parametrize("figures", ["power_map_figure", "schedule_figures"])
+def test_an_interrupted_write_leaves_no_mission_folder(tmp_path, mission, monkeypatch, figures):
+    """Ctrl-C while the figures are drawn (CSVs and summary.json already written; the power
+    map in the command's process, the schedule figures in its forked child, whose interrupt
+    comes back to the parent): the mission folder is absent, not half-written, and no
+    staging folder remains."""
     import propsched.schedule.plots as plots
 
     def interrupted(*a, **k):
         raise KeyboardInterrupt
 
-    monkeypatch.setattr(plots, "plot_all", interrupted)
+    monkeypatch.setattr(plots, figures, interrupted)
     out = tmp_path / "out"
     code = main(["schedule", str(mission), "--nogo", "none", "--mode", "multi",
                  "--out", str(out)])

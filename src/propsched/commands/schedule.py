@@ -21,6 +21,7 @@ from propsched.commands.common import (
     positive_int,
     print_table,
 )
+from propsched.commands.forked import Forked, Ready
 from propsched.errors import UserError
 from propsched.geometry import load_propeller
 from propsched.io import check_output_dir, output_lock, staged_folder, write_csv_atomic
@@ -29,7 +30,7 @@ from propsched.polars import compressibility_enabled, set_compressibility
 from propsched.schedule import baselines as fixed
 from propsched.schedule import export
 from propsched.schedule.branch import load_bands
-from propsched.schedule.diagnostics import diagnostics_lines
+from propsched.schedule.diagnostics import diagnose, diagnostics_lines
 from propsched.schedule.limits import Limits
 from propsched.schedule.mission import load_mission
 from propsched.schedule.result import PAPER, ScheduleResult
@@ -455,7 +456,9 @@ def schedule_batch(paths: list[Path], args) -> int:
 
 def run(args: argparse.Namespace) -> int:
     """Load, schedule, write outputs, print the headline numbers (several missions or a
-    folder: :func:`schedule_batch`)."""
+    folder: :func:`schedule_batch`). With figures, the work runs on two processes
+    (:mod:`propsched.commands.forked`): the ``--nogo auto`` Campbell bands beside the mission
+    figures, the schedule figures beside the diagnostics; the results are the same."""
     paths = mission_paths(args.mission)
     if len(paths) > 1 or args.scheduler:
         return schedule_batch(paths, args)
@@ -464,22 +467,55 @@ def run(args: argparse.Namespace) -> int:
     baselines = build_baselines(bopts, mission)
     prop = load_propeller(args.propeller)
     limits = limits_from_args(args)
-    bands, source = load_bands(args.nogo, prop, args.propeller,
-                               rpm_range=(limits.rpm_min, limits.rpm_max))
-    out_dir = check_output_dir(Path(args.out) if args.out else default_out_dir(paths[0]))
-    with output_lock(out_dir):
-        result = schedule_mission(mission, prop, limits, mode=mode, bands=bands,
-                                  band_source=source, progress=True, baselines=baselines,
-                                  diagnostics=not args.no_diagnostics)
-        for oc in result.modes.values():
-            for w in export.check_table(oc.table, mission):
-                print(f"warning ({oc.mode}): {w}")
-        with staged_folder(out_dir) as stage:
-            files = write_all(result, stage, plots=args.plots != "none")
+    plots = args.plots != "none"
+    band_args = (args.nogo, prop, args.propeller, (limits.rpm_min, limits.rpm_max))
+    if plots and str(args.nogo).lower() == "auto":
+        prop.polar_table()  # before the fork: both processes then share the polar database
+        campbell = Forked(load_bands, *band_args)
+    else:
+        campbell = Ready(load_bands(*band_args))
+    with campbell:
+        out_dir = check_output_dir(Path(args.out) if args.out else default_out_dir(paths[0]))
+        with output_lock(out_dir), staged_folder(out_dir) as stage:
+            files = _mission_figures(mission, stage) if plots else []
+            bands, source = campbell.result()
+            result = schedule_mission(mission, prop, limits, mode=mode, bands=bands,
+                                      band_source=source, progress=True, baselines=baselines,
+                                      diagnostics=False)
+            for oc in result.modes.values():
+                for w in export.check_table(oc.table, mission):
+                    print(f"warning ({oc.mode}): {w}")
+            files += _diagnose_and_write(result, prop, stage, plots, not args.no_diagnostics)
             written = [out_dir / p.relative_to(stage) for p in files]
     print(headline(result))
     print(f"\nwrote {len(written)} files to {out_dir} ({result.wall_s:.1f} s)")
     return _report_checks(result, out_dir)
+
+
+def _mission_figures(mission, out_dir) -> list[Path]:
+    # imported when drawing: matplotlib would slow the start of every other subcommand
+    from propsched.schedule.plots import mission_figures
+
+    return mission_figures(mission, out_dir)
+
+
+def _diagnose_and_write(result: ScheduleResult, prop, out_dir, plots: bool,
+                        diagnostics: bool) -> list[Path]:
+    """The diagnostics (:func:`propsched.schedule.diagnostics.diagnose`), the result's files
+    and, with ``plots``, the schedule figures (drawn in a forked child meanwhile) and the power
+    map (the mission figures are the caller's)."""
+    if not plots:
+        if diagnostics:
+            diagnose(result, prop)
+        return result.write(out_dir)
+    from propsched.schedule.plots import power_map_figure, schedule_figures
+
+    with Forked(schedule_figures, result, out_dir) as figures:
+        if diagnostics:
+            diagnose(result, prop)
+        written = result.write(out_dir)
+        written += power_map_figure(result, out_dir)
+        return [*written, *figures.result()]
 
 
 def _report_checks(result: ScheduleResult, out_dir) -> int:

@@ -11,16 +11,19 @@
 * :func:`limit_flags`: per step, whether a schedule's rpm sits on a limit (tip Mach, rpm
   range, a no-go band edge).
 * :func:`crossings`: the consecutive steps between which two schedules' rpm cross.
+* :func:`diagnose`: all of them for a ScheduleResult (``schedule_mission(diagnostics=True)``
+  calls it; the ``schedule`` command calls it itself, beside the figures being drawn).
 """
 
 from __future__ import annotations
 
+import time
 from dataclasses import dataclass
 
 import numpy as np
 
 from propsched.atmosphere import isa
-from propsched.bem import OK, Operating, tip_mach_rpm, trim_pitch
+from propsched.bem import OK, Operating, Rotor, tip_mach_rpm, trim_pitch
 from propsched.schedule.limits import Limits
 
 #: rpm grid points of the power map, and the largest number of steps mapped (evenly chosen).
@@ -195,6 +198,27 @@ def schedule_diagnostics(mission, pm: PowerMap, schedules: dict, tip_rpm, limits
         "median_width_rpm": {k: float(np.nanmedian(w)) if np.any(np.isfinite(w)) else None
                              for k, w in width.items()},
     }
+
+
+def diagnose(result, prop, rotor=None) -> None:
+    """Set ``result.power_map`` (over every schedule's rpm range, :func:`map_rpm_range`) and
+    ``result.diagnostics`` (:func:`schedule_diagnostics`) of a ScheduleResult; ``rotor``
+    (default: built from ``prop``) is the BEM rotor of the schedule. The time it takes is
+    added to ``result.wall_s``."""
+    t0 = time.perf_counter()
+    schedules = result.schedules_rpm()
+    some = next(iter(result.modes.values()), None)
+    if some is None:
+        return
+    rotor = rotor if rotor is not None else Rotor.from_propellers([prop])
+    tip = some.problem.tip_rpm
+    rng = map_rpm_range(result.limits, list(schedules.values()), tip)
+    result.power_map = power_map(result.mission, prop, rotor, result.limits, rpm_range=rng)
+    mu = result.modes.get("multi")
+    optimum = mu.table_relaxed.power if mu is not None else None
+    result.diagnostics = schedule_diagnostics(result.mission, result.power_map, schedules, tip,
+                                              result.limits, result.bands, optimum)
+    result.wall_s += time.perf_counter() - t0
 
 
 def diagnostics_lines(diag: dict) -> list[str]:

@@ -85,21 +85,34 @@ def _shade_bands(ax, bands):
 
 
 def plot_all(result, out_dir) -> list[Path]:
-    """Write every figure available for ``result`` (a ScheduleResult); returns the paths."""
+    """Write every figure available for ``result`` (a ScheduleResult); returns the paths:
+    :func:`mission_figures`, :func:`schedule_figures` and :func:`power_map_figure`."""
+    return [*mission_figures(result.mission, out_dir), *schedule_figures(result, out_dir),
+            *power_map_figure(result, out_dir)]
+
+
+def mission_figures(mission, out_dir) -> list[Path]:
+    """Figs. 13-15: altitude, velocity and thrust of the mission (need no schedule)."""
+    out, m, paths = Path(out_dir), mission, []
+    for num, key, label, scale in ((13, "altitude_m", "altitude [m]", 1.0),
+                                   (14, "velocity_mps", "velocity [m/s]", 1.0),
+                                   (15, "thrust_N", "thrust per engine [kN]", 1e-3)):
+        fig, ax = _figure(f"Fig. {num}: mission {label.split(' [')[0]}", label)
+        ax.plot(m.step, getattr(m, key) * scale, "k.-", lw=1.0, ms=3)
+        _phase_marks(ax, m)
+        paths.append(_save(fig, out / f"fig{num}_{key.split('_')[0]}.png"))
+    return paths
+
+
+def schedule_figures(result, out_dir) -> list[Path]:
+    """Figs. 16-20, 23, 24 and the baselines' power economy of ``result`` (a
+    ScheduleResult; not the power map)."""
     out = Path(out_dir)
     m = result.mission
     s = m.step
     paths = []
     multi = result.modes.get("multi")
     three = result.modes.get("three")
-
-    for num, key, label, scale in ((13, "altitude_m", "altitude [m]", 1.0),
-                                   (14, "velocity_mps", "velocity [m/s]", 1.0),
-                                   (15, "thrust_N", "thrust per engine [kN]", 1e-3)):
-        fig, ax = _figure(f"Fig. {num}: mission {label.split(' [')[0]}", label)
-        ax.plot(s, getattr(m, key) * scale, "k.-", lw=1.0, ms=3)
-        _phase_marks(ax, m)
-        paths.append(_save(fig, out / f"fig{num}_{key.split('_')[0]}.png"))
 
     def both(ax, attr, scale=1.0, free=True, final=False):
         if multi is not None:
@@ -196,18 +209,25 @@ def plot_all(result, out_dir) -> list[Path]:
     ax.legend(fontsize=8, loc="best")
     _phase_marks(ax, m)
     paths.append(_save(fig, out / "fig23_rpm_nogo.png"))
-    if result.power_map is not None:
-        pm, dg = result.power_map, result.diagnostics
-        extra = multi.table_relaxed.power[pm.steps] if multi is not None else None
-        flat = {f"{k.split('_')[1][:-3]} %": np.asarray(dg[k], dtype=float).T
-                for k in ("within_1pct_rpm", "within_3pct_rpm")}
-        names = {"multi": "multi-rpm", "multi (no bands)": "multi-rpm (no bands)",
-                 "three": "3-speed optimal"}
-        drawn = {names.get(k, f"baseline {k}"): v
-                 for k, v in result.schedules_rpm(with_relaxed=True).items()}
-        paths.append(plot_power_map(m, pm, pm.penalty_percent(extra), drawn, result.bands,
-                                    out / "fig_power_map.png", flat))
     return paths
+
+
+def power_map_figure(result, out_dir) -> list[Path]:
+    """The power map of ``result`` (:func:`plot_power_map`) with every schedule on it; none
+    without diagnostics."""
+    if result.power_map is None:
+        return []
+    pm, dg = result.power_map, result.diagnostics
+    multi = result.modes.get("multi")
+    extra = multi.table_relaxed.power[pm.steps] if multi is not None else None
+    flat = {f"{k.split('_')[1][:-3]} %": np.asarray(dg[k], dtype=float).T
+            for k in ("within_1pct_rpm", "within_3pct_rpm")}
+    names = {"multi": "multi-rpm", "multi (no bands)": "multi-rpm (no bands)",
+             "three": "3-speed optimal"}
+    drawn = {names.get(k, f"baseline {k}"): v
+             for k, v in result.schedules_rpm(with_relaxed=True).items()}
+    return [plot_power_map(result.mission, pm, pm.penalty_percent(extra), drawn, result.bands,
+                           Path(out_dir) / "fig_power_map.png", flat)]
 
 
 #: Colours of the schedules (multi, 3-speed, then the fixed baselines).

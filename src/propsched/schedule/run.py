@@ -242,23 +242,6 @@ def schedule_mission(mission: Mission, prop, limits: Limits | None = None, *, mo
             result.infeasible_baselines["three"] = _infeasible("three", exc)
     _no_worse_than_baselines(result, mission, prop, limits, bands, rotor, smooth, progress)
     if diagnostics:
-        _diagnose(result, prop, rotor)
+        diag.diagnose(result, prop, rotor)
     result.wall_s = time.perf_counter() - t0
     return result
-
-
-def _diagnose(result: ScheduleResult, prop, rotor) -> None:
-    """The power map over every schedule's rpm range and the schedule diagnostics."""
-    schedules = result.schedules_rpm()
-    some = next(iter(result.modes.values()), None)
-    if some is None:
-        return
-    tip = some.problem.tip_rpm
-    rng = diag.map_rpm_range(result.limits, list(schedules.values()), tip)
-    result.power_map = diag.power_map(result.mission, prop, rotor, result.limits,
-                                      rpm_range=rng)
-    mu = result.modes.get("multi")
-    optimum = mu.table_relaxed.power if mu is not None else None
-    result.diagnostics = diag.schedule_diagnostics(result.mission, result.power_map,
-                                                   schedules, tip, result.limits,
-                                                   result.bands, optimum)
