@@ -1,0 +1,116 @@
+"""The forked background functions of the commands (propsched.commands.forked): the child's
+value or exception comes back, a child that dies or cannot send is reported, an abandoned
+child is killed, and the schedule command writes the same files with and without forking."""
+
+import json
+import os
+import time
+
+import pytest
+from threadpoolctl import threadpool_info
+
+from propsched.cli import main
+from propsched.commands import forked
+from propsched.commands.forked import ChildFailed, Forked
+from propsched.errors import UserError
+
+needs_fork = pytest.mark.skipif(not forked.can_fork(), reason="fork-based background only on "
+                                "Linux (elsewhere the in-process path below is the one used)")
+
+
+def _pid_and_blas(x):
+    return x, os.getpid(), max(i["num_threads"] for i in threadpool_info()
+                                if i["user_api"] == "blas")
+
+
+def _raise_user_error():
+    raise UserError("bad propeller: fix it")
+
+
+def _unpicklable():
+    return lambda: 1
+
+
+def _die():
+    os._exit(3)
+
+
+@needs_fork
+def test_the_value_comes_from_a_child_on_one_blas_thread():
+    before = [i["num_threads"] for i in threadpool_info()]
+    with Forked(_pid_and_blas, 7) as job:
+        x, pid, blas = job.result()
+    assert x == 7 and pid != os.getpid()
+    assert blas == 1
+    assert [i["num_threads"] for i in threadpool_info()] == before  # restored afterwards
+
+
+@needs_fork
+def test_a_user_error_in_the_child_stays_a_user_error():
+    with Forked(_raise_user_error) as job, pytest.raises(UserError, match="bad propeller"):
+        job.result()
+
+
+@needs_fork
+def test_an_unpicklable_value_and_a_dead_child_are_reported():
+    with Forked(_unpicklable) as job, pytest.raises(ChildFailed, match="failed"):
+        job.result()
+    with Forked(_die) as job, pytest.raises(ChildFailed, match="exit status 3"):
+        job.result()
+
+
+@needs_fork
+def test_an_abandoned_child_is_killed():
+    with Forked(time.sleep, 60) as job:
+        pid = job._pid
+    with pytest.raises(ChildProcessError):  # killed and reaped: no such child any more
+        os.waitpid(pid, os.WNOHANG)
+
+
+def test_without_fork_the_function_runs_in_process(monkeypatch):
+    monkeypatch.setenv(forked.NO_FORK_ENV, "1")
+    with Forked(_pid_and_blas, 5) as job:
+        assert job.result()[:2] == (5, os.getpid())
+    with Forked(_raise_user_error) as job, pytest.raises(UserError):
+        job.result()
+
+
+MISSION_TEXT = ("step,phase,altitude_m,velocity_mps,thrust_N\n"
+                "1,climb,1000,80,6500\n2,climb,2000,95,5200\n3,cruise,3048,114.15,3300\n")
+
+
+def _without_timings(obj):
+    if isinstance(obj, dict):
+        return {k: _without_timings(v) for k, v in obj.items()
+                if not (k.endswith("wall_s") or k.endswith("_seconds"))}
+    if isinstance(obj, list):
+        return [_without_timings(v) for v in obj]
+    return obj
+
+
+@needs_fork
+def test_the_schedule_command_writes_the_same_files_with_and_without_fork(tmp_path,
+                                                                          monkeypatch):
+    """--nogo auto with figures: the Campbell bands and the schedule figures come from forked
+    children; with PROPSCHED_NO_FORK=1 everything runs in one process. Same bytes (CSVs,
+    PNGs), same summary.json up to the timings. (Without the diagnostics, to keep it quick:
+    they and the power map run in the parent process either way.)"""
+    mission = tmp_path / "m.csv"
+    mission.write_text(MISSION_TEXT)
+    outs = {}
+    for mode in ("fork", "serial"):
+        if mode == "serial":
+            monkeypatch.setenv(forked.NO_FORK_ENV, "1")
+        outs[mode] = tmp_path / mode
+        assert main(["schedule", str(mission), "--mode", "multi", "--no-diagnostics",
+                     "--out", str(outs[mode])]) == 0
+    names = sorted(p.name for p in outs["fork"].iterdir())
+    assert names == sorted(p.name for p in outs["serial"].iterdir())
+    assert "fig16_rpm.png" in names and "fig13_altitude.png" in names
+    for name in names:
+        a, b = (outs[m] / name for m in ("fork", "serial"))
+        if name == "summary.json":
+            assert _without_timings(json.loads(a.read_text())) == _without_timings(
+                json.loads(b.read_text()))
+        else:
+            assert a.read_bytes() == b.read_bytes(), name
