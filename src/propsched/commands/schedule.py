@@ -457,8 +457,8 @@ def schedule_batch(paths: list[Path], args) -> int:
 def run(args: argparse.Namespace) -> int:
     """Load, schedule, write outputs, print the headline numbers (several missions or a
     folder: :func:`schedule_batch`). With figures, the work runs on two processes
-    (:mod:`propsched.commands.forked`): the ``--nogo auto`` Campbell bands beside the mission
-    figures, the schedule figures beside the diagnostics; the results are the same."""
+    (:mod:`propsched.commands.forked`): the ``--nogo auto`` Campbell bands beside the import
+    of matplotlib, the figures beside the diagnostics; the results are the same."""
     paths = mission_paths(args.mission)
     if len(paths) > 1 or args.scheduler:
         return schedule_batch(paths, args)
@@ -476,8 +476,9 @@ def run(args: argparse.Namespace) -> int:
         campbell = Ready(load_bands(*band_args))
     with campbell:
         out_dir = check_output_dir(Path(args.out) if args.out else default_out_dir(paths[0]))
+        if plots:  # meanwhile: imported here, the figure child forked later inherits it
+            import propsched.schedule.plots  # noqa: F401
         with output_lock(out_dir), staged_folder(out_dir) as stage:
-            files = _mission_figures(mission, stage) if plots else []
             bands, source = campbell.result()
             result = schedule_mission(mission, prop, limits, mode=mode, bands=bands,
                                       band_source=source, progress=True, baselines=baselines,
@@ -485,32 +486,32 @@ def run(args: argparse.Namespace) -> int:
             for oc in result.modes.values():
                 for w in export.check_table(oc.table, mission):
                     print(f"warning ({oc.mode}): {w}")
-            files += _diagnose_and_write(result, prop, stage, plots, not args.no_diagnostics)
+            files = _diagnose_and_write(result, prop, stage, plots, not args.no_diagnostics)
             written = [out_dir / p.relative_to(stage) for p in files]
     print(headline(result))
     print(f"\nwrote {len(written)} files to {out_dir} ({result.wall_s:.1f} s)")
     return _report_checks(result, out_dir)
 
 
-def _mission_figures(mission, out_dir) -> list[Path]:
-    # imported when drawing: matplotlib would slow the start of every other subcommand
-    from propsched.schedule.plots import mission_figures
+def _result_figures(result: ScheduleResult, out_dir) -> list[Path]:
+    """Every figure of ``result`` but the power map."""
+    from propsched.schedule.plots import mission_figures, schedule_figures
 
-    return mission_figures(mission, out_dir)
+    return [*mission_figures(result.mission, out_dir), *schedule_figures(result, out_dir)]
 
 
 def _diagnose_and_write(result: ScheduleResult, prop, out_dir, plots: bool,
                         diagnostics: bool) -> list[Path]:
     """The diagnostics (:func:`propsched.schedule.diagnostics.diagnose`), the result's files
-    and, with ``plots``, the schedule figures (drawn in a forked child meanwhile) and the power
-    map (the mission figures are the caller's)."""
+    and, with ``plots``, the mission and schedule figures (drawn in a forked child meanwhile)
+    and the power map."""
     if not plots:
         if diagnostics:
             diagnose(result, prop)
         return result.write(out_dir)
-    from propsched.schedule.plots import power_map_figure, schedule_figures
+    from propsched.schedule.plots import power_map_figure
 
-    with Forked(schedule_figures, result, out_dir) as figures:
+    with Forked(_result_figures, result, out_dir) as figures:
         if diagnostics:
             diagnose(result, prop)
         written = result.write(out_dir)
