@@ -191,3 +191,11 @@ def test_station_sampled_properties_converge_faster_on_a_steep_taper():
     st2 = _uniform(beta=(0.0, 0.7), n=26)
     a, b = (BeamModel(st2, 25, v).solve(5.0, 6)[0] for v in ("linear", "stations"))
     assert a == pytest.approx(b, rel=1e-12)
+
+
+def test_frequencies_without_shapes_are_the_eigenvalues_of_solve():
+    """The root search's eigenvalue-only solve gives the frequencies of ``solve`` bit for bit
+    (so the no-go bands do not depend on which of the two computed them)."""
+    model = BeamModel(_uniform(beta=(0.0, 0.6), n=5), 20)
+    for omega, k in ((0.0, 6), (3.0, 10), (8.0, 1), (5.0, 79), (5.0, 80), (5.0, None)):
+        assert np.array_equal(model.frequencies(omega, k), model.solve(omega, k)[0])

@@ -277,24 +277,42 @@ class BeamModel:
         Solves K(Omega) phi = omega^2 M phi with ``scipy.linalg.eigh``; frequencies are in the
         rotating frame, which is what the Campbell diagram compares with engine orders.
         """
+        lam, vec = self._eigh(omega_rad_s, n_modes, shapes=True)
+        vec = vec / np.sqrt(np.einsum("ik,ij,jk->k", vec, self.M, vec))
+        return np.sqrt(lam) / (2 * math.pi), vec
+
+    def frequencies(self, omega_rad_s: float, n_modes: int | None = None) -> np.ndarray:
+        """The natural frequencies [Hz] of :meth:`solve` (the same eigenvalues, bit for bit),
+        without the mode shapes: ~35 % cheaper, for root searches in rpm. (For all n_dof
+        modes LAPACK's eigenvalue-only path differs in the last digits: computed with them.)"""
+        if n_modes is None or int(n_modes) >= self.n_dof:
+            return self.solve(omega_rad_s, n_modes)[0]
+        return np.sqrt(self._eigh(omega_rad_s, n_modes, shapes=False)) / (2 * math.pi)
+
+    def _eigh(self, omega_rad_s: float, n_modes: int | None, shapes: bool):
+        """Eigenvalues omega^2 (ascending) of the lowest ``n_modes`` and, with ``shapes``,
+        their eigenvectors (not normalised)."""
         n = self.n_dof
         k = n if n_modes is None else max(1, min(int(n_modes), n))
         kmat = self.stiffness(omega_rad_s)
+        vec = None
         try:
             # inverse form M phi = mu K phi, mu = 1/omega^2: the lowest modes are the largest mu,
             # computed to full relative precision even when EI_edge/EI_flap and the mesh make
             # K badly conditioned (the direct form loses eps * lambda_max absolutely).
-            mu, vec = scipy.linalg.eigh(self.M, kmat, subset_by_index=[n - k, n - 1],
-                                        check_finite=False)
-            lam, vec = 1.0 / mu[::-1], vec[:, ::-1]
-            vec = vec / np.sqrt(np.einsum("ik,ij,jk->k", vec, self.M, vec))
+            out = scipy.linalg.eigh(self.M, kmat, subset_by_index=[n - k, n - 1],
+                                    check_finite=False, eigvals_only=not shapes)
+            mu, vec = out if shapes else (out, None)
+            lam = 1.0 / mu[::-1]
+            vec = vec[:, ::-1] if shapes else None
         except np.linalg.LinAlgError:  # K(Omega) not positive definite
-            lam, vec = scipy.linalg.eigh(kmat, self.M, subset_by_index=[0, k - 1],
-                                         check_finite=False)
+            out = scipy.linalg.eigh(kmat, self.M, subset_by_index=[0, k - 1],
+                                    check_finite=False, eigvals_only=not shapes)
+            lam, vec = out if shapes else (out, None)
         if not np.all(lam > 0):
             raise UserError(f"blade {self.stations.name!r}: non-positive eigenvalue at "
                             f"{omega_rad_s * 30 / math.pi:.0f} rpm (edgewise instability?)")
-        return np.sqrt(lam) / (2 * math.pi), vec
+        return (lam, vec) if shapes else lam
 
     def _element_dofs(self, shapes: np.ndarray) -> np.ndarray:
         shapes = np.asarray(shapes, dtype=float)

@@ -94,25 +94,23 @@ class _Branches:
                 if result.rpm.size >= 2 else [lambda r, c=c: np.full_like(r, c[0]) for c in curves]
         else:
             self.interp = [result.curve(n) for n in result.mode_names]
-        self._cache: dict[float, tuple[np.ndarray, np.ndarray]] = {}
+        self._freqs: dict[float, np.ndarray] = {}
 
     def __len__(self):
         return len(self.interp)
 
-    def _solve(self, rpm: float):
-        key = float(rpm)
-        if key not in self._cache:
-            self._cache[key] = self.result.model.solve(key * RPM_TO_RAD_S, len(self.interp))
-        return self._cache[key]
-
     def value(self, j: int, rpm: float) -> float:
-        if self.exact:
-            return float(self._solve(rpm)[0][j])
-        return float(self.interp[j](rpm))
+        if not self.exact:
+            return float(self.interp[j](rpm))
+        key = float(rpm)  # the root search: eigenvalues only (the shapes only for labels)
+        if key not in self._freqs:
+            self._freqs[key] = self.result.model.frequencies(key * RPM_TO_RAD_S, len(self))
+        return float(self._freqs[key][j])
 
     def label(self, j: int, rpm: float) -> str:
         if self.exact:
-            return self.result.label_at(rpm, self._solve(rpm)[1][:, j])
+            shapes = self.result.model.solve(float(rpm) * RPM_TO_RAD_S, len(self))[1]
+            return self.result.label_at(rpm, shapes[:, j])
         return self.result.mode_names[j]
 
     def roots(self, j: int, eo: int, scale: float) -> list[float]:
