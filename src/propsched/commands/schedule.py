@@ -476,8 +476,10 @@ def run(args: argparse.Namespace) -> int:
         campbell = Ready(load_bands(*band_args))
     with campbell:
         out_dir = check_output_dir(Path(args.out) if args.out else default_out_dir(paths[0]))
-        if plots:  # meanwhile: imported here, the figure child forked later inherits it
-            import propsched.schedule.plots  # noqa: F401
+        if plots:  # while the Campbell child runs: what the schedule and the figures import
+            import casadi  # noqa: F401
+
+            import propsched.schedule.plots  # noqa: F401 (the figure child inherits it)
         with output_lock(out_dir), staged_folder(out_dir) as stage:
             bands, source = campbell.result()
             result = schedule_mission(mission, prop, limits, mode=mode, bands=bands,
