@@ -5,6 +5,7 @@ child is killed, and the schedule command writes the same files with and without
 import json
 import os
 import time
+from pathlib import Path
 
 import pytest
 from threadpoolctl import threadpool_info
@@ -114,3 +115,46 @@ def test_the_schedule_command_writes_the_same_files_with_and_without_fork(tmp_pa
                 json.loads(b.read_text()))
         else:
             assert a.read_bytes() == b.read_bytes(), name
+
+
+def _child_pid_then_sleep(pid_file):
+    pid_file.write_text(str(os.getpid()))
+    time.sleep(60)
+
+
+def _alive(pid: int) -> bool:
+    """Running (a zombie, dead but not yet reaped by an init that may never do it, is not)."""
+    try:
+        state = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0]
+    except (FileNotFoundError, ProcessLookupError):
+        return False
+    return state != "Z"
+
+
+@needs_fork
+def test_the_child_dies_with_its_parent(tmp_path):
+    """A command killed outright (SIGKILL, no cleanup) leaves no background child running."""
+    import signal
+    import subprocess
+    import sys
+
+    pid_file = tmp_path / "child.pid"
+    code = ("import sys, time; sys.path[:0] = [sys.argv[1]]; from pathlib import Path; "
+            "from test_forked import _child_pid_then_sleep; "
+            "from propsched.commands.forked import Forked; "
+            "job = Forked(_child_pid_then_sleep, Path(sys.argv[2])); time.sleep(60)")
+    parent = subprocess.Popen([sys.executable, "-c", code, str(Path(__file__).parent),
+                               str(pid_file)])
+    deadline = time.monotonic() + 30
+    while not (pid_file.exists() and pid_file.read_text()) and time.monotonic() < deadline:
+        time.sleep(0.05)
+    child = int(pid_file.read_text())
+    parent.send_signal(signal.SIGKILL)
+    parent.wait()
+    while time.monotonic() < deadline:
+        if not _alive(child):
+            break
+        time.sleep(0.05)
+    else:
+        os.kill(child, signal.SIGKILL)
+        pytest.fail("the background child outlived its killed parent")

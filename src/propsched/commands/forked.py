@@ -16,6 +16,7 @@ function runs in-process when :meth:`result` is called: the same results, one co
 
 from __future__ import annotations
 
+import ctypes
 import os
 import signal
 import sys
@@ -26,6 +27,7 @@ from threadpoolctl import threadpool_limits
 
 #: Set to 1 to run every background function in-process (debugging, profiling).
 NO_FORK_ENV = "PROPSCHED_NO_FORK"
+PR_SET_PDEATHSIG = 1  # linux/prctl.h
 
 
 def can_fork() -> bool:
@@ -113,11 +115,21 @@ class Forked:
         return False
 
 
+def _die_with_parent() -> None:
+    """Ask Linux to kill this child when the parent dies (e.g. SIGKILL), so no orphan goes on
+    writing into a staging folder (best effort: prctl PR_SET_PDEATHSIG)."""
+    try:
+        ctypes.CDLL(None, use_errno=True).prctl(PR_SET_PDEATHSIG, int(signal.SIGKILL))
+    except (OSError, AttributeError):
+        pass
+
+
 def _child(send, fn, args) -> None:
     """Body of the forked child (never returns)."""
     code = 0
     try:
         signal.signal(signal.SIGINT, signal.SIG_IGN)  # Ctrl-C is the parent's to handle
+        _die_with_parent()
         try:
             out = ("ok", fn(*args))
         except BaseException as exc:  # noqa: BLE001 - every outcome goes to the parent
