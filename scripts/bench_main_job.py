@@ -4,7 +4,8 @@ The README's main command, ``python -m propsched schedule missions/reference_103
 (every default: both modes, ``--nogo auto`` Campbell bands, diagnostics with the power map,
 figures), run N times as a fresh process each; prints each run's wall time, CPU time (user +
 sys, ``os.wait4``: the process and the forked helpers it waited for) and peak RSS
-(``ru_maxrss``: the largest of those processes, not their sum), then the medians.
+(``ru_maxrss``: the largest of those processes, not their sum), then the medians and the
+minima (on a shared machine the minimum is the run least slowed by the others).
 
 ``--src`` runs another checkout's ``src`` (e.g. ``--src /work/wt-old/src``), ``--mission`` another
 mission CSV, ``--extra`` appends options to the command (e.g. ``--extra "--compressibility off
@@ -89,11 +90,11 @@ def main(argv=None) -> int:
                         else f"  FAILED (exit {r['rc']}): {' '.join(r['error'])}")
                 print(f"{i + 1:>4}  {k + 1:>4}{r['wall']:>10.2f}{r['cpu']:>9.2f}"
                       f"{r['rss']:>16.0f}{note}", flush=True)
-    print("median:")
-    for k, rs in enumerate(runs):
-        print(f"      {k + 1:>4}{statistics.median(r['wall'] for r in rs):>10.2f}"
-              f"{statistics.median(r['cpu'] for r in rs):>9.2f}"
-              f"{statistics.median(r['rss'] for r in rs):>16.0f}")
+    for name, stat in (("median", statistics.median), ("min", min)):
+        print(f"{name}:")
+        for k, rs in enumerate(runs):
+            print(f"      {k + 1:>4}{stat(r['wall'] for r in rs):>10.2f}"
+                  f"{stat(r['cpu'] for r in rs):>9.2f}{stat(r['rss'] for r in rs):>16.0f}")
     print(f"load average after: {' '.join(f'{v:.2f}' for v in os.getloadavg())}")
     return 0 if all(r["rc"] == 0 for rs in runs for r in rs) else 1
 
