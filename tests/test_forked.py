@@ -12,7 +12,7 @@ from threadpoolctl import threadpool_info
 
 from propsched.cli import main
 from propsched.commands import forked
-from propsched.commands.forked import ChildFailed, Forked
+from propsched.commands.forked import ChildFailed, Forked, SharedQueue
 from propsched.errors import UserError
 
 needs_fork = pytest.mark.skipif(not forked.can_fork(), reason="fork-based background only on "
@@ -66,6 +66,25 @@ def test_an_abandoned_child_is_killed():
         pid = job._pid
     with pytest.raises(ChildProcessError):  # killed and reaped: no such child any more
         os.waitpid(pid, os.WNOHANG)
+
+
+def _job(i):
+    def run():
+        time.sleep(0.002)
+        return i, os.getpid()
+    return run
+
+
+def test_a_shared_queue_runs_every_job_once_across_two_processes():
+    jobs = [_job(i) for i in range(60)]
+    queue = SharedQueue(len(jobs))
+    with Forked(queue.drain, jobs) as child:
+        mine = queue.drain(jobs)
+        theirs = child.result()
+    assert sorted(i for i, _ in mine + theirs) == list(range(60))
+    assert all(pid == os.getpid() for _, pid in mine)
+    if forked.can_fork():
+        assert all(pid != os.getpid() for _, pid in theirs)
 
 
 def test_without_fork_the_function_runs_in_process(monkeypatch):

@@ -73,18 +73,21 @@ def test_clean_stale_keeps_ordinary_files(tmp_path):
     assert sorted(p.name for p in tmp_path.iterdir()) == [".hidden_config", "data.tmp"]
 
 
-@pytest.mark.parametrize("figures", ["power_map_figure", "schedule_figures"])
-def test_an_interrupted_write_leaves_no_mission_folder(tmp_path, mission, monkeypatch, figures):
-    """Ctrl-C while the figures are drawn (CSVs and summary.json already written; the power
-    map in the command's process, the schedule figures in its forked child, whose interrupt
-    comes back to the parent): the mission folder is absent, not half-written, and no
-    staging folder remains."""
+@pytest.mark.parametrize("where", ["command", "figure child"])
+def test_an_interrupted_write_leaves_no_mission_folder(tmp_path, mission, monkeypatch, where):
+    """Ctrl-C while the figures are drawn (CSVs and summary.json already written), in the
+    command's process or in its forked figure child (whose interrupt comes back to the
+    parent): the mission folder is absent, not half-written, and no staging folder remains."""
     import propsched.schedule.plots as plots
 
-    def interrupted(*a, **k):
-        raise KeyboardInterrupt
+    command, save = os.getpid(), plots._save
 
-    monkeypatch.setattr(plots, figures, interrupted)
+    def interrupted(*a, **k):
+        if (os.getpid() == command) == (where == "command"):
+            raise KeyboardInterrupt
+        return save(*a, **k)
+
+    monkeypatch.setattr(plots, "_save", interrupted)
     out = tmp_path / "out"
     code = main(["schedule", str(mission), "--nogo", "none", "--mode", "multi",
                  "--out", str(out)])

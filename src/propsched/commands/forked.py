@@ -163,3 +163,32 @@ class Ready:
 
     def __exit__(self, *exc):
         return False
+
+
+class SharedQueue:
+    """Indices 0..n-1 handed out once each, to whichever process asks first (the parent and
+    the children it forks after creating this): :meth:`drain` runs ``jobs`` (functions of
+    ``*args``) until none is left, so two processes share a list of jobs however long each
+    takes, the load of the machine included."""
+
+    def __init__(self, n: int):
+        import multiprocessing
+
+        self.n = n
+        self._next = multiprocessing.Value("i", 0)  # in shared memory, with its own lock
+
+    def take(self) -> int | None:
+        """The next index, or None when all are taken."""
+        with self._next.get_lock():
+            i = self._next.value
+            if i >= self.n:
+                return None
+            self._next.value = i + 1
+            return i
+
+    def drain(self, jobs, *args) -> list:
+        """Run the jobs not yet taken (by index); their return values."""
+        out = []
+        while (i := self.take()) is not None:
+            out.append(jobs[i](*args))
+        return out

@@ -21,7 +21,7 @@ from propsched.commands.common import (
     positive_int,
     print_table,
 )
-from propsched.commands.forked import Forked, Ready
+from propsched.commands.forked import Forked, Ready, SharedQueue
 from propsched.errors import UserError
 from propsched.geometry import load_propeller
 from propsched.io import check_output_dir, output_lock, staged_folder, write_csv_atomic
@@ -458,7 +458,7 @@ def run(args: argparse.Namespace) -> int:
     """Load, schedule, write outputs, print the headline numbers (several missions or a
     folder: :func:`schedule_batch`). With figures, the work runs on two processes
     (:mod:`propsched.commands.forked`): the ``--nogo auto`` Campbell bands beside the import
-    of matplotlib, the figures beside the diagnostics; the results are the same."""
+    of matplotlib, the figures shared out beside the diagnostics; the results are the same."""
     paths = mission_paths(args.mission)
     if len(paths) > 1 or args.scheduler:
         return schedule_batch(paths, args)
@@ -495,29 +495,26 @@ def run(args: argparse.Namespace) -> int:
     return _report_checks(result, out_dir)
 
 
-def _result_figures(result: ScheduleResult, out_dir) -> list[Path]:
-    """Every figure of ``result`` but the power map."""
-    from propsched.schedule.plots import mission_figures, schedule_figures
-
-    return [*mission_figures(result.mission, out_dir), *schedule_figures(result, out_dir)]
-
-
 def _diagnose_and_write(result: ScheduleResult, prop, out_dir, plots: bool,
                         diagnostics: bool) -> list[Path]:
     """The diagnostics (:func:`propsched.schedule.diagnostics.diagnose`), the result's files
-    and, with ``plots``, the mission and schedule figures (drawn in a forked child meanwhile)
-    and the power map."""
+    and, with ``plots``, the figures: a forked child draws them from a shared queue while this
+    process computes the diagnostics and writes the files; then this process draws the power
+    map and helps with the figures left."""
     if not plots:
         if diagnostics:
             diagnose(result, prop)
         return result.write(out_dir)
-    from propsched.schedule.plots import power_map_figure
+    from propsched.schedule.plots import figure_jobs, power_map_figure
 
-    with Forked(_result_figures, result, out_dir) as figures:
+    jobs = figure_jobs(result)
+    queue = SharedQueue(len(jobs))
+    with Forked(queue.drain, jobs, out_dir) as figures:
         if diagnostics:
             diagnose(result, prop)
         written = result.write(out_dir)
         written += power_map_figure(result, out_dir)
+        written += queue.drain(jobs, out_dir)
         return [*written, *figures.result()]
 
 

@@ -4,6 +4,7 @@ CT and CP; blade angle at 75 % radius; rpm with the no-go bands shaded; economy 
 
 from __future__ import annotations
 
+from functools import partial
 from pathlib import Path
 
 import matplotlib
@@ -104,116 +105,142 @@ def _shade_bands(ax, bands):
 
 def plot_all(result, out_dir) -> list[Path]:
     """Write every figure available for ``result`` (a ScheduleResult); returns the paths:
-    :func:`mission_figures`, :func:`schedule_figures` and :func:`power_map_figure`."""
-    return [*mission_figures(result.mission, out_dir), *schedule_figures(result, out_dir),
-            *power_map_figure(result, out_dir)]
-
-
-def mission_figures(mission, out_dir) -> list[Path]:
-    """Figs. 13-15: altitude, velocity and thrust of the mission (need no schedule)."""
-    out, m, paths = Path(out_dir), mission, []
-    for num, key, label, scale in ((13, "altitude_m", "altitude [m]", 1.0),
-                                   (14, "velocity_mps", "velocity [m/s]", 1.0),
-                                   (15, "thrust_N", "thrust per engine [kN]", 1e-3)):
-        fig, ax = _figure(f"Fig. {num}: mission {label.split(' [')[0]}", label)
-        ax.plot(m.step, getattr(m, key) * scale, "k.-", lw=1.0, ms=3)
-        _phase_marks(ax, m)
-        paths.append(_save(fig, out / f"fig{num}_{key.split('_')[0]}.png"))
-    return paths
-
-
-def schedule_figures(result, out_dir) -> list[Path]:
-    """Figs. 16-20, 23, 24 and the baselines' power economy of ``result`` (a
-    ScheduleResult; not the power map)."""
+    :func:`figure_jobs` and :func:`power_map_figure`."""
     out = Path(out_dir)
-    m = result.mission
-    s = m.step
-    paths = []
-    multi = result.modes.get("multi")
-    three = result.modes.get("three")
+    return [*(draw(out) for draw in figure_jobs(result)), *power_map_figure(result, out)]
 
-    def both(ax, attr, scale=1.0, free=True, final=False):
-        if multi is not None:
-            t_free, t_fin = multi.table_relaxed, multi.table
-            if final:
-                ax.plot(s, getattr(t_fin, attr) * scale,
-                        label="multi-rpm (no-go bands)" if result.bands else "multi-rpm",
-                        **MULTI)
-                if result.bands:
-                    ax.plot(s, getattr(t_free, attr) * scale, label="multi-rpm (no bands)",
-                            **MULTI_FREE)
-            elif free:
-                ax.plot(s, getattr(t_free, attr) * scale, label="multi-rpm", **MULTI)
-        if three is not None:
-            ax.plot(s, getattr(three.table, attr) * scale, label="3-speed", **THREE)
 
-    fig, ax = _figure("Fig. 16: propeller rotational speed", "rpm")
-    both(ax, "rpm")
-    for (name, fo), colour in zip(result.baselines.items(), SCHEDULE_COLOURS[2:], strict=False):
-        ax.plot(s, fo.table.rpm, color=colour, lw=1.0, label=f"baseline {name}")
-    ax.legend(fontsize=8)
-    _phase_marks(ax, m)
-    paths.append(_save(fig, out / "fig16_rpm.png"))
+#: Figs. 13-15: (number, mission attribute, axis label, scale of the values)
+MISSION_FIGURES = ((13, "altitude_m", "altitude [m]", 1.0),
+                   (14, "velocity_mps", "velocity [m/s]", 1.0),
+                   (15, "thrust_N", "thrust per engine [kN]", 1e-3))
 
+
+def figure_jobs(result) -> list:
+    """Every figure of ``result`` but the power map, in :func:`plot_all`'s order, as
+    functions ``draw(out_dir) -> Path``: Figs. 13-15 (the mission), 16, 17 and 24 (with both
+    modes), each baseline's power economy, 18, 19, 20, 23. Each is independent of the others,
+    so any process may draw any of them."""
+    jobs = [partial(_mission_figure, result.mission, *spec) for spec in MISSION_FIGURES]
+    jobs.append(partial(_rpm_figure, result))
     comp = result.comparison()
-    for num, key, title in ((17, "per_step_difference_unconstrained_percent",
-                             "Fig. 17: power difference multi-rpm vs 3-speed"),
-                            (24, "per_step_difference_constrained_percent",
-                             "Fig. 24: power difference, no-go bands enforced")):
-        if not comp:
-            break
-        d = comp[key]
-        fig, ax = _figure(title, "(P_multi - P_3) / P_3 [%]")
-        _bars(ax, s, d)
-        ax.axhline(0.0, color="k", lw=0.6)
-        e_key = ("energy_saving_unconstrained_percent" if num == 17
-                 else "energy_saving_constrained_percent")
-        # in the title, where no bar can run into it
-        ax.set_title(f"{title}\nmission energy saving {comp[e_key]:.2f} % (Eq. 22); "
-                     "green: multi-rpm needs less power", fontsize=10, pad=22)
-        _phase_marks(ax, m)
-        paths.append(_save(fig, out / f"fig{num}_power_economy{'_nogo' if num == 24 else ''}.png"))
+    if comp:
+        jobs += [partial(_economy_figure, result, comp, 17), partial(_economy_figure, result,
+                                                                     comp, 24)]
+    jobs += [partial(_baseline_economy_figure, result, name, c)
+             for name, c in result.baseline_comparisons().items()]
+    jobs += [partial(f, result) for f in (_eta_figure, _ct_cp_figure, _beta75_figure,
+                                          _rpm_nogo_figure)]
+    return jobs
 
-    for name, c in result.baseline_comparisons().items():
-        d = c["per_step_difference_constrained_percent"]
-        fig, ax = _figure(f"Power difference multi-rpm vs baseline {name}",
-                          f"(P_multi - P_{name}) / P_{name} [%]")
-        _bars(ax, s, d)
-        ax.axhline(0.0, color="k", lw=0.6)
-        ax.text(0.01, 0.03, f"mission energy saving {c['energy_saving_constrained_percent']:.2f}"
-                f" % (Eq. 22); {result.baselines[name].baseline.describe()}",
-                transform=ax.transAxes, fontsize=8)
-        _phase_marks(ax, m)
-        paths.append(_save(fig, out / f"fig17_power_economy_{name}.png"))
 
-    fig, ax = _figure("Fig. 18: propeller efficiency", "eta")
-    both(ax, "eta", final=True)
+def _mission_figure(m, num, key, label, scale, out: Path) -> Path:
+    fig, ax = _figure(f"Fig. {num}: mission {label.split(' [')[0]}", label)
+    ax.plot(m.step, getattr(m, key) * scale, "k.-", lw=1.0, ms=3)
+    _phase_marks(ax, m)
+    return _save(fig, out / f"fig{num}_{key.split('_')[0]}.png")
+
+
+def _both(ax, result, attr, scale=1.0, free=True, final=False):
+    """The multi (``final``: with bands, and relaxed dashed; else the relaxed when ``free``)
+    and 3-speed schedules' ``attr`` per step."""
+    s = result.mission.step
+    multi, three = result.modes.get("multi"), result.modes.get("three")
+    if multi is not None:
+        t_free, t_fin = multi.table_relaxed, multi.table
+        if final:
+            ax.plot(s, getattr(t_fin, attr) * scale,
+                    label="multi-rpm (no-go bands)" if result.bands else "multi-rpm", **MULTI)
+            if result.bands:
+                ax.plot(s, getattr(t_free, attr) * scale, label="multi-rpm (no bands)",
+                        **MULTI_FREE)
+        elif free:
+            ax.plot(s, getattr(t_free, attr) * scale, label="multi-rpm", **MULTI)
+    if three is not None:
+        ax.plot(s, getattr(three.table, attr) * scale, label="3-speed", **THREE)
+
+
+def _rpm_figure(result, out: Path) -> Path:
+    m = result.mission
+    fig, ax = _figure("Fig. 16: propeller rotational speed", "rpm")
+    _both(ax, result, "rpm")
+    for (name, fo), colour in zip(result.baselines.items(), SCHEDULE_COLOURS[2:], strict=False):
+        ax.plot(m.step, fo.table.rpm, color=colour, lw=1.0, label=f"baseline {name}")
     ax.legend(fontsize=8)
     _phase_marks(ax, m)
-    paths.append(_save(fig, out / "fig18_eta.png"))
+    return _save(fig, out / "fig16_rpm.png")
 
+
+#: Figs. 17 and 24: (comparison key of the per-step difference, of the saving, title)
+ECONOMY_FIGURES = {
+    17: ("per_step_difference_unconstrained_percent", "energy_saving_unconstrained_percent",
+         "Fig. 17: power difference multi-rpm vs 3-speed"),
+    24: ("per_step_difference_constrained_percent", "energy_saving_constrained_percent",
+         "Fig. 24: power difference, no-go bands enforced")}
+
+
+def _economy_figure(result, comp, num, out: Path) -> Path:
+    key, e_key, title = ECONOMY_FIGURES[num]
+    m = result.mission
+    fig, ax = _figure(title, "(P_multi - P_3) / P_3 [%]")
+    _bars(ax, m.step, comp[key])
+    ax.axhline(0.0, color="k", lw=0.6)
+    # in the title, where no bar can run into it
+    ax.set_title(f"{title}\nmission energy saving {comp[e_key]:.2f} % (Eq. 22); "
+                 "green: multi-rpm needs less power", fontsize=10, pad=22)
+    _phase_marks(ax, m)
+    return _save(fig, out / f"fig{num}_power_economy{'_nogo' if num == 24 else ''}.png")
+
+
+def _baseline_economy_figure(result, name, c, out: Path) -> Path:
+    m = result.mission
+    fig, ax = _figure(f"Power difference multi-rpm vs baseline {name}",
+                      f"(P_multi - P_{name}) / P_{name} [%]")
+    _bars(ax, m.step, c["per_step_difference_constrained_percent"])
+    ax.axhline(0.0, color="k", lw=0.6)
+    ax.text(0.01, 0.03, f"mission energy saving {c['energy_saving_constrained_percent']:.2f}"
+            f" % (Eq. 22); {result.baselines[name].baseline.describe()}",
+            transform=ax.transAxes, fontsize=8)
+    _phase_marks(ax, m)
+    return _save(fig, out / f"fig17_power_economy_{name}.png")
+
+
+def _eta_figure(result, out: Path) -> Path:
+    fig, ax = _figure("Fig. 18: propeller efficiency", "eta")
+    _both(ax, result, "eta", final=True)
+    ax.legend(fontsize=8)
+    _phase_marks(ax, result.mission)
+    return _save(fig, out / "fig18_eta.png")
+
+
+def _ct_cp_figure(result, out: Path) -> Path:
     fig, axes = plt.subplots(2, 1, figsize=(8.0, 6.0), sharex=True)
     for ax, attr, name in ((axes[0], "CT", "thrust coefficient CT"),
                            (axes[1], "CP", "power coefficient CP")):
         _grid(ax)
         ax.set_ylabel(name)
-        both(ax, attr, final=True)
+        _both(ax, result, attr, final=True)
     axes[0].set_title("Fig. 19: thrust and power coefficients", fontsize=11, pad=22)
     axes[0].legend(fontsize=8)
     axes[1].set_xlabel(STEP_LABEL)
     fig.tight_layout()  # final axes positions before the phase names are placed
-    _phase_marks(axes[0], m)
-    _phase_marks(axes[1], m, labels=False)
-    paths.append(_save(fig, out / "fig19_ct_cp.png"))
+    _phase_marks(axes[0], result.mission)
+    _phase_marks(axes[1], result.mission, labels=False)
+    return _save(fig, out / "fig19_ct_cp.png")
 
+
+def _beta75_figure(result, out: Path) -> Path:
     fig, ax = _figure("Fig. 20: blade angle at 75 % radius", "beta_75 [deg]")
-    both(ax, "beta75", scale=180.0 / np.pi, final=True)
+    _both(ax, result, "beta75", scale=180.0 / np.pi, final=True)
     ax.legend(fontsize=8)
-    _phase_marks(ax, m)
-    paths.append(_save(fig, out / "fig20_beta75.png"))
+    _phase_marks(ax, result.mission)
+    return _save(fig, out / "fig20_beta75.png")
 
+
+def _rpm_nogo_figure(result, out: Path) -> Path:
+    multi, three = result.modes.get("multi"), result.modes.get("three")
     fig, ax = _figure("Fig. 23: rotational speed with the no-go bands", "rpm")
-    both(ax, "rpm", final=True)
+    _both(ax, result, "rpm", final=True)
     lo = min(np.min(multi.table.rpm) if multi else np.inf, np.min(three.table.rpm) if three
              else np.inf)
     hi = max(np.max(multi.table.rpm) if multi else -np.inf, np.max(three.table.rpm) if three
@@ -225,9 +252,8 @@ def schedule_figures(result, out_dir) -> list[Path]:
     ax.set_ylim(lo - pad, hi + pad)
     _shade_bands(ax, result.bands)
     ax.legend(fontsize=8, loc="best")
-    _phase_marks(ax, m)
-    paths.append(_save(fig, out / "fig23_rpm_nogo.png"))
-    return paths
+    _phase_marks(ax, result.mission)
+    return _save(fig, out / "fig23_rpm_nogo.png")
 
 
 def power_map_figure(result, out_dir) -> list[Path]:
