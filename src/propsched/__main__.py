@@ -1,7 +1,5 @@
 """``python -m propsched`` entry point."""
 
-import sys
+from propsched.cli import run
 
-from propsched.cli import main
-
-sys.exit(main())
+run()
