@@ -47,6 +47,17 @@ def test_the_value_comes_from_a_child_on_one_blas_thread():
 
 
 @needs_fork
+def test_ready_says_whether_the_result_is_there():
+    with Forked(time.sleep, 0.3) as job:
+        assert not job.ready()
+        deadline = time.monotonic() + 30
+        while not job.ready() and time.monotonic() < deadline:
+            time.sleep(0.02)
+        assert job.ready()
+        assert job.result() is None and job.ready()
+
+
+@needs_fork
 def test_a_user_error_in_the_child_stays_a_user_error():
     with Forked(_raise_user_error) as job, pytest.raises(UserError, match="bad propeller"):
         job.result()

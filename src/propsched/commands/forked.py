@@ -68,6 +68,10 @@ class Forked:
         self._pid = None
         self._blas.restore_original_limits()
 
+    def ready(self) -> bool:
+        """Whether :meth:`result` would return without waiting (in-process: never before)."""
+        return self._done or (self._pid is not None and self._recv.poll())
+
     def result(self):
         """The function's return value (raises what it raised)."""
         if self._done:
@@ -151,6 +155,9 @@ class Ready:
 
     def __init__(self, value):
         self._value = value
+
+    def ready(self) -> bool:
+        return True
 
     def result(self):
         return self._value

@@ -481,6 +481,7 @@ def run(args: argparse.Namespace) -> int:
 
             import propsched.schedule.plots  # noqa: F401 (the figure child inherits it)
         with output_lock(out_dir), staged_folder(out_dir) as stage:
+            early = _figures_while_waiting(campbell, mission, stage) if plots else ([], [])
             bands, source = campbell.result()
             result = schedule_mission(mission, prop, limits, mode=mode, bands=bands,
                                       band_source=source, progress=True, baselines=baselines,
@@ -488,26 +489,40 @@ def run(args: argparse.Namespace) -> int:
             for oc in result.modes.values():
                 for w in export.check_table(oc.table, mission):
                     print(f"warning ({oc.mode}): {w}")
-            files = _diagnose_and_write(result, prop, stage, plots, not args.no_diagnostics)
+            files = _diagnose_and_write(result, prop, stage, plots, not args.no_diagnostics,
+                                        early)
             written = [out_dir / p.relative_to(stage) for p in files]
     print(headline(result))
     print(f"\nwrote {len(written)} files to {out_dir} ({result.wall_s:.1f} s)")
     return _report_checks(result, out_dir)
 
 
+def _figures_while_waiting(campbell, mission, out_dir) -> tuple[list[Path], list]:
+    """The mission figures (they need no schedule) drawn while the Campbell child has not
+    finished: ``(paths drawn, jobs left)``."""
+    from propsched.schedule.plots import mission_figure_jobs
+
+    jobs, drawn = mission_figure_jobs(mission), []
+    while jobs and not campbell.ready():
+        drawn.append(jobs.pop(0)(out_dir))
+    return drawn, jobs
+
+
 def _diagnose_and_write(result: ScheduleResult, prop, out_dir, plots: bool,
-                        diagnostics: bool) -> list[Path]:
+                        diagnostics: bool, early=([], [])) -> list[Path]:
     """The diagnostics (:func:`propsched.schedule.diagnostics.diagnose`), the result's files
     and, with ``plots``, the figures: a forked child draws them from a shared queue while this
     process computes the diagnostics and writes the files; then this process draws the power
-    map and helps with the figures left."""
+    map and helps with the figures left. ``early``: the mission figures drawn already and
+    those left (:func:`_figures_while_waiting`)."""
     if not plots:
         if diagnostics:
             diagnose(result, prop)
         return result.write(out_dir)
-    from propsched.schedule.plots import figure_jobs, power_map_figure
+    from propsched.schedule.plots import power_map_figure, schedule_figure_jobs
 
-    jobs = figure_jobs(result)
+    drawn, left = early
+    jobs = [*left, *schedule_figure_jobs(result)]
     queue = SharedQueue(len(jobs))
     with Forked(queue.drain, jobs, out_dir) as figures:
         if diagnostics:
@@ -515,7 +530,7 @@ def _diagnose_and_write(result: ScheduleResult, prop, out_dir, plots: bool,
         written = result.write(out_dir)
         written += power_map_figure(result, out_dir)
         written += queue.drain(jobs, out_dir)
-        return [*written, *figures.result()]
+        return [*drawn, *written, *figures.result()]
 
 
 def _report_checks(result: ScheduleResult, out_dir) -> int:

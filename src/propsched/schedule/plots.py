@@ -118,11 +118,20 @@ MISSION_FIGURES = ((13, "altitude_m", "altitude [m]", 1.0),
 
 def figure_jobs(result) -> list:
     """Every figure of ``result`` but the power map, in :func:`plot_all`'s order, as
-    functions ``draw(out_dir) -> Path``: Figs. 13-15 (the mission), 16, 17 and 24 (with both
-    modes), each baseline's power economy, 18, 19, 20, 23. Each is independent of the others,
-    so any process may draw any of them."""
-    jobs = [partial(_mission_figure, result.mission, *spec) for spec in MISSION_FIGURES]
-    jobs.append(partial(_rpm_figure, result))
+    functions ``draw(out_dir) -> Path``: :func:`mission_figure_jobs` and
+    :func:`schedule_figure_jobs`. Each is independent of the others, so any process may draw
+    any of them."""
+    return [*mission_figure_jobs(result.mission), *schedule_figure_jobs(result)]
+
+
+def mission_figure_jobs(mission) -> list:
+    """Figs. 13-15 (altitude, velocity, thrust: the mission alone, no schedule needed)."""
+    return [partial(_mission_figure, mission, *spec) for spec in MISSION_FIGURES]
+
+
+def schedule_figure_jobs(result) -> list:
+    """Figs. 16, 17 and 24 (with both modes), each baseline's power economy, 18, 19, 20, 23."""
+    jobs = [partial(_rpm_figure, result)]
     comp = result.comparison()
     if comp:
         jobs += [partial(_economy_figure, result, comp, 17), partial(_economy_figure, result,
