@@ -4,6 +4,7 @@ CT and CP; blade angle at 75 % radius; rpm with the no-go bands shaded; economy 
 
 from __future__ import annotations
 
+from functools import partial
 from pathlib import Path
 
 import matplotlib
@@ -65,10 +66,29 @@ def _phase_marks(ax, mission, labels: bool = True):
 
 def _save(fig, path: Path) -> Path:
     fig.tight_layout()
+    fig.set_layout_engine(None)  # laid out: savefig then draws once, not a dry run first
     with atomic_path(path) as tmp:
         fig.savefig(tmp, dpi=110, format="png")
     plt.close(fig)
     return path
+
+
+def _bars(ax, x, heights, width: float = 0.8):
+    """Bars from 0 to ``heights`` at ``x``, green below 0 and red above: the pixels of
+    ``ax.bar(x, heights, width, color=...)`` drawn as one PolyCollection (one artist instead
+    of one Rectangle per step: ~40 ms less per 100-step figure)."""
+    from matplotlib.collections import PolyCollection
+
+    x0 = x - 0.5 * width
+    x1 = x0 + width  # as the Rectangle of ax.bar (same data limits to the last bit)
+    base = np.zeros_like(heights)
+    corners = np.stack([np.c_[x0, base], np.c_[x0, heights], np.c_[x1, heights],
+                        np.c_[x1, base]], axis=1)
+    bars = PolyCollection(corners, facecolors=np.where(heights < 0, "tab:green", "tab:red"),
+                          edgecolors="face", linewidths=0)
+    bars.sticky_edges.y.append(0.0)  # as ax.bar: no autoscale margin below the base
+    ax.add_collection(bars)
+    ax.autoscale_view()
 
 
 def _shade_bands(ax, bands):
@@ -84,104 +104,152 @@ def _shade_bands(ax, bands):
 
 
 def plot_all(result, out_dir) -> list[Path]:
-    """Write every figure available for ``result`` (a ScheduleResult); returns the paths."""
+    """Write every figure available for ``result`` (a ScheduleResult); returns the paths:
+    :func:`figure_jobs` and :func:`power_map_figure`."""
     out = Path(out_dir)
-    m = result.mission
-    s = m.step
-    paths = []
-    multi = result.modes.get("multi")
-    three = result.modes.get("three")
+    return [*(draw(out) for draw in figure_jobs(result)), *power_map_figure(result, out)]
 
-    for num, key, label, scale in ((13, "altitude_m", "altitude [m]", 1.0),
-                                   (14, "velocity_mps", "velocity [m/s]", 1.0),
-                                   (15, "thrust_N", "thrust per engine [kN]", 1e-3)):
-        fig, ax = _figure(f"Fig. {num}: mission {label.split(' [')[0]}", label)
-        ax.plot(s, getattr(m, key) * scale, "k.-", lw=1.0, ms=3)
-        _phase_marks(ax, m)
-        paths.append(_save(fig, out / f"fig{num}_{key.split('_')[0]}.png"))
 
-    def both(ax, attr, scale=1.0, free=True, final=False):
-        if multi is not None:
-            t_free, t_fin = multi.table_relaxed, multi.table
-            if final:
-                ax.plot(s, getattr(t_fin, attr) * scale,
-                        label="multi-rpm (no-go bands)" if result.bands else "multi-rpm",
-                        **MULTI)
-                if result.bands:
-                    ax.plot(s, getattr(t_free, attr) * scale, label="multi-rpm (no bands)",
-                            **MULTI_FREE)
-            elif free:
-                ax.plot(s, getattr(t_free, attr) * scale, label="multi-rpm", **MULTI)
-        if three is not None:
-            ax.plot(s, getattr(three.table, attr) * scale, label="3-speed", **THREE)
+#: Figs. 13-15: (number, mission attribute, axis label, scale of the values)
+MISSION_FIGURES = ((13, "altitude_m", "altitude [m]", 1.0),
+                   (14, "velocity_mps", "velocity [m/s]", 1.0),
+                   (15, "thrust_N", "thrust per engine [kN]", 1e-3))
 
-    fig, ax = _figure("Fig. 16: propeller rotational speed", "rpm")
-    both(ax, "rpm")
-    for (name, fo), colour in zip(result.baselines.items(), SCHEDULE_COLOURS[2:], strict=False):
-        ax.plot(s, fo.table.rpm, color=colour, lw=1.0, label=f"baseline {name}")
-    ax.legend(fontsize=8)
-    _phase_marks(ax, m)
-    paths.append(_save(fig, out / "fig16_rpm.png"))
 
+def figure_jobs(result) -> list:
+    """Every figure of ``result`` but the power map, in :func:`plot_all`'s order, as
+    functions ``draw(out_dir) -> Path``: :func:`mission_figure_jobs` and
+    :func:`schedule_figure_jobs`. Each is independent of the others, so any process may draw
+    any of them."""
+    return [*mission_figure_jobs(result.mission), *schedule_figure_jobs(result)]
+
+
+def mission_figure_jobs(mission) -> list:
+    """Figs. 13-15 (altitude, velocity, thrust: the mission alone, no schedule needed)."""
+    return [partial(_mission_figure, mission, *spec) for spec in MISSION_FIGURES]
+
+
+def schedule_figure_jobs(result) -> list:
+    """Figs. 16, 17 and 24 (with both modes), each baseline's power economy, 18, 19, 20, 23."""
+    jobs = [partial(_rpm_figure, result)]
     comp = result.comparison()
-    for num, key, title in ((17, "per_step_difference_unconstrained_percent",
-                             "Fig. 17: power difference multi-rpm vs 3-speed"),
-                            (24, "per_step_difference_constrained_percent",
-                             "Fig. 24: power difference, no-go bands enforced")):
-        if not comp:
-            break
-        d = comp[key]
-        fig, ax = _figure(title, "(P_multi - P_3) / P_3 [%]")
-        ax.bar(s, d, width=0.8, color=np.where(d < 0, "tab:green", "tab:red"))
-        ax.axhline(0.0, color="k", lw=0.6)
-        e_key = ("energy_saving_unconstrained_percent" if num == 17
-                 else "energy_saving_constrained_percent")
-        # in the title, where no bar can run into it
-        ax.set_title(f"{title}\nmission energy saving {comp[e_key]:.2f} % (Eq. 22); "
-                     "green: multi-rpm needs less power", fontsize=10, pad=22)
-        _phase_marks(ax, m)
-        paths.append(_save(fig, out / f"fig{num}_power_economy{'_nogo' if num == 24 else ''}.png"))
+    if comp:
+        jobs += [partial(_economy_figure, result, comp, 17), partial(_economy_figure, result,
+                                                                     comp, 24)]
+    jobs += [partial(_baseline_economy_figure, result, name, c)
+             for name, c in result.baseline_comparisons().items()]
+    jobs += [partial(f, result) for f in (_eta_figure, _ct_cp_figure, _beta75_figure,
+                                          _rpm_nogo_figure)]
+    return jobs
 
-    for name, c in result.baseline_comparisons().items():
-        d = c["per_step_difference_constrained_percent"]
-        fig, ax = _figure(f"Power difference multi-rpm vs baseline {name}",
-                          f"(P_multi - P_{name}) / P_{name} [%]")
-        ax.bar(s, d, width=0.8, color=np.where(d < 0, "tab:green", "tab:red"))
-        ax.axhline(0.0, color="k", lw=0.6)
-        ax.text(0.01, 0.03, f"mission energy saving {c['energy_saving_constrained_percent']:.2f}"
-                f" % (Eq. 22); {result.baselines[name].baseline.describe()}",
-                transform=ax.transAxes, fontsize=8)
-        _phase_marks(ax, m)
-        paths.append(_save(fig, out / f"fig17_power_economy_{name}.png"))
 
-    fig, ax = _figure("Fig. 18: propeller efficiency", "eta")
-    both(ax, "eta", final=True)
+def _mission_figure(m, num, key, label, scale, out: Path) -> Path:
+    fig, ax = _figure(f"Fig. {num}: mission {label.split(' [')[0]}", label)
+    ax.plot(m.step, getattr(m, key) * scale, "k.-", lw=1.0, ms=3)
+    _phase_marks(ax, m)
+    return _save(fig, out / f"fig{num}_{key.split('_')[0]}.png")
+
+
+def _both(ax, result, attr, scale=1.0, free=True, final=False):
+    """The multi (``final``: with bands, and relaxed dashed; else the relaxed when ``free``)
+    and 3-speed schedules' ``attr`` per step."""
+    s = result.mission.step
+    multi, three = result.modes.get("multi"), result.modes.get("three")
+    if multi is not None:
+        t_free, t_fin = multi.table_relaxed, multi.table
+        if final:
+            ax.plot(s, getattr(t_fin, attr) * scale,
+                    label="multi-rpm (no-go bands)" if result.bands else "multi-rpm", **MULTI)
+            if result.bands:
+                ax.plot(s, getattr(t_free, attr) * scale, label="multi-rpm (no bands)",
+                        **MULTI_FREE)
+        elif free:
+            ax.plot(s, getattr(t_free, attr) * scale, label="multi-rpm", **MULTI)
+    if three is not None:
+        ax.plot(s, getattr(three.table, attr) * scale, label="3-speed", **THREE)
+
+
+def _rpm_figure(result, out: Path) -> Path:
+    m = result.mission
+    fig, ax = _figure("Fig. 16: propeller rotational speed", "rpm")
+    _both(ax, result, "rpm")
+    for (name, fo), colour in zip(result.baselines.items(), SCHEDULE_COLOURS[2:], strict=False):
+        ax.plot(m.step, fo.table.rpm, color=colour, lw=1.0, label=f"baseline {name}")
     ax.legend(fontsize=8)
     _phase_marks(ax, m)
-    paths.append(_save(fig, out / "fig18_eta.png"))
+    return _save(fig, out / "fig16_rpm.png")
 
+
+#: Figs. 17 and 24: (comparison key of the per-step difference, of the saving, title)
+ECONOMY_FIGURES = {
+    17: ("per_step_difference_unconstrained_percent", "energy_saving_unconstrained_percent",
+         "Fig. 17: power difference multi-rpm vs 3-speed"),
+    24: ("per_step_difference_constrained_percent", "energy_saving_constrained_percent",
+         "Fig. 24: power difference, no-go bands enforced")}
+
+
+def _economy_figure(result, comp, num, out: Path) -> Path:
+    key, e_key, title = ECONOMY_FIGURES[num]
+    m = result.mission
+    fig, ax = _figure(title, "(P_multi - P_3) / P_3 [%]")
+    _bars(ax, m.step, comp[key])
+    ax.axhline(0.0, color="k", lw=0.6)
+    # in the title, where no bar can run into it
+    ax.set_title(f"{title}\nmission energy saving {comp[e_key]:.2f} % (Eq. 22); "
+                 "green: multi-rpm needs less power", fontsize=10, pad=22)
+    _phase_marks(ax, m)
+    return _save(fig, out / f"fig{num}_power_economy{'_nogo' if num == 24 else ''}.png")
+
+
+def _baseline_economy_figure(result, name, c, out: Path) -> Path:
+    m = result.mission
+    fig, ax = _figure(f"Power difference multi-rpm vs baseline {name}",
+                      f"(P_multi - P_{name}) / P_{name} [%]")
+    _bars(ax, m.step, c["per_step_difference_constrained_percent"])
+    ax.axhline(0.0, color="k", lw=0.6)
+    ax.text(0.01, 0.03, f"mission energy saving {c['energy_saving_constrained_percent']:.2f}"
+            f" % (Eq. 22); {result.baselines[name].baseline.describe()}",
+            transform=ax.transAxes, fontsize=8)
+    _phase_marks(ax, m)
+    return _save(fig, out / f"fig17_power_economy_{name}.png")
+
+
+def _eta_figure(result, out: Path) -> Path:
+    fig, ax = _figure("Fig. 18: propeller efficiency", "eta")
+    _both(ax, result, "eta", final=True)
+    ax.legend(fontsize=8)
+    _phase_marks(ax, result.mission)
+    return _save(fig, out / "fig18_eta.png")
+
+
+def _ct_cp_figure(result, out: Path) -> Path:
     fig, axes = plt.subplots(2, 1, figsize=(8.0, 6.0), sharex=True)
     for ax, attr, name in ((axes[0], "CT", "thrust coefficient CT"),
                            (axes[1], "CP", "power coefficient CP")):
         _grid(ax)
         ax.set_ylabel(name)
-        both(ax, attr, final=True)
+        _both(ax, result, attr, final=True)
     axes[0].set_title("Fig. 19: thrust and power coefficients", fontsize=11, pad=22)
     axes[0].legend(fontsize=8)
     axes[1].set_xlabel(STEP_LABEL)
     fig.tight_layout()  # final axes positions before the phase names are placed
-    _phase_marks(axes[0], m)
-    _phase_marks(axes[1], m, labels=False)
-    paths.append(_save(fig, out / "fig19_ct_cp.png"))
+    _phase_marks(axes[0], result.mission)
+    _phase_marks(axes[1], result.mission, labels=False)
+    return _save(fig, out / "fig19_ct_cp.png")
 
+
+def _beta75_figure(result, out: Path) -> Path:
     fig, ax = _figure("Fig. 20: blade angle at 75 % radius", "beta_75 [deg]")
-    both(ax, "beta75", scale=180.0 / np.pi, final=True)
+    _both(ax, result, "beta75", scale=180.0 / np.pi, final=True)
     ax.legend(fontsize=8)
-    _phase_marks(ax, m)
-    paths.append(_save(fig, out / "fig20_beta75.png"))
+    _phase_marks(ax, result.mission)
+    return _save(fig, out / "fig20_beta75.png")
 
+
+def _rpm_nogo_figure(result, out: Path) -> Path:
+    multi, three = result.modes.get("multi"), result.modes.get("three")
     fig, ax = _figure("Fig. 23: rotational speed with the no-go bands", "rpm")
-    both(ax, "rpm", final=True)
+    _both(ax, result, "rpm", final=True)
     lo = min(np.min(multi.table.rpm) if multi else np.inf, np.min(three.table.rpm) if three
              else np.inf)
     hi = max(np.max(multi.table.rpm) if multi else -np.inf, np.max(three.table.rpm) if three
@@ -193,20 +261,26 @@ def plot_all(result, out_dir) -> list[Path]:
     ax.set_ylim(lo - pad, hi + pad)
     _shade_bands(ax, result.bands)
     ax.legend(fontsize=8, loc="best")
-    _phase_marks(ax, m)
-    paths.append(_save(fig, out / "fig23_rpm_nogo.png"))
-    if result.power_map is not None:
-        pm, dg = result.power_map, result.diagnostics
-        extra = multi.table_relaxed.power[pm.steps] if multi is not None else None
-        flat = {f"{k.split('_')[1][:-3]} %": np.asarray(dg[k], dtype=float).T
-                for k in ("within_1pct_rpm", "within_3pct_rpm")}
-        names = {"multi": "multi-rpm", "multi (no bands)": "multi-rpm (no bands)",
-                 "three": "3-speed optimal"}
-        drawn = {names.get(k, f"baseline {k}"): v
-                 for k, v in result.schedules_rpm(with_relaxed=True).items()}
-        paths.append(plot_power_map(m, pm, pm.penalty_percent(extra), drawn, result.bands,
-                                    out / "fig_power_map.png", flat))
-    return paths
+    _phase_marks(ax, result.mission)
+    return _save(fig, out / "fig23_rpm_nogo.png")
+
+
+def power_map_figure(result, out_dir) -> list[Path]:
+    """The power map of ``result`` (:func:`plot_power_map`) with every schedule on it; none
+    without diagnostics."""
+    if result.power_map is None:
+        return []
+    pm, dg = result.power_map, result.diagnostics
+    multi = result.modes.get("multi")
+    extra = multi.table_relaxed.power[pm.steps] if multi is not None else None
+    flat = {f"{k.split('_')[1][:-3]} %": np.asarray(dg[k], dtype=float).T
+            for k in ("within_1pct_rpm", "within_3pct_rpm")}
+    names = {"multi": "multi-rpm", "multi (no bands)": "multi-rpm (no bands)",
+             "three": "3-speed optimal"}
+    drawn = {names.get(k, f"baseline {k}"): v
+             for k, v in result.schedules_rpm(with_relaxed=True).items()}
+    return [plot_power_map(result.mission, pm, pm.penalty_percent(extra), drawn, result.bands,
+                           Path(out_dir) / "fig_power_map.png", flat)]
 
 
 #: Colours of the schedules (multi, 3-speed, then the fixed baselines).
