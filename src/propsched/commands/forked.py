@@ -2,7 +2,8 @@
 ``schedule`` command computes the Campbell bands while it draws the mission figures, and draws
 the schedule figures while it computes the power map).
 
-While a child runs, the child and the parent use one BLAS thread each: OpenBLAS threads of
+While a child runs, the child and the parent use one BLAS thread (and one BEM block thread,
+:mod:`propsched.bem.blocks`) each: OpenBLAS threads of
 two processes on two cores spin against each other (measured: the power map 3.6 s instead of
 1.0 s beside the figures).
 
@@ -24,6 +25,8 @@ import traceback
 from multiprocessing.connection import Pipe
 
 from threadpoolctl import threadpool_limits
+
+from propsched.bem.blocks import ENV as THREADS_ENV
 
 #: Set to 1 to run every background function in-process (debugging, profiling).
 NO_FORK_ENV = "PROPSCHED_NO_FORK"
@@ -55,6 +58,8 @@ class Forked:
         sys.stdout.flush()  # the child must not print the parent's buffered output again
         sys.stderr.flush()
         self._blas = threadpool_limits(1, user_api="blas")  # inherited by the child
+        self._bem_threads = os.environ.get(THREADS_ENV)  # likewise the BEM block threads
+        os.environ[THREADS_ENV] = "1"
         recv, send = Pipe(duplex=False)
         pid = os.fork()
         if pid == 0:  # the child: run, send the outcome, leave without the parent's exit code
@@ -64,9 +69,13 @@ class Forked:
         self._pid, self._recv = pid, recv
 
     def _reaped(self) -> None:
-        """The child is gone: the parent's BLAS threads back."""
+        """The child is gone: the parent's BLAS and BEM threads back."""
         self._pid = None
         self._blas.restore_original_limits()
+        if self._bem_threads is None:
+            os.environ.pop(THREADS_ENV, None)
+        else:
+            os.environ[THREADS_ENV] = self._bem_threads
 
     def ready(self) -> bool:
         """Whether :meth:`result` would return without waiting (in-process: never before)."""
