@@ -53,6 +53,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from functools import lru_cache
 
 import numpy as np
 from pymoo.core.problem import Problem
@@ -235,9 +236,7 @@ class DesignProblem(Problem):
         self.owner = np.argmax(self.weights, axis=1)  # station each element is assigned to
         self.cl = db.cl
         self.cd = db.cd
-        table = PolarTable(db.cl, db.cd, np.full(n_pol, -np.pi), np.full(n_pol, np.pi),
-                           db.alpha_trusted_min, db.alpha_trusted_max)
-        self.alpha_design = max_ld_alpha(table)  # (n_polars,) rad, refined max-L/D angle
+        self.alpha_design = database_design_alpha(db)  # (n_polars,) rad
         self.re_lo, self.re_hi = reynolds_cells(db.re_values)
         self.re_sorted = np.sort(db.re_values)
         self.polar_re_cell = np.searchsorted(self.re_sorted, db.polar_re)
@@ -519,6 +518,19 @@ class DesignProblem(Problem):
             self.records.append(ev)
         out["F"] = ev.F
         out["G"] = ev.G
+
+
+@lru_cache(maxsize=4)
+def database_design_alpha(db: PolarDatabase) -> np.ndarray:
+    """Design angle of attack of every database polar: its refined max-L/D angle within the
+    trusted range (:func:`propsched.design.mil.max_ld_alpha`), computed once per database (the
+    study builds a problem per run; the whole-database table costs ~0.3 s)."""
+    n_pol = db.n_polars
+    table = PolarTable(db.cl, db.cd, np.full(n_pol, -np.pi), np.full(n_pol, np.pi),
+                       db.alpha_trusted_min, db.alpha_trusted_max)
+    alpha = max_ld_alpha(table)
+    alpha.setflags(write=False)
+    return alpha
 
 
 def candidate_rows(req: Requirements, db: PolarDatabase, station: int, airfoils) -> np.ndarray:

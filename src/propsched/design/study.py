@@ -82,14 +82,35 @@ def make_algorithm(name: str, pop: int, problem=None):
         return NSGA2(**kw)
     if name == "agemoea":
         try:  # imported here: pymoo's age module refuses to import without numba
-            from pymoo.algorithms.moo.age import AGEMOEA
+            from pymoo.algorithms.moo import age
         except Exception as exc:  # noqa: BLE001 - pymoo raises a bare Exception without numba
             raise UserError(f"AGE-MOEA needs numba ({exc}); install it or drop agemoea "
                             "from --algorithms") from None
-        return AGEMOEA(**kw)
+        cache_numba_functions(age, age.AGEMOEASurvival)
+        return age.AGEMOEA(**kw)
     if name == "smsemoa":
         return SMSEMOA(**kw)
     raise UserError(f"unknown algorithm {name!r}; choose from {', '.join(ALGORITHMS)}")
+
+
+def cache_numba_functions(*owners) -> None:
+    """Keep the machine code of the numba-compiled functions of ``owners`` (modules or
+    classes) in numba's on-disk cache (``__pycache__`` beside their source, or
+    ``$NUMBA_CACHE_DIR``), as ``@jit(cache=True)`` would: pymoo's AGE-MOEA survival compiles
+    its functions on first call, ~2.5 s in every process of every study, where loading the
+    cache takes milliseconds. numba keys the cache on the source file and its own version.
+    Without a writable cache location the functions stay compiled per process."""
+    from numba.core.caching import NullCache
+    from numba.core.dispatcher import Dispatcher
+
+    for owner in owners:
+        for value in vars(owner).values():
+            fn = getattr(value, "__func__", value)  # a staticmethod's function
+            if isinstance(fn, Dispatcher) and isinstance(fn._cache, NullCache):
+                try:
+                    fn.enable_caching()
+                except RuntimeError:  # numba: no writable cache location
+                    return
 
 
 # ------------------------------------------------------------------------------ tables
@@ -216,6 +237,23 @@ class Population:
         return np.concatenate(self.eng.map(_snap_block, self._split(X)))
 
 
+def archived_evaluation(records, X) -> ckpt.ArchivedEvaluation:
+    """The evaluations of designs X taken from a run's archive ``records`` (every member of
+    a population was evaluated when it was generated, so the final population needs no new
+    evaluation: a design's evaluation depends on that design only), rows in X's order."""
+    where: dict[bytes, tuple[int, int]] = {}
+    for g, ev in enumerate(records):
+        for i, row in enumerate(np.asarray(ev.X, dtype=np.int64)):
+            where.setdefault(row.tobytes(), (g, i))
+    try:
+        pos = [where[row.tobytes()] for row in np.asarray(np.rint(X), dtype=np.int64)]
+    except KeyError:
+        raise RuntimeError("a population member is missing from the run's archive") from None
+    return ckpt.ArchivedEvaluation(**{
+        k: np.stack([np.asarray(getattr(records[g], k))[i] for g, i in pos])
+        for k in ckpt.ARCHIVE_FIELDS})
+
+
 def run_one(algorithm: str, seed: int, pop: int, gen: int, progress=None, *,
             checkpoint=None, on_generation=None, requirements=None,
             problem=None) -> RunResult:
@@ -256,9 +294,8 @@ def run_one(algorithm: str, seed: int, pop: int, gen: int, progress=None, *,
     frames = [evaluation_frame(problem, ev, algorithm=algorithm, seed=seed, generation=g + 1)
               for g, ev in enumerate(problem.records)]
     evals = pd.concat(frames, ignore_index=True)
-    final_ev = problem.evaluate_batch(alg.pop.get("X"))
-    final = evaluation_frame(problem, final_ev, algorithm=algorithm, seed=seed,
-                             generation=gen)
+    final = evaluation_frame(problem, archived_evaluation(problem.records, alg.pop.get("X")),
+                             algorithm=algorithm, seed=seed, generation=gen)
     return RunResult(algorithm, seed, evals, final, seconds, len(evals), resumed_from=start,
                      checkpointed=checkpoint is not None)
 
