@@ -42,6 +42,7 @@ import copy
 import socket
 import threading
 import time
+from concurrent.futures import ThreadPoolExecutor
 from contextlib import contextmanager
 from dataclasses import dataclass, fields
 from pathlib import Path
@@ -210,23 +211,29 @@ def join_evaluations(parts):
 
 class Population:
     """One run's per-design work — the evaluation of every population and the Reynolds
-    repair of every offspring batch — split into one contiguous block of designs per worker
-    of an engine (:func:`propsched.parallel.engine` with ``shared={_PROBLEM: problem}``), the
-    blocks joined in order. A design's evaluation and repair depend on that design only
-    (per-design iterations; test_design_study checks the outputs equal the serial run's), so
-    a single (algorithm, seed) run uses every worker. ``problem`` is the run's problem: a
-    shallow copy of the workers' one whose batches go to the engine (the workers' copy keeps
-    the plain methods)."""
+    repair of every offspring batch — sent to the workers of an engine
+    (:func:`propsched.parallel.engine` with ``shared={_PROBLEM: problem}``) in contiguous
+    blocks of designs, the blocks joined in order. A design's evaluation and repair depend
+    on that design only (per-design iterations; test_design_study checks the outputs equal
+    the serial run's), so a single (algorithm, seed) run uses every worker. A batch costs a
+    fixed part (the BEM's sequential trim iterations) plus a part per design, so it is split
+    only as far as the idle workers need: into ``ceil(workers / runs)`` blocks, ``runs()``
+    being the number of runs sending batches to the same workers at that moment (two blocks
+    for one run on two workers; whole batches for three runs). ``problem`` is the run's
+    problem: a shallow copy of the workers' one whose batches go to the engine (the workers'
+    copy keeps the plain methods)."""
 
-    def __init__(self, eng, workers_problem, blocks: int):
-        self.eng, self.blocks = eng, max(1, blocks)
+    def __init__(self, eng, workers_problem, workers: int, runs=lambda: 1):
+        self.eng, self.workers, self.runs = eng, max(1, workers), runs
         self.problem = copy.copy(workers_problem)
+        self.problem.records = []  # this run's archive (the copy would share the list)
         self.problem.evaluate_batch = self.evaluate
         self.problem.snap_reynolds = self.snap
 
     def _split(self, X):
         X = np.asarray(X)
-        return [b for b in np.array_split(X, min(self.blocks, max(len(X), 1))) if len(b)]
+        blocks = -(-self.workers // max(1, self.runs()))
+        return [b for b in np.array_split(X, min(blocks, max(len(X), 1))) if len(b)]
 
     def evaluate(self, X):
         return join_evaluations(self.eng.map(_evaluate_block, self._split(X)))
@@ -333,9 +340,10 @@ def _in_process(scheduler, workers: int, n_jobs: int) -> bool:
 
 def _population_parallel(scheduler, workers: int, n_jobs: int) -> bool:
     """Runs in this process with every population split over the engine's workers: a local
-    pool with more workers than runs, or a Dask cluster for a single run."""
+    pool with fewer than two runs per worker (whole runs per worker would leave workers
+    idle: 3 runs on 2 workers take 2 runs' time), or a Dask cluster for a single run."""
     if scheduler in (None, "", "none"):
-        return workers > 1 and n_jobs < workers
+        return workers > 1 and n_jobs < 2 * workers
     return n_jobs == 1
 
 
@@ -390,18 +398,56 @@ def run_study(algorithms, seeds: int, pop: int, gen: int, seed: int = 0, workers
 
 
 def _population_runs(jobs, scheduler, workers: int, bar, on_generation) -> list[RunResult]:
-    """The runs one after the other in this process, each population on every worker."""
-    out = []
-    for job in jobs:
-        bar.set_postfix_str(f"{job.algorithm} seed {job.seed}")
-        set_compressibility(job.compressibility)
-        shared = {_PROBLEM: DesignProblem(job.requirements, record=True),
-                  _COMPRESSIBILITY: job.compressibility}
-        with engine(scheduler, workers, shared=shared) as eng:
-            run_problem = Population(eng, shared[_PROBLEM], workers).problem
-            out.append(run_job(job, progress=bar.update, on_generation=on_generation,
-                               problem=run_problem))
-    return out
+    """All runs at once, each in a thread of this process, every population split over the
+    engine's workers (:class:`Population`): while one run does its pymoo step here (survival,
+    mating), the workers evaluate the other runs' designs, so no worker waits for this
+    process unless a single run is left. Each run has its own algorithm, random generator
+    and archive, so the results do not depend on how the threads interleave. The first
+    failure (or Ctrl-C) stops the other runs after their current generation (each has its
+    checkpoint) and is raised."""
+    set_compressibility(jobs[0].compressibility)  # one study: the same for every job
+    shared = {_PROBLEM: DesignProblem(jobs[0].requirements, record=True),
+              _COMPRESSIBILITY: jobs[0].compressibility}
+    stop = threading.Event()
+    running = set(range(len(jobs)))  # the runs not finished (set.discard is atomic)
+
+    def after_generation(algorithm, seed, generation):
+        if on_generation is not None:
+            on_generation(algorithm, seed, generation)
+        if stop.is_set():
+            raise _Stopped
+
+    def one(k, eng):
+        job = jobs[k]
+        run = Population(eng, shared[_PROBLEM], workers, lambda: len(running))
+        try:
+            return run_job(job, progress=bar.update, on_generation=after_generation,
+                           problem=run.problem)
+        except BaseException:
+            stop.set()
+            raise
+        finally:
+            running.discard(k)
+
+    if len(jobs) > 1:
+        bar.set_postfix_str(f"{len(jobs)} runs at once")
+    with engine(scheduler, workers, shared=shared) as eng, \
+            ThreadPoolExecutor(len(jobs), thread_name_prefix="design-run") as threads:
+        futures = [threads.submit(one, k, eng) for k in range(len(jobs))]
+        try:
+            errors = [f.exception() for f in futures]  # waits for every run to end
+        except BaseException:  # Ctrl-C here: end the runs at their next generation
+            stop.set()
+            raise
+        first = next((e for e in errors if e is not None and not isinstance(e, _Stopped)),
+                     None)
+        if first is not None:
+            raise first
+        return [f.result() for f in futures]
+
+
+class _Stopped(Exception):
+    """A run of :func:`_population_runs` ended early because another one failed."""
 
 
 @contextmanager

@@ -1,0 +1,84 @@
+#!/usr/bin/env python
+"""Benchmark of ``propsched design --workers 2`` against ``--workers 1`` for one study size
+(issue 16: "``design --seeds 1 --workers 2`` at least 1.6x faster than ``--workers 1`` on a
+100 x 10 run").
+
+Runs the whole command as a child process (imports, runs, output files and figures: what a
+user waits for), alternating the worker counts ``--repeat`` times so that load from other
+processes on the machine hits both alike, and prints for each run its wall time and CPU time
+(the child and its worker processes), then the medians and the speed-up of the median wall
+times. The load average before and after is printed: on a shared machine a speed-up
+measured under load understates what idle cores give.
+
+    python scripts/bench_design_parallel.py [--pop 100] [--gen 10] [--algorithms nsga2]
+        [--repeat 3] [--workers 2] [--plots png|none]
+
+``--algorithms`` unset runs the command's default (all three algorithms: ``--seeds 1`` is
+three runs).
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import resource
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+
+
+def one_run(args, workers: int, out: str) -> tuple[float, float]:
+    """Wall and CPU seconds (user + system, the child and its workers) of one study."""
+    cmd = [sys.executable, "-m", "propsched", "design", "--pop", str(args.pop), "--gen",
+           str(args.gen), "--seeds", "1", "--seed", str(args.seed), "--workers", str(workers),
+           "--plots", args.plots, "--out", out]
+    if args.algorithms:
+        cmd += ["--algorithms", args.algorithms]
+    before = resource.getrusage(resource.RUSAGE_CHILDREN)
+    t0 = time.perf_counter()
+    done = subprocess.run(cmd, capture_output=True, text=True)
+    wall = time.perf_counter() - t0
+    after = resource.getrusage(resource.RUSAGE_CHILDREN)
+    if done.returncode != 0:
+        sys.exit(f"bench_design_parallel: {' '.join(cmd)} failed:\n{done.stderr}")
+    cpu = (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
+    return wall, cpu
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--pop", type=int, default=100)
+    ap.add_argument("--gen", type=int, default=10)
+    ap.add_argument("--algorithms", default=None, help="default: the command's (all three)")
+    ap.add_argument("--seed", type=int, default=1)
+    ap.add_argument("--workers", type=int, default=2, help="compared with 1 worker")
+    ap.add_argument("--repeat", type=int, default=3)
+    ap.add_argument("--plots", choices=("png", "none"), default="png")
+    args = ap.parse_args(argv)
+
+    label = args.algorithms or "all three algorithms"
+    print(f"design --pop {args.pop} --gen {args.gen} --seeds 1 ({label}), plots "
+          f"{args.plots}; {os.cpu_count()} CPUs, load average before "
+          f"{os.getloadavg()[0]:.2f}")
+    times: dict[int, list[tuple[float, float]]] = {1: [], args.workers: []}
+    with tempfile.TemporaryDirectory() as tmp:
+        for r in range(args.repeat):
+            for w in (1, args.workers) if r % 2 == 0 else (args.workers, 1):
+                wall, cpu = one_run(args, w, os.path.join(tmp, f"w{w}_{r}"))
+                times[w].append((wall, cpu))
+                print(f"  repeat {r + 1} workers {w}: wall {wall:6.2f} s  cpu {cpu:6.2f} s")
+    med = {w: (statistics.median(t[0] for t in v), statistics.median(t[1] for t in v))
+           for w, v in times.items()}
+    for w, (wall, cpu) in med.items():
+        print(f"workers {w}: median wall {wall:6.2f} s, cpu {cpu:6.2f} s")
+    print(f"speed-up (median wall, workers 1 / workers {args.workers}): "
+          f"{med[1][0] / med[args.workers][0]:.2f}x; best pair "
+          f"{min(t[0] for t in times[1]) / min(t[0] for t in times[args.workers]):.2f}x; "
+          f"load average after {os.getloadavg()[0]:.2f}")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
