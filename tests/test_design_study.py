@@ -8,10 +8,12 @@ import pandas as pd
 import pytest
 
 from propsched.cli import main
+from propsched.design.checkpoint import ARCHIVE_FIELDS
 from propsched.design.front import merged_front, select
 from propsched.design.outputs import write_outputs
+from propsched.design.plots import all_figures
 from propsched.design.problem import DesignProblem
-from propsched.design.study import run_study
+from propsched.design.study import archived_evaluation, make_algorithm, run_study
 from propsched.geometry import load_propeller
 
 POP, GEN = 24, 6
@@ -55,6 +57,9 @@ def test_merged_front_is_nondominated(small_runs):
 
 
 def test_outputs_and_same_seed_byte_identical(tmp_path, small_runs):
+    """Two runs on two workers go at once in threads, their populations on the shared
+    workers (whole batches while both run, split in two once one has ended): the outputs are
+    byte-identical to the serial runs'."""
     a, b = tmp_path / "a", tmp_path / "b"
     write_outputs(small_runs, a)
     again = run_study(["nsga2", "smsemoa"], 1, POP, GEN, seed=3, workers=2,
@@ -68,8 +73,8 @@ def test_outputs_and_same_seed_byte_identical(tmp_path, small_runs):
         assert col in pareto.columns
     hv = pd.read_csv(a / "hypervolume.csv")
     assert set(hv["algorithm"]) == {"nsga2", "smsemoa"}
-    # the archive holds the final population (re-evaluated in another batch: equal to ~1e-9)
-    assert (hv["hv_final"] >= 0).all() and (hv["hv_archive"] >= hv["hv_final"] - 1e-8).all()
+    # the archive holds the final population (its rows are taken from the archive)
+    assert (hv["hv_final"] >= 0).all() and (hv["hv_archive"] >= hv["hv_final"]).all()
     prop = load_propeller(a / "design.json")
     summary = json.loads((a / "summary.json").read_text())
     sel = pareto.iloc[summary["selected_row"]]
@@ -87,6 +92,60 @@ def test_single_run_population_parallel_equals_serial(tmp_path, small_runs):
     write_outputs(pooled, b)
     for name in ("evaluations.csv", "pareto.csv"):
         assert (a / name).read_bytes() == (b / name).read_bytes()
+
+
+def test_final_population_from_the_archive_equals_its_evaluation():
+    """archived_evaluation takes a population's rows from the archive: each equals a fresh
+    evaluation of the design in another batch, exactly (a design's evaluation depends on that
+    design only, which is also what makes the population-parallel runs equal the serial)."""
+    problem = DesignProblem()
+    rng = np.random.default_rng(7)
+    records = [problem.evaluate_batch(rng.integers(problem.xl, problem.xu + 1, size=(30, 8)))
+               for _ in range(2)]
+    X = np.concatenate([records[1].X[[4, 0, 17]], records[0].X[[29, 3]]]).astype(float)
+    taken, fresh = archived_evaluation(records, X), problem.evaluate_batch(X)
+    assert taken.feasible.tolist() == fresh.feasible.tolist()
+    for name in ARCHIVE_FIELDS:
+        assert np.array_equal(getattr(taken, name), getattr(fresh, name), equal_nan=True), name
+    with pytest.raises(RuntimeError, match="missing from the run's archive"):
+        archived_evaluation(records, X + 1000)
+
+
+def test_a_failing_run_stops_the_runs_beside_it():
+    """Runs at once in threads (two runs, two workers): the first failure is raised and the
+    other run ends at its next generation instead of running to the end."""
+    seen = []
+
+    def hook(algorithm, seed, generation):
+        seen.append((algorithm, generation))
+        if algorithm == "nsga2" and generation == 1:
+            raise RuntimeError("boom")
+
+    with pytest.raises(RuntimeError, match="boom"):
+        run_study(["nsga2", "smsemoa"], 1, POP, GEN, seed=3, workers=2, show_progress=False,
+                  on_generation=hook)
+    assert 0 < sum(a == "smsemoa" for a, _ in seen) < GEN
+
+
+def test_agemoea_compiled_functions_are_disk_cached():
+    from numba.core.caching import NullCache
+    from pymoo.algorithms.moo import age
+
+    make_algorithm("agemoea", 8)
+    for fn in (age.find_corner_solutions, age.point_2_line_distance,
+               age.AGEMOEASurvival.minkowski_distances):
+        assert not isinstance(fn._cache, NullCache)
+
+
+def test_figures_on_workers_equal_serial(tmp_path, small_runs):
+    """The figure jobs drawn on two local processes give the same files byte for byte."""
+    a, b = tmp_path / "a", tmp_path / "b"
+    for folder, workers in ((a, 1), (b, 2)):
+        all_figures(folder, write_outputs(small_runs, folder), workers=workers)
+    names = sorted(p.name for p in a.iterdir() if p.suffix in (".png", ".csv"))
+    assert "exploration.csv" in names and len([n for n in names if n.endswith(".png")]) == 8
+    for name in names:
+        assert (a / name).read_bytes() == (b / name).read_bytes(), name
 
 
 def test_selection_rules():

@@ -125,7 +125,9 @@ def run(args: argparse.Namespace) -> int:
         # imported when drawing: matplotlib would slow the start of every other subcommand
         from propsched.design.plots import all_figures
 
-        all_figures(out, written)
+        # local processes draw the figures unless the runs went to a remote Dask cluster
+        local = settings.scheduler in (None, "", "none", "local")
+        all_figures(out, written, workers=settings.workers if local else 1)
     summary = written.summary
     selected = ", ".join(f"{c.rsplit('_', 1)[0]} {v:.1f} {c.rsplit('_', 1)[1]}"
                          for c, v in summary["selected"].items())

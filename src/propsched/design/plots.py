@@ -15,6 +15,9 @@
   objective (``fig05_ptoc_diameter_blades.png`` for ``P_TOC_kW``). Designs violating a
   constraint are hatched; white where an objective does not exist (no MIL blade or a
   thrust unreachable). The sweep is written to ``exploration.csv``.
+
+The figures are independent jobs (:data:`FIGURE_JOBS`, each sweep with its two maps): with
+``design --workers N`` they are drawn on N local processes, byte for byte the same files.
 """
 
 from __future__ import annotations
@@ -34,6 +37,8 @@ from propsched.design.outputs import StudyOutputs
 from propsched.design.study import ALGORITHM_LABEL
 from propsched.geometry import load_propeller
 from propsched.io import atomic_path, write_csv_atomic
+from propsched.parallel import engine, shared_value
+from propsched.polars import compressibility_enabled, set_compressibility
 
 COLORS = {"nsga2": "tab:blue", "agemoea": "tab:orange", "smsemoa": "tab:purple"}
 MARKERS = {"nsga2": "o", "agemoea": "s", "smsemoa": "^"}
@@ -161,9 +166,14 @@ def blade_3d_figure(path: Path, prop) -> None:
     _save(fig, path)
 
 
-def sweep(problem, X0: np.ndarray) -> pd.DataFrame:
+#: the exploration sweeps, in exploration.csv and figure-number order
+SWEEP_KINDS = ("blades", "hub")
+
+
+def sweep(problem, X0: np.ndarray, kinds=SWEEP_KINDS) -> pd.DataFrame:
     """Design exploration around X0 (8 variables): diameter x blades (hub fixed) and diameter
-    x hub ratio (blades fixed) over the requirements' bounds, one batch evaluation each."""
+    x hub ratio (blades fixed) over the requirements' bounds, one batch evaluation each
+    (``kinds``: which of the two)."""
     lo, hi, step = problem.xl, problem.xu, problem.var_step
 
     def grid(j, n):
@@ -172,8 +182,8 @@ def sweep(problem, X0: np.ndarray) -> pd.DataFrame:
 
     d = np.unique(grid(4, 17))
     rows = []
-    for kind, second in (("blades", np.arange(lo[5], hi[5] + 1)),
-                         ("hub", np.unique(grid(6, 11)))):
+    for kind in kinds:
+        second = np.arange(lo[5], hi[5] + 1) if kind == "blades" else np.unique(grid(6, 11))
         D, S = np.meshgrid(d, second, indexing="ij")
         X = np.repeat(X0[None, :], D.size, axis=0)
         X[:, 4] = D.ravel()
@@ -198,11 +208,14 @@ def _figure_name(number: int, col: str, kind: str) -> str:
     return f"fig{number:02d}_{tag}_diameter_{kind}.png"
 
 
-def exploration_figures(out: Path, table: pd.DataFrame, selected: dict, objectives) -> None:
-    """Figs 5-8 from :func:`sweep`, for the first two objectives."""
+def exploration_figures(out: Path, table: pd.DataFrame, selected: dict, objectives,
+                        kinds=SWEEP_KINDS) -> None:
+    """Figs 5-8 from :func:`sweep`, for the first two objectives (``kinds``: the figures of
+    these sweeps)."""
     objectives = list(objectives)[:2]
     specs = [(_figure_name(5 + 2 * i + j, col, kind), kind, col, str(5 + 2 * i + j))
-             for i, kind in enumerate(("blades", "hub")) for j, col in enumerate(objectives)]
+             for i, kind in enumerate(SWEEP_KINDS) if kind in kinds
+             for j, col in enumerate(objectives)]
     for name, kind, col, fig_no in specs:
         t = table[table["sweep"] == kind]
         ycol = "blades" if kind == "blades" else "hub_ratio"
@@ -270,29 +283,54 @@ def _hatch_failures(ax, t: pd.DataFrame, xs, ys, ycol, dx, dy) -> list:
     return handles
 
 
-def all_figures(out: Path, outputs: StudyOutputs) -> None:
+#: the figure jobs of :func:`all_figures`, costliest first (a sweep's evaluation and maps)
+FIGURE_JOBS = ("explore:blades", "explore:hub", "fig12", "fig10-11", "fig09")
+_STUDY = "design_study_outputs"  # the engine's shared value: (out, StudyOutputs, compressibility)
+
+
+def all_figures(out: Path, outputs: StudyOutputs, workers: int = 1) -> None:
     """Every figure of a study written by :func:`propsched.design.outputs.write_outputs`,
-    and the exploration sweep (``exploration.csv``)."""
+    and the exploration sweep (``exploration.csv``). The figures are independent: with
+    ``workers > 1`` they are drawn by that many local processes (the study outputs placed on
+    each once, :func:`propsched.parallel.engine`); the files are the same either way."""
+    shared = {_STUDY: (Path(out), outputs, compressibility_enabled())}
+    with engine(None, max(1, min(workers, len(FIGURE_JOBS))), shared=shared) as eng:
+        parts = eng.map(_draw, FIGURE_JOBS)
+    write_csv_atomic(out / "exploration.csv",
+                     pd.concat([p for p in parts if p is not None], ignore_index=True))
+
+
+def _draw(job: str) -> pd.DataFrame | None:
+    """One job of :data:`FIGURE_JOBS` (in this process or a worker); an exploration job
+    returns its sweep's rows."""
+    out, outputs, compressibility = shared_value(_STUDY)
+    set_compressibility(compressibility)
     problem = outputs.problem
     objectives = problem.objective_names
-    paper_ev, paper, note = outputs.paper_evaluation, None, ""
-    if paper_ev is not None:
-        paper = tuple(float(v) for v in paper_ev.objectives[0] / 1e3)
-        violated = [c for c, g in zip(problem.constraints, paper_ev.G[0], strict=True)
-                    if g > 0]
-        note = f" (infeasible here: {', '.join(violated)})" if violated else ""
-    if len(objectives) >= 2:
+    paper_ev = outputs.paper_evaluation
+    prop = outputs.propeller
+    if job.startswith("explore:"):
+        kind = job.split(":", 1)[1]
+        sel = outputs.front.iloc[outputs.selected_row]
+        rows = np.array([[sel[f"x{k}_polar"] for k in range(1, 5)]], dtype=np.int64)
+        X0 = np.array([*problem.variables_from_rows(rows)[0], sel["diameter_mm"],
+                       sel["blades"], round(float(sel["hub_ratio"]) * 1000),
+                       sel[f"rpm_{problem.dp.name}"]], dtype=np.int64)
+        table = sweep(problem, X0, (kind,))
+        exploration_figures(out, table, {"diameter_mm": X0[4], "blades": X0[5],
+                                         "hub_ratio": X0[6] / 1000.0}, objectives, (kind,))
+        return table
+    if job == "fig12":
+        blade_3d_figure(out / "fig12_blade.png", prop)
+    elif job == "fig10-11":
+        blade_figures(out, prop, load_propeller(None) if paper_ev is not None else None)
+    elif job == "fig09" and len(objectives) >= 2:
+        paper, note = None, ""
+        if paper_ev is not None:
+            paper = tuple(float(v) for v in paper_ev.objectives[0] / 1e3)
+            violated = [c for c, g in zip(problem.constraints, paper_ev.G[0], strict=True)
+                        if g > 0]
+            note = f" (infeasible here: {', '.join(violated)})" if violated else ""
         pareto_figure(out / "fig09_pareto.png", outputs.finals, outputs.front,
                       outputs.selected_row, paper, ALGORITHM_LABEL, note, objectives[:2])
-    prop = outputs.propeller
-    blade_figures(out, prop, load_propeller(None) if paper_ev is not None else None)
-    blade_3d_figure(out / "fig12_blade.png", prop)
-    sel = outputs.front.iloc[outputs.selected_row]
-    rows = np.array([[sel[f"x{k}_polar"] for k in range(1, 5)]], dtype=np.int64)
-    X0 = np.array([*problem.variables_from_rows(rows)[0], sel["diameter_mm"], sel["blades"],
-                   round(float(sel["hub_ratio"]) * 1000), sel[f"rpm_{problem.dp.name}"]],
-                  dtype=np.int64)
-    table = sweep(problem, X0)
-    write_csv_atomic(out / "exploration.csv", table)
-    exploration_figures(out, table, {"diameter_mm": X0[4], "blades": X0[5],
-                                     "hub_ratio": X0[6] / 1000.0}, objectives)
+    return None

@@ -67,7 +67,7 @@ from propsched.design.mil import design_mil, max_ld_alpha
 from propsched.design.requirements import Requirements, load_requirements
 from propsched.errors import UserError
 from propsched.geometry import N_SECTIONS, blend_weights
-from propsched.polars import PolarDatabase, PolarTable, compressibility_enabled, load_database
+from propsched.polars import PolarDatabase, compressibility_enabled, load_database
 
 #: blade fractions of the 4 design stations: hub, 1/3, 2/3, tip (paper Fig. 1)
 STATION_T = np.array([0.0, 1.0 / 3.0, 2.0 / 3.0, 1.0])
@@ -524,11 +524,14 @@ class DesignProblem(Problem):
 def database_design_alpha(db: PolarDatabase) -> np.ndarray:
     """Design angle of attack of every database polar: its refined max-L/D angle within the
     trusted range (:func:`propsched.design.mil.max_ld_alpha`), computed once per database (the
-    study builds a problem per run; the whole-database table costs ~0.3 s)."""
+    study builds a problem per run). The polars go in as :class:`SectionPolars` views: a
+    :class:`~propsched.polars.PolarTable` would build a gather layout of the whole database
+    (~0.3 s) that the max-L/D search does not use."""
     n_pol = db.n_polars
-    table = PolarTable(db.cl, db.cd, np.full(n_pol, -np.pi), np.full(n_pol, np.pi),
-                       db.alpha_trusted_min, db.alpha_trusted_max)
-    alpha = max_ld_alpha(table)
+    table = SectionPolars(db.cl[:, None], db.cd[:, None], np.full((n_pol, 1), -np.pi),
+                          np.full((n_pol, 1), np.pi), db.alpha_trusted_min[:, None],
+                          db.alpha_trusted_max[:, None])  # one section per polar
+    alpha = max_ld_alpha(table)[:, 0]
     alpha.setflags(write=False)
     return alpha
 

@@ -431,19 +431,25 @@ def _population_runs(jobs, scheduler, workers: int, bar, on_generation) -> list[
 
     if len(jobs) > 1:
         bar.set_postfix_str(f"{len(jobs)} runs at once")
-    with engine(scheduler, workers, shared=shared) as eng, \
-            ThreadPoolExecutor(len(jobs), thread_name_prefix="design-run") as threads:
-        futures = [threads.submit(one, k, eng) for k in range(len(jobs))]
-        try:
-            errors = [f.exception() for f in futures]  # waits for every run to end
-        except BaseException:  # Ctrl-C here: end the runs at their next generation
-            stop.set()
-            raise
-        first = next((e for e in errors if e is not None and not isinstance(e, _Stopped)),
-                     None)
-        if first is not None:
-            raise first
-        return [f.result() for f in futures]
+    with engine(scheduler, workers, shared=shared) as eng:
+        if len(jobs) == 1:  # no other run to overlap: this thread
+            return [one(0, eng)]
+        with ThreadPoolExecutor(len(jobs), thread_name_prefix="design-run") as threads:
+            return _results(stop, [threads.submit(one, k, eng) for k in range(len(jobs))])
+
+
+def _results(stop, futures) -> list:
+    """The results of the run threads of :func:`_population_runs` in order, once all ended;
+    the first real failure raised (not a run's :class:`_Stopped`)."""
+    try:
+        errors = [f.exception() for f in futures]  # waits for every run to end
+    except BaseException:  # Ctrl-C here: end the runs at their next generation
+        stop.set()
+        raise
+    first = next((e for e in errors if e is not None and not isinstance(e, _Stopped)), None)
+    if first is not None:
+        raise first
+    return [f.result() for f in futures]
 
 
 class _Stopped(Exception):
