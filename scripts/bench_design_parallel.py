@@ -6,12 +6,14 @@
 Runs the whole command as a child process (imports, runs, output files and figures: what a
 user waits for), alternating the worker counts ``--repeat`` times so that load from other
 processes on the machine hits both alike, and prints for each run its wall time and CPU time
-(the child and its worker processes), then the medians and the speed-up of the median wall
-times. The load average before and after is printed: on a shared machine a speed-up
-measured under load understates what idle cores give.
+(the child and its worker processes) and the cores that other processes kept busy meanwhile
+(``/proc/stat`` busy time minus the run's own CPU: on a shared machine a speed-up measured
+while others use a core understates what idle cores give), then the medians and the
+speed-up of the median wall times. ``--quiet C`` waits (up to ``--quiet-wait`` s) before
+each run until other processes use less than C cores.
 
     python scripts/bench_design_parallel.py [--pop 100] [--gen 10] [--algorithms nsga2]
-        [--repeat 3] [--workers 2] [--plots png|none]
+        [--repeat 3] [--workers 2] [--plots png|none] [--quiet 0.3]
 
 ``--algorithms`` unset runs the command's default (all three algorithms: ``--seeds 1`` is
 three runs).
@@ -29,22 +31,54 @@ import tempfile
 import time
 
 
-def one_run(args, workers: int, out: str) -> tuple[float, float]:
-    """Wall and CPU seconds (user + system, the child and its workers) of one study."""
+def busy_seconds() -> float | None:
+    """CPU seconds all processes of the machine have been busy (``/proc/stat``; None where
+    there is none)."""
+    try:
+        with open("/proc/stat") as f:
+            ticks = [int(v) for v in f.readline().split()[1:]]
+    except OSError:
+        return None
+    idle = ticks[3] + ticks[4]  # idle, iowait
+    return (sum(ticks[:8]) - idle) / os.sysconf("SC_CLK_TCK")
+
+
+def others_cores(seconds: float = 2.0) -> float | None:
+    """Cores other processes keep busy now, over ``seconds``."""
+    b0 = busy_seconds()
+    time.sleep(seconds)
+    b1 = busy_seconds()
+    return None if b0 is None else (b1 - b0) / seconds
+
+
+def wait_quiet(cores: float, most_s: float) -> None:
+    t0 = time.perf_counter()
+    while time.perf_counter() - t0 < most_s:
+        busy = others_cores()
+        if busy is None or busy < cores:
+            return
+
+
+def one_run(args, workers: int, out: str) -> tuple[float, float, float | None]:
+    """Wall and CPU seconds (user + system, the child and its workers) of one study, and
+    the cores other processes kept busy meanwhile (None without ``/proc/stat``)."""
     cmd = [sys.executable, "-m", "propsched", "design", "--pop", str(args.pop), "--gen",
            str(args.gen), "--seeds", "1", "--seed", str(args.seed), "--workers", str(workers),
            "--plots", args.plots, "--out", out]
     if args.algorithms:
         cmd += ["--algorithms", args.algorithms]
     before = resource.getrusage(resource.RUSAGE_CHILDREN)
+    busy0 = busy_seconds()
     t0 = time.perf_counter()
     done = subprocess.run(cmd, capture_output=True, text=True)
     wall = time.perf_counter() - t0
+    busy1 = busy_seconds()
     after = resource.getrusage(resource.RUSAGE_CHILDREN)
     if done.returncode != 0:
         sys.exit(f"bench_design_parallel: {' '.join(cmd)} failed:\n{done.stderr}")
     cpu = (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
-    return wall, cpu
+    others = None if busy0 is None else max(0.0, (busy1 - busy0 - cpu) / wall)
+    return wall, cpu, others
 
 
 def main(argv=None) -> int:
@@ -56,6 +90,10 @@ def main(argv=None) -> int:
     ap.add_argument("--workers", type=int, default=2, help="compared with 1 worker")
     ap.add_argument("--repeat", type=int, default=3)
     ap.add_argument("--plots", choices=("png", "none"), default="png")
+    ap.add_argument("--quiet", type=float, default=None,
+                    help="wait before each run until other processes use fewer cores")
+    ap.add_argument("--quiet-wait", type=float, default=300.0,
+                    help="longest wait for --quiet [s]")
     args = ap.parse_args(argv)
 
     label = args.algorithms or "all three algorithms"
@@ -66,9 +104,13 @@ def main(argv=None) -> int:
     with tempfile.TemporaryDirectory() as tmp:
         for r in range(args.repeat):
             for w in (1, args.workers) if r % 2 == 0 else (args.workers, 1):
-                wall, cpu = one_run(args, w, os.path.join(tmp, f"w{w}_{r}"))
+                if args.quiet is not None:
+                    wait_quiet(args.quiet, args.quiet_wait)
+                wall, cpu, others = one_run(args, w, os.path.join(tmp, f"w{w}_{r}"))
                 times[w].append((wall, cpu))
-                print(f"  repeat {r + 1} workers {w}: wall {wall:6.2f} s  cpu {cpu:6.2f} s")
+                meanwhile = "" if others is None else f"  (others used {others:.2f} cores)"
+                print(f"  repeat {r + 1} workers {w}: wall {wall:6.2f} s  cpu {cpu:6.2f} s"
+                      + meanwhile, flush=True)
     med = {w: (statistics.median(t[0] for t in v), statistics.median(t[1] for t in v))
            for w, v in times.items()}
     for w, (wall, cpu) in med.items():
