@@ -17,6 +17,14 @@ each run until other processes use less than C cores.
 
 ``--algorithms`` unset runs the command's default (all three algorithms: ``--seeds 1`` is
 three runs).
+
+``--replay`` measures instead, in this process and in CPU time (so load from other processes
+barely matters), what bounds a single run on two workers: one serial run of the study with
+every evaluation and Reynolds-repair batch recorded, the rest of the run (set-up, pymoo's
+steps), then each batch evaluated whole and as the two blocks two workers get. A batch's
+cost has a fixed part (the BEM's sequential trim iterations), so the blocks cost more than
+the whole; the run on two workers takes at least ``rest + sum over batches of the larger
+block``.
 """
 
 from __future__ import annotations
@@ -81,6 +89,49 @@ def one_run(args, workers: int, out: str) -> tuple[float, float, float | None]:
     return wall, cpu, others
 
 
+def replay(args) -> None:
+    """The ``--replay`` figures (module docstring)."""
+    import numpy as np
+
+    from propsched.design.problem import DesignProblem
+    from propsched.design.study import ALGORITHMS, run_study
+
+    batches = []
+    evaluate, snap = DesignProblem.evaluate_batch, DesignProblem.snap_reynolds
+
+    def cpu_of(fn, *a):
+        c = time.process_time()
+        fn(*a)
+        return time.process_time() - c
+
+    def recorded(fn):
+        def call(self, X, *a):
+            batches.append((fn, np.array(X)))
+            return fn(self, X, *a)
+        return call
+
+    algorithms = args.algorithms.split(",") if args.algorithms else list(ALGORITHMS)
+    DesignProblem.evaluate_batch, DesignProblem.snap_reynolds = recorded(evaluate), \
+        recorded(snap)
+    try:
+        run_cpu = cpu_of(run_study, algorithms, 1, args.pop, args.gen, args.seed, 1, False)
+    finally:
+        DesignProblem.evaluate_batch, DesignProblem.snap_reynolds = evaluate, snap
+    problem = DesignProblem()
+    whole = split_sum = split_max = 0.0
+    for fn, X in batches:
+        whole += cpu_of(fn, problem, X)
+        blocks = [cpu_of(fn, problem, b) for b in np.array_split(X, min(2, len(X)))]
+        split_sum, split_max = split_sum + sum(blocks), split_max + max(blocks)
+    rest = run_cpu - whole
+    print(f"replay of {','.join(algorithms)} {args.pop} x {args.gen} (CPU s, this process): "
+          f"run {run_cpu:.2f} = {len(batches)} batches {whole:.2f} + rest (set-up, pymoo) "
+          f"{rest:.2f}; the batches in two blocks: {split_sum:.2f} "
+          f"(+{100 * (split_sum / whole - 1):.0f} %), larger blocks {split_max:.2f}")
+    print(f"one run on 2 workers takes at least {rest:.2f} + {split_max:.2f} = "
+          f"{rest + split_max:.2f} s: at most {run_cpu / (rest + split_max):.2f}x")
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--pop", type=int, default=100)
@@ -94,7 +145,12 @@ def main(argv=None) -> int:
                     help="wait before each run until other processes use fewer cores")
     ap.add_argument("--quiet-wait", type=float, default=300.0,
                     help="longest wait for --quiet [s]")
+    ap.add_argument("--replay", action="store_true",
+                    help="the CPU-time bound of one run on two workers instead (docstring)")
     args = ap.parse_args(argv)
+    if args.replay:
+        replay(args)
+        return 0
 
     label = args.algorithms or "all three algorithms"
     print(f"design --pop {args.pop} --gen {args.gen} --seeds 1 ({label}), plots "
