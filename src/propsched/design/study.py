@@ -19,8 +19,9 @@ each, merged Pareto front, hypervolumes, the selected propeller and the figures
   local processes, or a Dask cluster (``--scheduler local`` or a scheduler address); they
   are merged in a fixed (algorithm, seed) order, so the outputs do not depend on the engine
   or the worker count (tested: serial = process pool = Dask LocalCluster, byte for byte).
-  With fewer runs than local workers (or one run on Dask) each run's populations are split
-  over the workers instead (:class:`Population`), also byte for byte equal to serial.
+  With fewer than two runs per local worker (or one run on Dask) the runs go at once in
+  threads of this process and send their populations to the shared workers instead
+  (:func:`_population_runs`, :class:`Population`), also byte for byte equal to serial.
 * Checkpoints (:mod:`propsched.design.checkpoint`): every run saves its state after every
   generation in ``OUT/checkpoints``; ``--resume`` continues a killed study there and ends
   with byte-identical outputs (tested by interrupting and by SIGKILL). Plain ``.npz``
