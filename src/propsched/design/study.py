@@ -19,8 +19,9 @@ each, merged Pareto front, hypervolumes, the selected propeller and the figures
   local processes, or a Dask cluster (``--scheduler local`` or a scheduler address); they
   are merged in a fixed (algorithm, seed) order, so the outputs do not depend on the engine
   or the worker count (tested: serial = process pool = Dask LocalCluster, byte for byte).
-  With fewer runs than local workers (or one run on Dask) each run's populations are split
-  over the workers instead (:class:`Population`), also byte for byte equal to serial.
+  With fewer than two runs per local worker (or one run on Dask) the runs go at once in
+  threads of this process and send their populations to the shared workers instead
+  (:func:`_population_runs`, :class:`Population`), also byte for byte equal to serial.
 * Checkpoints (:mod:`propsched.design.checkpoint`): every run saves its state after every
   generation in ``OUT/checkpoints``; ``--resume`` continues a killed study there and ends
   with byte-identical outputs (tested by interrupting and by SIGKILL). Plain ``.npz``
@@ -42,6 +43,7 @@ import copy
 import socket
 import threading
 import time
+from concurrent.futures import ThreadPoolExecutor
 from contextlib import contextmanager
 from dataclasses import dataclass, fields
 from pathlib import Path
@@ -82,14 +84,35 @@ def make_algorithm(name: str, pop: int, problem=None):
         return NSGA2(**kw)
     if name == "agemoea":
         try:  # imported here: pymoo's age module refuses to import without numba
-            from pymoo.algorithms.moo.age import AGEMOEA
+            from pymoo.algorithms.moo import age
         except Exception as exc:  # noqa: BLE001 - pymoo raises a bare Exception without numba
             raise UserError(f"AGE-MOEA needs numba ({exc}); install it or drop agemoea "
                             "from --algorithms") from None
-        return AGEMOEA(**kw)
+        cache_numba_functions(age, age.AGEMOEASurvival)
+        return age.AGEMOEA(**kw)
     if name == "smsemoa":
         return SMSEMOA(**kw)
     raise UserError(f"unknown algorithm {name!r}; choose from {', '.join(ALGORITHMS)}")
+
+
+def cache_numba_functions(*owners) -> None:
+    """Keep the machine code of the numba-compiled functions of ``owners`` (modules or
+    classes) in numba's on-disk cache (``__pycache__`` beside their source, or
+    ``$NUMBA_CACHE_DIR``), as ``@jit(cache=True)`` would: pymoo's AGE-MOEA survival compiles
+    its functions on first call, ~2.5 s in every process of every study, where loading the
+    cache takes milliseconds. numba keys the cache on the source file and its own version.
+    Without a writable cache location the functions stay compiled per process."""
+    from numba.core.caching import NullCache
+    from numba.core.dispatcher import Dispatcher
+
+    for owner in owners:
+        for value in vars(owner).values():
+            fn = getattr(value, "__func__", value)  # a staticmethod's function
+            if isinstance(fn, Dispatcher) and isinstance(fn._cache, NullCache):
+                try:
+                    fn.enable_caching()
+                except RuntimeError:  # numba: no writable cache location
+                    return
 
 
 # ------------------------------------------------------------------------------ tables
@@ -189,23 +212,29 @@ def join_evaluations(parts):
 
 class Population:
     """One run's per-design work — the evaluation of every population and the Reynolds
-    repair of every offspring batch — split into one contiguous block of designs per worker
-    of an engine (:func:`propsched.parallel.engine` with ``shared={_PROBLEM: problem}``), the
-    blocks joined in order. A design's evaluation and repair depend on that design only
-    (per-design iterations; test_design_study checks the outputs equal the serial run's), so
-    a single (algorithm, seed) run uses every worker. ``problem`` is the run's problem: a
-    shallow copy of the workers' one whose batches go to the engine (the workers' copy keeps
-    the plain methods)."""
+    repair of every offspring batch — sent to the workers of an engine
+    (:func:`propsched.parallel.engine` with ``shared={_PROBLEM: problem}``) in contiguous
+    blocks of designs, the blocks joined in order. A design's evaluation and repair depend
+    on that design only (per-design iterations; test_design_study checks the outputs equal
+    the serial run's), so a single (algorithm, seed) run uses every worker. A batch costs a
+    fixed part (the BEM's sequential trim iterations) plus a part per design, so it is split
+    only as far as the idle workers need: into ``ceil(workers / runs)`` blocks, ``runs()``
+    being the number of runs sending batches to the same workers at that moment (two blocks
+    for one run on two workers; whole batches for three runs). ``problem`` is the run's
+    problem: a shallow copy of the workers' one whose batches go to the engine (the workers'
+    copy keeps the plain methods)."""
 
-    def __init__(self, eng, workers_problem, blocks: int):
-        self.eng, self.blocks = eng, max(1, blocks)
+    def __init__(self, eng, workers_problem, workers: int, runs=lambda: 1):
+        self.eng, self.workers, self.runs = eng, max(1, workers), runs
         self.problem = copy.copy(workers_problem)
+        self.problem.records = []  # this run's archive (the copy would share the list)
         self.problem.evaluate_batch = self.evaluate
         self.problem.snap_reynolds = self.snap
 
     def _split(self, X):
         X = np.asarray(X)
-        return [b for b in np.array_split(X, min(self.blocks, max(len(X), 1))) if len(b)]
+        blocks = -(-self.workers // max(1, self.runs()))
+        return [b for b in np.array_split(X, min(blocks, max(len(X), 1))) if len(b)]
 
     def evaluate(self, X):
         return join_evaluations(self.eng.map(_evaluate_block, self._split(X)))
@@ -214,6 +243,23 @@ class Population:
         if n_iter != 3:
             raise ValueError("Population.snap: the workers repair with n_iter=3")
         return np.concatenate(self.eng.map(_snap_block, self._split(X)))
+
+
+def archived_evaluation(records, X) -> ckpt.ArchivedEvaluation:
+    """The evaluations of designs X taken from a run's archive ``records`` (every member of
+    a population was evaluated when it was generated, so the final population needs no new
+    evaluation: a design's evaluation depends on that design only), rows in X's order."""
+    where: dict[bytes, tuple[int, int]] = {}
+    for g, ev in enumerate(records):
+        for i, row in enumerate(np.asarray(ev.X, dtype=np.int64)):
+            where.setdefault(row.tobytes(), (g, i))
+    try:
+        pos = [where[row.tobytes()] for row in np.asarray(np.rint(X), dtype=np.int64)]
+    except KeyError:
+        raise RuntimeError("a population member is missing from the run's archive") from None
+    return ckpt.ArchivedEvaluation(**{
+        k: np.stack([np.asarray(getattr(records[g], k))[i] for g, i in pos])
+        for k in ckpt.ARCHIVE_FIELDS})
 
 
 def run_one(algorithm: str, seed: int, pop: int, gen: int, progress=None, *,
@@ -256,9 +302,8 @@ def run_one(algorithm: str, seed: int, pop: int, gen: int, progress=None, *,
     frames = [evaluation_frame(problem, ev, algorithm=algorithm, seed=seed, generation=g + 1)
               for g, ev in enumerate(problem.records)]
     evals = pd.concat(frames, ignore_index=True)
-    final_ev = problem.evaluate_batch(alg.pop.get("X"))
-    final = evaluation_frame(problem, final_ev, algorithm=algorithm, seed=seed,
-                             generation=gen)
+    final = evaluation_frame(problem, archived_evaluation(problem.records, alg.pop.get("X")),
+                             algorithm=algorithm, seed=seed, generation=gen)
     return RunResult(algorithm, seed, evals, final, seconds, len(evals), resumed_from=start,
                      checkpointed=checkpoint is not None)
 
@@ -296,9 +341,10 @@ def _in_process(scheduler, workers: int, n_jobs: int) -> bool:
 
 def _population_parallel(scheduler, workers: int, n_jobs: int) -> bool:
     """Runs in this process with every population split over the engine's workers: a local
-    pool with more workers than runs, or a Dask cluster for a single run."""
+    pool with fewer than two runs per worker (whole runs per worker would leave workers
+    idle: 3 runs on 2 workers take 2 runs' time), or a Dask cluster for a single run."""
     if scheduler in (None, "", "none"):
-        return workers > 1 and n_jobs < workers
+        return workers > 1 and n_jobs < 2 * workers
     return n_jobs == 1
 
 
@@ -353,18 +399,62 @@ def run_study(algorithms, seeds: int, pop: int, gen: int, seed: int = 0, workers
 
 
 def _population_runs(jobs, scheduler, workers: int, bar, on_generation) -> list[RunResult]:
-    """The runs one after the other in this process, each population on every worker."""
-    out = []
-    for job in jobs:
-        bar.set_postfix_str(f"{job.algorithm} seed {job.seed}")
-        set_compressibility(job.compressibility)
-        shared = {_PROBLEM: DesignProblem(job.requirements, record=True),
-                  _COMPRESSIBILITY: job.compressibility}
-        with engine(scheduler, workers, shared=shared) as eng:
-            run_problem = Population(eng, shared[_PROBLEM], workers).problem
-            out.append(run_job(job, progress=bar.update, on_generation=on_generation,
-                               problem=run_problem))
-    return out
+    """All runs at once, each in a thread of this process, every population split over the
+    engine's workers (:class:`Population`): while one run does its pymoo step here (survival,
+    mating), the workers evaluate the other runs' designs, so no worker waits for this
+    process unless a single run is left. Each run has its own algorithm, random generator
+    and archive, so the results do not depend on how the threads interleave. The first
+    failure (or Ctrl-C) stops the other runs after their current generation (each has its
+    checkpoint) and is raised."""
+    set_compressibility(jobs[0].compressibility)  # one study: the same for every job
+    shared = {_PROBLEM: DesignProblem(jobs[0].requirements, record=True),
+              _COMPRESSIBILITY: jobs[0].compressibility}
+    stop = threading.Event()
+    running = set(range(len(jobs)))  # the runs not finished (set.discard is atomic)
+
+    def after_generation(algorithm, seed, generation):
+        if on_generation is not None:
+            on_generation(algorithm, seed, generation)
+        if stop.is_set():
+            raise _Stopped
+
+    def one(k, eng):
+        job = jobs[k]
+        run = Population(eng, shared[_PROBLEM], workers, lambda: len(running))
+        try:
+            return run_job(job, progress=bar.update, on_generation=after_generation,
+                           problem=run.problem)
+        except BaseException:
+            stop.set()
+            raise
+        finally:
+            running.discard(k)
+
+    if len(jobs) > 1:
+        bar.set_postfix_str(f"{len(jobs)} runs at once")
+    with engine(scheduler, workers, shared=shared) as eng:
+        if len(jobs) == 1:  # no other run to overlap: this thread
+            return [one(0, eng)]
+        with ThreadPoolExecutor(len(jobs), thread_name_prefix="design-run") as threads:
+            return _results(stop, [threads.submit(one, k, eng) for k in range(len(jobs))])
+
+
+def _results(stop, futures) -> list:
+    """The results of the run threads of :func:`_population_runs` in order, once all ended;
+    the first real failure raised (not a run's :class:`_Stopped`)."""
+    try:
+        errors = [f.exception() for f in futures]  # waits for every run to end
+    except BaseException:  # Ctrl-C here: end the runs at their next generation
+        stop.set()
+        raise
+    first = next((e for e in errors if e is not None and not isinstance(e, _Stopped)), None)
+    if first is not None:
+        raise first
+    return [f.result() for f in futures]
+
+
+class _Stopped(Exception):
+    """A run of :func:`_population_runs` ended early because another one failed."""
 
 
 @contextmanager
