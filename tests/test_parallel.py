@@ -55,3 +55,20 @@ def test_bad_engine_settings_are_user_errors(monkeypatch):
     with pytest.raises(UserError, match="cannot connect"):
         with engine("tcp://127.0.0.1:1", 1):
             pass
+
+
+def _bem_threads(_):
+    from propsched.bem.blocks import thread_count
+
+    return thread_count()
+
+
+def test_local_workers_run_one_bem_thread_each(monkeypatch):
+    """The worker processes already occupy the cores: one BEM block thread each, unless the
+    user set PROPSCHED_THREADS."""
+    monkeypatch.delenv("PROPSCHED_THREADS", raising=False)
+    with engine(None, 2) as eng:
+        assert eng.map(_bem_threads, [0, 1]) == [1, 1]
+    monkeypatch.setenv("PROPSCHED_THREADS", "3")
+    with engine(None, 2) as eng:
+        assert eng.map(_bem_threads, [0, 1]) == [3, 3]

@@ -20,6 +20,7 @@ job; a job reads them with :func:`shared_value`.
 from __future__ import annotations
 
 import logging
+import os
 from collections.abc import Callable, Iterable
 from concurrent.futures import CancelledError, ProcessPoolExecutor
 from contextlib import contextmanager
@@ -44,6 +45,19 @@ _SHARED: dict = {}
 
 def _set_shared(values: dict) -> None:
     _SHARED.update(values)
+
+
+#: ``propsched.bem.blocks.ENV`` (that module is a layer above this one; tests/test_parallel.py
+#: checks that the workers see one thread).
+THREADS_ENV = "PROPSCHED_THREADS"
+
+
+def _start_worker(values: dict) -> None:
+    """Initialiser of a local worker process: the shared values, and one BEM block thread
+    (:mod:`propsched.bem.blocks`) since the workers already occupy the cores, unless the user
+    set ``PROPSCHED_THREADS``."""
+    os.environ.setdefault(THREADS_ENV, "1")
+    _set_shared(values)
 
 
 def shared_value(key: str):
@@ -131,7 +145,7 @@ def engine(scheduler: str | None = None, workers: int = 1, shared: dict | None =
                 _SHARED.clear()
                 _SHARED.update(before)
         else:
-            pool = ProcessPoolExecutor(max_workers=workers, initializer=_set_shared,
+            pool = ProcessPoolExecutor(max_workers=workers, initializer=_start_worker,
                                        initargs=(shared,))
             try:
                 yield _Pool(pool)
@@ -149,8 +163,7 @@ def engine(scheduler: str | None = None, workers: int = 1, shared: dict | None =
         with LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
                           host="127.0.0.1", dashboard_address=":0") as cluster, \
                 Client(cluster) as client:
-            if shared:
-                client.run(_set_shared, shared)
+            client.run(_start_worker, shared)
             yield _Dask(client)
         return
     try:
