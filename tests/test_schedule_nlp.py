@@ -104,10 +104,11 @@ def test_casadi_section_function_is_the_shared_numpy_equations(compressible):
     funs_of = (section_functions(compressible=compressible),
                compiled_section_functions(compressible=compressible)[0])
     for funs in funs_of:
-        got = np.asarray(funs[0](ca.DM([omega, pitch, phi]), ca.DM(q))).ravel()
+        got = np.asarray(funs[0](ca.DM([omega, pitch, alpha[s]]), ca.DM(q))).ravel()
         assert np.allclose(got, ref, rtol=1e-12, atol=1e-13)
     if compressible:  # the correction changes the answer: the test exercises it
-        plain = np.asarray(section_functions()[0](ca.DM([omega, pitch, phi]), ca.DM(q))).ravel()
+        z = ca.DM([omega, pitch, alpha[s]])
+        plain = np.asarray(section_functions()[0](z, ca.DM(q))).ravel()
         assert abs(plain[1] / ref[1] - 1) > 1e-3
 
 
@@ -120,7 +121,7 @@ def _perturbed_point(nlp, sol):
 
 def _fd_columns(nlp):
     lay = nlp.layout
-    return np.concatenate([lay.x["rpm"], lay.x["pitch"], lay.x["phi"][[0, 5, 40, 70]],
+    return np.concatenate([lay.x["rpm"], lay.x["pitch"], lay.x["alpha"][[0, 5, 40, 70]],
                            lay.x["thrust_excess"][:1], lay.x["thrust_shortfall"][:1]])
 
 
@@ -178,7 +179,7 @@ def test_layout_lookup_names_every_block():
     assert str(lay.describe_g(lay.g["bem_residual"][S + 3])) == "bem_residual [step 2, section 3]"
     assert str(lay.describe_g(lay.g["thrust"][2])) == "thrust [step 3]"
     assert str(lay.describe_x(lay.x["rpm"][0])) == "rpm [step 1]"
-    assert lay.describe_x(lay.x["phi"][-1]) .step == 3
+    assert lay.describe_x(lay.x["alpha"][-1]) .step == 3
     # every index belongs to exactly one block, in order
     names = [lay.describe_g(i).block for i in range(lay.ng)]
     assert names == [b for b in lay.constraints for _ in range(lay.constraints[b].size)]

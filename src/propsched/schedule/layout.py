@@ -14,7 +14,7 @@ this one table :class:`Layout` generates
   derivative (:meth:`Layout.describe_x`, :meth:`Layout.describe_g`).
 
 Two kinds of derivative are declared. A *section input* is a variable block entering the
-per-section CasADi function ``z = (Omega, pitch, phi)`` (:mod:`propsched.schedule.sections`)
+per-section CasADi function ``z = (Omega, pitch, alpha)`` (:mod:`propsched.schedule.sections`)
 through the map instance -> member and a scale ``d z / d x``; a *section output* constraint is
 an output of that function (row member per instance, optionally divided by a per-instance
 reference). Their Jacobian entries, the objective gradient and the Hessian follow by the chain
@@ -36,7 +36,7 @@ OMEGA_PER_U = RPM_SCALE * math.pi / 30.0  # d Omega / d u [rad/s]
 PHI_BOUNDS = (1e-3, 0.5 * math.pi - 1e-3)  # propeller-region inflow angles [rad]
 #: Outputs of the per-section function, in order: residual, element thrust, element power.
 RESIDUAL, THRUST, POWER = 0, 1, 2
-#: Upper-triangle pairs (a, b) of z = (Omega, pitch, phi) in the section Hessian's order.
+#: Upper-triangle pairs (a, b) of z = (Omega, pitch, alpha) in the section Hessian's order.
 HESS_PAIRS = ((0, 0), (0, 1), (0, 2), (1, 1), (1, 2), (2, 2))
 
 
@@ -44,7 +44,7 @@ HESS_PAIRS = ((0, 0), (0, 1), (0, 2), (1, 1), (1, 2), (2, 2))
 class SectionInput:
     """A variable block entering the section function as ``z[slot] = scale * x[member]``."""
 
-    slot: int  # 0: Omega, 1: pitch, 2: phi
+    slot: int  # 0: Omega, 1: pitch, 2: alpha
     scale: float
     member_of_inst: np.ndarray  # (M,) block member of every (step, section) instance
 

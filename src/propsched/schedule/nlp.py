@@ -5,16 +5,27 @@ Formulation (simultaneous BEM; paper section 6, Eqs. 21-24)::
     minimise    sum_i P_i dt_i / E_ref  +  rho_el sum_i (s+_i + s-_i)               (Eq. 21)
     over        u_i = rpm_i / 1000   (one per step),
                 pitch_i              (collective offset added to the twist, per step),
-                phi_is               (inflow angle of every step i and section s),
+                alpha_is             (angle of attack of every step i and section s;
+                                      inflow angle phi_is = twist_s + pitch_i - alpha_is),
                 s+_i, s-_i >= 0      (elastic thrust slacks)
     subject to  R(phi_is; rpm, pitch, V_i, ...) = 0         Ning's BEM residual, per section
                 T_i / T_req,i - 1 - s+_i + s-_i = 0          thrust = required
-                alpha_min,s <= twist_s + pitch_i - phi_is <= alpha_max,s   trusted polar range
+                alpha_min,s <= alpha_is <= alpha_max,s   trusted polar range (bounds)
                 rpm_min <= rpm <= min(rpm_max, rpm at helical tip Mach M_max)   (bounds)
                 pitch_min <= pitch_i <= pitch_max
                 |rpm_{i+1} - rpm_i| <= max_rpm_step, |pitch_{i+1} - pitch_i| <= max_pitch_step
                 (optional coupling rows)
                 u_j - u_i = 0  for consecutive steps i < j of the same rpm level ("three")
+
+The per-section unknowns are the angles of attack, not the inflow angles: the trusted polar
+range is then a bound on each unknown instead of one inequality row per step and section
+(measured, 2 000 steps: 126 000 -> 64 000 constraints, the relaxation 5.3-5.7 -> 3.9-4.1 s CPU,
+the same optimum to 1e-11; 10 000 steps both + paper bands 74.7 -> 54.7 s, 1.37 -> 1.04 GB).
+A hard bound cannot be crossed during Ipopt's feasibility restoration, so from a poor start
+(e.g. the trim start of a step whose thrust is out of reach) a solve may end
+``Infeasible_Problem_Detected``; the next trim start then solves it, unless
+:func:`propsched.schedule.problem._diagnose` finds that no rpm and pitch gives the step any
+state inside the trusted range (a true infeasibility, reported as such).
 
 The rpm *variables* the no-go enumeration branches on (one per step in "multi", one per level
 in "three") are the per-step ``u`` of each variable's first step, which carries the variable's
@@ -37,7 +48,7 @@ penalty ``rho_el`` far exceeds the energy value of thrust). Without such steps t
 to solver tolerance and the thrust equality holds.
 
 Derivatives: the per-section expressions are built ONCE as tiny CasADi SX functions of
-``z = (Omega, pitch, phi)`` (value, 3x3 Jacobian, 3x3 weighted Hessian, exact AD), mapped over
+``z = (Omega, pitch, alpha)`` (value, 3x3 Jacobian, 3x3 weighted Hessian, exact AD), mapped over
 all steps x sections; the mission-level gradient, constraint Jacobian and Lagrangian Hessian are
 assembled from them with fixed sparsity (arrow-shaped: each step couples its rpm and pitch with
 its own sections only) and handed to Ipopt as CasADi callbacks
@@ -68,7 +79,6 @@ from propsched.schedule.casadi_polars import SmoothPolars
 from propsched.schedule.derivative_check import check_derivatives
 from propsched.schedule.layout import (
     OMEGA_PER_U,
-    PHI_BOUNDS,
     POWER,
     RESIDUAL,
     RPM_SCALE,
@@ -267,7 +277,9 @@ class MissionNLP:
                   section_input=SectionInput(0, OMEGA_PER_U, st)),
             Block("pitch", steps, bounds=lambda pitch_bounds, **_: pitch_bounds,
                   section_input=SectionInput(1, 1.0, st)),
-            Block("phi", st, section=sec, bounds=lambda **_: PHI_BOUNDS,
+            Block("alpha", st, section=sec,
+                  bounds=lambda **_: (self.smooth.alpha_trusted_min[sec],
+                                      self.smooth.alpha_trusted_max[sec]),
                   section_input=SectionInput(2, 1.0, inst)),
             Block("thrust_excess", steps, bounds=lambda **_: (0.0, np.inf)),
             Block("thrust_shortfall", steps, bounds=lambda **_: (0.0, np.inf)),
@@ -283,12 +295,6 @@ class MissionNLP:
                   section_output=SectionOutput(THRUST, st, lambda: self.data.thrust[st]),
                   linear=(Linear("thrust_excess", steps, steps, -1.0),
                           Linear("thrust_shortfall", steps, steps, 1.0))),
-            Block("alpha_trusted", st, section=sec,
-                  bounds=lambda **_: (self.smooth.alpha_trusted_min[sec],
-                                      self.smooth.alpha_trusted_max[sec]),
-                  value=lambda pt: self.alpha(pt.var["pitch"],
-                                              pt.var["phi"].reshape(N, -1)).ravel(),
-                  linear=(Linear("pitch", inst, st, 1.0), Linear("phi", inst, inst, -1.0))),
             Block("rpm_level_tie", nxt, label=tie_label, bounds=zero,
                   value=lambda pt: pt.var["rpm"][nxt] - pt.var["rpm"][prv],
                   linear=(Linear("rpm", np.arange(nxt.size, dtype=idx), nxt, 1.0),
@@ -331,9 +337,11 @@ class MissionNLP:
         self._w_p = (data.dt / data.e_ref)  # objective weight of P_i
 
     def unpack(self, x):
-        """``(u per step, pitch, phi (N, S), s+, s-)`` of ``x``."""
+        """``(u per step, pitch, phi (N, S), s+, s-)`` of ``x`` (``phi = twist + pitch -
+        alpha``)."""
         v = self.layout.unpack(x)
-        return (v["rpm"], v["pitch"], v["phi"].reshape(self.n_steps, self.n_sections),
+        alpha = v["alpha"].reshape(self.n_steps, self.n_sections)
+        return (v["rpm"], v["pitch"], self.geom["twist"][None, :] + v["pitch"][:, None] - alpha,
                 v["thrust_excess"], v["thrust_shortfall"])
 
     def pack(self, rpm_var, pitch, phi, sp=None, sm=None) -> np.ndarray:
@@ -341,7 +349,7 @@ class MissionNLP:
         return self.layout.pack({
             "rpm": np.asarray(rpm_var, dtype=float)[self.var_of_step] / RPM_SCALE,
             "pitch": pitch,
-            "phi": np.asarray(phi, dtype=float).ravel(),
+            "alpha": self.alpha(pitch, phi).ravel(),
             "thrust_excess": 0.0 if sp is None else sp,
             "thrust_shortfall": 0.0 if sm is None else sm})
 
@@ -360,7 +368,7 @@ class MissionNLP:
         for slot, z in enumerate(self.layout.z(var)):
             self._z[:, slot] = z
         S = self.n_sections
-        alpha = self.alpha(var["pitch"], var["phi"].reshape(self.n_steps, S))
+        alpha = var["alpha"].reshape(self.n_steps, S)
         rows = max(1, CHUNK // S)  # the spline's temporaries (~240 B per instance) in chunks
         for a in range(0, self.n_steps, rows):
             self._q[a * S:(a + rows) * S, MODEL_COLUMNS] = \

@@ -12,13 +12,13 @@ import math
 import numpy as np
 
 from propsched.atmosphere import isa
-from propsched.bem import OK, Operating, Rotor, tip_mach_rpm, trim_pitch
+from propsched.bem import OK, Operating, Rotor, analyze, tip_mach_rpm, trim_pitch
 from propsched.errors import UserError
 from propsched.schedule.casadi_polars import SmoothPolars
+from propsched.schedule.layout import PHI_BOUNDS
 from propsched.schedule.limits import Limits
 from propsched.schedule.mission import Mission
 from propsched.schedule.nlp import (
-    PHI_BOUNDS,
     MissionData,
     MissionNLP,
     NLPSolution,
@@ -238,6 +238,7 @@ def _diagnose(problem: ModeProblem, rpm_lb, rpm_ub, n_grid: int = 12) -> str | N
     worst = excess.max(axis=1).reshape(N, n_grid)
     valid = (tr.reachable[0] & (res.status[0] == OK)).reshape(N, n_grid)
     bad = [i for i in range(N) if not np.any(valid[i] & (worst[i] <= 1e-9))]
+    bad = [i for i in bad if not _some_trusted_state(problem, i, rpm_lb, rpm_ub, n_grid)]
     if not bad:
         return None
     parts = []
@@ -259,6 +260,22 @@ def _diagnose(problem: ModeProblem, rpm_lb, rpm_ub, n_grid: int = 12) -> str | N
             f"{math.degrees(lim.beta75_min_rad):.1f}..{math.degrees(lim.beta75_max_rad):.1f} "
             "deg): " + "; ".join(parts) + more
             + "; widen --beta75-min-deg/--beta75-max-deg or use polars trusted over a wider range")
+
+
+def _some_trusted_state(problem: ModeProblem, i: int, rpm_lb, rpm_ub, n_grid: int) -> bool:
+    """Whether some grid rpm and pitch within the bounds gives step ``i`` a valid BEM state
+    with every section inside its trusted alpha range, whatever its thrust: then the NLP is
+    feasible for that step (the thrust is elastic) and an unreachable thrust, not the alpha
+    range, is what the trims ran into."""
+    m = problem.mission
+    k = problem.var_of_step[i]
+    rpm = np.repeat(np.linspace(rpm_lb[k], rpm_ub[k], n_grid), n_grid)
+    pitch = np.tile(np.linspace(*problem.pitch_bounds, n_grid), n_grid)
+    op = Operating.flight(np.full(rpm.size, m.velocity_mps[i]), rpm,
+                          np.full(rpm.size, m.altitude_m[i]))
+    res = analyze(problem.rotor, op, pitch[None, :])
+    ok = (res.status[0] == OK) & res.alpha_trusted[0].all(axis=-1)
+    return bool(np.any(ok))
 
 
 def unreachable_message(problem: ModeProblem, sol: NLPSolution, tol: float = 1e-4) -> str | None:

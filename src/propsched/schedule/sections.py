@@ -1,9 +1,10 @@
 """The per-section CasADi functions of the mission NLP: one blade element of one step.
 
-``z = (Omega, pitch, phi)`` are the element's unknowns, ``q`` (:data:`SECTION_FIELDS`) its
-data; the value is ``[R, dT, dP]`` (Ning's residual, element thrust and power) from the shared
-BEM equations :func:`propsched.bem.equations.inflow_residual` and
-:func:`propsched.bem.equations.section_loads`, with exact AD Jacobian and weighted Hessian.
+``z = (Omega, pitch, alpha)`` are the element's unknowns (the angle of attack; the inflow
+angle is ``phi = twist + pitch - alpha``), ``q`` (:data:`SECTION_FIELDS`) its data; the value
+is ``[R, dT, dP]`` (Ning's residual, element thrust and power) from the shared BEM equations
+:func:`propsched.bem.equations.inflow_residual` and :func:`propsched.bem.equations.section_loads`,
+with exact AD Jacobian and weighted Hessian.
 They are built once as tiny SX functions, optionally compiled to C, and mapped over all
 steps x sections (:class:`BufferedMap`).
 """
@@ -43,7 +44,8 @@ def section_functions(tip: bool = True, hub: bool = True, smoothing: float = SMO
     """CasADi SX functions of one blade element of one step (``compressible``: polars
     corrected to the element Mach number, :meth:`SmoothPolars.local_model_mach`).
 
-    ``val(z, q) -> [R, dT, dP]`` with ``z = (Omega, pitch, phi)`` and ``q`` = SECTION_FIELDS:
+    ``val(z, q) -> [R, dT, dP]`` with ``z = (Omega, pitch, alpha)`` (inflow angle
+    ``phi = twist + pitch - alpha``) and ``q`` = SECTION_FIELDS:
     Ning's residual, the element thrust ``dT/dr dr`` [N] and power ``Omega dQ/dr dr`` [W];
     ``jac(z, q) -> vec(d[R, dT, dP]/dz)`` (column-major 3x3); ``hess(z, q, w) -> upper triangle
     (00, 01, 02, 11, 12, 22)`` of ``d2(w . [R, dT, dP])/dz2``.
@@ -52,8 +54,9 @@ def section_functions(tip: bool = True, hub: bool = True, smoothing: float = SMO
 
     z = ca.SX.sym("z", 3)
     q = ca.SX.sym("q", len(SECTION_FIELDS))
-    omega, pitch, phi = z[0], z[1], z[2]
+    omega, pitch, alpha = z[0], z[1], z[2]
     v, rho, r, chord, twist, dr, blades, r_tip, r_hub = (q[k] for k in range(N_GEOM))
+    phi = twist + pitch - alpha
     model = [q[k] for k in range(MODEL_COLUMNS.start, MODEL_COLUMNS.stop)]
     ops = CasadiOps()
     kw = {"theta": twist + pitch, "r": r, "chord": chord, "blades": blades, "r_tip": r_tip,
