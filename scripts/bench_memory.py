@@ -170,6 +170,7 @@ def nlp_sizes(nlp) -> str:
 
 def install(phases: Phases) -> list[str]:
     from propsched.commands import schedule as cmd
+    from propsched.schedule import diagnostics as diag_mod
     from propsched.schedule import nlp as nlp_mod
     from propsched.schedule import problem as prob_mod
     from propsched.schedule import run
@@ -197,7 +198,9 @@ def install(phases: Phases) -> list[str]:
     phases.wrap(run, "nearest_edge_rule", "nearest-edge rule")
     phases.wrap(run, "_polished", "exact-BEM evaluate + polish")
     phases.wrap(run, "_no_worse_than_baselines", "baseline restart check")
-    phases.wrap(run, "_diagnose", "diagnostics (power map)")
+    phases.wrap(diag_mod, "diagnose", "diagnostics (power map)")  # called by run.py
+    if hasattr(cmd, "diagnose"):  # the command's own call (beside the figure child)
+        phases.wrap(cmd, "diagnose", "diagnostics (power map)")
     phases.wrap(cmd, "write_all", "write outputs")
     return notes
 

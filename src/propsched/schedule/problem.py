@@ -194,6 +194,7 @@ class ModeProblem:
         for how, start in attempts:
             if not isinstance(start, np.ndarray):
                 start = self.start(lb, ub, start)
+            _return_free_heap()  # Ipopt's work memory comes on top of what is resident
             sol = self.nlp.solve(start, lbx, ubx, self.lbg, self.ubg)
             n_attempts += 1
             self.n_solves += 1
@@ -216,6 +217,18 @@ class ModeProblem:
                             f"({', '.join(h for h, _ in attempts[:n_attempts])}), "
                             f"{sol.diagnosis}; try other --rpm/--pitch limits")
         return sol
+
+
+def _return_free_heap() -> None:
+    """Hand the heap's free pages back to the system before a solve (glibc ``malloc_trim``):
+    the numpy trims before it leave freed blocks resident, and Ipopt's work memory would add
+    to them (measured: see README "Scale and fixed costs"). Elsewhere than glibc, nothing."""
+    try:
+        import ctypes
+
+        ctypes.CDLL("libc.so.6").malloc_trim(0)
+    except (OSError, AttributeError):
+        pass
 
 
 def _diagnose(problem: ModeProblem, rpm_lb, rpm_ub, n_grid: int = 12) -> str | None:
