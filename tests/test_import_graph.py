@@ -16,7 +16,7 @@ PACKAGE = SRC / "propsched"
 #: the layers, lowest first: a unit (top-level module or subpackage of propsched) may import
 #: units of strictly lower layers only; units of one layer are independent of each other
 LAYERS = (
-    {"propsched", "errors"},
+    {"propsched", "errors", "libc"},
     {"io", "atmosphere", "parallel", "compressibility"},
     {"polars"},
     {"geometry"},

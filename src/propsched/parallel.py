@@ -47,8 +47,8 @@ def _set_shared(values: dict) -> None:
     _SHARED.update(values)
 
 
-#: ``propsched.bem.blocks.ENV`` (that module is a layer above this one; tests/test_parallel.py
-#: checks that the workers see one thread).
+#: Threads of the large BEM batches (:mod:`propsched.bem.blocks`), set here so that the
+#: local workers can be given one each.
 THREADS_ENV = "PROPSCHED_THREADS"
 
 

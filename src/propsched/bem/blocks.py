@@ -28,9 +28,11 @@ from dataclasses import fields, is_dataclass
 
 import numpy as np
 
+from propsched import libc
 from propsched.errors import UserError
+from propsched.parallel import THREADS_ENV
 
-ENV = "PROPSCHED_THREADS"
+ENV = THREADS_ENV
 #: Smallest block worth a thread [blade elements = designs x points x sections].
 MIN_ELEMENTS_PER_BLOCK = 30_000
 #: Largest block [blade elements] (bounded memory; ~2 100 points of a 31-section blade).
@@ -80,24 +82,14 @@ def point_blocks(n_points: int, elements_per_point: int) -> list[slice] | None:
 _M_ARENA_MAX = -8
 
 
-def _one_malloc_arena() -> None:
-    """Let the BEM threads share the main malloc arena (glibc ``mallopt(M_ARENA_MAX, 1)``):
-    with an arena per thread, each kept the freed blocks of its BEM temporaries (measured:
-    +70 MiB peak at 2 000 steps on two threads, none with one arena, no slower). Elsewhere
-    than glibc, nothing is done."""
-    try:
-        import ctypes
-
-        ctypes.CDLL("libc.so.6").mallopt(_M_ARENA_MAX, 1)
-    except (OSError, AttributeError):
-        pass
-
-
 def _executor(n: int) -> ThreadPoolExecutor:
     global _pool, _pool_size
     with _pool_lock:
         if _pool is None:
-            _one_malloc_arena()
+            # the threads share the main malloc arena: with an arena per thread each kept
+            # the freed blocks of its BEM temporaries (measured: +70 MiB peak at 2 000 steps
+            # on two threads, none with one arena, no slower)
+            libc.call("mallopt", _M_ARENA_MAX, 1)
         if _pool is None or _pool_size < n:
             if _pool is not None:
                 _pool.shutdown(wait=True)

@@ -17,7 +17,6 @@ function runs in-process when :meth:`result` is called: the same results, one co
 
 from __future__ import annotations
 
-import ctypes
 import os
 import signal
 import sys
@@ -26,7 +25,8 @@ from multiprocessing.connection import Pipe
 
 from threadpoolctl import threadpool_limits
 
-from propsched.bem.blocks import ENV as THREADS_ENV
+from propsched import libc
+from propsched.parallel import THREADS_ENV
 
 #: Set to 1 to run every background function in-process (debugging, profiling).
 NO_FORK_ENV = "PROPSCHED_NO_FORK"
@@ -131,10 +131,7 @@ class Forked:
 def _die_with_parent() -> None:
     """Ask Linux to kill this child when the parent dies (e.g. SIGKILL), so no orphan goes on
     writing into a staging folder (best effort: prctl PR_SET_PDEATHSIG)."""
-    try:
-        ctypes.CDLL(None, use_errno=True).prctl(PR_SET_PDEATHSIG, int(signal.SIGKILL))
-    except (OSError, AttributeError):
-        pass
+    libc.call("prctl", PR_SET_PDEATHSIG, int(signal.SIGKILL))
 
 
 def _child(send, fn, args) -> None:

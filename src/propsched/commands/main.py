@@ -171,7 +171,7 @@ def main(argv: list[str] | None = None) -> int:
         if args.polars is not None:
             use_polar_database(args.polars)
         if args.threads is not None:
-            from propsched.bem.blocks import ENV as THREADS_ENV
+            from propsched.parallel import THREADS_ENV
 
             os.environ[THREADS_ENV] = str(args.threads)
         code = int(args.func(args) or 0)

@@ -112,18 +112,14 @@ def evaluate(problem, sol, sides=None, rpm=None, pitch0=None,
     ``power_at_nlp_pitch`` fields always describe the NLP's own solution (taken from
     ``at_nlp``, this function's table at ``sol``, when given)."""
     m = problem.mission
-    if at_nlp is not None:
-        same_power = at_nlp.power_at_nlp_pitch
-        first = None
-    else:
-        first = analyze(problem.rotor, Operating.flight(m.velocity_mps, sol.rpm, m.altitude_m),
-                        sol.pitch[None, :])
-        same_power = first.power[0]
-    if rpm is not None or pitch0 is not None:
-        first = None  # the schedule is not the NLP's: analysed afresh
+    at_sol = None if at_nlp is not None else analyze(
+        problem.rotor, Operating.flight(m.velocity_mps, sol.rpm, m.altitude_m),
+        sol.pitch[None, :])
+    same_power = at_nlp.power_at_nlp_pitch if at_nlp is not None else at_sol.power[0]
+    own = rpm is None and pitch0 is None  # the NLP's schedule: the retrim starts from at_sol
     rpm = sol.rpm if rpm is None else np.asarray(rpm, dtype=float)
     pitch0 = sol.pitch if pitch0 is None else np.asarray(pitch0, dtype=float)
-    pitch, res = retrim(problem.rotor, m, rpm, pitch0, first=first)
+    pitch, res = retrim(problem.rotor, m, rpm, pitch0, first=at_sol if own else None)
     side_var = sides if sides is not None else ["free"] * problem.n_var
     return StepTable(
         rpm=np.array(rpm, dtype=float), pitch=pitch, beta75=pitch + problem.twist75,

@@ -33,7 +33,6 @@ import numpy as np
 
 RPM_SCALE = 1000.0  # u = rpm / RPM_SCALE
 OMEGA_PER_U = RPM_SCALE * math.pi / 30.0  # d Omega / d u [rad/s]
-PHI_BOUNDS = (1e-3, 0.5 * math.pi - 1e-3)  # propeller-region inflow angles [rad]
 #: Outputs of the per-section function, in order: residual, element thrust, element power.
 RESIDUAL, THRUST, POWER = 0, 1, 2
 #: Upper-triangle pairs (a, b) of z = (Omega, pitch, alpha) in the section Hessian's order.

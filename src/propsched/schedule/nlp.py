@@ -461,7 +461,8 @@ class MissionNLP:
 
     # ------------------------------------------------------------------ solve
     def constraint_bounds(self, limits) -> tuple[np.ndarray, np.ndarray]:
-        """``(lbg, ubg)``: equalities, trusted alpha ranges and coupling limits."""
+        """``(lbg, ubg)``: equalities and coupling limits (the trusted alpha ranges are the
+        bounds of the ``alpha`` unknowns, :meth:`variable_bounds`)."""
         return self.layout.g_bounds(limits=limits)
 
     def variable_bounds(self, rpm_lb, rpm_ub, pitch_bounds) -> tuple[np.ndarray, np.ndarray]:

@@ -11,11 +11,11 @@ import math
 
 import numpy as np
 
+from propsched import libc
 from propsched.atmosphere import isa
 from propsched.bem import OK, Operating, Rotor, analyze, tip_mach_rpm, trim_pitch
 from propsched.errors import UserError
 from propsched.schedule.casadi_polars import SmoothPolars
-from propsched.schedule.layout import PHI_BOUNDS
 from propsched.schedule.limits import Limits
 from propsched.schedule.mission import Mission
 from propsched.schedule.nlp import (
@@ -28,6 +28,9 @@ from propsched.schedule.nlp import (
 from propsched.schedule.reach import thrust_reach
 
 INFEASIBLE = "Infeasible_Problem_Detected"
+#: Inflow angles of a start are clipped to the propeller region [rad] (a failed trim's may not
+#: be); the NLP's own unknowns are the angles of attack, bounded by the trusted polar range.
+PHI_BOUNDS = (1e-3, 0.5 * math.pi - 1e-3)
 #: Starting rpm of each attempt as a fraction of the rpm variable's range (lb + f (ub - lb)).
 START_FRACTIONS = (0.75, 0.45, 0.95)
 
@@ -105,10 +108,10 @@ class ModeProblem:
     # ------------------------------------------------------------------ numpy warm start
     def trim(self, steps, rpm):
         """Numpy BEM trim of ``steps`` at ``rpm`` (arrays): ``(pitch, phi, power, feasible,
-        max_thrust)`` — the collective offset [rad], inflow angles (clipped to the NLP's
-        bounds), power [W] (inf where not feasible), whether the thrust is reached with a valid
-        BEM state inside the trusted alpha range and the tip-Mach limit, and the largest
-        reachable thrust [N]."""
+        max_thrust)`` — the collective offset [rad], inflow angles (clipped to
+        :data:`PHI_BOUNDS`), power [W] (inf where not feasible), whether the thrust is reached
+        with a valid BEM state inside the trusted alpha range and the tip-Mach limit, and the
+        largest reachable thrust [N]."""
         steps = np.asarray(steps, dtype=int)
         rpm = np.asarray(rpm, dtype=float)
         m = self.mission
@@ -194,7 +197,9 @@ class ModeProblem:
         for how, start in attempts:
             if not isinstance(start, np.ndarray):
                 start = self.start(lb, ub, start)
-            _return_free_heap()  # Ipopt's work memory comes on top of what is resident
+            # the heap's free pages back to the system (glibc): the numpy trims before a solve
+            # leave freed blocks resident, and Ipopt's work memory would come on top of them
+            libc.call("malloc_trim", 0)
             sol = self.nlp.solve(start, lbx, ubx, self.lbg, self.ubg)
             n_attempts += 1
             self.n_solves += 1
@@ -217,18 +222,6 @@ class ModeProblem:
                             f"({', '.join(h for h, _ in attempts[:n_attempts])}), "
                             f"{sol.diagnosis}; try other --rpm/--pitch limits")
         return sol
-
-
-def _return_free_heap() -> None:
-    """Hand the heap's free pages back to the system before a solve (glibc ``malloc_trim``):
-    the numpy trims before it leave freed blocks resident, and Ipopt's work memory would add
-    to them (measured: see README "Scale and fixed costs"). Elsewhere than glibc, nothing."""
-    try:
-        import ctypes
-
-        ctypes.CDLL("libc.so.6").malloc_trim(0)
-    except (OSError, AttributeError):
-        pass
 
 
 def _diagnose(problem: ModeProblem, rpm_lb, rpm_ub, n_grid: int = 12) -> str | None:

@@ -134,11 +134,10 @@ def _polished(problem, sol, sides, bands, limits, pinned=None, branch=None, reus
     ``reuse``: an earlier polish of the problem whose variables are kept where the NLP left
     them where they were (:func:`~propsched.schedule.polish.polish`). ``known``: the
     ``(table at the NLP rpm, polished table, PolishResult)`` of an earlier call on the same
-    solution ``sol`` without bands; its tables are returned again where every variable is
-    still free of the bands and the polish ends at the same rpm and pitch (the exact BEM
-    would only repeat them)."""
-    free = sides is None or all(s == "free" for s in sides)
-    t_nlp = known[0] if known is not None and free else export.evaluate(problem, sol, sides)
+    solution ``sol`` without bands, every variable free of them (no relaxed rpm inside a
+    band); its tables are returned again where the polish ends at the same rpm and pitch (the
+    exact BEM would only repeat them; a side moved across a band moves the rpm)."""
+    t_nlp = known[0] if known is not None else export.evaluate(problem, sol, sides)
     if limits.coupled:
         return t_nlp, t_nlp, exact_polish.skipped(sol, COUPLED_NO_POLISH), sides
     lo, hi = exact_polish.allowed_segments(problem, sol.rpm_var, bands)
@@ -154,8 +153,7 @@ def _polished(problem, sol, sides, bands, limits, pinned=None, branch=None, reus
                 sides[k] = "below" if pol.rpm_var[k] <= b.rpm_min + 1e-3 else "above"
     if not pol.applied:
         return t_nlp, t_nlp, pol, sides
-    if (known is not None and free and (sides is None or all(s == "free" for s in sides))
-            and np.array_equal(pol.rpm, known[2].rpm)
+    if (known is not None and np.array_equal(pol.rpm, known[2].rpm)
             and np.array_equal(pol.pitch, known[2].pitch)):
         return t_nlp, known[1], pol, sides
     return (t_nlp, export.evaluate(problem, sol, sides, rpm=pol.rpm, pitch0=pol.pitch,
