@@ -10,7 +10,8 @@ iterated to consistency with the polar database. The script also evaluates the t
 objective (minimum power over rpm and pitch for 11135 N at 47.30 m/s, sea level, helical tip
 Mach < 0.8) and stores both objectives in the file's ``design`` block. The loss model is the
 paper's (Prandtl tip loss only, :data:`propsched.design.problem.PAPER_LOSS`), as in the
-design study.
+design study. The file's ``operating`` block is the envelope of the paper's requirements, by
+the rule ``design`` writes into every design.json (:data:`PAPER_ENVELOPE`).
 
 Usage: ``python scripts/make_paper_propeller.py [--out PATH] [--check]``
 (``--check`` prints the result and compares with the shipped file without writing).
@@ -22,12 +23,14 @@ import argparse
 import json
 import math
 import sys
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
 
 from propsched.bem import Operating, Rotor, analyze, trim_pitch
 from propsched.design.mil import PAPER_TOC, design_propeller
+from propsched.design.operating import envelope_from_requirements
 from propsched.design.problem import PAPER_LOSS, point_power
 from propsched.design.requirements import load_requirements
 from propsched.polars import load_database
@@ -37,6 +40,16 @@ AIRFOILS = ("fx74cl6140", "nplx", "naca653218", "m5")
 PAPER_TAKEOFF = next(p for p in load_requirements(None).points if p.name == "takeoff")
 DEFAULT_OUT = Path(__file__).resolve().parents[1] / "src" / "propsched" / "data" / \
     "paper_propeller.json"
+#: the paper's envelope, as ``design`` derives it from the bundled paper requirements: rpm
+#: 1000-3000 (Eq. 1's design bound on x8 and the takeoff search), helical tip Mach 0.8 (the
+#: RPM_constraint of section 3), Campbell bands that matter in 1000-3000 rpm (section 6.2:
+#: the crossings at 1244 and 2736 rpm lie "in the aircraft operating range", those in
+#: 350-750 rpm are only passed through); blade angle 0-65 deg at 75 % radius is the bundled
+#: requirements' takeoff search bound (the paper gives none; its Table 4 flies 26.7-50.1 deg)
+PAPER_ENVELOPE = replace(
+    envelope_from_requirements(load_requirements(None)),
+    source="Oliveira et al. 2025 requirements (src/propsched/data/requirements/paper.toml) "
+           "by the design rule (propsched.design.operating)")
 PAPER_TABLE4_TAKEOFF = {"power_kW": 942.1, "rpm": 2668, "CT": 0.369, "CP": 0.373, "eta": 0.559,
                         "beta75_deg": 26.69, "thrust_N": 11137.3, "velocity_mps": 47.30}
 
@@ -99,7 +112,7 @@ def build():
                                   "eta": round(float(r4.eta[0, 0]), 4),
                                   "beta75_deg": round(math.degrees(beta75_4), 3)},
     })
-    return prop.__class__(**{**prop.__dict__, "design": design})
+    return replace(prop, design=design, operating=PAPER_ENVELOPE)
 
 
 def main(argv=None) -> int:

@@ -17,7 +17,7 @@ PACKAGE = SRC / "propsched"
 #: units of strictly lower layers only; units of one layer are independent of each other
 LAYERS = (
     {"propsched", "errors", "libc"},
-    {"io", "atmosphere", "parallel", "compressibility"},
+    {"io", "atmosphere", "parallel", "compressibility", "envelope"},
     {"polars"},
     {"geometry"},
     {"bem"},

@@ -4,7 +4,15 @@ The points are every combination of the given rpm, flight speeds (or advance rat
 J = V / (n D)) and blade settings: a blade angle at 75 % radius ``beta75`` (the schedule CSVs'
 ``beta75_deg``), a collective offset added to the twist (``pitch_offset``), or the blade angle
 trimmed to a required thrust within the same blade-angle range as ``schedule``
-(:data:`BETA75_RANGE_DEG`, 0..75 deg at 75 % radius).
+(:data:`BETA75_RANGE_DEG`, 0..75 deg at 75 % radius, or the propeller's operating block).
+
+Each point's ``status`` is the BEM case status (``ok``, ``windmill``, ``beyond-data``, ...)
+and, for a converged case with sections outside their polar's trusted angle-of-attack range,
+``stalled (k/S sections outside trusted alpha)`` (some above the range) or ``negative stall
+(k/S ...)`` (all below it): :func:`stall_status`. ``sections_outside_trusted_alpha`` counts
+them with the rule the schedule enforces on every step (:attr:`propsched.bem.BEMResult.
+alpha_trusted`, :func:`propsched.bem.types.alpha_in_range` on the blended polars' trusted
+range); ``valid`` stays the BEM's own verdict (a converged, physical state).
 """
 
 from __future__ import annotations
@@ -15,14 +23,15 @@ import numpy as np
 import pandas as pd
 
 from propsched.bem import OK, STATUS_TEXT, LossModel, Operating, Rotor, analyze, trim_pitch
+from propsched.envelope import BETA75_RANGE_DEG
 from propsched.errors import UserError
 from propsched.geometry import Propeller
 
 COLUMNS = ["velocity_mps", "altitude_m", "rpm", "pitch_offset_deg", "beta75_deg", "thrust_N",
-           "torque_Nm", "power_kW", "CT", "CP", "J", "eta", "tip_mach", "valid", "status"]
-#: Default blade-angle range at 75 % radius [deg], fine pitch to near feather: the thrust trim
-#: here and the schedule's limits (:class:`propsched.schedule.limits.Limits`) share it.
-BETA75_RANGE_DEG = (0.0, 75.0)
+           "torque_Nm", "power_kW", "CT", "CP", "J", "eta", "tip_mach", "valid",
+           "sections_outside_trusted_alpha", "status"]
+__all__ = ["BETA75_RANGE_DEG", "COLUMNS", "performance_groups", "performance_table",
+           "stall_status"]
 
 
 def _positive(values, name: str, allow_zero: bool = False) -> np.ndarray:
@@ -92,11 +101,30 @@ def performance_table(prop: Propeller, rpm, *, velocity_mps=None, J=None,
             "thrust_N": res.thrust[0], "torque_Nm": res.torque[0],
             "power_kW": res.power[0] / 1e3, "CT": res.CT[0], "CP": res.CP[0], "J": res.J[0],
             "eta": res.eta[0], "tip_mach": res.tip_mach[0], "valid": res.valid[0],
-            "status": [STATUS_TEXT[int(k)] for k in res.status[0]],
+            "sections_outside_trusted_alpha": res.sections_outside_trusted[0],
+            "status": stall_status(res, rotor.polars)[0],
         }))
     table = pd.concat(frames, ignore_index=True)[COLUMNS]
     table.attrs["settings"] = int(settings.size)  # blade settings per rpm (curves to plot)
     return table
+
+
+def stall_status(res, polars) -> np.ndarray:
+    """(D, P) status text of BEM results ``res`` on the rotor's ``polars``: the case status
+    (``ok``, ``beyond-data``, ...), and where that is ``ok`` but some section's angle of attack
+    lies outside its trusted range (the schedule's rule, ``res.alpha_trusted``): ``stalled
+    (k/S sections outside trusted alpha)`` when any lies above the range, else ``negative stall
+    (k/S ...)`` (all below it)."""
+    outside = res.sections_outside_trusted
+    n_sections = res.alpha_trusted.shape[-1]
+    above = np.any(~res.alpha_trusted & (res.alpha > polars.alpha_trusted_max[:, None, :]),
+                   axis=-1)
+    text = np.array([STATUS_TEXT[int(k)] for k in res.status.ravel()], dtype=object)
+    text = text.reshape(res.status.shape)
+    for idx in zip(*np.nonzero((res.status == OK) & (outside > 0)), strict=True):
+        kind = "stalled" if above[idx] else "negative stall"
+        text[idx] = f"{kind} ({int(outside[idx])}/{n_sections} sections outside trusted alpha)"
+    return text
 
 
 def _trimmed(rotor, velocity, rpm, altitude_m, prop, thrust_N, beta75_range_deg, loss):

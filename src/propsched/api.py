@@ -20,14 +20,15 @@ from __future__ import annotations
 import math
 import tempfile
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING
 
 import pandas as pd
 
-from propsched.analysis import BETA75_RANGE_DEG, performance_table
+from propsched.analysis import performance_table
 from propsched.bem import LossModel
+from propsched.envelope import Envelope, resolve
 from propsched.errors import UserError
 from propsched.geometry import Propeller, load_propeller
 from propsched.io import write_csv_atomic
@@ -95,7 +96,10 @@ class Analysis:
 
     def to_dataframe(self) -> pd.DataFrame:
         """One row per operating point; the columns of ``analyze --out`` (rpm,
-        velocity_mps, J, beta75_deg, pitch_offset_deg, thrust_N, power_kW, CT, CP, eta, ...)."""
+        velocity_mps, J, beta75_deg, pitch_offset_deg, thrust_N, power_kW, CT, CP, eta, ...,
+        sections_outside_trusted_alpha and status: ``ok``, the BEM's case status, or
+        ``stalled (k/S sections outside trusted alpha)``, :func:`propsched.analysis.
+        stall_status`)."""
         return self.table.copy()
 
     def write(self, out_dir, name: str = "performance.csv") -> list[Path]:
@@ -107,19 +111,24 @@ class Analysis:
 
 def analyze(propeller=None, *, rpm, velocity_mps=None, J=None, altitude_m: float = 0.0,
             beta75_deg=None, pitch_offset_deg=None, thrust_N: float | None = None,
-            beta75_range_deg=BETA75_RANGE_DEG, tip_loss: bool = True,
+            beta75_range_deg=None, tip_loss: bool = True,
             hub_loss: bool = True) -> Analysis:
     """The propeller (object, JSON path or None = bundled) at every combination of ``rpm``
     and the flight speeds ``velocity_mps`` [m/s] (or advance ratios ``J``), at blade
     angle(s) ``beta75_deg``, collective offset(s) ``pitch_offset_deg`` (default offset 0) or
-    trimmed to ``thrust_N`` within ``beta75_range_deg`` (the CLI's ``analyze``; numbers or
+    trimmed to ``thrust_N`` within ``beta75_range_deg`` (default: the propeller's operating
+    block, else 0-75 deg; either end may be None) (the CLI's ``analyze``; numbers or
     sequences)."""
     prop = _propeller(propeller)
+    lo, hi = (None, None) if beta75_range_deg is None else beta75_range_deg
+    lim = resolve(prop.operating, **{f"beta75_{end}_rad": None if v is None else math.radians(v)
+                                     for end, v in (("min", lo), ("max", hi))})
     table = performance_table(
         prop, _floats(rpm), velocity_mps=_floats(velocity_mps), J=_floats(J),
         altitude_m=float(altitude_m), beta75_deg=_floats(beta75_deg),
         pitch_offset_deg=_floats(pitch_offset_deg), thrust_N=thrust_N,
-        beta75_range_deg=tuple(beta75_range_deg), loss=LossModel(tip=tip_loss, hub=hub_loss))
+        beta75_range_deg=(math.degrees(lim.beta75_min_rad), math.degrees(lim.beta75_max_rad)),
+        loss=LossModel(tip=tip_loss, hub=hub_loss))
     return Analysis(prop, table)
 
 
@@ -200,6 +209,9 @@ class CampbellRun:
     bands: list[NogoBand]
     crossings: list[Crossing]
     meta: dict
+    #: where the operating range and the sweep's top rpm came from (``option``,
+    #: ``propeller file``, ``built-in default``; :func:`propsched.envelope.resolve`)
+    limits_source: dict = field(default_factory=dict)
 
     def to_dataframe(self) -> pd.DataFrame:
         """frequencies.csv: rpm and, per tracked mode, its frequency ``<mode>_Hz`` and
@@ -214,11 +226,12 @@ class CampbellRun:
         return written
 
 
-def campbell(propeller=None, *, rpm_max: float = 3000.0, rpm_step: float = 100.0,
+def campbell(propeller=None, *, rpm_max: float | None = None, rpm_step: float = 100.0,
              orders: str | Sequence[int] = "1,2,3,4,B,2B", margin: float = 0.02,
-             operating_range: Sequence[float] | None = None, elements: int = 25,
+             operating_range: Sequence[float] | str | None = None, elements: int = 25,
              grading: float = 1.0, properties: str = "stations", modes: int | None = None,
-             material: Material | None = None) -> CampbellRun:
+             material: Material | None = None,
+             operating: Envelope | None = None) -> CampbellRun:
     """Campbell sweep of a blade and its no-go rpm bands (the CLI's ``campbell``).
 
     ``propeller``: a Propeller, a propeller JSON path, None (bundled) or
@@ -228,13 +241,23 @@ def campbell(propeller=None, *, rpm_max: float = 3000.0, rpm_step: float = 100.0
     (default steel) when a propeller is given, or the one the given stations were built with
     (recorded in nogo.json). ``orders`` as the CLI's text ("1,2,3,4,B,2B", B = blade count)
     or integers; ``margin`` relative (0.02 = 2 %); ``operating_range`` [rpm] keeps the bands
-    intersecting it; ``modes`` tracks the lowest N modes instead of every mode below the
-    highest engine order."""
+    intersecting it ("all": every band); ``modes`` tracks the lowest N modes instead of every
+    mode below the highest engine order. ``operating_range`` and ``rpm_max`` left None come
+    from the propeller's operating block (``campbell_rpm``, else ``rpm``; the sweep reaches
+    at least its highest rpm), else every band over a sweep to 3000 rpm: the rule of the CLI
+    (:func:`propsched.envelope.resolve`; ``limits_source`` says which applied). ``operating``:
+    the operating block to use instead of the propeller's (e.g. with BladeStations made from
+    a propeller)."""
+    envelope = operating
     if isinstance(propeller, BladeStations):
         st = propeller
     else:
         material = material if material is not None else STEEL
-        st = blade_stations(propeller, material)
+        prop = _propeller(propeller)
+        envelope = operating if operating is not None else prop.operating
+        st = blade_stations(prop, material)
+    lim = resolve(envelope, campbell_range=operating_range, campbell_rpm_max=rpm_max)
+    operating_range, rpm_max = lim.campbell_range, lim.campbell_rpm_max
     eos = (parse_orders(orders, st.blades) if isinstance(orders, str)
            else sorted({int(o) for o in orders}))
     op = check_range(None if operating_range is None else list(operating_range))
@@ -248,14 +271,17 @@ def campbell(propeller=None, *, rpm_max: float = 3000.0, rpm_step: float = 100.0
             "n_elements": elements, "element_grading": grading,
             "property_variation": properties, "modes": result.mode_names,
             "torsion": result.model.torsion, "precone_deg": math.degrees(st.precone_rad),
-            "tip_mass": None if st.tip is None else vars(st.tip)}
+            "tip_mass": None if st.tip is None else vars(st.tip),
+            "limits_source": {"operating_range_rpm": lim.source["campbell_range"],
+                              "rpm_max": lim.source["campbell_rpm_max"]}}
     if "shank" in st.meta:
         meta["shank"] = st.meta["shank"]
     if material is not None:
         meta["material"] = {"name": material.name, "E_Pa": material.E_Pa,
                             "rho_kgpm3": material.rho_kgpm3}
     return CampbellRun(st, result, eos, margin, op, find_nogo_bands(result, eos, margin, op),
-                       find_crossings(result, eos), meta)
+                       find_crossings(result, eos), meta,
+                       {k: lim.source[k] for k in ("campbell_range", "campbell_rpm_max")})
 
 
 # ------------------------------------------------------------------------------ schedule
@@ -278,7 +304,8 @@ def _bands(bands, prop: Propeller, limits: Limits) -> tuple[list[Band], str]:
 
 
 def schedule_mission(mission, propeller=None, *, bands="auto", mode: str = "both",
-                     limits: Limits | None = None, baselines: Sequence[str] = (),
+                     limits: Limits | None = None, rpm_range=None, beta75_range_deg=None,
+                     tip_mach_max: float | None = None, baselines: Sequence[str] = (),
                      levels: str | None = None, reference_rpm: float | None = None,
                      past_tip_mach: bool = False, diagnostics: bool = True,
                      progress: bool = False) -> ScheduleResult:
@@ -287,8 +314,12 @@ def schedule_mission(mission, propeller=None, *, bands="auto", mode: str = "both
 
     ``bands``: "auto" (the propeller's own Campbell analysis, as ``--nogo auto``), "none" /
     None, a nogo.json path, what :func:`load_nogo` returns, or a :class:`CampbellRun`.
-    ``mode``: "multi", "three" or "both". ``limits``: :class:`Limits` (SI: rpm, rad;
-    default the CLI's defaults). ``baselines``: the CLI's ``--baseline`` specs
+    ``mode``: "multi", "three" or "both". Limits, as the CLI: ``rpm_range`` (LO, HI) [rpm],
+    ``beta75_range_deg`` (LO, HI) [deg] (either end may be None) and ``tip_mach_max`` where
+    given, else the propeller's operating block, else the built-in defaults (800-3000 rpm,
+    0-75 deg, 0.8; :func:`propsched.schedule.limits.limits_for`); or every limit at once as
+    ``limits`` (:class:`Limits`, SI: rpm, rad; taken as given). The result's
+    ``limits.source`` says where each came from. ``baselines``: the CLI's ``--baseline`` specs
     ("optimal" = the three mode, "levels[=SPEC]", "given[=FILE.csv]"), ``levels`` its
     ``--levels`` SPEC (adds a levels baseline), ``reference_rpm``, ``past_tip_mach`` and
     ``diagnostics`` its ``--reference-rpm``, ``--baseline-past-tip-mach`` and (off)
@@ -297,14 +328,13 @@ def schedule_mission(mission, propeller=None, *, bands="auto", mode: str = "both
     writes the CSVs and summary.json."""
     from propsched.schedule import run as schedule_run
     from propsched.schedule.baselines import build_baselines
-    from propsched.schedule.limits import Limits
     from propsched.schedule.mission import Mission, load_mission
 
     if mode not in ("multi", "three", "both"):
         raise UserError(f"mode must be multi, three or both, got {mode!r}")
     mission = mission if isinstance(mission, Mission) else load_mission(mission)
     prop = _propeller(propeller)
-    limits = limits if limits is not None else Limits()
+    limits = _limits(prop, limits, rpm_range, beta75_range_deg, tip_mach_max)
     specs = [baselines] if isinstance(baselines, str) else list(baselines)
     if levels and "levels" not in specs:
         specs.append("levels")
@@ -316,6 +346,33 @@ def schedule_mission(mission, propeller=None, *, bands="auto", mode: str = "both
     return schedule_run.schedule_mission(mission, prop, limits, mode=mode, bands=band_list,
                                          band_source=source, progress=progress,
                                          baselines=fixed, diagnostics=diagnostics)
+
+
+def _limits(prop: Propeller, limits, rpm_range, beta75_range_deg, tip_mach_max) -> Limits:
+    """:func:`schedule_mission`'s limits: ``limits`` as given (every field an option unless
+    it records its sources), else the overrides given on the propeller's operating block
+    (:func:`propsched.schedule.limits.limits_for`)."""
+    from propsched.schedule.limits import limits_for
+
+    if limits is not None:
+        if any(v is not None for v in (rpm_range, beta75_range_deg, tip_mach_max)):
+            raise UserError("give either limits=Limits(...) or rpm_range / beta75_range_deg / "
+                            "tip_mach_max, not both")
+        if limits.source:  # made by limits_for: keep where each limit came from
+            return limits
+        return limits_for(prop.operating, rpm_min=limits.rpm_min, rpm_max=limits.rpm_max,
+                          beta75_min_rad=limits.beta75_min_rad,
+                          beta75_max_rad=limits.beta75_max_rad,
+                          tip_mach_max=limits.tip_mach_max, max_rpm_step=limits.max_rpm_step,
+                          max_pitch_step_rad=limits.max_pitch_step_rad)
+    rpm = (None, None) if rpm_range is None else tuple(rpm_range)
+    beta = (None, None) if beta75_range_deg is None else tuple(beta75_range_deg)
+    if len(rpm) != 2 or len(beta) != 2:
+        raise UserError("rpm_range and beta75_range_deg must be (LOW, HIGH) pairs")
+    return limits_for(prop.operating, rpm_min=rpm[0], rpm_max=rpm[1],
+                      beta75_min_rad=None if beta[0] is None else math.radians(beta[0]),
+                      beta75_max_rad=None if beta[1] is None else math.radians(beta[1]),
+                      tip_mach_max=tip_mach_max)
 
 
 # ------------------------------------------------------------------------------ figures

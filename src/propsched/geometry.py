@@ -14,6 +14,8 @@ JSON schema (``format_version`` 1) — see README "Propeller JSON"::
                   {"r_over_R": 0.48, "polar_csv": "my_polar.csv"}, ...],
      "sections": {"r_over_R": [...], "chord_m": [...], "twist_deg": [...]},
      "structure": {"shank": {...}},          (optional, see :class:`Shank`)
+     "operating": {"rpm": [800, 1250], ...}, (optional: the aircraft's envelope,
+                                              :mod:`propsched.envelope`)
      "design": {...free-form provenance...}}
 """
 
@@ -30,6 +32,7 @@ from pathlib import Path
 import numpy as np
 
 from propsched.compressibility import SectionMach
+from propsched.envelope import Envelope, envelope_from_json
 from propsched.errors import UserError
 from propsched.io import read_json, write_json_atomic
 from propsched.polars import (
@@ -128,6 +131,7 @@ class Propeller:
     design: dict = field(default_factory=dict)
     base_dir: str = "."  # folder that relative polar_csv paths are resolved against
     shank: Shank | None = None  # structural root (structure model only)
+    operating: Envelope | None = None  # the aircraft's envelope (defaults of later stages)
 
     @property
     def radius_m(self) -> float:
@@ -230,6 +234,7 @@ class Propeller:
                 "twist_deg": [round(math.degrees(v), 6) for v in self.twist_rad],
             },
             **({"structure": {"shank": self.shank.to_json()}} if self.shank else {}),
+            **({"operating": self.operating.to_json()} if self.operating else {}),
             "design": self.design,
         }
 
@@ -404,12 +409,13 @@ def propeller_from_json(data, where: str = "propeller JSON", base_dir: str = "."
     if np.any(np.abs(arrays["twist_deg"]) > 90.0):
         raise UserError(f"{where}: sections.twist_deg must lie within -90..90 deg")
     shank = _shank_from_json(data.get("structure"), hub_ratio, where)
+    operating = envelope_from_json(data.get("operating"), where)
     design = data.get("design", {})
     return Propeller(name=name, diameter_m=diameter, hub_ratio=hub_ratio, blades=blades,
                      stations=tuple(stations), r_over_R=r, chord_m=arrays["chord_m"],
                      twist_rad=np.radians(arrays["twist_deg"]),
                      design=design if isinstance(design, dict) else {}, base_dir=base_dir,
-                     shank=shank)
+                     shank=shank, operating=operating)
 
 
 def _shank_from_json(structure, hub_ratio: float, where: str) -> Shank | None:

@@ -66,14 +66,22 @@ def plot_airfoil_polars(db, name: str, path) -> None:
 
 def plot_performance(curves, path) -> None:
     """CT, CP and eta against the advance ratio J, one line per ``(label, rows)`` curve of
-    :func:`propsched.analysis.performance_groups` (invalid BEM points left out)."""
+    :func:`propsched.analysis.performance_groups` (invalid BEM points left out); points with
+    blade sections outside their trusted angle-of-attack range (status not ``ok``) are
+    marked with a red cross."""
     fig, axes = plt.subplots(1, 3, figsize=(14, 4.2))
     styles = ("-", "--", ":", "-.")
+    marked = False
     for k, (label, rows) in enumerate(curves):  # CT(J) hardly depends on rpm: vary the dash
         ok = rows[rows.valid]
+        stalled = ok[ok.status != "ok"]
         for ax, col in zip(axes, ("CT", "CP", "eta"), strict=True):
             ax.plot(ok.J, ok[col], marker=".", ls=styles[k % len(styles)], lw=1.1, ms=3,
                     label=label)
+            if len(stalled):
+                ax.plot(stalled.J, stalled[col], "x", color="red", ms=6, mew=1.3,
+                        label=None if marked else "sections outside trusted alpha")
+                marked = True
     for ax, col in zip(axes, ("thrust coefficient CT", "power coefficient CP",
                               "efficiency eta"), strict=True):
         ax.set_xlabel("advance ratio J = V / (n D)")

@@ -144,6 +144,13 @@ class BEMResult:
     def valid(self) -> np.ndarray:
         return self.status == OK
 
+    @property
+    def sections_outside_trusted(self) -> np.ndarray:
+        """(D, P) number of sections whose angle of attack lies outside their polar's trusted
+        range (``alpha_trusted`` false): the schedule requires none at every step, ``analyze``
+        reports the count."""
+        return np.sum(~self.alpha_trusted, axis=-1)
+
     def take(self, index) -> BEMResult:
         """Sub-select rotor cases with a numpy index on the (D, P) axes."""
         return BEMResult(**{f.name: getattr(self, f.name)[index] for f in fields(self)})

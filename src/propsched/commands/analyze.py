@@ -5,10 +5,12 @@ advance ratios) and blade settings given, optionally CT, CP and eta against J pl
 from __future__ import annotations
 
 import argparse
+import math
 
-from propsched.analysis import BETA75_RANGE_DEG, performance_groups, performance_table
+from propsched.analysis import performance_groups, performance_table
 from propsched.bem import LossModel
 from propsched.commands.common import add_compressibility_option, number, number_list, print_table
+from propsched.envelope import provenance_text, resolve
 from propsched.errors import UserError
 from propsched.geometry import load_propeller
 from propsched.io import check_output_file, write_csv_atomic
@@ -40,12 +42,12 @@ def add_arguments(p) -> None:
     g.add_argument("--thrust-N", type=number, default=None,
                    help="trim the blade angle to give this thrust [N] at every point "
                         "(default: not set, use --beta75-deg or --pitch-offset-deg)")
-    p.add_argument("--beta75-min-deg", type=number, default=BETA75_RANGE_DEG[0],
-                   help="lowest blade angle at 75 %% radius of the trim [deg] (default "
-                        "%(default)s, as schedule)")
-    p.add_argument("--beta75-max-deg", type=number, default=BETA75_RANGE_DEG[1],
-                   help="highest blade angle at 75 %% radius of the trim [deg] (default "
-                        "%(default)s)")
+    p.add_argument("--beta75-min-deg", type=number, default=None,
+                   help="lowest blade angle at 75 %% radius of the trim [deg] (default: the "
+                        "propeller file's operating block, else 0, as schedule)")
+    p.add_argument("--beta75-max-deg", type=number, default=None,
+                   help="highest blade angle at 75 %% radius of the trim [deg] (default: the "
+                        "propeller file's operating block, else 75)")
     p.add_argument("--pitch-deg", dest="pitch_deg", default=None, help=argparse.SUPPRESS)
     p.add_argument("--no-tip-loss", action="store_true", help="switch Prandtl tip loss off")
     p.add_argument("--no-hub-loss", action="store_true", help="switch Prandtl hub loss off")
@@ -65,15 +67,27 @@ def run(args: argparse.Namespace) -> int:
     if args.out:
         check_output_file(args.out)
     prop = load_propeller(args.propeller)
+    lim = resolve(prop.operating, **{
+        f"beta75_{end}_rad": None if v is None else math.radians(v)
+        for end, v in (("min", args.beta75_min_deg), ("max", args.beta75_max_deg))})
     table = performance_table(
         prop, args.rpm, velocity_mps=args.velocity, J=args.J, altitude_m=args.altitude,
         beta75_deg=args.beta75_deg, pitch_offset_deg=args.pitch_offset_deg,
-        thrust_N=args.thrust_N, beta75_range_deg=(args.beta75_min_deg, args.beta75_max_deg),
+        thrust_N=args.thrust_N, beta75_range_deg=(math.degrees(lim.beta75_min_rad),
+                                                  math.degrees(lim.beta75_max_rad)),
         loss=LossModel(tip=not args.no_tip_loss, hub=not args.no_hub_loss))
     rpm = ", ".join(f"{r:.0f}" for r in args.rpm[:6]) + (" ..." if len(args.rpm) > 6 else "")
     print(f"{prop.name}: D = {prop.diameter_m:.3f} m, B = {prop.blades}, "
           f"hub/D = {prop.hub_ratio:.3f}, {rpm} rpm, altitude {args.altitude:.0f} m")
+    if args.thrust_N is not None:
+        print(f"trim within {provenance_text(lim, lim.source, ['beta75'])}")
     print_table(table)
+    untrusted = int((table["status"] != "ok").sum())
+    if untrusted:
+        stalled = int(table["status"].str.startswith(("stalled", "negative stall")).sum())
+        print(f"{untrusted} of {len(table)} points not ok ({stalled} with blade sections "
+              "outside their polars' trusted angle-of-attack range, which schedule never "
+              "flies: their figures rest on untrusted polar data)")
     if args.out:
         write_csv_atomic(args.out, table)
         print(f"wrote {args.out}")

@@ -15,7 +15,9 @@ from propsched.commands.common import (
     number,
     positive_int,
 )
+from propsched.envelope import Envelope, resolve
 from propsched.errors import UserError
+from propsched.geometry import load_propeller
 from propsched.structure.campbell import blade_stations
 from propsched.structure.resonance import check_range
 from propsched.structure.stations import (
@@ -34,16 +36,19 @@ def add_arguments(p) -> None:
                    help="propeller JSON (default: the bundled paper propeller, with its shank)")
     p.add_argument("--sections", default=None,
                    help="section-property CSV instead of a propeller JSON")
-    p.add_argument("--rpm-max", type=number, default=3000.0,
-                   help="highest rpm of the sweep [rpm] (default 3000)")
+    p.add_argument("--rpm-max", type=number, default=None,
+                   help="highest rpm of the sweep [rpm] (default 3000, or the propeller "
+                        "file's highest operating rpm if above)")
     p.add_argument("--rpm-step", type=number, default=100.0,
                    help="rpm step of the sweep [rpm] (default 100)")
     p.add_argument("--orders", default="1,2,3,4,B,2B",
                    help="engine orders, B = blade count (default 1,2,3,4,B,2B)")
     p.add_argument("--margin", type=number, default=0.02,
                    help="relative frequency margin [-] (default 0.02, i.e. 2 %%)")
-    p.add_argument("--operating-range", type=floats, default=None,
-                   help="LO,HI [rpm]: keep only bands that intersect this range (default: all)")
+    p.add_argument("--operating-range", type=_range_or_all, default=None,
+                   help="LO,HI [rpm]: keep only bands that intersect this range, or 'all' "
+                        "(default: the propeller file's operating block, campbell_rpm else "
+                        "rpm; without one, all)")
     p.add_argument("--zoom", type=floats, default=None,
                    help="LO,HI [rpm] of the zoomed diagram (default: the --operating-range, "
                         "else 350,750 as the paper's Fig 22)")
@@ -82,8 +87,15 @@ def add_arguments(p) -> None:
     p.set_defaults(func=run)
 
 
-def _stations(args: argparse.Namespace, material: Material, custom: bool) -> BladeStations:
-    """The blade: --sections table or propeller JSON, with the precone / tip-mass options."""
+def _range_or_all(text: str):
+    """argparse type of ``--operating-range``: LO,HI or ``all``."""
+    return "all" if text.strip().lower() == "all" else floats(text)
+
+
+def _stations(args: argparse.Namespace, material: Material, custom: bool
+              ) -> tuple[BladeStations, Envelope | None]:
+    """The blade: --sections table or propeller JSON, with the precone / tip-mass options,
+    and the propeller file's operating block (None for --sections)."""
     if args.sections and args.propeller:
         raise UserError("give either a propeller JSON or --sections FILE, not both")
     if args.sections:
@@ -91,11 +103,13 @@ def _stations(args: argparse.Namespace, material: Material, custom: bool) -> Bla
             raise UserError("--E-GPa/--density apply to a propeller JSON; a --sections table "
                             "already gives mass per length and EI")
         st = read_sections_csv(args.sections, hub_radius_m=args.hub_radius, blades=args.blades)
+        envelope = None
     else:
         if args.blades is not None or args.hub_radius is not None:
             raise UserError("--blades/--hub-radius apply to --sections only (the propeller "
                             "JSON gives them)")
-        st = blade_stations(args.propeller, material)
+        prop = load_propeller(args.propeller)
+        st, envelope = blade_stations(prop, material), prop.operating
     inertia = args.tip_inertia_kgm2
     if inertia is not None and len(inertia) != 3:
         raise UserError("--tip-inertia-kgm2 needs three values FLAP,EDGE,TORSION [kg m^2]")
@@ -105,7 +119,7 @@ def _stations(args: argparse.Namespace, material: Material, custom: bool) -> Bla
     if args.tip_mass_kg is not None:
         tip = TipMass(args.tip_mass_kg, args.tip_offset_m or 0.0, *(inertia or (0.0, 0.0, 0.0)))
     precone = None if args.precone_deg is None else math.radians(args.precone_deg)
-    return with_overrides(st, tip, precone)
+    return with_overrides(st, tip, precone), envelope
 
 
 @holding_output_lock
@@ -118,23 +132,30 @@ def run(args: argparse.Namespace) -> int:
         name="custom" if custom else STEEL.name,
         E_Pa=STEEL.E_Pa if e_gpa is None else e_gpa * 1e9,
         rho_kgpm3=STEEL.rho_kgpm3 if rho is None else rho)
-    st = _stations(args, material, custom)
-    # the zoom shows the operating range when one is given (a fixed window shows nothing
+    st, envelope = _stations(args, material, custom)
+    # the zoom shows the operating range when there is one (a fixed window shows nothing
     # for most blades), else the paper's Fig. 22 window
-    op = check_range(args.operating_range)  # checked before it serves as the zoom default
+    op = args.operating_range if args.operating_range == "all" else check_range(
+        args.operating_range)  # checked before the sweep
+    op = resolve(envelope, campbell_range=op).campbell_range
     zoom = args.zoom or (list(op) if op else [350.0, 750.0])
     if len(zoom) != 2 or not (0 <= zoom[0] < zoom[1]):
         raise UserError(f"--zoom must be LO,HI rpm with 0 <= LO < HI, got {zoom}")
     run_ = campbell(st, rpm_max=args.rpm_max, rpm_step=args.rpm_step, orders=args.orders,
                     margin=args.margin, operating_range=args.operating_range,
                     elements=args.elements, grading=args.grading, properties=args.properties,
-                    modes=args.modes, material=None if args.sections else material)
+                    modes=args.modes, material=None if args.sections else material,
+                    operating=envelope)
     out = Path(args.out)
     written = run_.write(out)
     if args.plots != "none":
         written += write_figures(run_, out, zoom=zoom)
     _print_summary(st, run_.result, args.elements, args.properties, run_.orders, args.margin,
                    run_.operating_range, run_.crossings, run_.bands)
+    src, rng = run_.limits_source, run_.operating_range
+    print("limits: operating range " + (f"{rng[0]:g}-{rng[1]:g} rpm" if rng else "all bands")
+          + f" [{src['campbell_range']}], sweep to {run_.result.rpm[-1]:g} rpm "
+          f"[{src['campbell_rpm_max']}]")
     print(f"wrote {', '.join(str(p) for p in written)}")
     return 0
 

@@ -31,7 +31,7 @@ from propsched.schedule import baselines as fixed
 from propsched.schedule import export
 from propsched.schedule.branch import load_bands
 from propsched.schedule.diagnostics import diagnose, diagnostics_lines
-from propsched.schedule.limits import Limits
+from propsched.schedule.limits import Limits, limits_for, provenance_line
 from propsched.schedule.mission import load_mission
 from propsched.schedule.result import PAPER, ScheduleResult
 from propsched.schedule.run import schedule_mission
@@ -71,17 +71,21 @@ def add_arguments(p) -> None:
     p.add_argument("--nogo", default="auto",
                    help="no-go rpm bands: auto (computed from the propeller's Campbell "
                         "diagram), none, or a nogo.json path")
-    p.add_argument("--rpm-min", type=number, default=800.0, help="lowest rotational speed [rpm]")
-    p.add_argument("--rpm-max", type=number, default=3000.0,
-                   help="highest rotational speed [rpm]")
-    p.add_argument("--beta75-min-deg", type=number, default=0.0,
-                   help="lowest blade angle at 75 %% radius [deg] (the CSV's beta75_deg)")
-    p.add_argument("--beta75-max-deg", type=number, default=75.0,
-                   help="highest blade angle at 75 %% radius [deg]")
+    envelope = ("(default: the propeller file's operating block, else %s; the headline says "
+                "which)")
+    p.add_argument("--rpm-min", type=number, default=None,
+                   help="lowest rotational speed [rpm] " + envelope % "800")
+    p.add_argument("--rpm-max", type=number, default=None,
+                   help="highest rotational speed [rpm] " + envelope % "3000")
+    p.add_argument("--beta75-min-deg", type=number, default=None,
+                   help="lowest blade angle at 75 %% radius [deg] (the CSV's beta75_deg) "
+                        + envelope % "0")
+    p.add_argument("--beta75-max-deg", type=number, default=None,
+                   help="highest blade angle at 75 %% radius [deg] " + envelope % "75")
     for old in RENAMED_OPTIONS:
         p.add_argument(old, default=None, help=argparse.SUPPRESS)
-    p.add_argument("--tip-mach-max", type=number, default=0.8,
-                   help="helical tip Mach number limit [-]")
+    p.add_argument("--tip-mach-max", type=number, default=None,
+                   help="helical tip Mach number limit [-] " + envelope % "0.8")
     p.add_argument("--max-rpm-step", type=number, default=None,
                    help="max rpm change between consecutive steps [rpm]")
     p.add_argument("--max-pitch-step", type=number, default=None,
@@ -109,16 +113,20 @@ def _reject_renamed(args: argparse.Namespace) -> None:
             raise UserError(f"{old} was renamed to {new} (blade angle at 75 % radius)")
 
 
-def limits_from_args(args: argparse.Namespace) -> Limits:
-    """The :class:`~propsched.schedule.limits.Limits` of the options (SI; it checks them)."""
+def limits_from_args(args: argparse.Namespace, prop) -> Limits:
+    """The :class:`~propsched.schedule.limits.Limits` of the options given, else of the
+    propeller's operating block, else the built-in defaults (:func:`limits_for`, the API's
+    rule too; SI; it checks them)."""
     _reject_renamed(args)
-    return Limits(
-        rpm_min=args.rpm_min, rpm_max=args.rpm_max,
-        beta75_min_rad=math.radians(args.beta75_min_deg),
-        beta75_max_rad=math.radians(args.beta75_max_deg),
+
+    def rad(deg):
+        return None if deg is None else math.radians(deg)
+
+    return limits_for(
+        prop.operating, rpm_min=args.rpm_min, rpm_max=args.rpm_max,
+        beta75_min_rad=rad(args.beta75_min_deg), beta75_max_rad=rad(args.beta75_max_deg),
         tip_mach_max=args.tip_mach_max, max_rpm_step=args.max_rpm_step,
-        max_pitch_step_rad=None if args.max_pitch_step is None else math.radians(
-            args.max_pitch_step))
+        max_pitch_step_rad=rad(args.max_pitch_step))
 
 
 @dataclass(frozen=True)
@@ -216,7 +224,7 @@ def headline(result: ScheduleResult) -> str:
                                           "economy as Eq. 24)"),
              f"propeller {result.propeller_name}; no-go bands: "
              + (", ".join(b.name for b in result.bands) if result.bands else "none")
-             + f" [{result.band_source}]", ""]
+             + f" [{result.band_source}]", provenance_line(result.limits), ""]
     lines.append(f"{'schedule':<30}{'energy kWh':>12}{'peak kW':>10}{'rpm range':>16}"
                  f"{'NLP solves':>12}{'wall s':>8}")
     for mode, oc in result.modes.items():
@@ -399,8 +407,8 @@ def schedule_batch(paths: list[Path], args) -> int:
     mode, bopts = baseline_options(args)
     for p in paths:
         build_baselines(bopts, load_mission(p))
-    limits = limits_from_args(args)
     prop = load_propeller(args.propeller)
+    limits = limits_from_args(args, prop)
     load_bands(args.nogo, prop, args.propeller, rpm_range=(limits.rpm_min, limits.rpm_max))
     out_root = check_output_dir(Path(args.out).resolve()) if args.out else None
     out_dirs = [out_root / p.stem if out_root else default_out_dir(p.resolve()) for p in paths]
@@ -466,7 +474,7 @@ def run(args: argparse.Namespace) -> int:
     mode, bopts = baseline_options(args)
     baselines = build_baselines(bopts, mission)
     prop = load_propeller(args.propeller)
-    limits = limits_from_args(args)
+    limits = limits_from_args(args, prop)
     plots = args.plots != "none"
     band_args = (args.nogo, prop, args.propeller, (limits.rpm_min, limits.rpm_max))
     if plots and str(args.nogo).lower() == "auto":

@@ -22,6 +22,7 @@ from propsched.design.front import (
     propeller_from_row,
     select,
 )
+from propsched.design.operating import envelope_from_requirements
 from propsched.design.problem import DesignProblem, Evaluation, candidate_rows
 from propsched.design.requirements import Requirements
 from propsched.design.study import ALGORITHM_LABEL, ALGORITHMS, RunResult, run_study
@@ -174,6 +175,8 @@ def write_outputs(runs: list[RunResult], out: Path, *, pick: str | None = None,
         write_csv_atomic_fmt(out / "hypervolume.csv", hv, fmt)
     prop, _ = propeller_from_row(problem, front.iloc[row], "propsched design study selection",
                                  {"selection": rule, "pareto_row": row})
+    # the aircraft's envelope travels with the propeller (campbell and schedule defaults)
+    prop = replace(prop, operating=envelope_from_requirements(problem.req))
     prop.save(out / "design.json")
     summary = {
         "requirements": problem.req.source,

@@ -324,6 +324,7 @@ class ScheduleResult:
                        "tip_mach_max": lim.tip_mach_max, "max_rpm_step": lim.max_rpm_step,
                        "max_pitch_step_deg": None if lim.max_pitch_step_rad is None else
                        math.degrees(lim.max_pitch_step_rad)},
+            "limits_source": dict(lim.source) or None,  # option / propeller file / default
             "nogo": {"source": self.band_source,
                      "bands": [{"rpm_min": b.rpm_min, "rpm_max": b.rpm_max, "cause": b.label}
                                for b in self.bands]},

@@ -1,0 +1,38 @@
+"""The operating envelope a designed propeller carries into ``campbell`` and ``schedule``: the
+``operating`` block of design.json (:class:`propsched.envelope.Envelope`), read off the
+requirements TOML the design was made for.
+
+* ``rpm``: from the lowest to the highest rpm bound of every ``[[point]]`` and the
+  ``[mission]`` (the speeds the aircraft lets the propeller turn anywhere in its flight);
+* ``beta75_deg``: likewise over the blade-angle bounds of the off-design points and the
+  mission (the design point's blade angle is the MIL design's own, not a limit); absent
+  when none of them is flown at a free blade angle;
+* ``tip_mach_max``: ``[constraints] tip_mach``;
+* ``campbell_rpm``: the ``[structure] keep_clear_rpm`` range when given (where the design
+  kept no-go bands away), else the rpm range.
+
+The union is the envelope, not a per-phase schedule: a file that allows 800-1250 rpm at
+takeoff and 800-1000 rpm in cruise gives 800-1250 rpm.
+"""
+
+from __future__ import annotations
+
+from propsched.design.requirements import Requirements
+from propsched.envelope import Envelope
+
+
+def envelope_from_requirements(req: Requirements) -> Envelope:
+    """The operating block of a propeller designed for ``req`` (see the module docstring)."""
+    rpm_bounds = [p.rpm_bounds for p in req.points]
+    beta_bounds = [p.beta75_bounds for p in req.off_design]
+    if req.mission is not None:
+        rpm_bounds.append(req.mission.rpm_bounds)
+        beta_bounds.append(req.mission.beta75_bounds)
+    rpm = (min(b[0] for b in rpm_bounds), max(b[1] for b in rpm_bounds))
+    beta = (min(b[0] for b in beta_bounds), max(b[1] for b in beta_bounds)) if beta_bounds \
+        else None
+    keep_clear = req.structure.keep_clear_rpm if req.structure is not None else None
+    return Envelope(rpm_range=(float(rpm[0]), float(rpm[1])), tip_mach_max=float(req.tip_mach),
+                    beta75_range_rad=beta,
+                    campbell_rpm_range=tuple(map(float, keep_clear or rpm)),
+                    source=req.source)

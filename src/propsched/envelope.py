@@ -1,0 +1,239 @@
+"""The aircraft's operating envelope as a propeller carries it, and the one rule that turns it
+into the limits of every stage.
+
+A propeller JSON may hold an ``operating`` block (written by ``design`` from the requirements
+TOML, :func:`propsched.design.operating.envelope_from_requirements`; optional, every field
+optional)::
+
+    "operating": {"rpm": [800, 1250], "tip_mach_max": 0.8, "beta75_deg": [0, 75],
+                  "campbell_rpm": [800, 1250], "source": "aircraft/atr72_class.toml"}
+
+``rpm``: the rotational speeds the aircraft allows; ``tip_mach_max``: the helical tip-Mach
+limit; ``beta75_deg``: the blade angle at 75 % radius (twist(0.75 R) + collective offset, the
+schedule CSVs' ``beta75_deg``); ``campbell_rpm``: the rpm range in which Campbell no-go bands
+matter (the requirements' structural keep-clear range, else the rpm range).
+
+The rule (:func:`resolve`), the same for the CLI and the Python API: each limit is taken from
+the explicit option if one is given (``option``), else from the propeller's operating block
+(``propeller file``), else from the built-in default (``built-in default``,
+:data:`BUILT_IN`). Each end of a range is a limit of its own (``--rpm-max`` alone keeps the
+file's lowest rpm). The resolved limits carry where each came from, for the headlines and
+summary files.
+
+SI inside (rpm stays rpm, angles in radians); degrees only in the JSON.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+from propsched.errors import UserError
+
+OPTION, FILE, DEFAULT = "option", "propeller file", "built-in default"
+
+
+@dataclass(frozen=True)
+class Envelope:
+    """An operating envelope (every field optional: None = not given). ``beta75_range_rad``
+    bounds beta_75 [rad]; ``source`` says where the block came from (a requirements file)."""
+
+    rpm_range: tuple[float, float] | None = None
+    tip_mach_max: float | None = None
+    beta75_range_rad: tuple[float, float] | None = None
+    campbell_rpm_range: tuple[float, float] | None = None
+    source: str = ""
+
+    def to_json(self) -> dict:
+        """The JSON ``operating`` block (degrees for the blade angle; absent fields left out)."""
+        out: dict = {}
+        if self.rpm_range is not None:
+            out["rpm"] = [float(v) for v in self.rpm_range]
+        if self.tip_mach_max is not None:
+            out["tip_mach_max"] = float(self.tip_mach_max)
+        if self.beta75_range_rad is not None:
+            out["beta75_deg"] = [round(math.degrees(v), 9) for v in self.beta75_range_rad]
+        if self.campbell_rpm_range is not None:
+            out["campbell_rpm"] = [float(v) for v in self.campbell_rpm_range]
+        if self.source:
+            out["source"] = self.source
+        return out
+
+
+#: the limits when neither an option nor the propeller file gives one: rpm 800-3000, tip Mach
+#: 0.8 (the paper's), blade angle at 75 % radius 0-75 deg (fine pitch to near feather, not
+#: meant to be active), Campbell bands over the whole sweep (no operating range)
+BETA75_RANGE_DEG = (0.0, 75.0)
+BUILT_IN = Envelope(rpm_range=(800.0, 3000.0), tip_mach_max=0.8,
+                    beta75_range_rad=tuple(map(math.radians, BETA75_RANGE_DEG)),
+                    campbell_rpm_range=None)
+#: top of the Campbell sweep when no option and no file range asks for more [rpm]
+CAMPBELL_RPM_MAX = 3000.0
+KEYS = ("rpm", "tip_mach_max", "beta75_deg", "campbell_rpm", "source")
+
+
+def _number(value, where: str, key: str) -> float:
+    if isinstance(value, bool) or not isinstance(value, int | float) or not math.isfinite(value):
+        raise UserError(f"{where}: operating.{key} must be a finite number, got {value!r}")
+    return float(value)
+
+
+def _pair(raw: dict, key: str, where: str, lo: float, hi: float, unit: str):
+    if key not in raw:
+        return None
+    value = raw[key]
+    if not isinstance(value, list) or len(value) != 2:
+        raise UserError(f"{where}: operating.{key} must be [LOW, HIGH] [{unit}], got {value!r}")
+    a, b = (_number(v, where, key) for v in value)
+    if not (lo <= a < b <= hi):
+        raise UserError(f"{where}: operating.{key} = {value!r} must satisfy {lo:g} <= LOW < "
+                        f"HIGH <= {hi:g} [{unit}]")
+    return a, b
+
+
+def envelope_from_json(raw, where: str) -> Envelope | None:
+    """Validate a propeller JSON's optional ``operating`` block (None when absent)."""
+    if raw is None:
+        return None
+    if not isinstance(raw, dict):
+        raise UserError(f"{where}: 'operating' must be an object, e.g. {{\"rpm\": [800, 1250]}}")
+    unknown = sorted(set(raw) - set(KEYS))
+    if unknown:
+        raise UserError(f"{where}: operating: unknown field(s) {', '.join(unknown)} (allowed: "
+                        f"{', '.join(KEYS)})")
+    rpm = _pair(raw, "rpm", where, 1e-9, 1e6, "rpm")
+    beta = _pair(raw, "beta75_deg", where, -89.0, 89.0, "deg")
+    campbell = _pair(raw, "campbell_rpm", where, 0.0, 1e6, "rpm")
+    tip = None
+    if "tip_mach_max" in raw:
+        tip = _number(raw["tip_mach_max"], where, "tip_mach_max")
+        if not 0.1 < tip <= 1.5:
+            raise UserError(f"{where}: operating.tip_mach_max must lie in (0.1, 1.5], got {tip}")
+    source = raw.get("source", "")
+    if not isinstance(source, str):
+        raise UserError(f"{where}: operating.source must be a string, got {source!r}")
+    return Envelope(rpm_range=rpm, tip_mach_max=tip,
+                    beta75_range_rad=None if beta is None else tuple(map(math.radians, beta)),
+                    campbell_rpm_range=campbell, source=source)
+
+
+@dataclass(frozen=True)
+class Resolved:
+    """Limits after :func:`resolve` (SI; rpm in rpm) and, per limit name, where it came from
+    (:data:`OPTION`, :data:`FILE` or :data:`DEFAULT`)."""
+
+    rpm_min: float
+    rpm_max: float
+    beta75_min_rad: float
+    beta75_max_rad: float
+    tip_mach_max: float
+    campbell_range: tuple[float, float] | None
+    campbell_rpm_max: float
+    source: dict[str, str] = field(default_factory=dict)
+    file: str = ""  # the propeller file's operating source (a requirements file), if any
+
+
+def _pick(name: str, given, from_file, default, source: dict):
+    if given is not None:
+        source[name] = OPTION
+        return given
+    if from_file is not None:
+        source[name] = FILE
+        return from_file
+    source[name] = DEFAULT
+    return default
+
+
+#: the option that sets each limit (for error messages)
+OPTIONS = {"rpm_min": "--rpm-min", "rpm_max": "--rpm-max", "beta75_min": "--beta75-min-deg",
+           "beta75_max": "--beta75-max-deg", "tip_mach_max": "--tip-mach-max",
+           "campbell_range": "--operating-range", "campbell_rpm_max": "--rpm-max"}
+
+
+def resolve(envelope: Envelope | None, *, rpm_min: float | None = None,
+            rpm_max: float | None = None, beta75_min_rad: float | None = None,
+            beta75_max_rad: float | None = None, tip_mach_max: float | None = None,
+            campbell_range=None, campbell_rpm_max: float | None = None) -> Resolved:
+    """Every limit from the explicit value given (not None), else the propeller's
+    ``envelope``, else :data:`BUILT_IN`. ``campbell_range`` "all" asks for every band (no
+    range); without it, the file's ``campbell_rpm``, else its ``rpm`` range, else none. The
+    Campbell sweep top ``campbell_rpm_max`` defaults to :data:`CAMPBELL_RPM_MAX`, raised to
+    the file's highest rpm. A range whose ends come from different places and cross is one
+    UserError naming both."""
+    env = envelope or Envelope()
+    src: dict[str, str] = {}
+    f_rpm = env.rpm_range or (None, None)
+    f_beta = env.beta75_range_rad or (None, None)
+    out = {
+        "rpm_min": _pick("rpm_min", rpm_min, f_rpm[0], BUILT_IN.rpm_range[0], src),
+        "rpm_max": _pick("rpm_max", rpm_max, f_rpm[1], BUILT_IN.rpm_range[1], src),
+        "beta75_min_rad": _pick("beta75_min", beta75_min_rad, f_beta[0],
+                                BUILT_IN.beta75_range_rad[0], src),
+        "beta75_max_rad": _pick("beta75_max", beta75_max_rad, f_beta[1],
+                                BUILT_IN.beta75_range_rad[1], src),
+        "tip_mach_max": _pick("tip_mach_max", tip_mach_max, env.tip_mach_max,
+                              BUILT_IN.tip_mach_max, src),
+    }
+    for lo, hi, unit, scale in (("rpm_min", "rpm_max", "rpm", 1.0),
+                                ("beta75_min", "beta75_max", "deg", 180.0 / math.pi)):
+        a, b = out[_FIELD.get(lo, lo)], out[_FIELD.get(hi, hi)]
+        if a >= b and src[lo] != src[hi]:
+            raise UserError(f"{OPTIONS[lo]} {a * scale:g} {unit} ({_origin(src[lo], env)}) is "
+                            f"not below {OPTIONS[hi]} {b * scale:g} {unit} "
+                            f"({_origin(src[hi], env)}); give both ends of the range")
+    file_campbell = env.campbell_rpm_range or env.rpm_range
+    if isinstance(campbell_range, str):
+        if campbell_range.strip().lower() != "all":
+            raise UserError(f"--operating-range must be LO,HI rpm or 'all', got "
+                            f"{campbell_range!r}")
+        src["campbell_range"] = OPTION
+        crange = None
+    else:
+        crange = _pick("campbell_range", None if campbell_range is None else
+                       tuple(float(v) for v in campbell_range), file_campbell, None, src)
+    file_top = max([CAMPBELL_RPM_MAX, *(r[1] for r in (env.rpm_range, env.campbell_rpm_range)
+                                        if r is not None)])
+    top = _pick("campbell_rpm_max", campbell_rpm_max,
+                file_top if file_top > CAMPBELL_RPM_MAX else None, CAMPBELL_RPM_MAX, src)
+    return Resolved(**out, campbell_range=None if crange is None else tuple(crange),
+                    campbell_rpm_max=float(top), source=src, file=env.source)
+
+
+_FIELD = {"beta75_min": "beta75_min_rad", "beta75_max": "beta75_max_rad"}
+
+
+def _origin(source: str, env: Envelope) -> str:
+    return f"{source}, from {env.source}" if source == FILE and env.source else source
+
+
+def provenance_text(limits, source: dict, names) -> str:
+    """``rpm 800-1250 [propeller file], ...``: the limits ``names`` (``rpm``, ``beta75``,
+    ``tip_mach_max``, ``campbell_range``, ``campbell_rpm_max``) of ``limits`` (a
+    :class:`Resolved` or anything with its attribute names) and where each came from
+    (``source``, by limit name), for a headline."""
+    r, s = limits, source
+    parts = []
+    for name in names:
+        if name == "rpm":
+            parts.append(f"rpm {r.rpm_min:g}-{r.rpm_max:g} [{_both(s, 'rpm_min', 'rpm_max')}]")
+        elif name == "beta75":
+            parts.append(f"beta75 {math.degrees(r.beta75_min_rad):.4g}-"
+                         f"{math.degrees(r.beta75_max_rad):.4g} deg "
+                         f"[{_both(s, 'beta75_min', 'beta75_max')}]")
+        elif name == "tip_mach_max":
+            parts.append(f"tip Mach {r.tip_mach_max:g} [{s.get('tip_mach_max', 'given')}]")
+        elif name == "campbell_range":
+            rng = ("all bands" if r.campbell_range is None
+                   else f"{r.campbell_range[0]:g}-{r.campbell_range[1]:g} rpm")
+            parts.append(f"operating range {rng} [{s.get('campbell_range', 'given')}]")
+        elif name == "campbell_rpm_max":
+            parts.append(f"sweep to {r.campbell_rpm_max:g} rpm "
+                         f"[{s.get('campbell_rpm_max', 'given')}]")
+        else:
+            raise ValueError(f"unknown limit {name!r}")
+    return ", ".join(parts)
+
+
+def _both(source: dict, lo: str, hi: str) -> str:
+    a, b = source.get(lo, "given"), source.get(hi, "given")
+    return a if a == b else f"low: {a}, high: {b}"
