@@ -122,6 +122,25 @@ def test_design_writes_the_requirements_envelope():
     assert env.campbell_rpm_range == env.rpm_range  # no [structure] keep-clear range
 
 
+def test_an_operating_table_in_the_requirements_gives_what_the_points_do_not(tmp_path):
+    # the electric trainer's points search 1500-2500 rpm; its [operating] table lets the
+    # descent steps of its mission run slower (aircraft/velis_class.toml says why)
+    path = ROOT / "aircraft" / "velis_class.toml"
+    raw = tomllib.loads(path.read_text())
+    assert {tuple(p["rpm"]) for p in raw["point"]} == {(1500, 2500)}
+    env = envelope_from_requirements(load_requirements(path))
+    assert env.rpm_range == tuple(raw["operating"]["rpm"]) == (800.0, 2500.0)
+    assert env.campbell_rpm_range == env.rpm_range
+    beta = [math.degrees(v) for v in env.beta75_range_rad]  # not given: from the points
+    assert beta == pytest.approx(next(p["beta75_deg"] for p in raw["point"]
+                                      if "beta75_deg" in p))
+    bad = tmp_path / "bad.toml"
+    bad.write_text(path.read_text().replace("rpm = [800, 2500]", "tip_mach = 0.7"))
+    with pytest.raises(UserError, match=r"operating.tip_mach: unknown key.*\[constraints\] "
+                                        r"tip_mach"):
+        load_requirements(bad)
+
+
 def test_the_bundled_paper_propeller_carries_the_papers_envelope():
     # Oliveira et al. 2025 Eq. 1: rpm 1000-3000 (x8 and the takeoff search), tip Mach < 0.8
     op = load_propeller().operating

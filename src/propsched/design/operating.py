@@ -1,6 +1,9 @@
 """The operating envelope a designed propeller carries into ``campbell`` and ``schedule``: the
 ``operating`` block of design.json (:class:`propsched.envelope.Envelope`), read off the
-requirements TOML the design was made for.
+requirements TOML the design was made for. An ``[operating]`` table in the TOML gives any of
+``rpm``, ``beta75_deg`` and ``campbell_rpm`` explicitly (the aircraft's envelope where the
+design points and the mission do not cover all of its flight, e.g. a descent); what it
+leaves out is derived:
 
 * ``rpm``: from the lowest to the highest rpm bound of every ``[[point]]`` and the
   ``[mission]`` (the speeds the aircraft lets the propeller turn anywhere in its flight);
@@ -31,8 +34,11 @@ def envelope_from_requirements(req: Requirements) -> Envelope:
     rpm = (min(b[0] for b in rpm_bounds), max(b[1] for b in rpm_bounds))
     beta = (min(b[0] for b in beta_bounds), max(b[1] for b in beta_bounds)) if beta_bounds \
         else None
+    given = req.operating or Envelope()
+    rpm = given.rpm_range or (float(rpm[0]), float(rpm[1]))
     keep_clear = req.structure.keep_clear_rpm if req.structure is not None else None
-    return Envelope(rpm_range=(float(rpm[0]), float(rpm[1])), tip_mach_max=float(req.tip_mach),
-                    beta75_range_rad=beta,
-                    campbell_rpm_range=tuple(map(float, keep_clear or rpm)),
+    return Envelope(rpm_range=rpm, tip_mach_max=float(req.tip_mach),
+                    beta75_range_rad=given.beta75_range_rad or beta,
+                    campbell_rpm_range=given.campbell_rpm_range or tuple(
+                        map(float, keep_clear or rpm)),
                     source=req.source)

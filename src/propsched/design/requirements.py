@@ -17,6 +17,7 @@ from importlib import resources
 from pathlib import Path
 
 from propsched.atmosphere import isa
+from propsched.envelope import Envelope
 from propsched.errors import UserError
 from propsched.geometry import Shank
 from propsched.structure.resonance import parse_orders
@@ -115,6 +116,7 @@ class Requirements:
     loss: str = "tip"
     mission: MissionObjective | None = None
     structure: StructuralMargin | None = None
+    operating: Envelope | None = None  # the [operating] table (propsched.design.operating)
     study: dict = field(default_factory=dict)
     source: str = ""
 
@@ -269,6 +271,7 @@ def parse_requirements(data: dict, where: str, folder: Path | None) -> Requireme
         con.done()
     mission = _mission(top, folder, n_prop)
     structure = _structure(top)
+    operating = _operating(top)
     study = _study(top)
     top.done()
     if not any(p.objective for p in points) and (mission is None):
@@ -279,7 +282,8 @@ def parse_requirements(data: dict, where: str, folder: Path | None) -> Requireme
         diameter_step_mm=d_step, blades=blades, hub_permille=hub_pm,
         hub_step_permille=round(hub_step * 1000), airfoils=airfoils, tip_mach=tip_mach,
         c_over_R=c_r, alpha_mode=alpha[0], alpha_scale_deg=alpha[1], alpha_cap_deg=alpha[2],
-        reynolds=re_rule, loss=loss, mission=mission, structure=structure, study=study,
+        reynolds=re_rule, loss=loss, mission=mission, structure=structure,
+        operating=operating, study=study,
         source=where)
 
 
@@ -420,6 +424,24 @@ def _structure(top: _Table) -> StructuralMargin | None:
     return StructuralMargin(keep_clear_rpm=(lo, hi), margin=margin, orders=orders,
                             material=Material(name, e_gpa * 1e9, rho, nu), elements=elements,
                             rpm_samples=samples, shank=shank)
+
+
+def _operating(top: _Table) -> Envelope | None:
+    """The optional ``[operating]`` table: the aircraft's envelope where the design points
+    and the mission do not give all of it (``rpm``, ``beta75_deg``, ``campbell_rpm``; the
+    tip-Mach limit is ``[constraints] tip_mach``), :mod:`propsched.design.operating`."""
+    t = top.table("operating")
+    if t is None:
+        return None
+    rpm = t.pair("rpm", lo=1.0, hi=100000.0)
+    beta = t.pair("beta75_deg", lo=-89.0, hi=89.0)
+    campbell = t.pair("campbell_rpm", lo=0.0, hi=100000.0)
+    for name, v in (("rpm", rpm), ("beta75_deg", beta), ("campbell_rpm", campbell)):
+        if v is not None and not v[0] < v[1]:
+            t.fail(name, f"{list(v)}: give LOW < HIGH")
+    t.done(" (the tip-Mach limit is [constraints] tip_mach)")
+    return Envelope(rpm_range=rpm, campbell_rpm_range=campbell,
+                    beta75_range_rad=None if beta is None else tuple(map(math.radians, beta)))
 
 
 def _study(top: _Table) -> dict:
