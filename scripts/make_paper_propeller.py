@@ -48,8 +48,7 @@ DEFAULT_OUT = Path(__file__).resolve().parents[1] / "src" / "propsched" / "data"
 #: requirements' takeoff search bound (the paper gives none; its Table 4 flies 26.7-50.1 deg)
 PAPER_ENVELOPE = replace(
     envelope_from_requirements(load_requirements(None)),
-    source="Oliveira et al. 2025 requirements (src/propsched/data/requirements/paper.toml) "
-           "by the design rule (propsched.design.operating)")
+    source="the paper's requirements, src/propsched/data/requirements/paper.toml")
 PAPER_TABLE4_TAKEOFF = {"power_kW": 942.1, "rpm": 2668, "CT": 0.369, "CP": 0.373, "eta": 0.559,
                         "beta75_deg": 26.69, "thrust_N": 11137.3, "velocity_mps": 47.30}
 

@@ -222,11 +222,14 @@ def test_built_in_defaults_are_the_schedules_limits_defaults():
 
 
 @pytest.mark.slow  # a small ATR-class design (~10 s) and a 34-step schedule (~10 s)
-def test_atr_chain_never_exceeds_the_aircrafts_1250_rpm_without_an_rpm_option(tmp_path):
+def test_atr_chain_never_exceeds_the_aircrafts_1250_rpm_without_an_rpm_option(tmp_path,
+                                                                             capsys):
     d = tmp_path / "d"
     assert main(["design", "--requirements", str(ROOT / "aircraft" / "atr72_class.toml"),
                  "--pop", "20", "--gen", "3", "--seeds", "1", "--seed", "2", "--algorithms",
                  "nsga2", "--plots", "none", "--out", str(d)]) == 0
+    assert ("design.json operating envelope: rpm 800-1250, tip Mach 0.8, beta75 0-75 deg, "
+            "Campbell range 800-1250 rpm") in capsys.readouterr().out
     design = json.loads((d / "design.json").read_text())
     assert design["operating"]["rpm"] == [800.0, 1250.0]
     assert main(["campbell", str(d / "design.json"), "--plots", "none",

@@ -60,6 +60,24 @@ class Envelope:
         return out
 
 
+    def describe(self) -> str:
+        """``rpm 800-1250, tip Mach 0.8, beta75 0-75 deg, Campbell range 800-1250 rpm (from
+        SOURCE)``: the fields given, for a headline."""
+        parts = []
+        if self.rpm_range is not None:
+            parts.append(f"rpm {self.rpm_range[0]:g}-{self.rpm_range[1]:g}")
+        if self.tip_mach_max is not None:
+            parts.append(f"tip Mach {self.tip_mach_max:g}")
+        if self.beta75_range_rad is not None:
+            lo, hi = (math.degrees(v) for v in self.beta75_range_rad)
+            parts.append(f"beta75 {lo:.4g}-{hi:.4g} deg")
+        if self.campbell_rpm_range is not None:
+            lo, hi = self.campbell_rpm_range
+            parts.append(f"Campbell range {lo:g}-{hi:g} rpm")
+        return (", ".join(parts) or "no limits") + (f" (from {self.source})" if self.source
+                                                    else "")
+
+
 #: the limits when neither an option nor the propeller file gives one: rpm 800-3000, tip Mach
 #: 0.8 (the paper's), blade angle at 75 % radius 0-75 deg (fine pitch to near feather, not
 #: meant to be active), Campbell bands over the whole sweep (no operating range)

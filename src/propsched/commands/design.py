@@ -135,6 +135,8 @@ def run(args: argparse.Namespace) -> int:
           f"({summary['n_evaluations'] / wall:.0f} designs/s); "
           f"{summary['n_pareto']} designs on the merged front; selected row "
           f"{summary['selected_row']}: {selected}; outputs in {out}")
+    if written.propeller.operating is not None:  # what campbell and schedule will use
+        print(f"design.json operating envelope: {written.propeller.operating.describe()}")
     warning = summary["feasibility"]["warning"]
     if warning:
         print(f"propsched: warning: {warning}", file=sys.stderr)
