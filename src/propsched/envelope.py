@@ -148,7 +148,6 @@ class Resolved:
     campbell_range: tuple[float, float] | None
     campbell_rpm_max: float
     source: dict[str, str] = field(default_factory=dict)
-    file: str = ""  # the propeller file's operating source (a requirements file), if any
 
 
 def _pick(name: str, given, from_file, default, source: dict):
@@ -214,7 +213,7 @@ def resolve(envelope: Envelope | None, *, rpm_min: float | None = None,
     top = _pick("campbell_rpm_max", campbell_rpm_max,
                 file_top if file_top > CAMPBELL_RPM_MAX else None, CAMPBELL_RPM_MAX, src)
     return Resolved(**out, campbell_range=None if crange is None else tuple(crange),
-                    campbell_rpm_max=float(top), source=src, file=env.source)
+                    campbell_rpm_max=float(top), source=src)
 
 
 _FIELD = {"beta75_min": "beta75_min_rad", "beta75_max": "beta75_max_rad"}
