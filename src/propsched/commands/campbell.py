@@ -50,8 +50,9 @@ def add_arguments(p) -> None:
                         "(default: the propeller file's operating block, campbell_rpm else "
                         "rpm; without one, all)")
     p.add_argument("--zoom", type=floats, default=None,
-                   help="LO,HI [rpm] of the zoomed diagram (default: the --operating-range, "
-                        "else 350,750 as the paper's Fig 22)")
+                   help="LO,HI [rpm] of the zoomed diagram (default: the operating range, "
+                        "from --operating-range or the propeller file; without one 350,750 as "
+                        "the paper's Fig 22)")
     p.add_argument("--elements", type=positive_int, default=25, help="beam elements (default 25)")
     p.add_argument("--grading", type=number, default=1.0,
                    help="tip/root element length ratio [-] (default 1: equal lengths; > 1 "
