@@ -53,7 +53,8 @@ def add_arguments(p) -> None:
                         "'levels=SPEC' (fixed levels, e.g. climb=2405,cruise=82%%,"
                         "descent=82%%,reference=2405; 'levels' alone uses --levels), "
                         "'given' (the mission CSV's rpm column) or 'given=FILE.csv' (the rpm "
-                        "column of a previous schedule CSV) (default: none, --mode decides)")
+                        "column of a previous schedule CSV) or 'conventional=FILE.toml' (the "
+                        "requirements' [conventional] levels) (default: none, --mode decides)")
     p.add_argument("--levels", default=None, metavar="SPEC",
                    help="fixed rpm levels NAME=RPM|PCT%%|OTHER_LEVEL [rpm or %% of the "
                         "reference rpm], comma separated, e.g. "
@@ -250,6 +251,8 @@ def headline(result: ScheduleResult) -> str:
             levels = ", ".join(f"{n.split(' ', 1)[1]} {r:.0f}" for n, r in
                                zip(oc.problem.var_names, oc.rpm_var, strict=True))
             lines.append(f"  three levels [rpm]: {levels}")
+            if result.assignment is not None:
+                lines.append(f"  {result.assignment.headline(m)}")
     for name, fo in result.baselines.items():
         t = fo.table
         e = export.kwh(float(np.sum((t.power * m.duration_s)[fo.reachable])))
@@ -358,7 +361,8 @@ def _absolute_given(spec: str) -> str:
     """A ``given=FILE`` baseline spec with FILE resolved on the client (workers may run in
     another folder); other specs unchanged."""
     kind, _, value = (t.strip() for t in spec.partition("="))
-    return f"given={_absolute(value)}" if kind == "given" and value else spec
+    return (f"{kind}={_absolute(value)}" if kind in ("given", fixed.CONVENTIONAL) and value
+            else spec)
 
 
 def run_schedule_job(job: ScheduleJob) -> dict:

@@ -95,6 +95,19 @@ class StructuralMargin:
 
 
 @dataclass(frozen=True)
+class ConventionalLevels:
+    """The requirements' ``[conventional]`` table: how the aircraft's operators set the
+    propeller speed per phase (``levels``, the ``--levels`` syntax, percentages of
+    ``reference_rpm``); with ``reference_diameter_m`` the reference is the rpm of a
+    propeller of that diameter, so another diameter flies it at the same tip speed.
+    ``schedule --baseline conventional=FILE.toml`` flies it as a fixed-level baseline."""
+
+    levels: str
+    reference_rpm: float
+    reference_diameter_m: float | None = None
+
+
+@dataclass(frozen=True)
 class Requirements:
     """What the design stage needs from the aircraft (see the module docstring)."""
 
@@ -118,6 +131,7 @@ class Requirements:
     structure: StructuralMargin | None = None
     operating: Envelope | None = None  # the [operating] table (propsched.design.operating)
     study: dict = field(default_factory=dict)
+    conventional: ConventionalLevels | None = None
     source: str = ""
 
     @property
@@ -273,6 +287,7 @@ def parse_requirements(data: dict, where: str, folder: Path | None) -> Requireme
     structure = _structure(top)
     operating = _operating(top)
     study = _study(top)
+    conventional = _conventional(top)
     top.done()
     if not any(p.objective for p in points) and (mission is None):
         raise UserError(f"{where}: no objective; give a point role = \"objective\" or "
@@ -284,7 +299,7 @@ def parse_requirements(data: dict, where: str, folder: Path | None) -> Requireme
         c_over_R=c_r, alpha_mode=alpha[0], alpha_scale_deg=alpha[1], alpha_cap_deg=alpha[2],
         reynolds=re_rule, loss=loss, mission=mission, structure=structure,
         operating=operating, study=study,
-        source=where)
+        source=where, conventional=conventional)
 
 
 def _constraints_and_points(top: _Table, n_prop: int):
@@ -442,6 +457,22 @@ def _operating(top: _Table) -> Envelope | None:
     t.done(" (the tip-Mach limit is [constraints] tip_mach)")
     return Envelope(rpm_range=rpm, campbell_rpm_range=campbell,
                     beta75_range_rad=None if beta is None else tuple(map(math.radians, beta)))
+
+
+def _conventional(top: _Table) -> ConventionalLevels | None:
+    c = top.table("conventional")
+    if c is None:
+        return None
+    levels = c.text("levels", required=True)
+    items = [t.strip() for t in levels.split(",") if t.strip()]
+    if not items or any("=" not in t for t in items):
+        c.fail("levels", f"{levels!r} must be NAME=VALUE items separated by commas, e.g. "
+                         "\"takeoff=100%,climb=100%,cruise=82%,descent=82%\"")
+    ref = c.number("reference_rpm", required=True, positive=True, hi=100000.0)
+    dia = c.number("reference_diameter_mm", None, positive=True, hi=20000.0)
+    c.done()
+    return ConventionalLevels(levels=levels, reference_rpm=ref,
+                              reference_diameter_m=None if dia is None else dia / 1e3)
 
 
 def _study(top: _Table) -> dict:

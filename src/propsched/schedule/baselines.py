@@ -8,7 +8,14 @@ A baseline is a conventional way of flying the mission:
   rpm, any number of named levels (:func:`parse_levels`), each step mapped to a level from its
   phase (:func:`levels_of_steps`, overridden by the mission's ``rpm_level`` column);
 * ``given``: a per-step rpm schedule (the mission's ``rpm`` column, or the ``rpm`` column of a
-  previous schedule CSV: :func:`load_rpm_schedule`).
+  previous schedule CSV: :func:`load_rpm_schedule`);
+* ``conventional=FILE.toml``: the fixed levels of the requirements' ``[conventional]`` table
+  (the way the aircraft's operators set the propeller speed: percentages of a reference rpm,
+  scaled to the flown propeller's diameter at equal tip speed where the table gives the
+  reference diameter; :func:`conventional_levels`), flown as a ``levels`` baseline.
+
+The ``optimal`` baseline also chooses which steps share a level
+(:mod:`propsched.schedule.assignment`); ``levels`` and ``rpm_level`` keep the user's mapping.
 
 The last two fix the rpm of every step, so nothing is optimised: each step's pitch is trimmed
 to the required thrust by the exact numpy BEM (:func:`evaluate_fixed`). A step whose rpm cannot
@@ -43,6 +50,8 @@ from propsched.schedule.mission import (
 from propsched.schedule.reach import fixed_rpm_reach
 
 KINDS = ("optimal", "levels", "given")
+#: A ``--baseline`` kind that builds a ``levels`` baseline from a requirements file.
+CONVENTIONAL = "conventional"
 #: Reserved key of a level list: the rpm its percentages refer to.
 REFERENCE_KEY = "reference"
 #: A level within this of a step's tip-Mach rpm counts as on the limit, not past it [rpm]: a
@@ -169,6 +178,9 @@ class Baseline:
     rpm: np.ndarray | None = None  # given per-step rpm
     source: str = ""  # where a given schedule came from
     past_tip_mach: bool = False
+    #: the levels' rpm are those of a propeller of this diameter [m]: flown at equal tip
+    #: speed by another (``conventional``); None: the rpm as given
+    reference_diameter_m: float | None = None
 
     def __post_init__(self):
         if self.kind not in KINDS:
@@ -178,7 +190,8 @@ class Baseline:
         if self.kind == "optimal":
             return "energy-optimal fixed levels"
         if self.kind == "levels":
-            return f"fixed levels {self.levels.text}"
+            return f"fixed levels {self.levels.text}" + (
+                f" ({self.source})" if self.source else "")
         return f"given rpm schedule ({self.source})"
 
 
@@ -192,9 +205,15 @@ def build_baselines(specs, mission: Mission, *, levels: str | None = None,
     out, count = [], {}
     for spec in specs:
         kind, _, value = (t.strip() for t in spec.partition("="))
+        if kind == CONVENTIONAL:
+            if count.get(kind):
+                raise UserError(f"--baseline {spec}: give conventional once")
+            count[kind] = 1
+            out.append(conventional_levels(value, past_tip_mach))
+            continue
         if kind not in KINDS:
             raise UserError(f"--baseline {spec}: unknown kind {kind!r}; use optimal, "
-                            "levels[=SPEC] or given[=FILE.csv]")
+                            "levels[=SPEC], given[=FILE.csv] or conventional=FILE.toml")
         count[kind] = count.get(kind, 0) + 1
         name = kind if count[kind] == 1 else f"{kind}{count[kind]}"
         if kind == "optimal":
@@ -214,6 +233,44 @@ def build_baselines(specs, mission: Mission, *, levels: str | None = None,
                                 source=value or "the mission's rpm column",
                                 past_tip_mach=past_tip_mach))
     return out
+
+
+def conventional_levels(path: str, past_tip_mach: bool = False) -> Baseline:
+    """The ``conventional`` baseline of the requirements TOML ``path``: its
+    ``[conventional]`` levels (:class:`propsched.design.requirements.ConventionalLevels`)."""
+    from propsched.design.requirements import load_requirements
+
+    if not path:
+        raise UserError("--baseline conventional needs the requirements file: "
+                        "conventional=aircraft/atr72_class.toml")
+    req = load_requirements(path)
+    conv = req.conventional
+    if conv is None:
+        raise UserError(f"{path}: no [conventional] table (levels, reference_rpm); add one or "
+                        "use --baseline levels=SPEC")
+    try:
+        levels = parse_levels(conv.levels, conv.reference_rpm)
+    except UserError as exc:
+        raise UserError(f"{path}, key conventional.levels: {exc}") from None
+    return Baseline(CONVENTIONAL, "levels", levels=levels, source=str(path),
+                    past_tip_mach=past_tip_mach, reference_diameter_m=conv.reference_diameter_m)
+
+
+def at_tip_speed(baseline: Baseline, diameter_m: float) -> tuple[Baseline, str | None]:
+    """``baseline`` with its levels scaled from its reference diameter to ``diameter_m`` at
+    equal tip speed (rpm * D_ref / D), and the note saying so (None: nothing to scale)."""
+    d_ref = baseline.reference_diameter_m
+    if baseline.levels is None or d_ref is None:
+        return baseline, None
+    f = d_ref / diameter_m
+    lv = baseline.levels
+    scaled = LevelSet(rpm={k: v * f for k, v in lv.rpm.items()}, text=lv.text,
+                      reference_rpm=None if lv.reference_rpm is None else lv.reference_rpm * f)
+    note = (f"levels at the reference's tip speed: {lv.text} of {lv.reference_rpm:.0f} rpm at "
+            f"{1000 * d_ref:.0f} mm -> x {f:.4f} for this {1000 * diameter_m:.0f} mm propeller "
+            f"({scaled.reference_rpm:.1f} rpm = 100 %)")
+    return Baseline(baseline.name, baseline.kind, levels=scaled, source=baseline.source,
+                    past_tip_mach=baseline.past_tip_mach), note
 
 
 @dataclass
@@ -298,6 +355,7 @@ def evaluate_fixed(baseline: Baseline, mission: Mission, prop, rotor, limits: Li
     import time
 
     t0 = time.perf_counter()
+    baseline, scaled = at_tip_speed(baseline, prop.diameter_m)
     rpm, lev = step_rpm(baseline, mission)
     if rpm.shape != (mission.n_steps,):
         raise UserError(f"baseline {baseline.name}: {rpm.size} rpm for {mission.n_steps} steps")
@@ -313,7 +371,7 @@ def evaluate_fixed(baseline: Baseline, mission: Mission, prop, rotor, limits: Li
     tip_rpm = tip_mach_rpm(prop.radius_m, mission.velocity_mps,
                            np.asarray(atm.speed_of_sound_mps, float), limits.tip_mach_max)
     over = np.flatnonzero(rpm > tip_rpm + TIP_MACH_TOL_RPM)
-    notes = []
+    notes = [] if scaled is None else [scaled]
     if over.size:
         text = (f"{what(over)} exceeds the tip-Mach limit {limits.tip_mach_max:g} at step(s) "
                 f"{_groups(mission.step[over])} (at most {tip_rpm[over].min():.0f} rpm there)")

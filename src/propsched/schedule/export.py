@@ -155,11 +155,12 @@ def fixed_table(rotor, mission, rpm, pitch0, twist75_rad: float, reachable) -> S
         power_at_nlp_pitch=res.power[0].copy(), nlp_rpm=rpm.copy())
 
 
-def table_frame(mission, table: StepTable):
-    """The schedule CSV as a pandas DataFrame (rpm, deg and kW at this edge)."""
+def table_frame(mission, table: StepTable, rpm_level=None):
+    """The schedule CSV as a pandas DataFrame (rpm, deg and kW at this edge); ``rpm_level``
+    (N,): the level of every step of a fixed-level schedule, a last column ``rpm_level``."""
     import pandas as pd
 
-    return pd.DataFrame({
+    frame = pd.DataFrame({
         "step": mission.step,
         "phase": mission.phase,
         "altitude_m": np.round(mission.altitude_m, 2),
@@ -176,10 +177,13 @@ def table_frame(mission, table: StepTable):
         "tip_mach": np.round(table.tip_mach, 5),
         "nogo_side": table.nogo_side,
     }, columns=list(COLUMNS))
+    if rpm_level is not None:
+        frame["rpm_level"] = np.asarray(rpm_level, dtype=str)
+    return frame
 
 
-def write_schedule_csv(path, mission, table: StepTable) -> None:
-    write_csv_atomic(path, table_frame(mission, table))
+def write_schedule_csv(path, mission, table: StepTable, rpm_level=None) -> None:
+    write_csv_atomic(path, table_frame(mission, table, rpm_level))
 
 
 def check_table(table: StepTable, mission) -> list[str]:

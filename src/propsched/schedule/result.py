@@ -16,6 +16,7 @@ from propsched.io import write_json_atomic
 from propsched.schedule import baselines as fixed
 from propsched.schedule import export
 from propsched.schedule import polish as exact_polish
+from propsched.schedule.assignment import LevelAssignment
 from propsched.schedule.branch import Band, BranchResult
 from propsched.schedule.diagnostics import PowerMap
 from propsched.schedule.limits import Limits
@@ -119,6 +120,8 @@ class ScheduleResult:
     baselines: dict[str, fixed.FixedOutcome] = field(default_factory=dict)  # fixed rpm
     power_map: PowerMap | None = None
     diagnostics: dict | None = None
+    #: the 3-speed mode's step -> level assignment (:mod:`propsched.schedule.assignment`)
+    assignment: LevelAssignment | None = None
 
     def schedules_rpm(self, with_relaxed: bool = False) -> dict[str, np.ndarray]:
         """Every schedule's per-step rpm: multi, three, the fixed baselines (and, with
@@ -251,6 +254,14 @@ class ScheduleResult:
         tables.update({name: fo.table for name, fo in self.baselines.items()})
         return tables
 
+    def rpm_level(self, schedule: str):
+        """The level of every step of a fixed-level schedule (``three``, a ``levels``
+        baseline; the CSV's ``rpm_level`` column), None for the others."""
+        if schedule == "three" and "three" in self.modes:
+            return self.modes["three"].problem.mission.rpm_level
+        fo = self.baselines.get(schedule)
+        return None if fo is None else fo.level_of_step
+
     def to_dataframe(self, schedule: str | None = None):
         """The table of schedule_<schedule>.csv (columns and units of the CSV); without a
         name all of them, stacked, with a leading ``schedule`` column naming each row's."""
@@ -261,8 +272,9 @@ class ScheduleResult:
             if schedule not in tables:
                 raise UserError(f"no schedule {schedule!r} in this result; it has "
                                 f"{', '.join(tables)}")
-            return export.table_frame(self.mission, tables[schedule])
-        frames = [export.table_frame(self.mission, t).assign(schedule=name)
+            return export.table_frame(self.mission, tables[schedule], self.rpm_level(schedule))
+        frames = [export.table_frame(self.mission, t, self.rpm_level(name)).assign(
+                  schedule=name)
                   for name, t in tables.items()]
         out = pd.concat(frames, ignore_index=True)
         return out[["schedule", *[c for c in out.columns if c != "schedule"]]]
@@ -298,7 +310,9 @@ class ScheduleResult:
                 entry["levels_relaxed"] = {
                     name.split(" ", 1)[1]: round(float(r), 2) for name, r in
                     zip(oc.problem.var_names, oc.rpm_var_relaxed, strict=True)}
-                entry["level_of_step"] = list(m.rpm_level)
+                entry["level_of_step"] = list(oc.problem.mission.rpm_level)
+                if self.assignment is not None:
+                    entry["assignment"] = self.assignment.summary(m)
             if oc.branch is not None:
                 br = oc.branch
                 entry["branching"] = {"strategy": br.strategy, "nodes": br.nodes,
@@ -405,7 +419,7 @@ def write_outputs(result: ScheduleResult, out_dir) -> list[Path]:
     written = []
     for name, table in result.schedule_tables().items():
         path = out_dir / f"schedule_{name}.csv"
-        export.write_schedule_csv(path, result.mission, table)
+        export.write_schedule_csv(path, result.mission, table, result.rpm_level(name))
         written.append(path)
     path = out_dir / "summary.json"
     write_json_atomic(path, _jsonable(result.summary()))

@@ -19,6 +19,7 @@ from propsched.schedule import baselines as fixed
 from propsched.schedule import diagnostics as diag
 from propsched.schedule import export
 from propsched.schedule import polish as exact_polish
+from propsched.schedule.assignment import assign_levels
 from propsched.schedule.branch import (
     Band,
     band_index,
@@ -237,14 +238,22 @@ def schedule_mission(mission: Mission, prop, limits: Limits | None = None, *, mo
         result.modes["multi"] = _run_mode("multi", mission, prop, limits, bands, rotor, smooth,
                                           progress)
     if mode in ("three", "both"):
-        start = None
-        if "multi" in result.modes:  # start each level at the energy-weighted multi rpm
-            mu = result.modes["multi"]
-            idx, _ = mission.level_index()
-            w = mu.relaxed.power * mission.duration_s
-            start = np.bincount(idx, weights=w * mu.relaxed.rpm) / np.bincount(idx, weights=w)
+        # which steps share which level is part of the optimal baseline (issue 21)
+        result.assignment = assign = assign_levels(mission, rotor, limits, prop.twist75_rad,
+                                                   bands)
+        if not assign.feasible:
+            info = assign.infeasible_report(mission)
+            if "multi" not in result.modes:  # the only schedule asked for
+                raise ModeUnreachable(f"{mission.source or mission.name}: 3-speed baseline: "
+                                      f"{info['reason']}", mode="three", steps=info["steps"],
+                                      variables=info["variables"])
+            result.infeasible_baselines["three"] = info
+    if mode in ("three", "both") and result.assignment.feasible:
+        mission3 = mission.with_levels(result.assignment.level_of_step)
+        _, used = mission3.level_index()  # start at the search's levels (a feasible point)
+        start = np.array([result.assignment.level_rpm[lev] for lev in used])
         try:
-            result.modes["three"] = _run_mode("three", mission, prop, limits, bands, rotor,
+            result.modes["three"] = _run_mode("three", mission3, prop, limits, bands, rotor,
                                               smooth, progress, start_rpm=start)
         except UserError as exc:
             if "multi" not in result.modes:  # the only schedule asked for

@@ -1,0 +1,539 @@
+"""Which steps share which rpm level in the optimal fixed-level (3-speed) baseline (issue 21).
+
+The paper's 3-speed schedule flies the mission at three rpm levels. Which steps share a level
+is part of the baseline: the phase-keyword mapping of
+:data:`~propsched.schedule.mission.PHASE_KEYWORDS` (takeoff shares the climb level) fails
+for a propeller whose climb level is capped by its top-of-climb tip-Mach limit below the rpm
+its takeoff needs, although a schedule giving takeoff another level's rpm flies. So the
+optimal baseline chooses the assignment as well as the levels:
+
+* **Units.** The mission is cut into phase runs (maximal runs of consecutive steps with the
+  same phase name). A step with its own ``rpm_level`` entry in the mission CSV keeps it (the
+  user's choice); every other run is a unit the search assigns to one level.
+* **Levels.** The levels the phase mapping uses (climb, cruise, descent for a full mission)
+  plus any level the ``rpm_level`` column names: the number of levels is the user's, the
+  search only decides which units share them.
+* **Rule.** Minimum mission energy: over an rpm candidate set (a grid over the rpm limits
+  and the feasibility edges of every unit, found by bisection to 0.5 rpm), each unit's
+  energy curve E_u(rpm) = sum of its steps' exact-BEM power (pitch trimmed to the thrust)
+  times their durations, infinite where some step is infeasible (thrust out of reach within
+  the blade-angle limits, a section outside its trusted alpha range, past the tip-Mach
+  limit). For K levels at rpm r_1..r_K the best assignment puts each free unit on the level
+  where E_u is least, so the optimum over assignments AND levels is the minimum over K-sets
+  of candidates of sum_u min_k E_u(r_k) — enumerated exactly (no heuristic; the test
+  compares it with a brute force over every assignment). The 3-speed NLP then optimises the
+  levels' rpm continuously for the chosen assignment, started at the search's levels (a
+  feasible point).
+* **No bands.** The search uses the schedule's relaxed constraints; if its assignment leaves
+  a level no rpm outside the no-go bands, it is searched again with band rpm excluded.
+
+The curves cost one vectorised trim per (step, candidate rpm): ~2 s for 103 steps.
+
+When no assignment flies, :func:`binding_pairs` names, per failing level of the
+phase-mapped assignment, the step that forces the level up (its thrust, or its trusted
+alpha range) and the step that caps it (tip Mach, trusted range, the rpm limit, a band),
+with the numbers.
+"""
+
+from __future__ import annotations
+
+import itertools
+import math
+import re
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from propsched.atmosphere import isa
+from propsched.bem import OK, Operating, tip_mach_rpm, trim_pitch
+from propsched.schedule.branch import band_index
+from propsched.schedule.diagnostics import step_groups
+from propsched.schedule.limits import Limits
+from propsched.schedule.mission import LEVELS, Mission, level_for_phase, valid_level_name
+
+#: Uniform rpm grid points of the curves (the unit edges come on top).
+GRID_POINTS = 25
+#: Bisection steps of a unit's feasibility edge (grid spacing / 2^k: 0.3 rpm at 800-3000).
+EDGE_BISECTIONS = 7
+#: Largest number of level tuples enumerated (ordered tuples with user-named levels).
+MAX_TUPLES = 4_000_000
+
+_STEP = re.compile(r"step (\d+)")
+
+# why a (step, rpm) point is infeasible
+FEASIBLE, THRUST_HIGH, THRUST_LOW, NO_STATE, UNTRUSTED, TIP_MACH = range(6)
+
+
+@dataclass
+class PowerCurves:
+    """Exact power of every step over candidate rpm (SI; rpm in rpm)."""
+
+    rpm: np.ndarray  # (C,) sorted candidates
+    power: np.ndarray  # (N, C) [W], inf where infeasible
+    cause: np.ndarray  # (N, C) int: FEASIBLE or why not
+    worst_section: np.ndarray  # (N, C) section index furthest outside its trusted range
+    worst_alpha: np.ndarray  # (N, C) its angle of attack [rad]
+    tip_rpm: np.ndarray  # (N,)
+    r_over_R: np.ndarray  # (S,) the sections' radius fraction
+
+    @property
+    def feasible(self) -> np.ndarray:
+        return self.cause == FEASIBLE
+
+
+def _evaluate(rotor, mission: Mission, limits: Limits, twist75: float, steps, rpm):
+    """Per (step, rpm) pair: power [W] (inf if infeasible), cause, worst section, alpha."""
+    steps = np.asarray(steps, dtype=int)
+    rpm = np.asarray(rpm, dtype=float)
+    n = steps.size
+    power = np.full(n, np.inf)
+    cause = np.full(n, TIP_MACH)
+    worst = np.zeros(n, dtype=int)
+    walpha = np.zeros(n)
+    a = np.asarray(isa(mission.altitude_m[steps]).speed_of_sound_mps, float)
+    tip = tip_mach_rpm(rotor_radius(rotor), mission.velocity_mps[steps], a, limits.tip_mach_max)
+    below = rpm <= tip + 1e-6
+    k = np.flatnonzero(below)
+    if k.size:
+        s = steps[k]
+        op = Operating.flight(mission.velocity_mps[s], rpm[k], mission.altitude_m[s])
+        tr = trim_pitch(rotor, op, mission.thrust_N[s],
+                        pitch_bounds=limits.pitch_offset_bounds(twist75), xtol=1e-6)
+        res = tr.result
+        reach, ok = tr.reachable[0], res.status[0] == OK
+        trusted = res.alpha_trusted[0]  # (P, S)
+        c = np.where(~reach, np.where(tr.max_thrust[0] < mission.thrust_N[s], THRUST_HIGH,
+                                      THRUST_LOW),
+                     np.where(~ok, NO_STATE, np.where(trusted.all(axis=-1), FEASIBLE,
+                                                      UNTRUSTED)))
+        cause[k] = c
+        power[k] = np.where(c == FEASIBLE, res.power[0], np.inf)
+        # the first section outside its trusted range (named in the reasons)
+        alpha = res.alpha[0]
+        w = np.argmax(~trusted, axis=-1)
+        worst[k] = w
+        walpha[k] = alpha[np.arange(k.size), w]
+    return power, cause, worst, walpha
+
+
+def rotor_radius(rotor) -> float:
+    """Tip radius [m] of the (single-propeller) BEM rotor."""
+    return float(np.asarray(rotor.r_tip).ravel()[0])
+
+
+def units_of(mission: Mission) -> tuple[np.ndarray, list[str], np.ndarray]:
+    """``(unit per step, unit phase names, pinned level per unit or '')``: the phase runs
+    (maximal runs of one phase name); a step with its own rpm_level entry is a unit of its
+    own pinned to that level."""
+    given = mission.rpm_level_given
+    unit = np.zeros(mission.n_steps, dtype=int)
+    names, pinned = [], []
+    for i, ph in enumerate(mission.phase):
+        pin = str(given[i]) if given is not None and given[i] else ""
+        new = (i == 0 or pin or pinned[-1] or ph != mission.phase[i - 1])
+        if new:
+            names.append(str(ph))
+            pinned.append(pin)
+        unit[i] = len(names) - 1
+    return unit, names, np.array(pinned, dtype=object)
+
+
+def default_levels(mission: Mission) -> np.ndarray:
+    """The phase-keyword level of every step (the mission's own rpm_level where given)."""
+    given = mission.rpm_level_given
+    out = [str(given[i]) if given is not None and given[i]
+           else (level_for_phase(ph) or mission.rpm_level[i]) for i, ph in
+           enumerate(mission.phase)]
+    return np.array(out)
+
+
+def power_curves(mission: Mission, rotor, limits: Limits, twist75: float, unit,
+                 bands=()) -> PowerCurves:
+    """The exact power of every step over the candidate rpm: a uniform grid over the rpm
+    limits (up to the highest tip-Mach rpm), every unit's tip-Mach rpm, the band edges, and
+    every unit's feasibility edges refined by bisection."""
+    n = mission.n_steps
+    a = np.asarray(isa(mission.altitude_m).speed_of_sound_mps, float)
+    tip = tip_mach_rpm(rotor_radius(rotor), mission.velocity_mps, a, limits.tip_mach_max)
+    top = min(limits.rpm_max, float(np.max(tip)))
+    lo = limits.rpm_min
+    grid = np.linspace(lo, max(top, lo), GRID_POINTS)
+    unit_tip = np.array([tip[unit == u].min() for u in range(unit.max() + 1)])
+    extra = [unit_tip[(unit_tip >= lo) & (unit_tip <= limits.rpm_max)]]
+    for b in bands:
+        extra.append(np.array([b.rpm_min, b.rpm_max]))
+    cand = np.unique(np.round(np.concatenate([grid, *extra]), 3))
+    cand = cand[(cand >= lo - 1e-9) & (cand <= limits.rpm_max + 1e-9)]
+
+    def table(rpm):
+        si, ci = np.divmod(np.arange(n * rpm.size), rpm.size)
+        out = _evaluate(rotor, mission, limits, twist75, si, rpm[ci])
+        return [v.reshape(n, rpm.size) for v in out]
+
+    power, cause, worst, walpha = table(cand)
+    edges = _unit_edges(mission, rotor, limits, twist75, unit, cand, cause == FEASIBLE)
+    edges = np.setdiff1d(np.round(edges, 3), cand)
+    if edges.size:
+        more = table(edges)
+        allc = np.concatenate([cand, edges])
+        order = np.argsort(allc)
+        power, cause, worst, walpha = (np.concatenate([x, y], axis=1)[:, order]
+                                       for x, y in zip((power, cause, worst, walpha), more,
+                                                       strict=True))
+        cand = allc[order]
+    r_over_r = (np.asarray(rotor.r)[0, 0] / rotor_radius(rotor)).copy()
+    return PowerCurves(rpm=cand, power=power, cause=cause, worst_section=worst,
+                       worst_alpha=walpha, tip_rpm=tip, r_over_R=r_over_r)
+
+
+def _unit_edges(mission, rotor, limits, twist75, unit, cand, feasible) -> np.ndarray:
+    """rpm where each unit's feasibility (every step of it feasible) changes between two
+    neighbouring candidates, bisected to the feasible side (vectorised over all edges)."""
+    n_units = unit.max() + 1
+    fu = np.array([feasible[unit == u].all(axis=0) for u in range(n_units)])  # (U, C)
+    uu, jj = np.nonzero(fu[:, :-1] != fu[:, 1:])
+    if uu.size == 0:
+        return np.zeros(0)
+    good_low = fu[uu, jj]  # feasible at the lower candidate
+    a, b = cand[jj].astype(float), cand[jj + 1].astype(float)  # a feasible side kept in `ok`
+    ok_side = np.where(good_low, a, b)
+    bad_side = np.where(good_low, b, a)
+    members = [np.flatnonzero(unit == u) for u in range(n_units)]
+    for _ in range(EDGE_BISECTIONS):
+        mid = 0.5 * (ok_side + bad_side)
+        steps = np.concatenate([members[u] for u in uu])
+        owner = np.repeat(np.arange(uu.size), [members[u].size for u in uu])
+        _, cause, _, _ = _evaluate(rotor, mission, limits, twist75, steps, mid[owner])
+        bad = np.zeros(uu.size, dtype=bool)
+        np.logical_or.at(bad, owner, cause != FEASIBLE)
+        ok_side = np.where(bad, ok_side, mid)
+        bad_side = np.where(bad, mid, bad_side)
+    return ok_side
+
+
+@dataclass
+class SearchResult:
+    """The optimum of :func:`best_assignment` (candidate indices; inf energy: none flies)."""
+
+    energy: float
+    level_rpm_index: np.ndarray  # (K,) candidate index of each level
+    unit_level: np.ndarray  # (U,) level index of each unit
+
+
+def best_assignment(unit_energy: np.ndarray, pinned: np.ndarray, n_levels: int,
+                    allowed=None) -> SearchResult:
+    """Minimum over level rpm (candidate indices, one per level) and unit -> level
+    assignment of the total energy sum_u E[u, r_level(u)] (``unit_energy`` (U, C), inf where
+    infeasible); ``pinned`` (U,) level index of a unit the user pinned, -1 where free;
+    ``allowed`` (C,) bool candidates a level may use. Exact: enumerates every rpm tuple
+    (ordered for the levels with pinned units, a set of distinct candidates for the others,
+    which are interchangeable) and puts each free unit on its cheapest level of the tuple.
+    Infinite energy when none flies or the tuples exceed :data:`MAX_TUPLES`."""
+    E = np.asarray(unit_energy, dtype=float)
+    n_cand = E.shape[1]
+    idx = np.arange(n_cand) if allowed is None else np.flatnonzero(allowed)
+    lv_pinned = sorted(set(pinned[pinned >= 0].tolist()))
+    lv_other = [k for k in range(n_levels) if k not in lv_pinned]
+    n_other = min(len(lv_other), idx.size)
+    count = idx.size ** len(lv_pinned) * math.comb(idx.size, n_other)
+    none = SearchResult(math.inf, np.zeros(n_levels, dtype=int), np.maximum(pinned, 0))
+    if idx.size == 0 or count > MAX_TUPLES:
+        return none
+    part_p = (np.array(np.meshgrid(*[idx] * len(lv_pinned), indexing="ij")).reshape(
+        len(lv_pinned), -1).T if lv_pinned else np.zeros((1, 0), dtype=np.int64))
+    m = math.comb(idx.size, n_other)
+    part_o = np.fromiter(itertools.chain.from_iterable(itertools.combinations(idx, n_other)),
+                         dtype=np.int64, count=m * n_other).reshape(m, n_other)
+    tuples = np.empty((part_p.shape[0] * m, n_levels), dtype=np.int64)
+    cols = lv_pinned + lv_other[:n_other]
+    tuples[:, cols] = np.concatenate([np.repeat(part_p, m, axis=0),
+                                      np.tile(part_o, (part_p.shape[0], 1))], axis=1)
+    for k in lv_other[n_other:]:  # more levels than candidates: unused copies
+        tuples[:, k] = tuples[:, cols[-1]]
+    free = pinned < 0
+    ef = E[free]
+    best_e, best_t = math.inf, None
+    for start in range(0, tuples.shape[0], 200_000):
+        c = tuples[start:start + 200_000]
+        total = ef[:, c].min(axis=2).sum(axis=0) if ef.size else np.zeros(c.shape[0])
+        for u in np.flatnonzero(~free):
+            total = total + E[u, c[:, pinned[u]]]
+        j = int(np.argmin(total))
+        if total[j] < best_e:
+            best_e, best_t = float(total[j]), c[j]
+    if best_t is None:
+        return none
+    lev = np.where(free, np.argmin(E[:, best_t], axis=1), pinned)
+    return SearchResult(best_e, best_t, lev.astype(int))
+
+
+@dataclass
+class LevelAssignment:
+    """The step -> level assignment of the optimal fixed-level baseline and how it was
+    chosen (see the module docstring)."""
+
+    level_of_step: np.ndarray  # (N,) level names
+    level_rpm: dict  # level -> rpm of the search (the NLP then refines it) [rpm]
+    energy_J: float  # the search's energy (inf: no assignment flies)
+    default_energy_J: float  # the phase-mapped assignment at its best common rpm (inf: none)
+    searched: bool  # False: every step's level is the user's (rpm_level column)
+    changed: list[dict] = field(default_factory=list)  # units moved off their phase level
+    reasons: list[str] = field(default_factory=list)  # binding pairs when none flies
+    curves: PowerCurves | None = None
+
+    @property
+    def feasible(self) -> bool:
+        return math.isfinite(self.energy_J)
+
+    def infeasible_report(self, mission: Mission) -> dict:
+        """summary.json's ``infeasible_baselines`` entry when no assignment flies: the
+        binding pair of every failing level of the phase-mapped assignment."""
+        steps = sorted({int(s) for r in self.reasons for s in _STEP.findall(r)})
+        levels = [r.split(":", 1)[0].removeprefix("level ") for r in self.reasons]
+        n_lev = len(dict.fromkeys(default_levels(mission).tolist()))
+        what = (f"no assignment of the mission's phase runs to {n_lev} rpm levels flies "
+                "every step; phase-mapped levels: " if self.searched else
+                "the mission's rpm_level assignment does not fly every step: ")
+        return {"feasible": False, "steps": steps, "variables": levels,
+                "reason": (what
+                           + "; ".join(self.reasons or ["(no single level fails alone)"])),
+                "fix": "raise the capping limit named (e.g. --tip-mach-max), or give the "
+                       "forcing steps a level of their own (rpm_level column); the "
+                       "multi-rpm schedule is unaffected"}
+
+    def summary(self, mission: Mission) -> dict:
+        """summary.json's ``assignment`` entry of the 3-speed mode."""
+        units = []
+        for lev in dict.fromkeys(self.level_of_step.tolist()):
+            mask = self.level_of_step == lev
+            units.append({"level": lev, "steps": step_groups(mask, mission.step),
+                          "phases": sorted(set(mission.phase[mask].tolist()))})
+        return {"rule": "minimum mission energy over the phase-run -> level assignments "
+                        "(steps with an rpm_level entry keep it) and the levels' rpm",
+                "searched": self.searched, "levels": units,
+                "moved_from_phase_mapping": self.changed,
+                "energy_search_kWh": _kwh(self.energy_J),
+                "energy_phase_mapping_kWh": _kwh(self.default_energy_J),
+                "level_rpm_search": {k: round(v, 1) for k, v in self.level_rpm.items()}}
+
+    def headline(self, mission: Mission) -> str:
+        """One line for the printout: the levels and their steps, and what moved."""
+        parts = [f"{lev} {step_groups(self.level_of_step == lev, mission.step)}"
+                 for lev in dict.fromkeys(self.level_of_step.tolist())]
+        moved = "; ".join(f"{c['phase']} (steps {c['steps']}) on {c['level']} instead of "
+                          f"{c['phase_level']}" for c in self.changed)
+        rule = "the user's rpm_level" if not self.searched else (
+            "phase mapping (already the minimum-energy assignment)" if not self.changed
+            else f"minimum-energy assignment: {moved}")
+        return "three-speed assignment [steps]: " + ", ".join(parts) + f" ({rule})"
+
+
+def _kwh(e: float):
+    return round(e / 3.6e6, 4) if math.isfinite(e) else None
+
+
+def _level_names(mission: Mission, pinned) -> list[str]:
+    default = default_levels(mission)
+    used = list(dict.fromkeys(default.tolist()))
+    names = [lev for lev in LEVELS if lev in used] + [lev for lev in used if lev not in LEVELS]
+    for p in pinned:
+        if p and p not in names:
+            names.append(p)
+    return names
+
+
+def _name_levels(search: SearchResult, pinned, default_unit_level, weight) -> list[int]:
+    """Level index -> name index: a level with pinned units keeps its name; the others are
+    interchangeable and are named so that the most step time keeps its phase-mapped level."""
+    k = search.level_rpm_index.size
+    fixed = set(pinned[pinned >= 0].tolist())
+    other = [j for j in range(k) if j not in fixed]
+    best, out = -1.0, list(range(k))
+    for perm in itertools.permutations(other):
+        name = list(range(k))
+        for j, p in zip(other, perm, strict=True):
+            name[j] = p
+        score = float(np.sum(weight[np.array(name)[search.unit_level] == default_unit_level]))
+        if score > best:
+            best, out = score, name
+    return out
+
+
+def assign_levels(mission: Mission, rotor, limits: Limits, twist75: float, bands=(),
+                  curves: PowerCurves | None = None) -> LevelAssignment:
+    """The minimum-energy step -> level assignment (module docstring) with the search's
+    level rpm, the phase-mapped assignment's energy and, when none flies, the binding
+    pairs (:func:`binding_pairs`)."""
+    unit, unit_phase, pinned_name = units_of(mission)
+    n_units = unit.max() + 1
+    names = _level_names(mission, pinned_name)
+    default_lev = default_levels(mission)
+    dflt_unit = np.array([names.index(default_lev[unit == u][0]) for u in range(n_units)])
+    pinned = np.array([names.index(p) if p else -1 for p in pinned_name])
+    if curves is None:
+        curves = power_curves(mission, rotor, limits, twist75, unit, bands)
+    E = np.zeros((n_units, curves.rpm.size))
+    np.add.at(E, unit, curves.power * mission.duration_s[:, None])
+    weight = np.bincount(unit, weights=mission.duration_s, minlength=n_units)
+    default = _fixed_assignment(E, dflt_unit, len(names))
+    searched = bool(np.any(pinned < 0))
+    search = best_assignment(E, pinned, len(names))
+    if not math.isfinite(search.energy) and math.isfinite(default.energy):
+        search, searched = default, False  # too many tuples to enumerate: the phase mapping
+    if bands and math.isfinite(search.energy):
+        free_rpm = band_index(curves.rpm, list(bands)) < 0
+        if not np.all(free_rpm[search.level_rpm_index]):
+            # some level only flies inside a band: can another assignment stay clear?
+            feasible_lv = _level_has_band_free_rpm(E, search, free_rpm)
+            if not feasible_lv:
+                again = best_assignment(E, pinned, len(names), allowed=free_rpm)
+                if math.isfinite(again.energy):
+                    search = again
+    order = _name_levels(search, pinned, dflt_unit, weight)
+    label = [names[order[j]] for j in range(len(names))]
+    for j in set(search.unit_level.tolist()):  # a level none of whose steps has its name
+        on = np.flatnonzero(search.unit_level == j)  # is named after its longest phase run
+        if pinned[on].max() < 0 and not np.any(dflt_unit[on] == order[j]):
+            own = unit_phase[on[np.argmax(weight[on])]].strip().lower()
+            if valid_level_name(own) and own not in label:
+                label[j] = own
+    unit_name = np.array([label[j] for j in search.unit_level])
+    level_rpm = {label[j]: float(curves.rpm[search.level_rpm_index[j]])
+                 for j in sorted(set(search.unit_level.tolist()))}
+    level_of_step = unit_name[unit] if math.isfinite(search.energy) else default_lev
+    changed = []
+    if math.isfinite(search.energy):
+        for u in range(n_units):
+            if unit_name[u] != names[dflt_unit[u]]:
+                changed.append({"phase": unit_phase[u],
+                                "steps": step_groups(unit == u, mission.step),
+                                "level": str(unit_name[u]),
+                                "phase_level": names[dflt_unit[u]]})
+    out = LevelAssignment(level_of_step=np.asarray(level_of_step, dtype=str),
+                          level_rpm=level_rpm, energy_J=search.energy,
+                          default_energy_J=default.energy, searched=searched, changed=changed,
+                          curves=curves)
+    if not out.feasible:
+        out.reasons = binding_pairs(mission, rotor, limits, twist75, curves, default_lev)
+    return out
+
+
+def _fixed_assignment(E, unit_level, n_levels) -> SearchResult:
+    """The best common rpm of each level of a given unit -> level assignment."""
+    total, choice = 0.0, np.zeros(n_levels, dtype=int)
+    for k in range(n_levels):
+        rows = unit_level == k
+        if np.any(rows):
+            cost = E[rows].sum(axis=0)
+            choice[k] = int(np.argmin(cost))
+            total += float(cost[choice[k]])
+    return SearchResult(total, choice, np.asarray(unit_level, dtype=int))
+
+
+def _level_has_band_free_rpm(E, search: SearchResult, free_rpm) -> bool:
+    """Whether every level of ``search`` has a band-free candidate its units all fly."""
+    for k in set(search.unit_level.tolist()):
+        cost = E[search.unit_level == k].sum(axis=0)
+        if not np.any(np.isfinite(cost) & free_rpm):
+            return False
+    return True
+
+
+# ------------------------------------------------------------------ why none flies
+def binding_pairs(mission: Mission, rotor, limits: Limits, twist75: float,
+                  curves: PowerCurves, level_of_step, bands=()) -> list[str]:
+    """Per level of ``level_of_step`` that no common rpm flies: the step forcing the level
+    up and the step capping it, each with its limit and the numbers (a step no rpm at all
+    flies is named alone)."""
+    out = []
+    feas = curves.feasible
+    if bands:
+        feas = feas & (band_index(curves.rpm, list(bands)) < 0)[None, :]
+    r = curves.rpm
+    for lev in dict.fromkeys(np.asarray(level_of_step).tolist()):
+        steps = np.flatnonzero(np.asarray(level_of_step) == lev)
+        if np.any(feas[steps].all(axis=0)):
+            continue
+        alone = [i for i in steps if not feas[i].any()]
+        if alone:
+            i = alone[0]
+            out.append(f"level {lev}: step {mission.step[i]} flies at no rpm within the "
+                       f"limits ({_cause_text(mission, curves, i, int(np.argmin(r)))})")
+            continue
+        lo = np.array([r[feas[i]].min() for i in steps])
+        hi = np.array([r[feas[i]].max() for i in steps])
+        i, j = steps[int(np.argmax(lo))], steps[int(np.argmin(hi))]
+        r_lo, r_hi = float(lo.max()), float(hi.min())
+        if r_lo <= r_hi:  # intervals overlap but holes do not: name the first clash
+            i, j, r_lo, r_hi = _first_clash(steps, feas, r)
+        below = np.flatnonzero(r < r_lo)
+        above = np.flatnonzero(r > r_hi)
+        why_up = _force_text(mission, rotor, limits, twist75, curves, i, r_lo,
+                             below[-1] if below.size else None, bands)
+        why_cap = _cap_text(mission, limits, curves, j, r_hi,
+                            above[0] if above.size else None, bands)
+        out.append(f"level {lev}: step {mission.step[i]} ({mission.phase[i]}) needs >= "
+                   f"{r_lo:.0f} rpm ({why_up}) while step {mission.step[j]} "
+                   f"({mission.phase[j]}) is capped at {r_hi:.0f} rpm ({why_cap})")
+    return out
+
+
+def _first_clash(steps, feas, r):
+    common = feas[steps[0]].copy()
+    first = steps[0]
+    for s in steps[1:]:
+        if not np.any(common & feas[s]):
+            lo_s, hi_c = r[feas[s]].min(), r[common].max()
+            if lo_s > hi_c:
+                return s, first, float(lo_s), float(hi_c)
+            return first, s, float(r[common].min()), float(r[feas[s]].max())
+        common &= feas[s]
+    return steps[0], steps[-1], float(r[0]), float(r[-1])
+
+
+def _cause_text(mission, curves, i, c) -> str:
+    cause = curves.cause[i, c]
+    if cause == TIP_MACH:
+        return (f"past the tip-Mach limit above {curves.tip_rpm[i]:.0f} rpm "
+                f"({mission.velocity_mps[i]:.1f} m/s at {mission.altitude_m[i]:.0f} m)")
+    if cause == THRUST_HIGH:
+        return f"thrust {mission.thrust_N[i]:.1f} N out of reach"
+    if cause == THRUST_LOW:
+        return f"thrust {mission.thrust_N[i]:.1f} N below the least reachable at the lowest pitch"
+    if cause == NO_STATE:
+        return "no valid BEM state"
+    return (f"the section at r/R {curves.r_over_R[curves.worst_section[i, c]]:.2f} at alpha "
+            f"{math.degrees(curves.worst_alpha[i, c]):.1f} deg, outside its polar's trusted "
+            "range")
+
+
+def _force_text(mission, rotor, limits, twist75, curves, i, r_lo, c_below, bands) -> str:
+    if c_below is None:
+        return f"--rpm-min {limits.rpm_min:g}"
+    rpm = float(curves.rpm[c_below])
+    if bands and band_index(np.array([rpm]), list(bands))[0] >= 0:
+        return f"{rpm:.0f} rpm lies in a no-go band"
+    cause = curves.cause[i, c_below]
+    if cause == THRUST_HIGH:
+        from propsched.schedule.reach import fixed_rpm_reach
+
+        tmax, why = fixed_rpm_reach(rotor, mission, [i], [rpm], limits, twist75)
+        return (f"thrust: required {mission.thrust_N[i]:.1f} N, max reachable "
+                f"{tmax[0]:.1f} N at {rpm:.0f} rpm, {why[0]}")
+    return f"at {rpm:.0f} rpm: {_cause_text(mission, curves, i, c_below)}"
+
+
+def _cap_text(mission, limits, curves, j, r_hi, c_above, bands) -> str:
+    if c_above is None:
+        if r_hi >= limits.rpm_max - 1e-6:
+            return f"--rpm-max {limits.rpm_max:g}"
+        return (f"tip Mach {limits.tip_mach_max:g} at {mission.velocity_mps[j]:.1f} m/s, "
+                f"{mission.altitude_m[j]:.0f} m (--tip-mach-max)")
+    rpm = float(curves.rpm[c_above])
+    if bands and band_index(np.array([rpm]), list(bands))[0] >= 0:
+        b = list(bands)[band_index(np.array([rpm]), list(bands))[0]]
+        return f"no-go band {b.name} above it"
+    if curves.cause[j, c_above] == TIP_MACH:
+        return (f"tip Mach {limits.tip_mach_max:g} at {mission.velocity_mps[j]:.1f} m/s, "
+                f"{mission.altitude_m[j]:.0f} m (--tip-mach-max)")
+    return f"at {rpm:.0f} rpm: {_cause_text(mission, curves, j, c_above)}"
