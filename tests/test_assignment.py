@@ -112,3 +112,14 @@ def test_conventional_preset_at_equal_tip_speed():
     assert "3930 mm" in note
     with pytest.raises(UserError, match="no \\[conventional\\] table"):
         build_baselines(["conventional=aircraft/velis_class.toml"], m)
+
+
+def test_a_phase_run_no_level_flies_is_split_into_steps(paper):
+    """One phase run whose steps need disjoint rpm (the issue's random-mission case): no
+    assignment of whole runs flies, single steps do."""
+    prop, rotor = paper
+    m = mission_from_arrays([0.0, 6000.0, 3000.0], [47.3, 130.0, 90.0],
+                            [14500.0, 3000.0, 2000.0], phase=["hold"] * 3)
+    a = assign_levels(m, rotor, Limits(), prop.twist75_rad)
+    assert a.feasible and a.split_runs and a.level_of_step[0] != a.level_of_step[1]
+    assert "phase runs split" in a.headline(m)

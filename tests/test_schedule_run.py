@@ -44,7 +44,8 @@ def test_schedule_both_modes_end_to_end(tmp_path, capsys):
     assert "1.47%" not in text and "1.40%" not in text and "up to 10%" not in text
     for mode in ("multi", "three"):
         df = pd.read_csv(out / f"schedule_{mode}.csv")
-        assert list(df.columns) == list(COLUMNS)
+        # a fixed-level schedule says which level each step flies (issue 21)
+        assert list(df.columns) == list(COLUMNS) + (["rpm_level"] if mode == "three" else [])
         assert len(df) == 8 and list(df.step) == list(range(1, 9))
         assert np.allclose(df.thrust_N, pd.read_csv(m, comment="#").thrust_N)
         for lo, hi in ((1580.0, 1620.0), (1660.0, 1720.0)):
@@ -161,7 +162,9 @@ def test_baselines_in_one_run_each_with_csv_economy_and_flags(tmp_path, capsys):
     assert not s["baselines"]["levels"]["past_tip_mach"]
     for name in ("three", "levels", "levels2", "given"):
         df = pd.read_csv(out / f"schedule_{name}.csv")
-        assert list(df.columns) == list(COLUMNS)
+        level = ["rpm_level"] if name != "given" else []  # fixed levels name each step's
+        assert list(df.columns) == list(COLUMNS) + level
+    assert list(pd.read_csv(out / "schedule_levels.csv").rpm_level[:3]) == ["climb"] * 3
     assert np.allclose(pd.read_csv(out / "schedule_given.csv").rpm, given)
     for name in ("levels", "levels2", "given"):
         c = s["baselines"][name]["comparison"]

@@ -69,8 +69,19 @@ def hypervolume_table(runs: list[RunResult], front: pd.DataFrame,
     return table
 
 
+def mission_energy_column(objectives) -> str | None:
+    """The mission-energy objective (``E_<name>_kWh``, last by
+    :attr:`~propsched.design.requirements.Requirements.objective_names`), if any."""
+    last = list(objectives)[-1] if len(objectives) else ""
+    return last if last.startswith("E_") and last.endswith("_kWh") else None
+
+
 def select(front: pd.DataFrame, pick: str | None, objectives) -> tuple[int, str]:
-    """Row of the selected design and the rule used (see module docstring)."""
+    """Row of the selected design and the rule used (see :mod:`propsched.design.study`):
+    ``--pick`` weights or row; else, with a mission objective, the front's lowest mission
+    energy (the objective the mission stands for: a compromise nearest the ideal point of
+    three normalised objectives flew the mission with up to 0.8 % more energy, issue 21);
+    else the design nearest the ideal point, equal weights."""
     if len(front) == 0:
         raise UserError("no feasible design found; increase --pop/--gen or --seeds (the "
                         "summary's feasibility section says which constraints bind)")
@@ -79,6 +90,13 @@ def select(front: pd.DataFrame, pick: str | None, objectives) -> tuple[int, str]
     F = front[objectives].to_numpy()
     ideal, nadir = F.min(axis=0), F.max(axis=0)
     weights = np.ones(n)
+    energy = mission_energy_column(objectives)
+    if pick is None and energy is not None:
+        e = front[energy].to_numpy(dtype=float)
+        row = int(np.nanargmin(e))
+        return row, (f"lowest mission energy {energy} of the merged front (the flown "
+                     "schedule's energy is within ~0.15 % of this estimate); --pick W1,..,Wn "
+                     "for the design nearest the ideal point instead")
     if pick is not None:
         text = str(pick).strip()
         if "," not in text:

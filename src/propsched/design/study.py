@@ -31,9 +31,11 @@ each, merged Pareto front, hypervolumes, the selected propeller and the figures
 * Hypervolume (pymoo ``HV``): objectives normalised by the ideal and nadir points of the
   merged front, reference point 1.1 x nadir in that scale, for each run's final
   population (feasible, non-dominated) and for its whole archive.
-* Selection (``--pick``): default the merged-front design nearest the ideal point in the
-  normalised objectives (equal weights); ``--pick W1,W2`` weights the two normalised
-  objectives in that distance; ``--pick N`` takes row N of pareto.csv.
+* Selection (``--pick``): with a mission objective, default the merged-front design of
+  lowest mission energy (:func:`propsched.design.front.select`); without one, the
+  merged-front design nearest the ideal point in the normalised objectives (equal
+  weights); ``--pick W1,W2,...`` weights the normalised objectives in that distance (one
+  per objective); ``--pick N`` takes row N of pareto.csv.
 """
 
 

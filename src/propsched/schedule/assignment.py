@@ -24,8 +24,14 @@ optimal baseline chooses the assignment as well as the levels:
   compares it with a brute force over every assignment). The 3-speed NLP then optimises the
   levels' rpm continuously for the chosen assignment, started at the search's levels (a
   feasible point).
-* **No bands.** The search uses the schedule's relaxed constraints; if its assignment leaves
+* **Split runs.** When no assignment of whole phase runs flies (a run whose own steps need
+  disjoint rpm), the search runs again with every free step a unit of its own, on at least
+  three levels: the baseline then flies whenever some fixed three-level schedule can (on
+  the candidate rpm).
+* **Bands.** The search uses the schedule's relaxed constraints; if its assignment leaves
   a level no rpm outside the no-go bands, it is searched again with band rpm excluded.
+* **Long missions.** Above :data:`MAX_SEARCH_STEPS` steps the phase mapping is kept
+  unsearched (the curves would cost more than the 3-speed NLP).
 
 The curves cost one vectorised trim per (step, candidate rpm): ~2 s for 103 steps.
 
@@ -57,6 +63,8 @@ GRID_POINTS = 25
 EDGE_BISECTIONS = 7
 #: Largest number of level tuples enumerated (ordered tuples with user-named levels).
 MAX_TUPLES = 4_000_000
+#: Longest mission searched (the curves cost one trim per step and candidate rpm).
+MAX_SEARCH_STEPS = 600
 
 _STEP = re.compile(r"step (\d+)")
 
@@ -121,16 +129,17 @@ def rotor_radius(rotor) -> float:
     return float(np.asarray(rotor.r_tip).ravel()[0])
 
 
-def units_of(mission: Mission) -> tuple[np.ndarray, list[str], np.ndarray]:
+def units_of(mission: Mission, per_step: bool = False
+             ) -> tuple[np.ndarray, list[str], np.ndarray]:
     """``(unit per step, unit phase names, pinned level per unit or '')``: the phase runs
-    (maximal runs of one phase name); a step with its own rpm_level entry is a unit of its
-    own pinned to that level."""
+    (maximal runs of one phase name; with ``per_step`` every step); a step with its own
+    rpm_level entry is a unit of its own pinned to that level."""
     given = mission.rpm_level_given
     unit = np.zeros(mission.n_steps, dtype=int)
     names, pinned = [], []
     for i, ph in enumerate(mission.phase):
         pin = str(given[i]) if given is not None and given[i] else ""
-        new = (i == 0 or pin or pinned[-1] or ph != mission.phase[i - 1])
+        new = (per_step or i == 0 or pin or pinned[-1] or ph != mission.phase[i - 1])
         if new:
             names.append(str(ph))
             pinned.append(pin)
@@ -280,10 +289,13 @@ class LevelAssignment:
     changed: list[dict] = field(default_factory=list)  # units moved off their phase level
     reasons: list[str] = field(default_factory=list)  # binding pairs when none flies
     curves: PowerCurves | None = None
+    split_runs: bool = False  # no assignment of whole phase runs flies: single steps
+    skipped: str = ""  # why the search did not run (the phase mapping is then kept)
 
     @property
     def feasible(self) -> bool:
-        return math.isfinite(self.energy_J)
+        """Whether the search found an assignment that flies (or did not search)."""
+        return bool(self.skipped) or math.isfinite(self.energy_J)
 
     def infeasible_report(self, mission: Mission) -> dict:
         """summary.json's ``infeasible_baselines`` entry when no assignment flies: the
@@ -309,8 +321,10 @@ class LevelAssignment:
             units.append({"level": lev, "steps": step_groups(mask, mission.step),
                           "phases": sorted(set(mission.phase[mask].tolist()))})
         return {"rule": "minimum mission energy over the phase-run -> level assignments "
-                        "(steps with an rpm_level entry keep it) and the levels' rpm",
-                "searched": self.searched, "levels": units,
+                        "(steps with an rpm_level entry keep it) and the levels' rpm; single "
+                        "steps when no assignment of whole phase runs flies",
+                "searched": self.searched, "split_phase_runs": self.split_runs,
+                "skipped": self.skipped or None, "levels": units,
                 "moved_from_phase_mapping": self.changed,
                 "energy_search_kWh": _kwh(self.energy_J),
                 "energy_phase_mapping_kWh": _kwh(self.default_energy_J),
@@ -322,9 +336,15 @@ class LevelAssignment:
                  for lev in dict.fromkeys(self.level_of_step.tolist())]
         moved = "; ".join(f"{c['phase']} (steps {c['steps']}) on {c['level']} instead of "
                           f"{c['phase_level']}" for c in self.changed)
-        rule = "the user's rpm_level" if not self.searched else (
-            "phase mapping (already the minimum-energy assignment)" if not self.changed
-            else f"minimum-energy assignment: {moved}")
+        if self.skipped:
+            rule = self.skipped
+        elif not self.searched:
+            rule = "the user's rpm_level"
+        elif not self.changed:
+            rule = "phase mapping (already the minimum-energy assignment)"
+        else:
+            rule = ("phase runs split, no assignment of whole runs flies; " if self.split_runs
+                    else "") + f"minimum-energy assignment: {moved}"
         return "three-speed assignment [steps]: " + ", ".join(parts) + f" ({rule})"
 
 
@@ -363,15 +383,78 @@ def assign_levels(mission: Mission, rotor, limits: Limits, twist75: float, bands
                   curves: PowerCurves | None = None) -> LevelAssignment:
     """The minimum-energy step -> level assignment (module docstring) with the search's
     level rpm, the phase-mapped assignment's energy and, when none flies, the binding
-    pairs (:func:`binding_pairs`)."""
-    unit, unit_phase, pinned_name = units_of(mission)
-    n_units = unit.max() + 1
-    names = _level_names(mission, pinned_name)
+    pairs (:func:`binding_pairs`). Units are the phase runs; when no assignment of them
+    flies, single steps (contiguous groups of any length) on at least three levels (the
+    3-speed schedule's, a mission of fewer phase levels gets the unused ones). A mission of
+    more than :data:`MAX_SEARCH_STEPS` steps keeps the phase mapping (``skipped``)."""
     default_lev = default_levels(mission)
-    dflt_unit = np.array([names.index(default_lev[unit == u][0]) for u in range(n_units)])
-    pinned = np.array([names.index(p) if p else -1 for p in pinned_name])
+    if mission.n_steps > MAX_SEARCH_STEPS:
+        return LevelAssignment(level_of_step=default_lev, level_rpm={}, energy_J=math.nan,
+                               default_energy_J=math.nan, searched=False,
+                               skipped=f"{mission.n_steps} steps > {MAX_SEARCH_STEPS}: the "
+                                       "phase mapping, not searched")
+    unit, unit_phase, pinned_name = units_of(mission)
     if curves is None:
         curves = power_curves(mission, rotor, limits, twist75, unit, bands)
+    names = _level_names(mission, pinned_name)
+    out = _assign(mission, curves, unit, unit_phase, pinned_name, names, default_lev, bands)
+    if not out.feasible and out.searched:  # split the phase runs: any step on any level
+        step_unit, step_phase, step_pin = units_of(mission, per_step=True)
+        bad = [u for u in range(unit.max() + 1)
+               if not np.any(curves.feasible[unit == u].all(axis=0))]
+        steps = np.flatnonzero(np.isin(unit, bad))
+        curves = _with_edges(mission, rotor, limits, twist75, curves, steps)
+        three = names + [lev for lev in LEVELS if lev not in names][:max(0, len(LEVELS)
+                                                                          - len(names))]
+        split = _assign(mission, curves, step_unit, step_phase, step_pin, three, default_lev,
+                        bands)
+        split.default_energy_J, split.split_runs = out.default_energy_J, True
+        out = split
+    if not out.feasible:
+        out.reasons = binding_pairs(mission, rotor, limits, twist75, curves, default_lev)
+    return out
+
+
+def _with_edges(mission, rotor, limits, twist75, curves: PowerCurves, steps) -> PowerCurves:
+    """``curves`` with the feasibility edges of each of ``steps`` alone added."""
+    if len(steps) == 0:
+        return curves
+    unit = np.full(mission.n_steps, -1)
+    unit[steps] = np.arange(len(steps))
+    sub = np.asarray(steps)
+    edges = _unit_edges(_Subset(mission, sub), rotor, limits, twist75, np.arange(sub.size),
+                        curves.rpm, curves.feasible[sub])
+    edges = np.setdiff1d(np.round(edges, 3), curves.rpm)
+    if edges.size == 0:
+        return curves
+    n = mission.n_steps
+    si, ci = np.divmod(np.arange(n * edges.size), edges.size)
+    more = [v.reshape(n, edges.size) for v in
+            _evaluate(rotor, mission, limits, twist75, si, edges[ci])]
+    allc = np.concatenate([curves.rpm, edges])
+    order = np.argsort(allc)
+    power, cause, worst, walpha = (np.concatenate([x, y], axis=1)[:, order] for x, y in zip(
+        (curves.power, curves.cause, curves.worst_section, curves.worst_alpha), more,
+        strict=True))
+    return PowerCurves(rpm=allc[order], power=power, cause=cause, worst_section=worst,
+                       worst_alpha=walpha, tip_rpm=curves.tip_rpm, r_over_R=curves.r_over_R)
+
+
+class _Subset:
+    """The arrays of some steps of a mission (what :func:`_evaluate` reads)."""
+
+    def __init__(self, mission: Mission, steps):
+        self.altitude_m = mission.altitude_m[steps]
+        self.velocity_mps = mission.velocity_mps[steps]
+        self.thrust_N = mission.thrust_N[steps]
+
+
+def _assign(mission, curves, unit, unit_phase, pinned_name, names, default_lev,
+            bands) -> LevelAssignment:
+    """The search over the assignments of ``unit`` (per step) to the levels ``names``."""
+    n_units = unit.max() + 1
+    dflt_unit = np.array([names.index(default_lev[unit == u][0]) for u in range(n_units)])
+    pinned = np.array([names.index(p) if p else -1 for p in pinned_name])
     E = np.zeros((n_units, curves.rpm.size))
     np.add.at(E, unit, curves.power * mission.duration_s[:, None])
     weight = np.bincount(unit, weights=mission.duration_s, minlength=n_units)
@@ -384,8 +467,7 @@ def assign_levels(mission: Mission, rotor, limits: Limits, twist75: float, bands
         free_rpm = band_index(curves.rpm, list(bands)) < 0
         if not np.all(free_rpm[search.level_rpm_index]):
             # some level only flies inside a band: can another assignment stay clear?
-            feasible_lv = _level_has_band_free_rpm(E, search, free_rpm)
-            if not feasible_lv:
+            if not _level_has_band_free_rpm(E, search, free_rpm):
                 again = best_assignment(E, pinned, len(names), allowed=free_rpm)
                 if math.isfinite(again.energy):
                     search = again
@@ -400,22 +482,26 @@ def assign_levels(mission: Mission, rotor, limits: Limits, twist75: float, bands
     unit_name = np.array([label[j] for j in search.unit_level])
     level_rpm = {label[j]: float(curves.rpm[search.level_rpm_index[j]])
                  for j in sorted(set(search.unit_level.tolist()))}
-    level_of_step = unit_name[unit] if math.isfinite(search.energy) else default_lev
+    feasible = math.isfinite(search.energy)
+    level_of_step = unit_name[unit] if feasible else default_lev
+    moved = np.zeros(mission.n_steps, dtype=bool)
+    if feasible:
+        moved = unit_name[unit] != np.array(names)[dflt_unit[unit]]
     changed = []
-    if math.isfinite(search.energy):
-        for u in range(n_units):
-            if unit_name[u] != names[dflt_unit[u]]:
-                changed.append({"phase": unit_phase[u],
-                                "steps": step_groups(unit == u, mission.step),
-                                "level": str(unit_name[u]),
-                                "phase_level": names[dflt_unit[u]]})
-    out = LevelAssignment(level_of_step=np.asarray(level_of_step, dtype=str),
-                          level_rpm=level_rpm, energy_J=search.energy,
-                          default_energy_J=default.energy, searched=searched, changed=changed,
-                          curves=curves)
-    if not out.feasible:
-        out.reasons = binding_pairs(mission, rotor, limits, twist75, curves, default_lev)
-    return out
+    for i in np.flatnonzero(moved):  # consecutive moved steps of one phase and level: one
+        key = (str(mission.phase[i]), str(level_of_step[i]), str(default_lev[i]))
+        if changed and changed[-1]["key"] == key and changed[-1]["last"] == i - 1:
+            changed[-1]["last"] = i
+        else:
+            changed.append({"key": key, "first": i, "last": i})
+    changed = [{"phase": c["key"][0], "level": c["key"][1], "phase_level": c["key"][2],
+                "steps": step_groups(np.isin(np.arange(mission.n_steps),
+                                             np.arange(c["first"], c["last"] + 1)),
+                                     mission.step)} for c in changed]
+    return LevelAssignment(level_of_step=np.asarray(level_of_step, dtype=str),
+                           level_rpm=level_rpm, energy_J=search.energy,
+                           default_energy_J=default.energy, searched=searched,
+                           changed=changed, curves=curves)
 
 
 def _fixed_assignment(E, unit_level, n_levels) -> SearchResult:

@@ -251,7 +251,8 @@ def schedule_mission(mission: Mission, prop, limits: Limits | None = None, *, mo
     if mode in ("three", "both") and result.assignment.feasible:
         mission3 = mission.with_levels(result.assignment.level_of_step)
         _, used = mission3.level_index()  # start at the search's levels (a feasible point)
-        start = np.array([result.assignment.level_rpm[lev] for lev in used])
+        rpm = result.assignment.level_rpm
+        start = np.array([rpm[lev] for lev in used]) if rpm else None
         try:
             result.modes["three"] = _run_mode("three", mission3, prop, limits, bands, rotor,
                                               smooth, progress, start_rpm=start)
