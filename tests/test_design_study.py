@@ -158,6 +158,19 @@ def test_selection_rules():
     assert select(front, "2", obj)[0] == 2
 
 
+def test_a_mission_objective_picks_the_lowest_mission_energy():
+    """With a mission objective the default pick is the front's lowest mission energy, not
+    the nearest-ideal compromise (issue 21: that one flew the mission 0.8 % worse); weights
+    still choose the compromise."""
+    front = pd.DataFrame({"P_TOC_kW": [400.0, 450.0, 500.0, 520.0],
+                          "P_Toff_kW": [1000.0, 900.0, 880.0, 870.0],
+                          "E_ref_kWh": [690.0, 680.0, 682.0, 679.5]})
+    obj = ["P_TOC_kW", "P_Toff_kW", "E_ref_kWh"]
+    row, rule = select(front, None, obj)
+    assert row == 3 and "lowest mission energy E_ref_kWh" in rule
+    assert select(front, "1,1,1", obj)[0] == 1  # nearest the ideal point
+
+
 @pytest.mark.parametrize("argv, text", [
     (["--algorithms", "armoea"], "unknown algorithm"),
     (["--pop", "2"], "--pop must be at least"),

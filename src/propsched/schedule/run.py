@@ -260,7 +260,13 @@ def schedule_mission(mission: Mission, prop, limits: Limits | None = None, *, mo
             if "multi" not in result.modes:  # the only schedule asked for
                 raise
             # a baseline that cannot fly the mission does not stop the multi-rpm schedule
-            result.infeasible_baselines["three"] = _infeasible("three", exc)
+            info = result.infeasible_baselines["three"] = _infeasible("three", exc)
+            if rpm:  # the exact-BEM search flew every step: the NLP missed a feasible point
+                levels = ", ".join(f"{k} {v:.0f}" for k, v in rpm.items())
+                info["reason"] = (f"the 3-speed NLP failed although the assignment search "
+                                  f"flies every step at levels {levels} rpm (exact BEM): a "
+                                  f"propsched defect, please report; the NLP said: "
+                                  f"{info['reason']}")
     _no_worse_than_baselines(result, mission, prop, limits, bands, rotor, smooth, progress)
     if diagnostics:
         diag.diagnose(result, prop, rotor)
