@@ -365,7 +365,8 @@ def evaluate_fixed(baseline: Baseline, mission: Mission, prop, rotor, limits: Li
     if outside.size:
         raise UserError(f"baseline {baseline.name}: {what(outside)} at step(s) "
                         f"{_groups(mission.step[outside])} lies outside the rpm range "
-                        f"{limits.rpm_min:g}..{limits.rpm_max:g}; change the level or "
+                        f"{limits.rpm_min:g}..{limits.rpm_max:g}"
+                        + (f" ({scaled})" if scaled else "") + "; change the level or "
                         "--rpm-min/--rpm-max")
     atm = isa(mission.altitude_m)
     tip_rpm = tip_mach_rpm(prop.radius_m, mission.velocity_mps,
