@@ -123,3 +123,21 @@ def test_a_phase_run_no_level_flies_is_split_into_steps(paper):
     a = assign_levels(m, rotor, Limits(), prop.twist75_rad)
     assert a.feasible and a.split_runs and a.level_of_step[0] != a.level_of_step[1]
     assert "phase runs split" in a.headline(m)
+
+
+@pytest.mark.parametrize("block, message", [
+    ('levels = "takeoff=100%"\n', "conventional.reference_rpm: missing"),
+    ('levels = "takeoff"\nreference_rpm = 2000\n', "conventional.levels"),
+    ('levels = "takeoff=100%"\nreference_rpm = -5\n', "conventional.reference_rpm"),
+    ('levels = "takeoff=100%"\nreference_rpm = 2000\nrpm = 3\n', "unknown key"),
+])
+def test_bad_conventional_table_is_one_line_naming_the_key(tmp_path, block, message):
+    from propsched.design.requirements import PAPER_REQUIREMENTS_FILE, load_requirements
+
+    p = tmp_path / "req.toml"
+    p.write_text(PAPER_REQUIREMENTS_FILE.read_text() + "\n[conventional]\n" + block)
+    with pytest.raises(UserError, match=message):
+        load_requirements(p)
+    p.write_text(PAPER_REQUIREMENTS_FILE.read_text()
+                 + '\n[conventional]\nlevels = "climb=90%"\nreference_rpm = 2000\n')
+    assert load_requirements(p).conventional.reference_rpm == 2000.0
