@@ -37,8 +37,9 @@ The curves cost one vectorised trim per (step, candidate rpm): ~2 s for 103 step
 
 When no assignment flies, :func:`binding_pairs` names, per failing level of the
 phase-mapped assignment, the step that forces the level up (its thrust, or its trusted
-alpha range) and the step that caps it (tip Mach, trusted range, the rpm limit, a band),
-with the numbers.
+alpha range) and the step that caps it (tip Mach, trusted range, the rpm limit), with the
+numbers. (A level that only flies inside a no-go band is left to the band enumeration of the
+3-speed NLP, which reports it.)
 """
 
 from __future__ import annotations
@@ -527,14 +528,12 @@ def _level_has_band_free_rpm(E, search: SearchResult, free_rpm) -> bool:
 
 # ------------------------------------------------------------------ why none flies
 def binding_pairs(mission: Mission, rotor, limits: Limits, twist75: float,
-                  curves: PowerCurves, level_of_step, bands=()) -> list[str]:
+                  curves: PowerCurves, level_of_step) -> list[str]:
     """Per level of ``level_of_step`` that no common rpm flies: the step forcing the level
     up and the step capping it, each with its limit and the numbers (a step no rpm at all
     flies is named alone)."""
     out = []
     feas = curves.feasible
-    if bands:
-        feas = feas & (band_index(curves.rpm, list(bands)) < 0)[None, :]
     r = curves.rpm
     for lev in dict.fromkeys(np.asarray(level_of_step).tolist()):
         steps = np.flatnonzero(np.asarray(level_of_step) == lev)
@@ -554,10 +553,9 @@ def binding_pairs(mission: Mission, rotor, limits: Limits, twist75: float,
             i, j, r_lo, r_hi = _first_clash(steps, feas, r)
         below = np.flatnonzero(r < r_lo)
         above = np.flatnonzero(r > r_hi)
-        why_up = _force_text(mission, rotor, limits, twist75, curves, i, r_lo,
-                             below[-1] if below.size else None, bands)
-        why_cap = _cap_text(mission, limits, curves, j, r_hi,
-                            above[0] if above.size else None, bands)
+        why_up = _force_text(mission, rotor, limits, twist75, curves, i,
+                             below[-1] if below.size else None)
+        why_cap = _cap_text(mission, limits, curves, j, r_hi, above[0] if above.size else None)
         out.append(f"level {lev}: step {mission.step[i]} ({mission.phase[i]}) needs >= "
                    f"{r_lo:.0f} rpm ({why_up}) while step {mission.step[j]} "
                    f"({mission.phase[j]}) is capped at {r_hi:.0f} rpm ({why_cap})")
@@ -593,12 +591,10 @@ def _cause_text(mission, curves, i, c) -> str:
             "range")
 
 
-def _force_text(mission, rotor, limits, twist75, curves, i, r_lo, c_below, bands) -> str:
+def _force_text(mission, rotor, limits, twist75, curves, i, c_below) -> str:
     if c_below is None:
         return f"--rpm-min {limits.rpm_min:g}"
     rpm = float(curves.rpm[c_below])
-    if bands and band_index(np.array([rpm]), list(bands))[0] >= 0:
-        return f"{rpm:.0f} rpm lies in a no-go band"
     cause = curves.cause[i, c_below]
     if cause == THRUST_HIGH:
         from propsched.schedule.reach import fixed_rpm_reach
@@ -609,16 +605,13 @@ def _force_text(mission, rotor, limits, twist75, curves, i, r_lo, c_below, bands
     return f"at {rpm:.0f} rpm: {_cause_text(mission, curves, i, c_below)}"
 
 
-def _cap_text(mission, limits, curves, j, r_hi, c_above, bands) -> str:
+def _cap_text(mission, limits, curves, j, r_hi, c_above) -> str:
     if c_above is None:
         if r_hi >= limits.rpm_max - 1e-6:
             return f"--rpm-max {limits.rpm_max:g}"
         return (f"tip Mach {limits.tip_mach_max:g} at {mission.velocity_mps[j]:.1f} m/s, "
                 f"{mission.altitude_m[j]:.0f} m (--tip-mach-max)")
     rpm = float(curves.rpm[c_above])
-    if bands and band_index(np.array([rpm]), list(bands))[0] >= 0:
-        b = list(bands)[band_index(np.array([rpm]), list(bands))[0]]
-        return f"no-go band {b.name} above it"
     if curves.cause[j, c_above] == TIP_MACH:
         return (f"tip Mach {limits.tip_mach_max:g} at {mission.velocity_mps[j]:.1f} m/s, "
                 f"{mission.altitude_m[j]:.0f} m (--tip-mach-max)")
