@@ -18,7 +18,7 @@ PACKAGE = SRC / "propsched"
 LAYERS = (
     {"propsched", "errors", "libc"},
     {"io", "atmosphere", "parallel", "compressibility", "envelope"},
-    {"polars"},
+    {"polars", "powertrain"},  # powertrain: the motor / engine models beside the BEM
     {"geometry"},
     {"bem"},
     {"analysis", "structure"},

@@ -61,7 +61,7 @@ def write_csv_atomic(path: str | os.PathLike, frame) -> None:
 MAX_BYTES = {"propeller": 4_000_000, "nogo": 2_000_000, "mission": 20_000_000,
              "rpm schedule": 20_000_000,
              "polar": 10_000_000, "section-property": 10_000_000, "json": 20_000_000,
-             "csv": 50_000_000}
+             "csv": 50_000_000, "powertrain": 1_000_000, "powertrain map": 10_000_000}
 #: deepest nesting of brackets allowed in a user JSON file (propsched's own files use < 6)
 MAX_JSON_DEPTH = 32
 

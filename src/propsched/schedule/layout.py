@@ -145,7 +145,7 @@ class Layout:
     """Offsets, sparsity patterns, values and lookup generated from the block table."""
 
     def __init__(self, variables: list[Block], constraints: list[Block], n_steps: int,
-                 n_inst: int, step_numbers=None):
+                 n_inst: int, step_numbers=None, objective_pairs: tuple = ()):
         self.variables = {b.name: b for b in variables}
         self.constraints = {b.name: b for b in constraints}
         self.n_inst = n_inst
@@ -182,8 +182,13 @@ class Layout:
         del rows, cols
         # ---- Hessian (upper triangle): pairs of section inputs of every instance
         col_of = [self.x[v.name][v.section_input.member_of_inst] for v in self._inputs]
-        h_rows = np.concatenate([col_of[a] for a, _ in HESS_PAIRS])
-        h_cols = np.concatenate([col_of[b] for _, b in HESS_PAIRS])
+        # objective pairs (a powertrain objective's per-step (rpm, shaft power) Hessian):
+        # member k of block a with member k of block b, after the section pairs
+        self.objective_pairs = tuple(objective_pairs)
+        h_rows = np.concatenate([col_of[a] for a, _ in HESS_PAIRS]
+                                + [self.x[a] for a, _ in self.objective_pairs])
+        h_cols = np.concatenate([col_of[b] for _, b in HESS_PAIRS]
+                                + [self.x[b] for _, b in self.objective_pairs])
         del col_of
         if np.any(h_rows > h_cols):
             raise ValueError("section inputs must be declared in z order (upper triangle)")
@@ -266,11 +271,12 @@ class Layout:
                 w[out.output] = lam if out.divisor is None else lam / out.divisor()
         return w
 
-    def hess_values(self, sec_hess) -> np.ndarray:
-        """Hessian nonzeros (order of ``hess_sp``) from the section Hessians (6, M)."""
+    def hess_values(self, sec_hess, objective=()) -> np.ndarray:
+        """Hessian nonzeros (order of ``hess_sp``) from the section Hessians (6, M) and the
+        entries of the ``objective_pairs`` (one array per pair, in their order)."""
         scale = [v.section_input.scale for v in self._inputs]
         entries = np.concatenate([sec_hess[k] * scale[a] * scale[b]
-                                  for k, (a, b) in enumerate(HESS_PAIRS)])
+                                  for k, (a, b) in enumerate(HESS_PAIRS)] + list(objective))
         return np.bincount(self._hess_inv, weights=entries, minlength=self._hess_nnz)
 
     # ------------------------------------------------------------------ bounds

@@ -59,6 +59,16 @@ generates from it the index blocks, sparsity patterns, values, bounds and the in
 polars enter as a local quadratic model about the current alpha
 (:mod:`propsched.schedule.casadi_polars`); the section functions are in
 :mod:`propsched.schedule.sections`.
+Powertrain objective (``--objective fuel|electric``, :class:`PowertrainObjective`): the
+objective becomes ``sum_i F(Omega_i, P_i; h_i, V_i) dt_i / F_ref`` with ``F`` the battery power
+or fuel flow of :mod:`propsched.powertrain` (one CasADi function with exact derivatives). So
+that the per-step structure stays arrow-shaped, ``P_i`` is a variable of its own (block
+``shaft_power``, scaled) tied to the section powers by the linear-in-outputs row
+``shaft_power_def``: ``sum_s dP_is / P_scale - p_i = 0``; ``F`` then adds only a 2x2 Hessian
+block (rpm, shaft power) per step. The source's power limit is the bound of ``p_i``, its
+torque limit the linear row ``motor_torque``: ``P_i - Q_max Omega_i <= 0`` (both at the
+propeller shaft, through the gearbox). Without a powertrain none of these blocks exist and
+the NLP is the one above, unchanged.
 The problem structure (sizes, level mapping, coupling rows) is built once; the mission data,
 bounds and starting point are set per solve, so branch re-solves cost no rebuild.
 """
@@ -120,6 +130,31 @@ class MissionData:
 
 
 @dataclass
+class PowertrainObjective:
+    """The powertrain objective of a mission NLP (module docstring): ``powertrain``
+    (:class:`propsched.powertrain.Powertrain`), its per-step flight conditions ``cond`` (N, k),
+    the scale ``power_scale`` [W] of the shaft-power variable and the limits at the propeller
+    shaft (None: none). ``shaft`` makes the consumption the shaft power itself (the limits
+    apply, the objective is today's)."""
+
+    powertrain: object
+    cond: np.ndarray
+    power_scale: float
+    max_power_W: float | None = None
+    max_torque_Nm: float | None = None
+    shaft: bool = False
+
+    def derivatives(self, n_steps: int):
+        """The CasADi function of :func:`propsched.powertrain.symbolic.consumption_derivatives`
+        (or, with ``shaft``, None: F = P)."""
+        if self.shaft:
+            return None
+        from propsched.powertrain.symbolic import consumption_derivatives
+
+        return consumption_derivatives(self.powertrain, n_steps)
+
+
+@dataclass
 class NLPSolution:
     """One Ipopt solve: status, iterate and the per-step quantities of the smooth model (SI)."""
 
@@ -142,10 +177,19 @@ class NLPSolution:
     energy_var: np.ndarray  # (n_u,) energy of the steps of each rpm variable [J]
     stats: dict = field(default_factory=dict)
     diagnosis: str = ""  # failed solve: where the final iterate is worst (block and step)
+    #: with a powertrain objective, ``energy_var`` is the objective's quantity (battery J or
+    #: fuel kg per rpm variable) and this the shaft energy [J]; None otherwise
+    shaft_energy_var: np.ndarray | None = None
 
     @property
     def energy(self) -> float:
         return float(np.sum(self.energy_var))
+
+    @property
+    def shaft_energy(self) -> float:
+        """Shaft energy [J] (= :attr:`energy` without a powertrain objective)."""
+        return self.energy if self.shaft_energy_var is None else float(
+            np.sum(self.shaft_energy_var))
 
     def infeasible_steps(self, tol: float = 1e-4) -> np.ndarray:
         """Indices of steps whose thrust could not be met (relative slack > tol)."""
@@ -160,6 +204,7 @@ class Point:
     var: dict  # block name -> values
     vals: np.ndarray  # (3, M) section outputs R, dT, dP
     jac: np.ndarray | None = None  # (9, M) section Jacobians, computed on demand
+    consumption: np.ndarray | None = None  # (6, N) powertrain F and derivatives, on demand
 
 
 class MissionNLP:
@@ -173,9 +218,11 @@ class MissionNLP:
     def __init__(self, rotor_geometry: dict, smooth: SmoothPolars, var_of_step,
                  couple_rpm: bool = False, couple_pitch: bool = False,
                  loss: LossModel = LossModel(), ipopt_options: dict | None = None,
-                 var_names=None, step_numbers=None):
+                 var_names=None, step_numbers=None,
+                 objective: PowertrainObjective | None = None):
         import casadi as ca
 
+        self.objective = objective
         self.geom = rotor_geometry
         self.smooth = smooth
         var_of_step = np.asarray(var_of_step)
@@ -200,7 +247,10 @@ class MissionNLP:
         self.tie_next, self.tie_prev = order[1:][~first[1:]], order[:-1][~first[1:]]
         self.pitch_pairs = pairs if couple_pitch else pairs[:0]
         variables, constraints = self._blocks()
-        self.layout = Layout(variables, constraints, N, M, step_numbers)
+        pairs = (() if objective is None else
+                 (("rpm", "rpm"), ("rpm", "shaft_power"), ("shaft_power", "shaft_power")))
+        self.layout = Layout(variables, constraints, N, M, step_numbers, objective_pairs=pairs)
+        self._consumption = None if objective is None else objective.derivatives(N)
         self.nx, self.ng = self.layout.nx, self.layout.ng
         self.jac_sp, self.hess_sp = self.layout.jac_sp, self.layout.hess_sp
         # ---- CasADi pieces: per-section functions mapped over all instances, in place
@@ -310,7 +360,36 @@ class MissionNLP:
                   linear=(Linear("pitch", np.arange(pp.size, dtype=idx), pp + 1, 1.0),
                           Linear("pitch", np.arange(pp.size, dtype=idx), pp, -1.0))),
         ]
+        if self.objective is not None:
+            self._powertrain_blocks(variables, constraints)
         return variables, constraints
+
+    def _powertrain_blocks(self, variables, constraints) -> None:
+        """The shaft-power variable, its defining row and the torque-limit row of a
+        powertrain objective (module docstring)."""
+        N, M = self.n_steps, self.n_inst
+        ob = self.objective
+        idx = self.index_dtype
+        steps = np.arange(N, dtype=idx)
+        st = self.step_of_inst
+        scale = ob.power_scale
+        divisor = np.full(M, scale)
+        p_max = np.inf if ob.max_power_W is None else ob.max_power_W / scale
+        variables.append(Block("shaft_power", steps,
+                               bounds=lambda **_: (-np.inf, p_max)))
+        constraints.append(Block(
+            "shaft_power_def", steps, bounds=lambda **_: (0.0, 0.0),
+            value=lambda pt: (pt.vals[POWER].reshape(N, -1).sum(axis=1) / scale
+                              - pt.var["shaft_power"]),
+            section_output=SectionOutput(POWER, st, lambda: divisor),
+            linear=(Linear("shaft_power", steps, steps, -1.0),)))
+        if ob.max_torque_Nm is not None:
+            c = ob.max_torque_Nm * OMEGA_PER_U / scale
+            constraints.append(Block(
+                "motor_torque", steps, bounds=lambda **_: (-np.inf, 0.0),
+                value=lambda pt: pt.var["shaft_power"] - c * pt.var["rpm"],
+                linear=(Linear("shaft_power", steps, steps, 1.0),
+                        Linear("rpm", steps, steps, -c))))
 
     # ------------------------------------------------------------------ data and evaluation
     def set_data(self, data: MissionData) -> None:
@@ -334,7 +413,7 @@ class MissionNLP:
         if self.compressible:
             set_mach_columns(q, data.speed_of_sound, self.smooth.section_mach, st, sec)
         self._cache_key = None
-        self._w_p = (data.dt / data.e_ref)  # objective weight of P_i
+        self._w_p = (data.dt / data.e_ref)  # objective weight of P_i (or of F_i)
 
     def unpack(self, x):
         """``(u per step, pitch, phi (N, S), s+, s-)`` of ``x`` (``phi = twist + pitch -
@@ -383,18 +462,45 @@ class MissionNLP:
             pt.jac = self._jac().T.copy()  # (9, M)
         return pt.jac
 
+    def _consumption_values(self, pt: Point) -> np.ndarray:
+        """Powertrain ``(F, F_omega, F_P, F_omega_omega, F_omega_P, F_PP)`` (6, N) at ``pt``
+        (consumption per second; shaft objective: F = P)."""
+        if pt.consumption is None:
+            omega = pt.var["rpm"] * OMEGA_PER_U
+            power = pt.var["shaft_power"] * self.objective.power_scale
+            if self._consumption is None:
+                zero = np.zeros_like(power)
+                pt.consumption = np.vstack([power, zero, np.ones_like(power), zero, zero, zero])
+            else:
+                from propsched.powertrain.symbolic import evaluate_derivatives
+
+                pt.consumption = evaluate_derivatives(self._consumption, omega, power,
+                                                      self.objective.cond)
+        return pt.consumption
+
     def eval_f(self, x) -> float:
         pt = self._point(x)
-        power = pt.vals[POWER].reshape(self.n_steps, self.n_sections).sum(axis=1)
-        return float(power @ self._w_p + ELASTIC_PENALTY * (pt.var["thrust_excess"].sum()
-                                                             + pt.var["thrust_shortfall"].sum()))
+        if self.objective is not None:
+            value = self._consumption_values(pt)[0] @ self._w_p
+        else:
+            power = pt.vals[POWER].reshape(self.n_steps, self.n_sections).sum(axis=1)
+            value = power @ self._w_p
+        return float(value + ELASTIC_PENALTY * (pt.var["thrust_excess"].sum()
+                                                + pt.var["thrust_shortfall"].sum()))
 
     def eval_g(self, x) -> np.ndarray:
         return self.layout.g_values(self._point(x))
 
     def eval_grad_f(self, x) -> np.ndarray:
         pt = self._point(x)
-        grad = self.layout.section_gradient(self._jac_values(pt), self._w_p[self.step_of_inst])
+        if self.objective is not None:
+            d = self._consumption_values(pt)
+            grad = np.zeros(self.nx)
+            grad[self.layout.x["rpm"]] = self._w_p * d[1] * OMEGA_PER_U
+            grad[self.layout.x["shaft_power"]] = self._w_p * d[2] * self.objective.power_scale
+        else:
+            grad = self.layout.section_gradient(self._jac_values(pt),
+                                                self._w_p[self.step_of_inst])
         grad[self.layout.x["thrust_excess"]] = ELASTIC_PENALTY
         grad[self.layout.x["thrust_shortfall"]] = ELASTIC_PENALTY
         return grad
@@ -407,10 +513,17 @@ class MissionNLP:
         """Nonzeros of the upper triangle of the Lagrangian Hessian (order of ``hess_sp``)."""
         self._point(x)  # the in-place inputs hold x
         lam_g = np.asarray(lam_g, dtype=float).ravel()
-        weights = self.layout.output_weights(lam_g, lam_f * self._w_p[self.step_of_inst])
+        if self.objective is None:
+            weights = self.layout.output_weights(lam_g, lam_f * self._w_p[self.step_of_inst])
+            extra = ()
+        else:  # the section power enters through the shaft_power_def row only
+            weights = self.layout.output_weights(lam_g, 0.0)
+            d = self._consumption_values(self._point(x))
+            w, s = lam_f * self._w_p, self.objective.power_scale
+            extra = (w * d[3] * OMEGA_PER_U ** 2, w * d[4] * OMEGA_PER_U * s, w * d[5] * s * s)
         for k, w in enumerate(weights):
             self._w[:, k] = w
-        return self.layout.hess_values(self._hes().T)
+        return self.layout.hess_values(self._hes().T, extra)
 
     # ------------------------------------------------------------------ checks
     def jacobian(self, x) -> np.ndarray:
@@ -479,7 +592,14 @@ class MissionNLP:
         finite differences and an :class:`InternalError` names the wrong entries."""
         if self.released:
             raise InternalError(self._released_message("solved"))
-        x0 = np.clip(np.asarray(x0, dtype=float), lbx, ubx)
+        x0 = np.asarray(x0, dtype=float)
+        if self.objective is not None:  # the shaft-power variables consistent with x0
+            x0 = x0.copy()
+            x0[self.layout.x["shaft_power"]] = 0.0
+            pt = self._point(x0)
+            x0[self.layout.x["shaft_power"]] = (pt.vals[POWER].reshape(
+                self.n_steps, self.n_sections).sum(axis=1) / self.objective.power_scale)
+        x0 = np.clip(x0, lbx, ubx)
         if os.environ.get(DEBUG_ENV, "") not in ("", "0"):
             bad = check_derivatives(self, x0)
             if bad:
@@ -520,6 +640,10 @@ class MissionNLP:
         thrust = pt.vals[THRUST].reshape(N, S).sum(axis=1)
         power = pt.vals[POWER].reshape(N, S).sum(axis=1)
         e_step = power * self.data.dt
+        shaft_var = None
+        if self.objective is not None and finite:
+            shaft_var = np.bincount(self.var_of_step, weights=e_step, minlength=self.n_u)
+            e_step = self._consumption_values(pt)[0] * self.data.dt
         success = status in SUCCESS and finite
         return NLPSolution(
             status=status, success=success, iterations=iterations, wall_s=wall, x=x.copy(),
@@ -530,6 +654,7 @@ class MissionNLP:
             energy_var=np.bincount(self.var_of_step, weights=e_step, minlength=self.n_u),
             stats={k: v for k, v in (stats or {}).items()
                    if isinstance(v, (int, float, str, bool))},
+            shaft_energy_var=shaft_var,
         )
 
 

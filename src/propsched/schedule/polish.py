@@ -221,7 +221,9 @@ class _Energy:
         n = len(parts)
         bad = np.bincount(owner, weights=(~ok).astype(float), minlength=n) > 0
         raw_bad = np.bincount(owner, weights=(~raw_ok).astype(float), minlength=n) > 0
-        e = np.bincount(owner, weights=np.where(raw_ok, power, 0.0) * dt, minlength=n)
+        # the objective's rate: the power, or a powertrain's consumption (inf past its limits)
+        rate = p.cost_rate(steps, rpm, power) if p.powertrain is not None else power
+        e = np.bincount(owner, weights=np.where(raw_ok, rate, 0.0) * dt, minlength=n)
         self.evaluations += steps.size
         self.rounds += 1
         return (np.where(bad, np.inf, e), np.where(raw_bad, np.inf, e), steps, owner,

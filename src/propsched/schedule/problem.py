@@ -22,6 +22,7 @@ from propsched.schedule.nlp import (
     MissionData,
     MissionNLP,
     NLPSolution,
+    PowertrainObjective,
     rotor_geometry,
     twist75,
 )
@@ -33,6 +34,11 @@ INFEASIBLE = "Infeasible_Problem_Detected"
 PHI_BOUNDS = (1e-3, 0.5 * math.pi - 1e-3)
 #: Starting rpm of each attempt as a fraction of the rpm variable's range (lb + f (ub - lb)).
 START_FRACTIONS = (0.75, 0.45, 0.95)
+#: The objectives of ``--objective``: shaft energy (the paper's), fuel mass or battery energy.
+OBJECTIVES = ("shaft", "fuel", "electric")
+#: The NLP keeps the powertrain's power and torque limits this much (relative) inside the true
+#: ones, so that the exact BEM (within 0.2 % of the smooth NLP model's power) respects them.
+POWERTRAIN_LIMIT_MARGIN = 0.005
 
 
 class ModeProblem:
@@ -40,9 +46,13 @@ class ModeProblem:
 
     def __init__(self, mode: str, mission: Mission, prop, limits: Limits, *,
                  rotor: Rotor | None = None, smooth: SmoothPolars | None = None,
-                 ipopt_options: dict | None = None):
+                 ipopt_options: dict | None = None, powertrain=None,
+                 objective: str = "shaft"):
         if mode not in ("multi", "three"):
             raise ValueError(f"mode must be 'multi' or 'three', got {mode!r}")
+        check_objective(objective, powertrain)
+        self.powertrain = powertrain
+        self.objective = objective
         self.mode = mode
         self.mission = mission
         self.prop = prop
@@ -68,6 +78,12 @@ class ModeProblem:
         ub = np.full(self.n_var, limits.rpm_max)
         np.minimum.at(ub, self.var_of_step, self.tip_rpm)
         self.rpm_lb0 = np.full(self.n_var, limits.rpm_min)
+        if powertrain is not None:  # the motor's or engine's speed range, at the propeller
+            lo, hi = powertrain.propeller_rpm_range()
+            if hi is not None:
+                ub = np.minimum(ub, hi)
+            if lo is not None:
+                self.rpm_lb0 = np.maximum(self.rpm_lb0, lo)
         self.rpm_ub0 = ub
         bad = np.flatnonzero(self.rpm_ub0 < self.rpm_lb0)
         if bad.size:
@@ -77,20 +93,26 @@ class ModeProblem:
                             f"tip Mach limit {limits.tip_mach_max:g} allows at most "
                             f"{self.rpm_ub0[k]:.0f} rpm, below --rpm-min {limits.rpm_min:g}; "
                             "lower --rpm-min or raise --tip-mach-max")
-        self.nlp = MissionNLP(rotor_geometry(prop), self.smooth, self.var_of_step,
-                              couple_rpm=limits.max_rpm_step is not None,
-                              couple_pitch=limits.max_pitch_step_rad is not None,
-                              ipopt_options=ipopt_options, var_names=self.var_names,
-                              step_numbers=mission.step)
         # the first start (every rpm variable at START_FRACTIONS[0] of its range, pitch and
         # inflow angles from the numpy trim there) and, from the power of that trim, the
         # energy scale of the objective
         rpm0 = self.rpm_lb0 + START_FRACTIONS[0] * (self.rpm_ub0 - self.rpm_lb0)
         pitch0, phi0, power, _, _ = self.trim(np.arange(N), rpm0[self.var_of_step])
-        self._first_start = self.nlp.pack(rpm0, pitch0, phi0)
         power = np.where(np.isfinite(power), power, np.nan)
         fill = np.nanmedian(power) if np.any(np.isfinite(power)) else 1e5
-        e_ref = float(np.sum(np.where(np.isfinite(power), power, fill) * mission.duration_s))
+        power = np.where(np.isfinite(power), power, fill)
+        e_ref = float(np.sum(power * mission.duration_s))
+        pt_objective = None
+        if powertrain is not None:
+            pt_objective = self._powertrain_objective(e_ref)
+            e_ref = float(np.sum(self._consumption(np.arange(N), rpm0[self.var_of_step], power)
+                                 * mission.duration_s))
+        self.nlp = MissionNLP(rotor_geometry(prop), self.smooth, self.var_of_step,
+                              couple_rpm=limits.max_rpm_step is not None,
+                              couple_pitch=limits.max_pitch_step_rad is not None,
+                              ipopt_options=ipopt_options, var_names=self.var_names,
+                              step_numbers=mission.step, objective=pt_objective)
+        self._first_start = self.nlp.pack(rpm0, pitch0, phi0)
         self.data = MissionData(velocity=mission.velocity_mps, rho=self.rho,
                                 thrust=mission.thrust_N, dt=mission.duration_s, e_ref=e_ref,
                                 speed_of_sound=self.speed_of_sound)
@@ -98,6 +120,48 @@ class ModeProblem:
         self.lbg, self.ubg = self.nlp.constraint_bounds(limits)
         self.n_solves = 0
         self.solve_log: list[dict] = []
+
+    # ------------------------------------------------------------------ powertrain
+    def _powertrain_objective(self, e_ref: float) -> PowertrainObjective:
+        """The NLP's powertrain objective: conditions per step, the shaft-power scale (the
+        start's mean power) and the source's limits at the propeller shaft, kept
+        :data:`POWERTRAIN_LIMIT_MARGIN` inside."""
+        pt, m = self.powertrain, self.mission
+        g, lim = pt.gearbox, pt.limits
+        keep = 1.0 - POWERTRAIN_LIMIT_MARGIN
+        return PowertrainObjective(
+            powertrain=pt, cond=pt.conditions(m.altitude_m, m.velocity_mps),
+            power_scale=e_ref / float(np.sum(m.duration_s)),
+            max_power_W=None if lim.max_power_W is None else lim.max_power_W * g.efficiency
+            * keep,
+            max_torque_Nm=None if lim.max_torque_Nm is None else lim.max_torque_Nm * g.ratio
+            * g.efficiency * keep,
+            shaft=self.objective == "shaft")
+
+    def _consumption(self, steps, rpm, power) -> np.ndarray:
+        """What the objective integrates per second at ``steps`` (indices) flown at ``rpm``
+        with propeller shaft power ``power`` [W]: the power itself, the battery power [W] or
+        the fuel flow [kg/s]."""
+        if self.powertrain is None or self.objective == "shaft":
+            return power
+        m = self.mission
+        return self.powertrain.consumption_of_steps(rpm, power, m.altitude_m[steps],
+                                                    m.velocity_mps[steps])
+
+    def cost_rate(self, steps, rpm, power) -> np.ndarray:
+        """:meth:`_consumption` where the step respects the powertrain's limits, inf where it
+        does not (the exact-BEM polish and the comparisons with the baselines use it);
+        without a powertrain, ``power`` itself."""
+        if self.powertrain is None:
+            return power
+        rate = self._consumption(steps, rpm, power)
+        return np.where(self.powertrain.violations(rpm, power), np.inf, rate)
+
+    def table_rate(self, table) -> np.ndarray:
+        """:meth:`cost_rate` of every step of a step table (rpm, power)."""
+        if self.powertrain is None:
+            return table.power
+        return self.cost_rate(np.arange(self.mission.n_steps), table.rpm, table.power)
 
     def release_nlp(self) -> None:
         """Free the NLP's solver structures once this mode solves no more
@@ -222,6 +286,23 @@ class ModeProblem:
                             f"({', '.join(h for h, _ in attempts[:n_attempts])}), "
                             f"{sol.diagnosis}; try other --rpm/--pitch limits")
         return sol
+
+
+def check_objective(objective: str, powertrain) -> None:
+    """UserError unless ``objective`` is one of :data:`OBJECTIVES` and fits the powertrain
+    (fuel: a turboshaft; electric: a motor)."""
+    if objective not in OBJECTIVES:
+        raise UserError(f"--objective {objective!r}: choose one of {', '.join(OBJECTIVES)}")
+    if objective == "shaft":
+        return
+    if powertrain is None:
+        raise UserError(f"--objective {objective} needs --powertrain FILE (a "
+                        f"{'turboshaft' if objective == 'fuel' else 'motor'} powertrain "
+                        "TOML, docs/guide/powertrain.md)")
+    if powertrain.kind != objective:
+        name = powertrain.file or powertrain.name
+        raise UserError(f"--objective {objective}: the powertrain {name} is "
+                        f"{powertrain.kind} (its objective is --objective {powertrain.kind})")
 
 
 def _diagnose(problem: ModeProblem, rpm_lb, rpm_ub, n_grid: int = 12) -> str | None:

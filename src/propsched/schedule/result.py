@@ -85,6 +85,14 @@ class ModeOutcome:
                  "nearest": self.table_nearest}[which]
         return table.energy(self.dt) if table is not None else math.nan
 
+    def cost(self, which: str = "final") -> float:
+        """What the objective integrates (:meth:`energy` without a powertrain objective;
+        fuel [kg] or battery energy [J] with one)."""
+        table = {"final": self.table, "relaxed": self.table_relaxed,
+                 "nearest": self.table_nearest}[which]
+        return (float(np.sum(self.problem.table_rate(table) * np.asarray(self.dt)))
+                if table is not None else math.nan)
+
 
 @dataclass
 class Rival:
@@ -99,11 +107,13 @@ class Rival:
 
 def worse_steps(multi: ModeOutcome, rival: Rival, rtol: float = NO_WORSE_RTOL):
     """Steps (indices) where the multi-rpm schedule needs more power than ``rival`` at a
-    step where the rival's solution is feasible for multi, without bands or with them."""
+    step where the rival's solution is feasible for multi, without bands or with them (with a
+    powertrain objective: more fuel or battery power)."""
+    rate = multi.problem.table_rate
     return np.flatnonzero(
-        (rival.usable_enforced & (multi.table.power > rival.enforced.power * (1 + rtol)))
+        (rival.usable_enforced & (rate(multi.table) > rate(rival.enforced) * (1 + rtol)))
         | (rival.usable_relaxed
-           & (multi.table_relaxed.power > rival.relaxed.power * (1 + rtol))))
+           & (rate(multi.table_relaxed) > rate(rival.relaxed) * (1 + rtol))))
 
 
 @dataclass
@@ -122,6 +132,8 @@ class ScheduleResult:
     diagnostics: dict | None = None
     #: the 3-speed mode's step -> level assignment (:mod:`propsched.schedule.assignment`)
     assignment: LevelAssignment | None = None
+    powertrain: object | None = None  # propsched.powertrain.Powertrain: evaluated, limits hold
+    objective: str = "shaft"  # what the NLP minimised: shaft, fuel or electric
 
     def schedules_rpm(self, with_relaxed: bool = False) -> dict[str, np.ndarray]:
         """Every schedule's per-step rpm: multi, three, the fixed baselines (and, with
@@ -159,7 +171,7 @@ class ScheduleResult:
                     i = int(np.argmax(err))
                     out.append(f"{mode} ({name}): thrust off by {100 * err[i]:.3f} % at step "
                                f"{m.step[i]} (tolerance {100 * THRUST_RTOL:g} %)")
-            if self.bands and oc.energy() < oc.energy("relaxed") * (1 - 1e-9):
+            if self.bands and oc.cost() < oc.cost("relaxed") * (1 - 1e-9):
                 out.append(f"{mode}: bands enforced {export.kwh(oc.energy()):.3f} kWh below "
                            f"no bands {export.kwh(oc.energy('relaxed')):.3f} kWh")
         mu = self.modes.get("multi")

@@ -46,11 +46,13 @@ class ModeUnreachable(UserError):
 
 
 def _run_mode(mode, mission, prop, limits, bands, rotor, smooth, progress, start_rpm=None,
-              start=None):
+              start=None, powertrain=None, objective="shaft"):
     """One mode's outcome; the relaxed solve starts at ``start`` (a packed NLP point) or with
-    the rpm variables at ``start_rpm``, else from the problem's own starts."""
+    the rpm variables at ``start_rpm``, else from the problem's own starts. ``powertrain``,
+    ``objective``: what the NLP and the polish minimise (:class:`ModeProblem`)."""
     t0 = time.perf_counter()
-    problem = ModeProblem(mode, mission, prop, limits, rotor=rotor, smooth=smooth)
+    problem = ModeProblem(mode, mission, prop, limits, rotor=rotor, smooth=smooth,
+                          powertrain=powertrain, objective=objective)
     x0 = start if start is not None else (
         problem.start_at(start_rpm) if start_rpm is not None else None)
     relaxed = problem.solve(x0=x0, label="relaxation")
@@ -83,7 +85,7 @@ def _run_mode(mode, mission, prop, limits, bands, rotor, smooth, progress, start
     if nearest is not None:  # the paper's rule: rpm pinned at the edge, the others polished
         pinned = np.flatnonzero(band_index(relaxed.rpm_var, bands) >= 0)
         t_near = _polished(problem, nearest, None, bands, limits, pinned, reuse=pol_final)[1]
-    if bands and t_final.energy(mission.duration_s) < t_relax.energy(mission.duration_s):
+    if bands and _cost(problem, t_final) < _cost(problem, t_relax):
         # the band-enforced schedule is feasible for the relaxed problem: a relaxed optimum
         # costing more is a worse local optimum, replaced by it (relaxed <= enforced)
         relaxed, t_relax, t_relax0, pol_relax = final, t_final, t_final0, pol_final
@@ -95,17 +97,25 @@ def _run_mode(mode, mission, prop, limits, bands, rotor, smooth, progress, start
     return oc
 
 
-def _lowest_rival(power, rivals, which: str):
+def _cost(problem, table) -> float:
+    """What the objective integrates over the mission for a step table (the shaft energy
+    [J] without a powertrain: ``table.energy``)."""
+    return float(np.sum(problem.table_rate(table) * np.asarray(problem.mission.duration_s)))
+
+
+def _lowest_rival(power, rivals, which: str, rate=None):
     """Per step, the rival whose usable step needs less power than ``power`` and least of
     all: ``(take mask, rival table rows to take)`` for ``which`` = "relaxed" or
-    "enforced"; ``None`` rows where no rival is lower."""
+    "enforced"; ``None`` rows where no rival is lower. ``rate``: what is compared per step
+    of a table (default its power; a powertrain objective's consumption)."""
+    rate = rate if rate is not None else (lambda t: t.power)
     best, table, take = power.copy(), None, np.zeros(power.size, dtype=bool)
     for r in rivals:
         t, usable = getattr(r, which), getattr(r, f"usable_{which}")
-        lower = usable & (t.power < best)
+        lower = usable & (rate(t) < best)
         if np.any(lower):
             table = t if table is None else export.take_rows(table, t, lower)
-            best = np.where(lower, t.power, best)
+            best = np.where(lower, rate(t), best)
             take |= lower
     return take, table
 
@@ -115,7 +125,8 @@ def _start_from_rivals(multi: ModeOutcome, rivals) -> np.ndarray:
     multi step needing less power, that rpm with the pitch and inflow re-trimmed there
     (numpy BEM); the first solve's point elsewhere."""
     sol, problem = multi.relaxed, multi.problem
-    take, rows = _lowest_rival(multi.table_relaxed.power, rivals, "relaxed")
+    take, rows = _lowest_rival(problem.table_rate(multi.table_relaxed), rivals, "relaxed",
+                               problem.table_rate)
     rpm, pitch, phi = sol.rpm.copy(), sol.pitch.copy(), sol.phi.copy()
     steps = np.flatnonzero(take)
     if steps.size:
@@ -161,7 +172,8 @@ def _polished(problem, sol, sides, bands, limits, pinned=None, branch=None, reus
                                    at_nlp=t_nlp), pol, sides)
 
 
-def _no_worse_than_baselines(result, mission, prop, limits, bands, rotor, smooth, progress):
+def _no_worse_than_baselines(result, mission, prop, limits, bands, rotor, smooth, progress,
+                             **objective):
     """If the one mission NLP landed in a worse local optimum than some baseline at a step
     where the baseline's solution is a feasible multi step (:meth:`ScheduleResult.rivals`:
     the 3-speed mode, fixed levels, a given rpm), solve multi again from the baselines'
@@ -175,10 +187,10 @@ def _no_worse_than_baselines(result, mission, prop, limits, bands, rotor, smooth
         return
     steps = np.unique(np.concatenate(list(worse.values())))
     again = _run_mode("multi", mission, prop, limits, bands, rotor, smooth, progress,
-                      start=_start_from_rivals(multi, list(rivals.values())))
+                      start=_start_from_rivals(multi, list(rivals.values())), **objective)
     again.wall_s += multi.wall_s
-    better = (again.energy() <= multi.energy() and
-              again.energy("relaxed") <= multi.energy("relaxed"))
+    better = (again.cost() <= multi.cost() and
+              again.cost("relaxed") <= multi.cost("relaxed"))
     result.restarts.append({"mode": "multi", "from": sorted(worse),
                             "steps": [int(mission.step[i]) for i in steps],
                             "kept": "restart" if better else "first solve",
@@ -190,7 +202,9 @@ def _no_worse_than_baselines(result, mission, prop, limits, bands, rotor, smooth
         mu = result.modes["multi"]
         taken = []
         for name, which in (("table", "enforced"), ("table_relaxed", "relaxed")):
-            take, rows = _lowest_rival(getattr(mu, name).power, list(rivals.values()), which)
+            rate = mu.problem.table_rate
+            take, rows = _lowest_rival(rate(getattr(mu, name)), list(rivals.values()), which,
+                                       rate)
             if np.any(take):
                 setattr(mu, name, export.take_rows(getattr(mu, name), rows, take))
                 taken += [int(mission.step[i]) for i in np.flatnonzero(take)]
@@ -215,19 +229,24 @@ def _infeasible(mode: str, exc: UserError) -> dict:
 def schedule_mission(mission: Mission, prop, limits: Limits | None = None, *, mode: str = "both",
                      bands: list[Band] | None = None, band_source: str = "none",
                      progress: bool = True, baselines: list[fixed.Baseline] | None = None,
-                     diagnostics: bool = True) -> ScheduleResult:
+                     diagnostics: bool = True, powertrain=None,
+                     objective: str = "shaft") -> ScheduleResult:
     """Minimum-energy schedules of ``mission`` for ``prop`` (modes multi, three or both; the
     "three" mode is the ``optimal`` baseline), every fixed-rpm baseline of ``baselines``
     flown by the exact BEM (:func:`propsched.schedule.baselines.evaluate_fixed`) and, with
     ``diagnostics``, the power map and schedule diagnostics
-    (:mod:`propsched.schedule.diagnostics`)."""
+    (:mod:`propsched.schedule.diagnostics`). With a ``powertrain``
+    (:class:`propsched.powertrain.Powertrain`) its limits hold and ``objective`` "fuel" or
+    "electric" minimises its fuel mass or battery energy instead of the shaft energy; every
+    schedule and baseline is evaluated with it (:mod:`propsched.schedule.powertrain_report`)."""
+    pt_kw = {"powertrain": powertrain, "objective": objective}
     t0 = time.perf_counter()
     limits = limits if limits is not None else Limits()
     bands = list(bands or [])
     rotor = Rotor.from_propellers([prop])
     smooth = SmoothPolars(prop.polar_table())
     result = ScheduleResult(mission=mission, propeller_name=prop.name, limits=limits,
-                            bands=bands, band_source=band_source)
+                            bands=bands, band_source=band_source, **pt_kw)
     for b in baselines or []:  # first: a refused level fails before any NLP is solved
         if b.kind != "optimal":
             fo = result.baselines[b.name] = fixed.evaluate_fixed(b, mission, prop, rotor,
@@ -236,7 +255,7 @@ def schedule_mission(mission: Mission, prop, limits: Limits | None = None, *, mo
                 result.infeasible_baselines[b.name] = fo.infeasible_report(mission)
     if mode in ("multi", "both"):
         result.modes["multi"] = _run_mode("multi", mission, prop, limits, bands, rotor, smooth,
-                                          progress)
+                                          progress, **pt_kw)
     if mode in ("three", "both"):
         # which steps share which level is part of the optimal baseline (issue 21)
         result.assignment = assign = assign_levels(mission, rotor, limits, prop.twist75_rad,
@@ -255,7 +274,7 @@ def schedule_mission(mission: Mission, prop, limits: Limits | None = None, *, mo
         start = np.array([rpm[lev] for lev in used]) if rpm else None
         try:
             result.modes["three"] = _run_mode("three", mission3, prop, limits, bands, rotor,
-                                              smooth, progress, start_rpm=start)
+                                              smooth, progress, start_rpm=start, **pt_kw)
         except UserError as exc:
             if "multi" not in result.modes:  # the only schedule asked for
                 raise
@@ -267,7 +286,8 @@ def schedule_mission(mission: Mission, prop, limits: Limits | None = None, *, mo
                                   f"flies every step at levels {levels} rpm (exact BEM): a "
                                   f"propsched defect, please report; the NLP said: "
                                   f"{info['reason']}")
-    _no_worse_than_baselines(result, mission, prop, limits, bands, rotor, smooth, progress)
+    _no_worse_than_baselines(result, mission, prop, limits, bands, rotor, smooth, progress,
+                             **pt_kw)
     if diagnostics:
         diag.diagnose(result, prop, rotor)
     result.wall_s = time.perf_counter() - t0
