@@ -94,6 +94,14 @@ def add_arguments(p) -> None:
     p.add_argument("--out", default=None,
                    help="output folder (default: next to the mission); with several missions "
                         "each gets DIR/<mission name>")
+    p.add_argument("--powertrain", default=None, metavar="FILE",
+                   help="powertrain TOML (motor + controller, or turboshaft + gearbox; "
+                        "docs/guide/powertrain.md) or a bundled name (pw127_class, "
+                        "e811_class, paper_turboshaft): its limits hold, every schedule "
+                        "reports fuel or battery energy (default: none)")
+    p.add_argument("--objective", choices=["shaft", "fuel", "electric"], default="shaft",
+                   help="what the schedule minimises: shaft energy (the paper's), fuel mass "
+                        "(turboshaft powertrain) or battery energy (electric) (default: shaft)")
     p.add_argument("--scheduler", default=None,
                    help="run missions on Dask: 'local' (a LocalCluster of --workers processes) "
                         "or a scheduler address tcp://HOST:PORT (default: in-process)")
@@ -217,6 +225,19 @@ def _pct(x: float) -> str:
     return f"{0.0 if abs(x) < 0.005 else x:.2f}%"
 
 
+def load_powertrain_option(args: argparse.Namespace):
+    """The ``--powertrain`` file (None without it), checked against ``--objective``."""
+    from propsched.schedule.problem import check_objective
+
+    powertrain = None
+    if args.powertrain is not None:
+        from propsched.powertrain import load_powertrain
+
+        powertrain = load_powertrain(args.powertrain)
+    check_objective(args.objective, powertrain)
+    return powertrain
+
+
 def headline(result: ScheduleResult) -> str:
     """The printed report: energies per mode, band costs, economy beside the paper's."""
     m = result.mission
@@ -330,6 +351,10 @@ def headline(result: ScheduleResult) -> str:
                          f"{_pct(c['energy_saving_constrained_percent']):>12}"
                          f"{_pct(c['max_step_saving_constrained_percent']):>14}  "
                          + (", ".join(flags) or "-"))
+    if result.powertrain is not None:
+        from propsched.schedule.powertrain_report import headline_lines
+
+        lines += headline_lines(result)
     if result.diagnostics:
         lines.append("")
         lines += diagnostics_lines(result.diagnostics)
@@ -351,6 +376,8 @@ class ScheduleJob:
     baselines: BaselineOptions = BaselineOptions()
     diagnostics: bool = True
     plots: bool = True
+    powertrain: str | None = None  # --powertrain (a path or bundled name)
+    objective: str = "shaft"
 
 
 def _absolute(path) -> str | None:
@@ -376,10 +403,13 @@ def run_schedule_job(job: ScheduleJob) -> dict:
         prop = load_propeller(job.propeller)
         bands, source = load_bands(job.nogo, prop, job.propeller,
                                    rpm_range=(job.limits.rpm_min, job.limits.rpm_max))
+        powertrain = load_powertrain_option(argparse.Namespace(powertrain=job.powertrain,
+                                                               objective=job.objective))
         result = schedule_mission(mission, prop, job.limits, mode=job.mode, bands=bands,
                                   band_source=source, progress=False,
                                   baselines=build_baselines(job.baselines, mission),
-                                  diagnostics=job.diagnostics)
+                                  diagnostics=job.diagnostics, powertrain=powertrain,
+                                  objective=job.objective)
         with staged_folder(job.out_dir) as stage:
             write_all(result, stage, plots=job.plots)
     except UserError as exc:
@@ -414,6 +444,7 @@ def schedule_batch(paths: list[Path], args) -> int:
     prop = load_propeller(args.propeller)
     limits = limits_from_args(args, prop)
     load_bands(args.nogo, prop, args.propeller, rpm_range=(limits.rpm_min, limits.rpm_max))
+    load_powertrain_option(args)
     out_root = check_output_dir(Path(args.out).resolve()) if args.out else None
     out_dirs = [out_root / p.stem if out_root else default_out_dir(p.resolve()) for p in paths]
     summary_dir = out_root or paths[0].resolve().parent / BATCH_DIR
@@ -427,7 +458,11 @@ def schedule_batch(paths: list[Path], args) -> int:
                         limits=limits, mode=mode, nogo=nogo, out_dir=str(d),
                         compressibility=compressibility_enabled(),
                         baselines=bopts, diagnostics=not args.no_diagnostics,
-                        plots=args.plots != "none")
+                        plots=args.plots != "none",
+                        powertrain=(args.powertrain if args.powertrain is None
+                                    or not Path(args.powertrain).exists()
+                                    else _absolute(args.powertrain)),
+                        objective=args.objective)
             for p, d in zip(paths, out_dirs, strict=True)]
     print(f"scheduling {len(jobs)} missions ({args.scheduler or 'in-process'}, "
           f"{args.workers} worker(s))")
@@ -479,6 +514,7 @@ def run(args: argparse.Namespace) -> int:
     baselines = build_baselines(bopts, mission)
     prop = load_propeller(args.propeller)
     limits = limits_from_args(args, prop)
+    powertrain = load_powertrain_option(args)
     plots = args.plots != "none"
     band_args = (args.nogo, prop, args.propeller, (limits.rpm_min, limits.rpm_max))
     if plots and str(args.nogo).lower() == "auto":
@@ -497,16 +533,31 @@ def run(args: argparse.Namespace) -> int:
             bands, source = campbell.result()
             result = schedule_mission(mission, prop, limits, mode=mode, bands=bands,
                                       band_source=source, progress=True, baselines=baselines,
-                                      diagnostics=False)
+                                      diagnostics=False, powertrain=powertrain,
+                                      objective=args.objective)
             for oc in result.modes.values():
                 for w in export.check_table(oc.table, mission):
                     print(f"warning ({oc.mode}): {w}")
             files = _diagnose_and_write(result, prop, stage, plots, not args.no_diagnostics,
                                         early)
+            if plots and powertrain is not None:
+                files += _powertrain_figure(result, stage)
             written = [out_dir / p.relative_to(stage) for p in files]
     print(headline(result))
     print(f"\nwrote {len(written)} files to {out_dir} ({result.wall_s:.1f} s)")
     return _report_checks(result, out_dir)
+
+
+def _powertrain_figure(result: ScheduleResult, out_dir) -> list[Path]:
+    """The schedules' operating points on the powertrain map (powertrain_map.png)."""
+    from propsched.powertrain.plots import operating_points_figure
+    from propsched.schedule.powertrain_report import schedules
+
+    m = result.mission
+    points = {name: (t.rpm, t.power) for name, (t, _) in schedules(result).items()
+              if name != "multi_unconstrained"}
+    return [operating_points_figure(result.powertrain, m.altitude_m, m.velocity_mps,
+                                    m.duration_s, points, Path(out_dir) / "powertrain_map.png")]
 
 
 def _figures_while_waiting(campbell, mission, out_dir) -> tuple[list[Path], list]:

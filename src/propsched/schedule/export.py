@@ -155,9 +155,11 @@ def fixed_table(rotor, mission, rpm, pitch0, twist75_rad: float, reachable) -> S
         power_at_nlp_pitch=res.power[0].copy(), nlp_rpm=rpm.copy())
 
 
-def table_frame(mission, table: StepTable, rpm_level=None):
-    """The schedule CSV as a pandas DataFrame (rpm, deg and kW at this edge); ``rpm_level``
-    (N,): the level of every step of a fixed-level schedule, a last column ``rpm_level``."""
+def table_frame(mission, table: StepTable, rpm_level=None, powertrain=None):
+    """The schedule CSV as a pandas DataFrame (rpm, deg and kW at this edge); with a
+    ``powertrain``, its columns after :data:`COLUMNS`
+    (:func:`propsched.schedule.powertrain_report.columns`); ``rpm_level`` (N,): the level of
+    every step of a fixed-level schedule, a last column ``rpm_level``."""
     import pandas as pd
 
     frame = pd.DataFrame({
@@ -177,13 +179,18 @@ def table_frame(mission, table: StepTable, rpm_level=None):
         "tip_mach": np.round(table.tip_mach, 5),
         "nogo_side": table.nogo_side,
     }, columns=list(COLUMNS))
+    if powertrain is not None:
+        from propsched.schedule.powertrain_report import columns
+
+        frame = frame.assign(**columns(powertrain, mission, table))
     if rpm_level is not None:
         frame["rpm_level"] = np.asarray(rpm_level, dtype=str)
     return frame
 
 
-def write_schedule_csv(path, mission, table: StepTable, rpm_level=None) -> None:
-    write_csv_atomic(path, table_frame(mission, table, rpm_level))
+def write_schedule_csv(path, mission, table: StepTable, rpm_level=None,
+                       powertrain=None) -> None:
+    write_csv_atomic(path, table_frame(mission, table, rpm_level, powertrain))
 
 
 def check_table(table: StepTable, mission) -> list[str]:

@@ -284,9 +284,10 @@ class ScheduleResult:
             if schedule not in tables:
                 raise UserError(f"no schedule {schedule!r} in this result; it has "
                                 f"{', '.join(tables)}")
-            return export.table_frame(self.mission, tables[schedule], self.rpm_level(schedule))
-        frames = [export.table_frame(self.mission, t, self.rpm_level(name)).assign(
-                  schedule=name)
+            return export.table_frame(self.mission, tables[schedule], self.rpm_level(schedule),
+                                      self.powertrain)
+        frames = [export.table_frame(self.mission, t, self.rpm_level(name),
+                                     self.powertrain).assign(schedule=name)
                   for name, t in tables.items()]
         out = pd.concat(frames, ignore_index=True)
         return out[["schedule", *[c for c in out.columns if c != "schedule"]]]
@@ -301,7 +302,7 @@ class ScheduleResult:
             entry = {
                 "energy_kWh": export.kwh(oc.energy()),
                 "energy_relaxed_kWh": export.kwh(oc.energy("relaxed")),
-                "energy_nlp_smooth_kWh": export.kwh(oc.final.energy),
+                "energy_nlp_smooth_kWh": export.kwh(oc.final.shaft_energy),
                 "peak_power_kW": float(np.max(t.power)) / 1e3,
                 "rpm_range": [float(np.min(t.rpm)), float(np.max(t.rpm))],
                 "wall_s": round(oc.wall_s, 3),
@@ -335,6 +336,11 @@ class ScheduleResult:
                     oc.energy("nearest") - oc.energy())
             modes[mode] = entry
         comp = self.comparison()  # per-step arrays become lists (one entry per step)
+        extra = {}
+        if self.powertrain is not None:
+            from propsched.schedule.powertrain_report import summary
+
+            extra["powertrain"] = summary(self)
         return {
             "format": "propsched.schedule", "format_version": export.FORMAT_VERSION,
             "mission": {"file": m.source, "steps": m.n_steps,
@@ -362,6 +368,7 @@ class ScheduleResult:
             "baselines": self._baselines_summary(),
             "diagnostics": self.diagnostics,
             "wall_s": round(self.wall_s, 3),
+            **extra,
         }
 
     def _baselines_summary(self) -> dict:
@@ -431,7 +438,8 @@ def write_outputs(result: ScheduleResult, out_dir) -> list[Path]:
     written = []
     for name, table in result.schedule_tables().items():
         path = out_dir / f"schedule_{name}.csv"
-        export.write_schedule_csv(path, result.mission, table, result.rpm_level(name))
+        export.write_schedule_csv(path, result.mission, table, result.rpm_level(name),
+                                  result.powertrain)
         written.append(path)
     path = out_dir / "summary.json"
     write_json_atomic(path, _jsonable(result.summary()))
