@@ -66,14 +66,18 @@ def bspline(name: str, axes, values):
                           {"degree": [min(3, len(a) - 1) for a in axes]})
 
 
-def _call_map(fun, *args):
+def _call_map(fun, axes, *args):
     """A CasADi interpolant of ``len(args)`` inputs at the points ``args``: numerically on numpy
-    arrays (mapped over the points), symbolically on CasADi symbols."""
+    arrays (mapped over the points), symbolically on CasADi symbols. Every input is clamped to
+    its grid axis (CasADi's B-spline is zero outside the grid): past its edges the map keeps
+    its edge values; the powertrain's limits should keep the schedule inside the map."""
     if any(_symbolic(a) for a in args):
         import casadi as ca
 
-        return fun(ca.vertcat(*args))
-    arrays = np.broadcast_arrays(*[np.asarray(a, dtype=float) for a in args])
+        return fun(ca.vertcat(*[ca.fmin(ca.fmax(a, ax[0]), ax[-1])
+                                for a, ax in zip(args, axes, strict=True)]))
+    arrays = np.broadcast_arrays(*[np.clip(np.asarray(a, dtype=float), ax[0], ax[-1])
+                                   for a, ax in zip(args, axes, strict=True)])
     shape = arrays[0].shape
     pts = np.vstack([a.ravel() for a in arrays])
     if pts.shape[1] == 0:
@@ -159,7 +163,8 @@ class MotorMap:
         return np.zeros((np.size(altitude_m), 0))
 
     def motor_efficiency(self, omega, power):
-        return _call_map(self._fun, omega * RPM_PER_RAD_S, power / omega)
+        return _call_map(self._fun, (self.rpm, self.torque_Nm), omega * RPM_PER_RAD_S,
+                         power / omega)
 
     def consumption(self, omega, power, cond=None):
         return power / (self.motor_efficiency(omega, power) * self.controller_efficiency)
@@ -229,7 +234,8 @@ class TurboshaftMap:
         return np.asarray(altitude_m, float).reshape(-1, 1)
 
     def consumption(self, omega, power, cond):
-        return _call_map(self._fun, omega * RPM_PER_RAD_S, power / 1e3, cond[0])
+        return _call_map(self._fun, (self.rpm, self.power_kW, self.altitude_m),
+                         omega * RPM_PER_RAD_S, power / 1e3, cond[0])
 
 
 @dataclass(frozen=True)

@@ -387,6 +387,15 @@ def unreachable_message(problem: ModeProblem, sol: NLPSolution, tol: float = 1e-
             parts.append(f"step {m.step[i]}: required {m.thrust_N[i]:.1f} N, max reachable "
                          f"{hi:.1f} N at {reach.rpm_at_max[k]:.0f} rpm ({reach.binding[k]})")
     more = f" (and {bad.size - 5} more)" if bad.size > 5 else ""
+    pt = problem.powertrain
+    if pt is not None and (pt.limits.max_power_W is not None
+                           or pt.limits.max_torque_Nm is not None):
+        p_max, q_max = pt.limits.max_power_W, pt.limits.max_torque_Nm
+        power = "-" if p_max is None else f"{p_max / 1e3:g}"
+        torque = "-" if q_max is None else f"{q_max:g}"
+        more += (f"; the powertrain {pt.name} limits power to {power} kW and torque to "
+                 f"{torque} N m at its shaft (the reachable thrust above ignores them): raise "
+                 "them in its file if they bind")
     return (f"thrust not reachable within the limits (rpm {lim.rpm_min:.0f}..{lim.rpm_max:.0f}, "
             f"tip Mach <= {lim.tip_mach_max:g}, blade angle at 75 % radius "
             f"{math.degrees(lim.beta75_min_rad):.1f}..{math.degrees(lim.beta75_max_rad):.1f} deg, "
