@@ -129,3 +129,47 @@ def test_cli_fuel_objective_reports_shaft_and_fuel_savings_vs_each_baseline(tmp_
         assert c["fuel_saving_percent"] >= -1e-9
     frame = pd.read_csv(out / "schedule_levels.csv")
     assert {"fuel_flow_kgps", "sfc_kg_per_kWh", "engine_rpm"} <= set(frame.columns)
+
+
+@pytest.mark.parametrize("name, objective", [("e811_class", "electric"),
+                                             ("paper_turboshaft", "fuel")])
+def test_powertrain_nlp_derivatives_match_finite_differences(tmp_path, name, objective):
+    import casadi as ca
+
+    from propsched.schedule.derivative_check import check_derivatives
+    from propsched.schedule.limits import Limits
+    from propsched.schedule.problem import ModeProblem
+
+    lines = VELIS.read_text().splitlines()
+    header = next(k for k, s in enumerate(lines) if s.startswith("step,"))
+    (tmp_path / "m.csv").write_text("\n".join(lines[header:header + 6]) + "\n")
+    mission = load_mission(tmp_path / "m.csv")
+    pt = load_powertrain(name)
+    p = ModeProblem("multi", mission, load_propeller(VELIS_PROP), Limits(), powertrain=pt,
+                    objective=objective)
+    nlp = p.nlp
+    assert "motor_torque" in nlp.layout.constraints or pt.limits.max_torque_Nm is None
+    x = p.start().copy()
+    # the shaft-power variables a little off the section powers: a general point
+    x[nlp.layout.x["shaft_power"]] = 1.02 * (nlp.solution(x, None, None, "", 0, 0.0).power
+                                             / nlp.objective.power_scale)
+    # the columns the powertrain blocks touch, and two of the others
+    cols = np.r_[nlp.layout.x["rpm"], nlp.layout.x["shaft_power"], nlp.layout.x["pitch"][:1],
+                 nlp.layout.x["alpha"][:1]]
+    assert check_derivatives(nlp, x, cols=cols) == []
+    # Lagrangian Hessian (upper triangle) vs central differences of its gradient
+    rng = np.random.default_rng(0)
+    lam_f, lam_g = 0.7, rng.normal(size=nlp.ng)
+    hess = np.asarray(ca.DM(nlp.hess_sp, ca.DM(nlp.eval_hess(x, lam_f, lam_g))))
+
+    def grad_lag(z):
+        return lam_f * nlp.eval_grad_f(z) + nlp.jacobian(z).T @ lam_g
+
+    for j in cols:
+        h = 1e-6 * max(1.0, abs(x[j]))
+        e = np.zeros(nlp.nx)
+        e[j] = h
+        fd = (grad_lag(x + e) - grad_lag(x - e)) / (2 * h)
+        full = np.triu(hess) + np.triu(hess, 1).T
+        np.testing.assert_allclose(full[:, j], fd, rtol=1e-4,
+                                   atol=1e-6 * max(1.0, np.abs(fd).max()))
