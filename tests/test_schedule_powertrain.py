@@ -173,3 +173,17 @@ def test_powertrain_nlp_derivatives_match_finite_differences(tmp_path, name, obj
         full = np.triu(hess) + np.triu(hess, 1).T
         np.testing.assert_allclose(full[:, j], fd, rtol=1e-4,
                                    atol=1e-6 * max(1.0, np.abs(fd).max()))
+
+
+def test_thrust_beyond_the_motor_power_limit_names_the_limit(tmp_path, capsys):
+    text = (BUNDLED / "e811_class.toml").read_text().replace("max_power_kW = 57.6",
+                                                              "max_power_kW = 30.0")
+    (tmp_path / "weak.toml").write_text(text)
+    out = tmp_path / "s"
+    code = main(["schedule", str(VELIS), "--propeller", str(VELIS_PROP), "--nogo", "none",
+                 "--plots", "none", "--no-diagnostics", "--mode", "multi", "--powertrain",
+                 str(tmp_path / "weak.toml"), "--objective", "electric", "--out", str(out)])
+    err = capsys.readouterr().err
+    assert code == 2 and err.count("\n") == 1
+    assert "power limit 30 kW" in err and "holds step(s) 1," in err and "weak.toml" in err
+    assert not out.exists()

@@ -312,6 +312,13 @@ class Powertrain:
             bad |= p_e / (rpm_e / RPM_PER_RAD_S) > lim.max_torque_Nm * (1 + rtol)
         return bad
 
+    def limit_text(self) -> str:
+        """The power and torque limits in words (engine / motor shaft)."""
+        lim = self.limits
+        parts = ([] if lim.max_power_W is None else [f"power limit {lim.max_power_W / 1e3:g} kW"]) \
+            + ([] if lim.max_torque_Nm is None else [f"torque limit {lim.max_torque_Nm:g} N m"])
+        return " / ".join(parts) or "limits"
+
     def propeller_rpm_range(self) -> tuple[float | None, float | None]:
         """The source's speed limits at the propeller [rpm]."""
         lim, r = self.limits, self.gearbox.ratio

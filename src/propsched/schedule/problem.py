@@ -288,6 +288,22 @@ class ModeProblem:
         return sol
 
 
+def _at_powertrain_limit(problem: ModeProblem, sol: NLPSolution, steps) -> list[int]:
+    """The ``steps`` (indices) whose NLP solution sits on the powertrain's power or torque
+    limit (within twice :data:`POWERTRAIN_LIMIT_MARGIN`)."""
+    ob = problem.nlp.objective
+    if ob is None:
+        return []
+    power = sol.power[steps]
+    near = 1.0 - 2 * POWERTRAIN_LIMIT_MARGIN
+    hit = np.zeros(len(steps), dtype=bool)
+    if ob.max_power_W is not None:
+        hit |= power >= near * ob.max_power_W
+    if ob.max_torque_Nm is not None:
+        hit |= power / (sol.rpm[steps] * math.pi / 30.0) >= near * ob.max_torque_Nm
+    return [int(i) for i in np.asarray(steps)[hit]]
+
+
 def check_objective(objective: str, powertrain) -> None:
     """UserError unless ``objective`` is one of :data:`OBJECTIVES` and fits the powertrain
     (fuel: a turboshaft; electric: a motor)."""
@@ -387,17 +403,15 @@ def unreachable_message(problem: ModeProblem, sol: NLPSolution, tol: float = 1e-
             parts.append(f"step {m.step[i]}: required {m.thrust_N[i]:.1f} N, max reachable "
                          f"{hi:.1f} N at {reach.rpm_at_max[k]:.0f} rpm ({reach.binding[k]})")
     more = f" (and {bad.size - 5} more)" if bad.size > 5 else ""
-    pt = problem.powertrain
-    if pt is not None and (pt.limits.max_power_W is not None
-                           or pt.limits.max_torque_Nm is not None):
-        p_max, q_max = pt.limits.max_power_W, pt.limits.max_torque_Nm
-        power = "-" if p_max is None else f"{p_max / 1e3:g}"
-        torque = "-" if q_max is None else f"{q_max:g}"
-        more += (f"; the powertrain {pt.name} limits power to {power} kW and torque to "
-                 f"{torque} N m at its shaft (the reachable thrust above ignores them): raise "
-                 "them in its file if they bind")
-    return (f"thrust not reachable within the limits (rpm {lim.rpm_min:.0f}..{lim.rpm_max:.0f}, "
-            f"tip Mach <= {lim.tip_mach_max:g}, blade angle at 75 % radius "
+    at_limit = _at_powertrain_limit(problem, sol, shown)
+    first = ""
+    if at_limit:  # the powertrain holds these steps: said first (the reach below ignores it)
+        pt = problem.powertrain
+        first = (f"the powertrain's {pt.limit_text()} holds step(s) "
+                 f"{', '.join(str(m.step[i]) for i in at_limit)} below the required thrust "
+                 f"(raise it in {pt.file or pt.name}); ")
+    return (first + f"thrust not reachable within the limits (rpm {lim.rpm_min:.0f}.."
+            f"{lim.rpm_max:.0f}, tip Mach <= {lim.tip_mach_max:g}, blade angle at 75 % radius "
             f"{math.degrees(lim.beta75_min_rad):.1f}..{math.degrees(lim.beta75_max_rad):.1f} deg, "
             "trusted polar alpha): "
             + "; ".join(parts) + more)
