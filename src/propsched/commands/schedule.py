@@ -264,6 +264,8 @@ def headline(result: ScheduleResult) -> str:
             what = (f"{1000 * export.kwh(gain):.1f} Wh saved, {int(np.sum(oc.polish.accepted))}"
                     f" of {oc.polish.accepted.size} rpm variables moved"
                     if oc.polish.status == "polished" else oc.polish.status)
+            if result.objective != "shaft" and oc.polish.status == "polished":
+                what += f" (it minimises the {result.objective} objective, not shaft energy)"
             lines.append(f"  exact-BEM rpm polish: {what}")
         if oc.nearest is not None:
             lines.append(f"{'  paper rule: nearest edge':<30}"
