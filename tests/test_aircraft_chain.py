@@ -41,5 +41,6 @@ def test_electric_trainer_chain(tmp_path, capsys):
 def test_regional_turboprop_chain(tmp_path, capsys):
     summary, _ = _chain(tmp_path, "atr72_class.toml", "atr72_class.csv",
                         ["--algorithms", "nsga2", "--pop", "20", "--gen", "4", "--seed", "1"])
-    assert summary["objectives"] == ["P_Toff_kW", "E_sector_kWh"]
+    # the requirements name the PW127-class powertrain: the mission objective is fuel
+    assert summary["objectives"] == ["P_Toff_kW", "F_sector_kg"]
     assert summary["selected"]["P_Toff_kW"] <= 2050.0

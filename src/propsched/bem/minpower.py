@@ -26,7 +26,8 @@ from propsched.bem.types import (
 def min_power(rotor: Rotor, velocity, altitude, thrust_required, *, rpm_bounds=(500.0, 4000.0),
               tip_mach_max: float = 0.8, n_rpm: int = 7, n_refine: int = 5,
               pitch_bounds=(math.radians(-15.0), math.radians(60.0)),
-              loss: LossModel = LossModel(), rtol: float = 1e-6) -> MinPowerResult:
+              loss: LossModel = LossModel(), rtol: float = 1e-6,
+              cost=None) -> MinPowerResult:
     """Minimum power over rpm (within ``rpm_bounds`` and the tip-Mach limit) and pitch (trimmed
     to the thrust) — the paper's takeoff objective P_Toff.
 
@@ -42,6 +43,9 @@ def min_power(rotor: Rotor, velocity, altitude, thrust_required, *, rpm_bounds=(
     is re-analysed with :func:`analyze` (its pitch corrected by up to two secant steps on
     that analysis), so ``result`` is exactly what ``analyze`` gives at the returned rpm and
     pitch. ``power`` is inf where no speed reaches the thrust with a valid state.
+    ``cost``: what is minimised instead of the power, ``cost(rpm, power, cases)`` of the
+    trims at ``rpm`` with shaft power ``power`` of the flat (D x P) ``cases`` (e.g. a
+    powertrain's fuel flow, inf past its limits); ``power`` stays the shaft power.
     ``pitch_bounds`` may be arrays broadcasting to (D, P). Non-tabulated polars fall back
     to a grid of reference trims (:func:`trim_pitch`).
     """
@@ -56,7 +60,9 @@ def min_power(rotor: Rotor, velocity, altitude, thrust_required, *, rpm_bounds=(
     p_hi = np.broadcast_to(np.asarray(pitch_bounds[1], dtype=float), shape)
     cases = Cases.build(rotor, base)
     if cases is None:
-        return _min_power_grid(rotor, base, target, rpm_lo, rpm_hi, (p_lo, p_hi), n_rpm, loss)
+        return _min_power_grid(rotor, base, target, rpm_lo, rpm_hi, (p_lo, p_hi), n_rpm, loss,
+                               cost)
+    rate = (lambda rpm, power, act: power) if cost is None else cost
     n = cases.n
     tgt, plo, phi_b = target.ravel(), p_lo.ravel(), p_hi.ravel()
     hi_f, lo_f = rpm_hi.ravel(), rpm_lo.ravel()
@@ -93,7 +99,8 @@ def min_power(rotor: Rotor, velocity, altitude, thrust_required, *, rpm_bounds=(
             phi0 = lev_phi[lev - 1, active]
         tr = trim_cases(sub, tgt[active], plo[active], phi_b[active], loss, pitch0=pitch0,
                          phi0=phi0, rtol=rtol)
-        pw = np.where(tr.converged, tr.torque * sub.op.omega[:, 0], np.inf)
+        pw = np.where(tr.converged, rate(lev_x[lev, active], tr.torque * sub.op.omega[:, 0],
+                                         active), np.inf)
         lev_p[lev, active], lev_q[lev, active], lev_phi[lev, active] = pw, tr.pitch, tr.phi
         max_thrust[active] = np.maximum(max_thrust[active], tr.max_thrust)
         rises[active] = np.where(pw < best[active], 0, rises[active] + 1)
@@ -117,7 +124,8 @@ def min_power(rotor: Rotor, velocity, altitude, thrust_required, *, rpm_bounds=(
         tr = trim_cases(sub, tgt[act], plo[act], phi_b[act], loss, pitch0=guess, phi0=phi0,
                         rtol=rtol)
         max_thrust[act] = np.maximum(max_thrust[act], tr.max_thrust)
-        return np.where(tr.converged, tr.torque * sub.op.omega[:, 0], np.inf), tr
+        return np.where(tr.converged, rate(u, tr.torque * sub.op.omega[:, 0], act),
+                        np.inf), tr
 
     # best at the upper bound: probe just below it first; if that is worse, the minimum is at
     # the bound (power falling towards it) and the case is finished; else the bound becomes
@@ -212,7 +220,8 @@ def _polish(rotor, base, rpm, pitch, feasible, target, max_thrust, loss, rtol):
                           max_thrust=np.where(np.isfinite(max_thrust), max_thrust, 0.0))
 
 
-def _min_power_grid(rotor, base, target, rpm_lo, rpm_hi, pitch_bounds, n_rpm, loss):
+def _min_power_grid(rotor, base, target, rpm_lo, rpm_hi, pitch_bounds, n_rpm, loss,
+                    cost=None):
     """Non-tabulated polars: the best of ``n_rpm`` grid speeds, each trimmed by the reference
     search (no refinement)."""
     t = np.linspace(0.0, 1.0, n_rpm)
@@ -226,6 +235,9 @@ def _min_power_grid(rotor, base, target, rpm_lo, rpm_hi, pitch_bounds, n_rpm, lo
                         pitch_bounds=pitch_bounds, loss=loss)
         ok = tr.reachable & (tr.result.status == OK)
         p = np.where(ok, tr.result.power, np.inf)
+        if cost is not None:
+            p = np.where(ok, cost(rpm.ravel(), p.ravel(), np.arange(p.size)).reshape(p.shape),
+                         np.inf)
         better = p < best_p
         best_p, best_rpm = np.where(better, p, best_p), np.where(better, rpm, best_rpm)
         best_pitch = np.where(better, tr.pitch, best_pitch)

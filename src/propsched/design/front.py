@@ -160,7 +160,8 @@ def propeller_from_row(problem, row: pd.Series, name: str, extra: dict):
         **extra,
     }
     if problem.req.mission is not None:
-        design[f"E_{problem.req.mission.name}_kWh"] = float(ev.mission_energy[0, 0] / 3.6e6)
+        m = problem.req.mission
+        design[m.column] = float(ev.mission_energy[0, 0] / m.scale)
     prop = Propeller(name=name, diameter_m=float(ev.diameter[0]), hub_ratio=h,
                      blades=int(ev.blades[0]), stations=stations, r_over_R=ev.r_over_R[0],
                      chord_m=ev.chord[0], twist_rad=ev.twist[0], design=design)

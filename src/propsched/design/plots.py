@@ -191,7 +191,8 @@ def sweep(problem, X0: np.ndarray, kinds=SWEEP_KINDS) -> pd.DataFrame:
         ev = problem.evaluate_batch(X)
         cols = {"sweep": kind, "diameter_mm": X[:, 4], "blades": X[:, 5],
                 "hub_ratio": X[:, 6] / 1000.0}
-        scale = [3.6e6 if c.endswith("_kWh") else 1e3 for c in problem.objective_names]
+        scale = [3.6e6 if c.endswith("_kWh") else 1.0 if c.endswith("_kg") else 1e3
+                 for c in problem.objective_names]
         for j, c in enumerate(problem.objective_names):
             cols[c] = ev.objectives[:, j] / scale[j]
         cols["feasible"] = ev.feasible

@@ -114,13 +114,13 @@ class ReynoldsRepair(Repair):
 
 
 def point_power(rotor, velocity, altitude, thrust, *, rpm_bounds, beta75_bounds,
-                tip_mach_max: float, loss: LossModel = PAPER_LOSS):
+                tip_mach_max: float, loss: LossModel = PAPER_LOSS, cost=None):
     """Minimum power of a rotor batch at points (velocity, altitude, thrust: scalars or
     arrays of P points): :func:`propsched.bem.min_power` with the pitch bounded so that the
     blade angle at 3/4 radius stays within ``beta75_bounds`` (pairs of scalars or arrays)."""
     bounds = (beta75_bounds[0] - rotor.twist75, beta75_bounds[1] - rotor.twist75)
     return min_power(rotor, velocity, altitude, thrust, rpm_bounds=rpm_bounds,
-                     tip_mach_max=tip_mach_max, pitch_bounds=bounds, loss=loss)
+                     tip_mach_max=tip_mach_max, pitch_bounds=bounds, loss=loss, cost=cost)
 
 
 @dataclass(frozen=True)
@@ -342,10 +342,10 @@ class DesignProblem(Problem):
         st_re = re_sec @ self.station_interp.T  # (N, 4)
         return (idx, D, B, h, rpm), (R, r_over_R, r, dr), table, mil, mil_ok, st_re
 
-    def _fly(self, rotor, velocity, altitude, thrust, rpm_bounds, beta75_bounds):
+    def _fly(self, rotor, velocity, altitude, thrust, rpm_bounds, beta75_bounds, cost=None):
         return point_power(rotor, velocity, altitude, thrust, rpm_bounds=rpm_bounds,
                            beta75_bounds=beta75_bounds, tip_mach_max=self.req.tip_mach,
-                           loss=self.loss)
+                           loss=self.loss, cost=cost)
 
     def evaluate_batch(self, X) -> Evaluation:
         """Objectives, constraints and details of a batch of designs X (N, 8)."""
@@ -457,10 +457,15 @@ class DesignProblem(Problem):
         alpha = np.full((n, thrust.size, S), np.nan)
         if rotor is None:
             return g, alpha
-        mp = self._fly(rotor, np.asarray(m.velocity), np.asarray(m.altitude), thrust,
-                       m.rpm_bounds, m.beta75_bounds)
+        velocity, altitude = np.asarray(m.velocity), np.asarray(m.altitude)
+        rate = _mission_rate(m, velocity, altitude)
+        mp = self._fly(rotor, velocity, altitude, thrust, m.rpm_bounds, m.beta75_bounds,
+                       cost=rate)
         flown = np.all(mp.feasible, axis=1)
-        e = np.sum(np.where(mp.feasible, mp.power, 0.0) * np.asarray(m.duration), axis=1)
+        value = mp.power if rate is None else rate(
+            mp.rpm.ravel(), mp.power.ravel(), np.arange(mp.power.size)).reshape(mp.power.shape)
+        flown &= np.all(np.isfinite(np.where(mp.feasible, value, 0.0)), axis=1)
+        e = np.sum(np.where(mp.feasible, value, 0.0) * np.asarray(m.duration), axis=1)
         energy[ok_i, 0] = np.where(flown, e, np.nan)
         shortfall = np.max(np.where(mp.feasible, 0.0, 1.0 - mp.max_thrust / thrust), axis=1)
         g[ok_i] = np.where(flown, 0.0, np.maximum(shortfall, 1e-3))
@@ -547,6 +552,26 @@ def candidate_rows(req: Requirements, db: PolarDatabase, station: int, airfoils)
         raise UserError(f"{req.source}, key variables.airfoils (station {station + 1}): "
                         f"{exc}") from None
     return np.flatnonzero(np.isin(db.polar_airfoil, ids))
+
+
+def _mission_rate(mission, velocity, altitude):
+    """With a powertrain named by the mission objective, the function the mission's
+    per-step search minimises and the objective integrates: ``rate(rpm, power, cases)`` =
+    fuel flow [kg/s] or battery power [W] of the flat (designs x steps) ``cases``, inf past
+    the powertrain's limits; None without a powertrain (the shaft power itself)."""
+    if mission.powertrain is None:
+        return None
+    from propsched.powertrain import load_powertrain
+
+    pt = load_powertrain(mission.powertrain)
+    n_steps = velocity.size
+
+    def rate(rpm, power, cases):
+        step = np.asarray(cases) % n_steps
+        out = pt.consumption_of_steps(rpm, power, altitude[step], velocity[step])
+        return np.where(pt.violations(rpm, power), np.inf, out)
+
+    return rate
 
 
 def with_mission_arrays(req: Requirements, altitude, velocity, thrust, duration) -> Requirements:

@@ -72,10 +72,27 @@ class MissionObjective:
     velocity: tuple[float, ...] = ()
     thrust: tuple[float, ...] = ()
     duration: tuple[float, ...] = ()
+    #: a powertrain TOML (path or bundled name, docs/guide/powertrain.md): the mission is then
+    #: flown at minimum fuel or battery energy per step and the objective is that total
+    powertrain: str | None = None
+    powertrain_kind: str | None = None  # "fuel" or "electric"
 
     @property
     def loaded(self) -> bool:
         return len(self.thrust) > 0
+
+    @property
+    def column(self) -> str:
+        """The objective's name: ``E_<name>_kWh`` (shaft energy), ``B_<name>_kWh`` (battery
+        energy) or ``F_<name>_kg`` (fuel)."""
+        if self.powertrain_kind == "fuel":
+            return f"F_{self.name}_kg"
+        return f"{'B' if self.powertrain_kind == 'electric' else 'E'}_{self.name}_kWh"
+
+    @property
+    def scale(self) -> float:
+        """SI value per unit of :attr:`column` (J per kWh, or 1 for kg)."""
+        return 1.0 if self.powertrain_kind == "fuel" else 3.6e6
 
 
 @dataclass(frozen=True)
@@ -147,7 +164,7 @@ class Requirements:
         """The objective columns: ``P_<label>_kW`` of the points with role objective/both
         in file order, then ``E_<mission>_kWh`` (per propeller)."""
         return tuple([f"P_{p.label}_kW" for p in self.points if p.objective]
-                     + ([f"E_{self.mission.name}_kWh"] if self.mission else []))
+                     + ([self.mission.column] if self.mission else []))
 
 
 # ------------------------------------------------------------------------------ reading
@@ -398,9 +415,21 @@ def _mission(top: _Table, folder: Path | None, n_prop: int) -> MissionObjective 
         m.fail("name", f"{name!r}: use letters, digits and _ only (it names CSV columns)")
     rpm = m.pair("rpm", (800.0, 3000.0), lo=10.0, hi=100000.0)
     beta = m.pair("beta75_deg", (0.0, 75.0), lo=-30.0, hi=90.0)
+    powertrain = m.text("powertrain", None)
     m.done()
+    kind = None
+    if powertrain is not None:
+        from propsched.powertrain import load_powertrain
+
+        local = Path(powertrain) if folder is None else folder / powertrain
+        powertrain = str(local) if local.is_file() else powertrain
+        try:
+            kind = load_powertrain(powertrain).kind
+        except UserError as exc:
+            raise UserError(f"{m.path}, key mission.powertrain: {exc}") from None
     return MissionObjective(name=name, file=str(path), rpm_bounds=rpm,
-                            beta75_bounds=(math.radians(beta[0]), math.radians(beta[1])))
+                            beta75_bounds=(math.radians(beta[0]), math.radians(beta[1])),
+                            powertrain=powertrain, powertrain_kind=kind)
 
 
 def _structure(top: _Table) -> StructuralMargin | None:

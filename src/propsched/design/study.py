@@ -141,7 +141,7 @@ def evaluation_frame(problem, ev, **tags) -> pd.DataFrame:
         cols[f"P_{p.label}_kW"] = (ev.p_design if p.design else
                                    ev.point_power[:, off[p.name]]) / 1e3
     if req.mission is not None:
-        cols[f"E_{req.mission.name}_kWh"] = ev.mission_energy[:, 0] / 3.6e6
+        cols[req.mission.column] = ev.mission_energy[:, 0] / req.mission.scale
     for k, p in enumerate(problem.off):
         cols[f"rpm_{p.name}"] = ev.point_rpm[:, k]
         cols[f"pitch_{p.name}_deg"] = np.degrees(ev.point_pitch[:, k])
