@@ -308,7 +308,8 @@ def schedule_mission(mission, propeller=None, *, bands="auto", mode: str = "both
                      tip_mach_max: float | None = None, baselines: Sequence[str] = (),
                      levels: str | None = None, reference_rpm: float | None = None,
                      past_tip_mach: bool = False, diagnostics: bool = True,
-                     progress: bool = False) -> ScheduleResult:
+                     progress: bool = False, powertrain=None,
+                     objective: str = "shaft") -> ScheduleResult:
     """Minimum-energy rpm and pitch schedule of ``mission`` (a Mission or a mission CSV
     path) for ``propeller`` (object, JSON path or None = bundled): the CLI's ``schedule``.
 
@@ -325,7 +326,10 @@ def schedule_mission(mission, propeller=None, *, bands="auto", mode: str = "both
     ``diagnostics`` its ``--reference-rpm``, ``--baseline-past-tip-mach`` and (off)
     ``--no-diagnostics``. The result's ``to_dataframe(name)`` is schedule_<name>.csv
     (``multi``, ``three``, each baseline's name, e.g. ``levels``) and ``write(out_dir)``
-    writes the CSVs and summary.json."""
+    writes the CSVs and summary.json. ``powertrain`` (a
+    :class:`propsched.powertrain.Powertrain`, a TOML path or a bundled name) and ``objective``
+    ("shaft", "fuel", "electric") are the CLI's ``--powertrain`` and ``--objective``
+    (docs/guide/powertrain.md)."""
     from propsched.schedule import run as schedule_run
     from propsched.schedule.baselines import build_baselines
     from propsched.schedule.mission import Mission, load_mission
@@ -342,10 +346,15 @@ def schedule_mission(mission, propeller=None, *, bands="auto", mode: str = "both
                             past_tip_mach=past_tip_mach)
     if mode == "multi" and any(b.kind == "optimal" for b in fixed):
         mode = "both"
+    if powertrain is not None and not hasattr(powertrain, "consumption"):
+        from propsched.powertrain import load_powertrain
+
+        powertrain = load_powertrain(powertrain)
     band_list, source = _bands(bands, prop, limits)
     return schedule_run.schedule_mission(mission, prop, limits, mode=mode, bands=band_list,
                                          band_source=source, progress=progress,
-                                         baselines=fixed, diagnostics=diagnostics)
+                                         baselines=fixed, diagnostics=diagnostics,
+                                         powertrain=powertrain, objective=objective)
 
 
 def _limits(prop: Propeller, limits, rpm_range, beta75_range_deg, tip_mach_max) -> Limits:
