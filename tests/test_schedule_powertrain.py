@@ -187,3 +187,20 @@ def test_thrust_beyond_the_motor_power_limit_names_the_limit(tmp_path, capsys):
     assert code == 2 and err.count("\n") == 1
     assert "power limit 30 kW" in err and "holds step(s) 1," in err and "weak.toml" in err
     assert not out.exists()
+
+
+def test_batch_rows_carry_the_powertrain_totals(tmp_path, capsys):
+    lines = [s for s in VELIS.read_text().splitlines() if not s.startswith("#")]
+    folder = tmp_path / "missions"
+    folder.mkdir()
+    (folder / "a.csv").write_text("\n".join(lines[:5]) + "\n")  # takeoff and climb
+    (folder / "b.csv").write_text("\n".join([lines[0], *(
+        f"{k + 1}," + row.split(",", 1)[1] for k, row in enumerate(lines[6:9]))]) + "\n")
+    out = tmp_path / "out"
+    assert main(["schedule", str(folder), "--propeller", str(VELIS_PROP), "--nogo", "none",
+                 "--plots", "none", "--no-diagnostics", "--mode", "multi", "--powertrain",
+                 "e811_class", "--objective", "electric", "--out", str(out)]) == 0
+    table = pd.read_csv(out / "batch_summary.csv")
+    assert list(table.status) == ["ok", "ok"]
+    assert (table.multi_battery_energy_kWh > table.energy_multi_kWh).all()
+    assert "electric_power_kW" in pd.read_csv(out / "a" / "schedule_multi.csv")

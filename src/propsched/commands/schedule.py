@@ -430,6 +430,15 @@ def run_schedule_job(job: ScheduleJob) -> dict:
             row[key] = comp[key]
     for name, c in result.baseline_comparisons().items():
         row[f"energy_saving_vs_{name}_percent"] = c["energy_saving_constrained_percent"]
+    if result.powertrain is not None:  # fuel kg or battery kWh per schedule, and the savings
+        from propsched.schedule.powertrain_report import consumption_key, summary
+
+        pts, key = summary(result), consumption_key(result.powertrain)
+        for name, tot in pts["schedules"].items():
+            row[f"{name}_{key}"] = tot[key]
+        what = "battery" if result.powertrain.kind == "electric" else "fuel"
+        for name, c in pts["comparisons"].items():
+            row[f"{what}_saving_vs_{name}_percent"] = c[f"{what}_saving_percent"]
     return row
 
 
