@@ -80,3 +80,42 @@ def test_requirements_bad_powertrain_is_one_line_naming_the_key(tmp_path):
     msg = str(exc.value)
     assert "key mission.powertrain" in msg and "powertrain file not found" in msg
     assert "\n" not in msg
+
+
+@pytest.mark.slow  # 24 ATR designs x 34 steps, twice: ~20 s on a loaded 2-core machine
+def test_design_mission_burns_no_more_fuel_than_at_minimum_power(tmp_path):
+    from dataclasses import replace
+
+    from propsched.commands.design import read_requirements
+    from propsched.design.problem import DesignProblem, _mission_rate
+
+    req, _ = read_requirements(ROOT / "aircraft" / "atr72_class.toml")
+    fuel = DesignProblem(req)
+    shaft = DesignProblem(replace(req, mission=replace(req.mission, powertrain=None,
+                                                       powertrain_kind=None)))
+    rng = np.random.default_rng(3)
+    X = fuel.snap_reynolds(fuel.on_grid(rng.uniform(fuel.xl, fuel.xu, size=(24, 8))))
+    ev_f, ev_s = fuel.evaluate_batch(X), shaft.evaluate_batch(X)
+    both = np.isfinite(ev_f.mission_energy[:, 0]) & np.isfinite(ev_s.mission_energy[:, 0])
+    assert both.sum() >= 2
+    assert fuel.objective_names[-1] == "F_sector_kg"
+    # the fuel of the minimum-power schedule (its rpm and power per step, the same engine)
+    m = req.mission
+    rate = _mission_rate(m, np.asarray(m.velocity), np.asarray(m.altitude))
+    k = np.flatnonzero(both)
+    mp = shaft._fly(_rotor_of(shaft, X[k]), np.asarray(m.velocity), np.asarray(m.altitude),
+                    np.asarray(m.thrust), m.rpm_bounds, m.beta75_bounds)
+    at_min_power = np.sum(rate(mp.rpm.ravel(), mp.power.ravel(), np.arange(mp.power.size))
+                          .reshape(mp.power.shape) * np.asarray(m.duration), axis=1)
+    got = ev_f.mission_energy[k, 0]
+    # the per-step search (Brent to 2.5e-4 of the rpm) finds no more fuel than at minimum
+    # power, and less wherever the engine's speed penalty moves the optimum
+    assert np.all(got <= at_min_power * (1 + 1e-6))
+    assert np.any(got < at_min_power * (1 - 1e-4))
+
+
+def _rotor_of(problem, X):
+    """The rotors of designs X (every one with a MIL blade), as the problem builds them."""
+    (_, _, B, h, _), (R, _, r, dr), table, mil, mil_ok, _ = problem.mil_batch(X)
+    assert mil_ok.all()
+    return Rotor.from_arrays(r, dr, mil.chord, mil.twist, B, R, h * R, table.cases())

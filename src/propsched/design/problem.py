@@ -554,6 +554,15 @@ def candidate_rows(req: Requirements, db: PolarDatabase, station: int, airfoils)
     return np.flatnonzero(np.isin(db.polar_airfoil, ids))
 
 
+@lru_cache(maxsize=4)
+def _powertrain(path: str):
+    """The powertrain file of a mission objective, read once per process (checked when the
+    requirements were read)."""
+    from propsched.powertrain import load_powertrain
+
+    return load_powertrain(path)
+
+
 def _mission_rate(mission, velocity, altitude):
     """With a powertrain named by the mission objective, the function the mission's
     per-step search minimises and the objective integrates: ``rate(rpm, power, cases)`` =
@@ -561,9 +570,7 @@ def _mission_rate(mission, velocity, altitude):
     the powertrain's limits; None without a powertrain (the shaft power itself)."""
     if mission.powertrain is None:
         return None
-    from propsched.powertrain import load_powertrain
-
-    pt = load_powertrain(mission.powertrain)
+    pt = _powertrain(mission.powertrain)
     n_steps = velocity.size
 
     def rate(rpm, power, cases):
