@@ -23,6 +23,8 @@ from propsched.io import write_csv_atomic
 
 #: Version of the schedule output formats (CSV columns, summary.json); 2: ``beta75_deg``.
 FORMAT_VERSION = 2
+#: relative tolerance of the powertrain limit check of the reported schedules (trim noise)
+LIMIT_RTOL = 1e-9
 COLUMNS = ("step", "phase", "altitude_m", "velocity_mps", "thrust_N", "rpm", "beta75_deg",
            "power_kW", "torque_Nm", "CT", "CP", "J", "eta", "tip_mach", "nogo_side")
 
@@ -158,7 +160,7 @@ def fixed_table(rotor, mission, rpm, pitch0, twist75_rad: float, reachable) -> S
 def table_frame(mission, table: StepTable, rpm_level=None, powertrain=None):
     """The schedule CSV as a pandas DataFrame (rpm, deg and kW at this edge); with a
     ``powertrain``, its columns after :data:`COLUMNS`
-    (:func:`propsched.schedule.powertrain_report.columns`); ``rpm_level`` (N,): the level of
+    (:func:`powertrain_columns`); ``rpm_level`` (N,): the level of
     every step of a fixed-level schedule, a last column ``rpm_level``."""
     import pandas as pd
 
@@ -180,12 +182,27 @@ def table_frame(mission, table: StepTable, rpm_level=None, powertrain=None):
         "nogo_side": table.nogo_side,
     }, columns=list(COLUMNS))
     if powertrain is not None:
-        from propsched.schedule.powertrain_report import columns
-
-        frame = frame.assign(**columns(powertrain, mission, table))
+        frame = frame.assign(**powertrain_columns(powertrain, mission, table))
     if rpm_level is not None:
         frame["rpm_level"] = np.asarray(rpm_level, dtype=str)
     return frame
+
+
+def powertrain_columns(powertrain, mission, table) -> dict[str, np.ndarray]:
+    """The powertrain columns of one schedule CSV (engine / motor shaft side; rpm, N m, kW)."""
+    op = powertrain.operating_point(table.rpm, table.power, mission.altitude_m,
+                                    mission.velocity_mps)
+    out = {"engine_rpm": np.round(op["rpm"], 2),
+           "engine_torque_Nm": np.round(op["torque_Nm"], 3),
+           "engine_power_kW": np.round(op["power_W"] / 1e3, 4)}
+    if powertrain.kind == "electric":
+        out["powertrain_efficiency"] = np.round(op["efficiency"], 6)
+        out["electric_power_kW"] = np.round(op["consumption"] / 1e3, 4)
+    else:
+        out["sfc_kg_per_kWh"] = np.round(op["sfc_kg_per_Ws"] * 3.6e6, 6)
+        out["fuel_flow_kgps"] = np.round(op["consumption"], 7)
+    out["powertrain_limits_ok"] = ~powertrain.violations(table.rpm, table.power, LIMIT_RTOL)
+    return out
 
 
 def write_schedule_csv(path, mission, table: StepTable, rpm_level=None,

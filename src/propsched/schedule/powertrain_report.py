@@ -1,34 +1,14 @@
-"""What a powertrain makes of each schedule: the engine or motor operating point per step (the
-powertrain columns of the schedule CSVs), the mission's fuel mass or battery energy and the
+"""What a powertrain makes of each schedule: the mission's fuel mass or battery energy and the
 savings of the multi-rpm schedule in shaft energy and in fuel / battery energy side by side
-(summary.json ``powertrain``, the headline). Every figure comes from the exact-BEM step
-tables and :meth:`propsched.powertrain.Powertrain.operating_point`."""
+(summary.json ``powertrain``, the headline; the per-step columns of the schedule CSVs are
+:func:`propsched.schedule.export.powertrain_columns`). Every figure comes from the exact-BEM
+step tables and :meth:`propsched.powertrain.Powertrain.operating_point`."""
 
 from __future__ import annotations
 
 import numpy as np
 
 from propsched.schedule import export
-
-#: relative tolerance of the limit check of the reported schedules (trim noise)
-LIMIT_RTOL = 1e-9
-
-
-def columns(powertrain, mission, table) -> dict[str, np.ndarray]:
-    """The powertrain columns of one schedule CSV (engine / motor shaft side; rpm, N m, kW)."""
-    op = powertrain.operating_point(table.rpm, table.power, mission.altitude_m,
-                                    mission.velocity_mps)
-    out = {"engine_rpm": np.round(op["rpm"], 2),
-           "engine_torque_Nm": np.round(op["torque_Nm"], 3),
-           "engine_power_kW": np.round(op["power_W"] / 1e3, 4)}
-    if powertrain.kind == "electric":
-        out["powertrain_efficiency"] = np.round(op["efficiency"], 6)
-        out["electric_power_kW"] = np.round(op["consumption"] / 1e3, 4)
-    else:
-        out["sfc_kg_per_kWh"] = np.round(op["sfc_kg_per_Ws"] * 3.6e6, 6)
-        out["fuel_flow_kgps"] = np.round(op["consumption"], 7)
-    out["powertrain_limits_ok"] = ~powertrain.violations(table.rpm, table.power, LIMIT_RTOL)
-    return out
 
 
 def totals(powertrain, mission, table, reachable=None) -> dict:
@@ -39,7 +19,7 @@ def totals(powertrain, mission, table, reachable=None) -> dict:
     dt = np.asarray(mission.duration_s)
     rate = powertrain.consumption_of_steps(table.rpm, table.power, mission.altitude_m,
                                            mission.velocity_mps)
-    bad = powertrain.violations(table.rpm, table.power, LIMIT_RTOL)
+    bad = powertrain.violations(table.rpm, table.power, export.LIMIT_RTOL)
     out = {"shaft_energy_kWh": export.kwh(float(np.sum((table.power * dt)[keep])))}
     if powertrain.kind == "electric":
         e = export.kwh(float(np.sum((rate * dt)[keep])))
