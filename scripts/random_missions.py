@@ -13,6 +13,13 @@ baseline, with the random bands where drawn) and checks the scheduler's own guar
 needs no more power than the baseline at any step, the relaxed schedule costs no more than the
 band-enforced one, the thrust is met (exit 0 when no mission fails one).
 
+With ``--edge``: draws missions at the edge of the envelope instead (every step asks for
+``--edge-fraction`` of the largest thrust the exact-BEM reach search finds there; one step of
+every ``--beyond-every``-th mission for 1.02-1.2 times it), solves each in both modes and
+checks that a mission is refused exactly when the reach search cannot reach one of its steps,
+and then only for such steps, and that every flown mission passes the schedule's checks
+(issue 21: "out of reach" is the search's verdict, never the NLP's).
+
 Prints: missions and runs solved / total, steps, max / mean / min relative power error vs the
 brute force, the steps beyond the tolerance, failures with their messages, wall times. Exit
 code 0 when every run is solved and every step is within ``--tolerance`` (default 0.1 %).
@@ -41,6 +48,15 @@ def main(argv=None) -> int:
     ap.add_argument("--baselines", action="store_true",
                     help="check multi <= 3-speed at every step and relaxed <= enforced instead "
                          "of the brute-force comparison")
+    ap.add_argument("--edge", action="store_true",
+                    help="missions at the edge of the reach search's thrust: check that none "
+                         "it reaches is refused (see above)")
+    ap.add_argument("--edge-fraction", type=float, nargs=2, default=(0.5, 0.999),
+                    metavar=("LO", "HI"),
+                    help="--edge: thrust as a fraction of the reach search's largest "
+                         "(default 0.5 0.999)")
+    ap.add_argument("--beyond-every", type=int, default=4,
+                    help="--edge: one step of every k-th mission out of reach (0: none)")
     ap.add_argument("--out", default=None, help="write the full results as JSON here")
     ap.add_argument("--write-missions", default=None, metavar="DIR",
                     help="also write the generated missions as CSV files to DIR")
@@ -55,6 +71,8 @@ def main(argv=None) -> int:
         MissionJob,
         check_baselines,
         check_mission,
+        check_refusals,
+        edge_missions,
         random_missions,
         summarise,
     )
@@ -62,7 +80,12 @@ def main(argv=None) -> int:
     t0 = time.perf_counter()
     limits = Limits()
     env = Envelope(steps=(args.min_steps, args.max_steps))
-    missions = random_missions(args.n, args.seed, args.propeller, limits, env)
+    if args.edge:
+        missions = edge_missions(args.n, args.seed, args.propeller, limits, env,
+                                 fraction=tuple(args.edge_fraction),
+                                 beyond_every=args.beyond_every)
+    else:
+        missions = random_missions(args.n, args.seed, args.propeller, limits, env)
     t_gen = time.perf_counter() - t0
     if args.write_missions:
         _write(missions, Path(args.write_missions))
@@ -73,13 +96,16 @@ def main(argv=None) -> int:
     print(f"{len(missions)} random missions ({sum(m.n_steps for m in missions)} steps, seed "
           f"{args.seed}) drawn in {t_gen:.1f} s; {sum(j.band_seed is not None for j in jobs)} "
           f"also with random no-go bands; {args.workers} worker(s)")
-    check = check_baselines if args.baselines else check_mission
+    check = (check_refusals if args.edge else check_baselines if args.baselines
+             else check_mission)
     if args.workers == 1:
         results = [check(job) for job in tqdm(jobs, unit="mission")]
     else:
         with engine(None, args.workers) as eng:
             results = eng.map(check, jobs)
     wall = time.perf_counter() - t0
+    if args.edge:
+        return edge_report(results, wall)
     if args.baselines:
         return baseline_report(results, wall)
     s = summarise(results, args.tolerance)
@@ -106,6 +132,31 @@ def baseline_report(results: list[dict], wall: float) -> int:
     print(f"multi re-solved from the 3-speed solution: {len(restarted)} missions")
     print(f"3-speed baseline infeasible (multi written, reported): {len(infeasible)} missions"
           + (f" ({', '.join(infeasible[:10])})" if infeasible else ""))
+    print(f"missions failing a check: {len(failed)}")
+    for r in failed[:20]:
+        print(f"  {r['name']}: {'; '.join(r['failures'])}")
+    print(f"wall time: {wall:.1f} s")
+    return 1 if failed else 0
+
+
+def edge_report(results: list[dict], wall: float) -> int:
+    """Print the --edge totals; exit code 1 if any mission fails a check."""
+    failed = [r for r in results if r["failures"]]
+    refused = [r for r in results if "refused_steps" in r]
+    beyond = [r for r in results if r["out_of_reach_steps"]]
+    recovered = [r for r in results if any(r.get("recovered", []))]
+    flown_beyond = [r["name"] for r in results if r["out_of_reach_steps"]
+                    and "refused_steps" not in r and not r["failures"]]
+    print(f"missions: {len(results)}, steps: {sum(r['steps'] for r in results)}; with a step "
+          f"the reach search cannot reach: {len(beyond)}")
+    print(f"refused: {len(refused)} (each naming only steps out of the search's reach unless "
+          "listed below)")
+    print(f"flown although a step is beyond the search's reach (the NLP found more thrust): "
+          f"{len(flown_beyond)}" + (f" ({', '.join(flown_beyond[:10])})" if flown_beyond
+                                    else ""))
+    print(f"flown after the NLP missed a reachable thrust and was restarted: {len(recovered)}")
+    print(f"3-speed baseline infeasible (multi written): "
+          f"{sum(bool(r.get('three_infeasible')) for r in results)}")
     print(f"missions failing a check: {len(failed)}")
     for r in failed[:20]:
         print(f"  {r['name']}: {'; '.join(r['failures'])}")

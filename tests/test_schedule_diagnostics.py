@@ -47,9 +47,9 @@ def test_flat_interval_of_a_parabola_is_exact():
     c = 0.01 / 200.0**2  # 1 % at +-200 rpm
     pm = PowerMap(steps=np.array([0]), rpm=grid, power=(1 + c * (grid - 2000) ** 2)[None, :],
                   feasible=np.ones((1, grid.size), bool), tip_rpm=np.array([3000.0]))
-    lo, hi = flat_intervals(pm, 0.01)[0]
+    lo, hi = flat_intervals(pm, 0.01).rpm[0]
     assert lo == pytest.approx(1800.0, abs=2.0) and hi == pytest.approx(2200.0, abs=2.0)
-    lo3, hi3 = flat_intervals(pm, 0.03)[0]
+    lo3, hi3 = flat_intervals(pm, 0.03).rpm[0]
     assert hi3 - lo3 == pytest.approx(2 * 200 * np.sqrt(3), abs=4.0)
 
 

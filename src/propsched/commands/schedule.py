@@ -213,7 +213,9 @@ def mission_paths(items) -> list[Path]:
 
 
 def _pct(x: float) -> str:
-    """Percent with two decimals, no '-0.00'."""
+    """Percent with two decimals, no '-0.00'; 'n/a' for nan (no like-for-like figure)."""
+    if not math.isfinite(x):
+        return "n/a"
     return f"{0.0 if abs(x) < 0.005 else x:.2f}%"
 
 
@@ -238,6 +240,14 @@ def headline(result: ScheduleResult) -> str:
                          f"{np.max(t.power) / 1e3:>10.1f}"
                          f"{f'{np.min(t.rpm):.0f}-{np.max(t.rpm):.0f}':>16}{solves:>12}"
                          f"{wall:>8}")
+        if oc.recovery is not None:
+            rec = oc.recovery
+            lines.append(f"  the NLP missed the thrust of step(s) "
+                         f"{', '.join(map(str, rec['missed_steps'][:10]))}, reachable by the "
+                         f"exact-BEM search: re-solved, kept the {rec['kept']}"
+                         + ("; the exact-BEM table flies them" if "resolved" in rec else "")
+                         + (" -- STILL MISSED (a defect, see the checks)" if "defect" in rec
+                            else ""))
         if oc.polish is not None and oc.table_nlp is not None:
             gain = oc.table_nlp.energy(oc.dt) - oc.table.energy(oc.dt)
             what = (f"{1000 * export.kwh(gain):.1f} Wh saved, {int(np.sum(oc.polish.accepted))}"
@@ -306,12 +316,17 @@ def headline(result: ScheduleResult) -> str:
         lines.append(row("energy saving, no-go bands enforced",
                          _pct(comp["energy_saving_constrained_percent"]),
                          f"{PAPER['economy_constrained_percent']:.2f}%"))
-        lines.append(row("largest per-step power saving",
-                         _pct(comp["max_step_saving_constrained_percent"]),
+        lines.append(row(f"largest step saving, no constraint (step "
+                         f"{comp['step_of_max_saving_unconstrained']})",
+                         _pct(comp["max_step_saving_unconstrained_percent"]),
                          f"up to {PAPER['max_step_saving_percent']:.0f}%"))
+        lines.append(row(f"largest step saving, bands enforced (step "
+                         f"{comp['step_of_max_saving']})",
+                         _pct(comp["max_step_saving_constrained_percent"]), "-"))
         lines.append(row("peak-power saving", _pct(comp["peak_power_saving_percent"]), "-"))
         lines.append("(saving = -(E_multi - E_3)/E_3, Eq. 22; per step (P_multi - P_3)/P_3, "
-                     "Figs. 17/24)")
+                     "Figs. 17/24; each row compares both schedules under the same "
+                     "constraints: no bands, or bands enforced on both)")
     comps = result.baseline_comparisons()
     if comps:
         lines.append("")

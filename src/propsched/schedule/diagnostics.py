@@ -81,52 +81,198 @@ def power_map(mission, prop, rotor, limits: Limits, *, rpm_range=None,
     tip = tip_mach_rpm(prop.radius_m, mission.velocity_mps[steps], a, limits.tip_mach_max)
     below_tip = grid[None, :] <= tip[:, None] + 1e-6  # only these are trimmed (the cost)
     si, gi = np.nonzero(below_tip)
-    idx = steps[si]
-    op = Operating.flight(mission.velocity_mps[idx], grid[gi], mission.altitude_m[idx])
-    tr = trim_pitch(rotor, op, mission.thrust_N[idx],
-                    pitch_bounds=limits.pitch_offset_bounds(prop.twist75_rad), xtol=1e-6)
-    res = tr.result
-    reached = tr.reachable[0] & (res.status[0] == OK)
+    p, ok, _ = exact_points(mission, rotor, limits, prop.twist75_rad, steps[si], grid[gi])
     power = np.full((k, n_rpm), np.nan)
-    power[si, gi] = np.where(reached, res.power[0], np.nan)
+    power[si, gi] = p
     feasible = np.zeros((k, n_rpm), dtype=bool)
-    feasible[si, gi] = reached & res.alpha_trusted[0].all(axis=-1)
+    feasible[si, gi] = ok
     return PowerMap(steps=steps, rpm=grid, power=power, feasible=feasible, tip_rpm=tip)
 
 
-def flat_intervals(pm: PowerMap, fraction: float, extra_power=None) -> np.ndarray:
-    """(K, 2) rpm interval of each mapped step around its minimum whose feasible power is
-    within ``fraction`` (0.01 = 1 %) of the minimum; nan where nothing is feasible."""
-    pen = np.where(pm.feasible, pm.penalty_percent(extra_power), np.inf) / 100.0
-    out = np.full((pm.steps.size, 2), np.nan)
+#: Why a point is not feasible (:func:`exact_points`), and the other ends of a flat interval.
+NOT_REACHED, UNTRUSTED = "thrust not reached", "trusted alpha range"
+END_POWER, END_TIP, END_RPM, END_BAND, END_MAP = ("power", "tip Mach", "rpm limit",
+                                                  "band edge", "map edge")
+
+
+def exact_points(mission, rotor, limits: Limits, twist75_rad: float, steps, rpm):
+    """Exact BEM of ``steps`` (indices, with repeats) at ``rpm``, the pitch trimmed to each
+    step's thrust within the blade-angle limits: ``(power [W] (nan where the thrust is not
+    reached or the BEM status is not ok), feasible (also every section trusted), why not
+    (per point: "" or :data:`NOT_REACHED` / :data:`UNTRUSTED`))``. The caller keeps the
+    points within the tip-Mach limit."""
+    steps = np.asarray(steps, dtype=int)
+    op = Operating.flight(mission.velocity_mps[steps], np.asarray(rpm, dtype=float),
+                          mission.altitude_m[steps])
+    tr = trim_pitch(rotor, op, mission.thrust_N[steps],
+                    pitch_bounds=limits.pitch_offset_bounds(twist75_rad), xtol=1e-6)
+    res = tr.result
+    reached = tr.reachable[0] & (res.status[0] == OK)
+    trusted = res.alpha_trusted[0].all(axis=-1)
+    why = np.where(~reached, NOT_REACHED, np.where(trusted, "", UNTRUSTED))
+    return np.where(reached, res.power[0], np.nan), reached & trusted, why
+
+
+#: rpm tolerance of a flat-interval end found by bisection [rpm]
+INTERVAL_XTOL_RPM = 0.05
+
+
+@dataclass
+class FlatIntervals:
+    """Per mapped step of a power map: the rpm interval around the step's optimum whose
+    feasible power lies within a fraction of the step's minimum (nan where nothing is
+    feasible), what ends each side (``ends[k] = (low, high)``: :data:`END_POWER`, a limit
+    :data:`END_TIP` / :data:`END_RPM` / :data:`END_BAND` / :data:`END_MAP`, or why the next
+    rpm is not feasible, :data:`NOT_REACHED` / :data:`UNTRUSTED`) and the optimum's rpm."""
+
+    rpm: np.ndarray  # (K, 2)
+    ends: list[tuple[str, str]]
+    optimum_rpm: np.ndarray  # (K,)
+
+
+def flat_intervals(pm: PowerMap, fraction: float, extra_power=None, *, optimum_rpm=None,
+                   points=None, limits: Limits | None = None, bands=()) -> FlatIntervals:
+    """The rpm interval of each mapped step that holds its optimum and whose feasible power
+    is within ``fraction`` (0.01 = 1 %) of the step's minimum (over the map's feasible points
+    and ``extra_power`` (K,), the schedule's exact optimum at that step; with ``bands``, the
+    rpm inside them are not feasible).
+
+    From the optimum (``optimum_rpm`` (K,), default the map's least-power point) each side
+    walks the map's grid to the first point that is out (power above the threshold, or not
+    feasible) or to the hard limit of that side: the tip-Mach rpm and ``--rpm-max`` above,
+    ``--rpm-min`` below (from ``limits``; without them the map's range) and the nearest band
+    edges. A side whose grid points are all in ends exactly at the limit if the limit itself
+    is in; otherwise the end is bisected between the last point in and the first point out to
+    :data:`INTERVAL_XTOL_RPM` by ``points(rows, rpm) -> (power, feasible, why)`` (the exact
+    trim of :func:`exact_points`; default: the map linearly interpolated, feasible where both
+    neighbours are). The end is the last rpm found in, so the interval holds only rpm within
+    the tolerance, and it ends at a limit to round-off when the limit binds. Between the last
+    grid point in and a limit found in (e.g. ``--rpm-min`` below the map's range) the power
+    is taken to stay in: at a fixed thrust it is U-shaped in rpm."""
     g = pm.rpm
-    for k in range(pm.steps.size):  # one step's grid row (64 points); not a BEM hot path
-        row = pen[k]
-        inside = row <= fraction
-        if not inside.any():
-            j = int(np.argmin(row))
-            if np.isfinite(row[j]):
-                out[k] = g[j], g[j]
-            continue
-        j0 = int(np.argmin(row))
-        a = j0
-        while a > 0 and inside[a - 1]:
-            a -= 1
-        b = j0
-        while b < g.size - 1 and inside[b + 1]:
-            b += 1
-        out[k, 0] = _edge(g, row, a - 1, a, fraction) if a > 0 else g[a]
-        out[k, 1] = _edge(g, row, b + 1, b, fraction) if b < g.size - 1 else g[b]
-    return out
+    k_steps = pm.steps.size
+    points = points if points is not None else _map_points(pm)
+    allowed = (band_mask(g, bands))[None, :]
+    feas = pm.feasible & allowed
+    p_grid = np.where(feas, pm.power, np.inf)
+    pmin = p_grid.min(axis=1)
+    if extra_power is not None:
+        pmin = np.minimum(pmin, np.where(np.isfinite(extra_power), extra_power, np.inf))
+    thresh = pmin * (1.0 + fraction)
+    inside = feas & (pm.power <= thresh[:, None])
+    r0 = g[np.argmin(p_grid, axis=1)].astype(float)
+    if optimum_rpm is not None:
+        opt = np.asarray(optimum_rpm, dtype=float)
+        r0 = np.where(np.isfinite(opt), opt, r0)
+    none = ~np.isfinite(pmin)
+    (lo_lim, lo_why), (hi_lim, hi_why) = _side_limits(pm, r0, limits, bands)
+    out = np.full((k_steps, 2), np.nan)
+    ends = [["", ""] for _ in range(k_steps)]
+    brackets = []  # (k, side, a, b, why of b)
+    pending = []  # (k, side, a): every grid point up to the limit is in
+    for k in np.flatnonzero(~none):
+        for side, lim in ((0, lo_lim[k]), (1, hi_lim[k])):
+            order = (np.flatnonzero((g < r0[k]) & (g > lim))[::-1] if side == 0
+                     else np.flatnonzero((g > r0[k]) & (g < lim)))
+            a = r0[k]
+            for j in order:
+                if not inside[k, j]:
+                    why = ("" if feas[k, j] else END_BAND if not allowed[0, j]
+                           else UNTRUSTED if np.isfinite(pm.power[k, j]) else NOT_REACHED)
+                    brackets.append((k, side, a, g[j], why))
+                    break
+                a = g[j]
+            else:
+                pending.append((k, side, a))
+    if pending:  # the limits themselves (and any gap between the map's range and a limit)
+        ks = np.array([t[0] for t in pending])
+        sides = np.array([t[1] for t in pending])
+        lims = np.where(sides == 0, lo_lim[ks], hi_lim[ks])
+        pw, ok, why = points(ks, lims)
+        inside_lim = ok & (pw <= thresh[ks] * (1.0 + 1e-12))
+        for (k, side, a), lim, good, w in zip(pending, lims, inside_lim, why, strict=True):
+            if good:
+                out[k, side] = lim
+                ends[k][side] = (lo_why if side == 0 else hi_why)[k]
+            else:
+                brackets.append((k, side, a, lim, w))
+    if brackets:
+        _bisect_ends(brackets, points, thresh, out, ends)
+    out = np.c_[np.minimum(out[:, 0], r0), np.maximum(out[:, 1], r0)]  # round-off at a limit
+    out[none] = np.nan
+    return FlatIntervals(rpm=out, ends=[tuple(e) for e in ends], optimum_rpm=r0)
 
 
-def _edge(g, row, outside: int, inside: int, fraction: float) -> float:
-    """Where the penalty crosses ``fraction`` between an outside and an inside grid point
-    (the inside point where the outside one is infeasible)."""
-    if not np.isfinite(row[outside]):
-        return float(g[inside])
-    t = (fraction - row[inside]) / (row[outside] - row[inside])
-    return float(g[inside] + t * (g[outside] - g[inside]))
+def band_mask(rpm, bands) -> np.ndarray:
+    """Bool per rpm: outside every (open) no-go band."""
+    rpm = np.asarray(rpm, dtype=float)
+    ok = np.ones(rpm.shape, dtype=bool)
+    for b in bands:
+        ok &= ~((rpm > b.rpm_min) & (rpm < b.rpm_max))
+    return ok
+
+
+def _side_limits(pm: PowerMap, r0, limits, bands):
+    """Per mapped step, ``((low limit, its name), (high limit, its name))`` around ``r0``:
+    the rpm limits (or the map's range without ``limits``), the tip-Mach rpm above, and the
+    nearest band edges."""
+    k_steps = pm.steps.size
+    lo = np.full(k_steps, limits.rpm_min if limits is not None else pm.rpm[0], dtype=float)
+    lo_why = np.full(k_steps, END_RPM if limits is not None else END_MAP, dtype=object)
+    top = limits.rpm_max if limits is not None else pm.rpm[-1]
+    hi = np.minimum(pm.tip_rpm, top).astype(float)
+    hi_why = np.where(pm.tip_rpm < top, END_TIP,
+                      END_RPM if limits is not None else END_MAP).astype(object)
+    for b in bands:
+        above = (b.rpm_min >= r0 - 1e-6) & (b.rpm_min < hi)
+        hi, hi_why = np.where(above, b.rpm_min, hi), np.where(above, END_BAND, hi_why)
+        below = (b.rpm_max <= r0 + 1e-6) & (b.rpm_max > lo)
+        lo, lo_why = np.where(below, b.rpm_max, lo), np.where(below, END_BAND, lo_why)
+    return (lo, lo_why), (hi, hi_why)
+
+
+def _bisect_ends(brackets, points, thresh, out, ends) -> None:
+    """Bisect every bracket ``(k, side, a in, b out, why b is out)`` at once to
+    :data:`INTERVAL_XTOL_RPM`; the end is the last rpm in (written to ``out``/``ends``)."""
+    k = np.array([t[0] for t in brackets])
+    side = np.array([t[1] for t in brackets])
+    a = np.array([t[2] for t in brackets], dtype=float)
+    b = np.array([t[3] for t in brackets], dtype=float)
+    why = np.array([t[4] or END_POWER for t in brackets], dtype=object)
+    todo = np.flatnonzero(np.abs(b - a) > INTERVAL_XTOL_RPM)
+    while todo.size:
+        mid = 0.5 * (a[todo] + b[todo])
+        pw, ok, w = points(k[todo], mid)
+        good = ok & (pw <= thresh[k[todo]])
+        a[todo[good]] = mid[good]
+        bad = todo[~good]
+        b[bad] = mid[~good]
+        why[bad] = np.where(np.asarray(w)[~good] == "", END_POWER, np.asarray(w)[~good])
+        todo = todo[np.abs(b[todo] - a[todo]) > INTERVAL_XTOL_RPM]
+    for j in range(k.size):
+        out[k[j], side[j]] = a[j]
+        ends[k[j]][side[j]] = str(why[j])
+
+
+def _map_points(pm: PowerMap):
+    """``points(rows, rpm)`` of :func:`flat_intervals` from the map alone: power linearly
+    interpolated between grid points, feasible where both neighbours are."""
+    g = pm.rpm
+
+    def points(rows, rpm):
+        rows, rpm = np.asarray(rows, dtype=int), np.asarray(rpm, dtype=float)
+        j = np.clip(np.searchsorted(g, rpm) - 1, 0, g.size - 2)
+        t = (rpm - g[j]) / (g[j + 1] - g[j])
+        p = (1 - t) * pm.power[rows, j] + t * pm.power[rows, j + 1]
+        ok = pm.feasible[rows, j] & pm.feasible[rows, j + 1]
+        on = np.isclose(t, 0.0) | np.isclose(t, 1.0)  # on a grid point: that point alone
+        jj = np.where(np.isclose(t, 1.0), j + 1, j)
+        ok = np.where(on, pm.feasible[rows, jj], ok)
+        p = np.where(on, pm.power[rows, jj], p)
+        why = np.where(ok, "", np.where(np.isfinite(p), UNTRUSTED, NOT_REACHED))
+        return p, ok, why
+
+    return points
 
 
 def limit_flags(rpm, tip_rpm, limits: Limits, bands=()) -> dict[str, np.ndarray]:
@@ -173,14 +319,27 @@ FLAT_FRACTIONS = (0.01, 0.03)
 
 
 def schedule_diagnostics(mission, pm: PowerMap, schedules: dict, tip_rpm, limits: Limits,
-                         bands=(), optimum_power=None) -> dict:
+                         bands=(), optimum=None, points=None) -> dict:
     """The diagnostics of a run for summary.json: per schedule (name -> per-step rpm) the
     steps on each limit; per mapped step the rpm intervals within 1 % and 3 % of its minimum
-    power (``optimum_power``: the multi schedule's exact per-step power, the minimum where it
-    beats the grid); the steps where the first schedule's rpm crosses each other's."""
-    extra = None if optimum_power is None else np.asarray(optimum_power)[pm.steps]
-    flat = {f"within_{round(100 * f)}pct_rpm": flat_intervals(pm, f, extra)
-            for f in FLAT_FRACTIONS}
+    power around the optimum (:func:`flat_intervals`; ``optimum``: ``{"relaxed": (rpm,
+    power), "bands": (rpm, power)}`` per step, the multi schedule's exact optimum without
+    and with the bands, the minimum where it beats the grid; ``points``: the exact trim of
+    :func:`flat_intervals`), with what ends each side, and with ``bands`` the same around
+    the band-enforced optimum with the bands excluded; the steps where the first schedule's
+    rpm crosses each other's."""
+    optimum = optimum or {}
+    variants = {"": ((), optimum.get("relaxed"))}
+    if bands:
+        variants["_bands"] = (bands, optimum.get("bands"))
+    flat, flat_ends = {}, {}
+    for suffix, (excluded, opt) in variants.items():
+        rpm, power = (None, None) if opt is None else (np.asarray(x)[pm.steps] for x in opt)
+        for f in FLAT_FRACTIONS:
+            key = f"within_{round(100 * f)}pct_rpm{suffix}"
+            fi = flat_intervals(pm, f, power, optimum_rpm=rpm, points=points, limits=limits,
+                                bands=excluded)
+            flat[key], flat_ends[f"{key}_ends"] = fi.rpm, [list(e) for e in fi.ends]
     step_no = mission.step
     limits_out = {}
     for name, rpm in schedules.items():
@@ -189,22 +348,23 @@ def schedule_diagnostics(mission, pm: PowerMap, schedules: dict, tip_rpm, limits
     names = list(schedules)
     cross = {f"{names[0]} vs {n}": crossings(schedules[names[0]], schedules[n], step_no)
              for n in names[1:]}
-    width = {k: np.round(v[:, 1] - v[:, 0], 1) for k, v in flat.items()}
+    width = {k: v[:, 1] - v[:, 0] for k, v in flat.items()}
     return {
         "on_limit_steps": limits_out,
         "crossings": cross,
         "mapped_steps": step_no[pm.steps],
-        **{k: np.round(v, 1) for k, v in flat.items()},
-        "median_width_rpm": {k: float(np.nanmedian(w)) if np.any(np.isfinite(w)) else None
-                             for k, w in width.items()},
+        **{k: np.round(v, 2) for k, v in flat.items()},
+        **flat_ends,
+        "median_width_rpm": {k: round(float(np.nanmedian(w)), 1) if np.any(np.isfinite(w))
+                             else None for k, w in width.items()},
     }
 
 
 def diagnose(result, prop, rotor=None) -> None:
     """Set ``result.power_map`` (over every schedule's rpm range, :func:`map_rpm_range`) and
-    ``result.diagnostics`` (:func:`schedule_diagnostics`) of a ScheduleResult; ``rotor``
-    (default: built from ``prop``) is the BEM rotor of the schedule. The time it takes is
-    added to ``result.wall_s``."""
+    ``result.diagnostics`` (:func:`schedule_diagnostics`, the interval ends bisected on the
+    exact trim) of a ScheduleResult; ``rotor`` (default: built from ``prop``) is the BEM rotor
+    of the schedule. The time it takes is added to ``result.wall_s``."""
     t0 = time.perf_counter()
     schedules = result.schedules_rpm()
     some = next(iter(result.modes.values()), None)
@@ -213,11 +373,19 @@ def diagnose(result, prop, rotor=None) -> None:
     rotor = rotor if rotor is not None else Rotor.from_propellers([prop])
     tip = some.problem.tip_rpm
     rng = map_rpm_range(result.limits, list(schedules.values()), tip)
-    result.power_map = power_map(result.mission, prop, rotor, result.limits, rpm_range=rng)
+    pm = result.power_map = power_map(result.mission, prop, rotor, result.limits,
+                                      rpm_range=rng)
     mu = result.modes.get("multi")
-    optimum = mu.table_relaxed.power if mu is not None else None
-    result.diagnostics = schedule_diagnostics(result.mission, result.power_map, schedules, tip,
-                                              result.limits, result.bands, optimum)
+    optimum = None if mu is None else {
+        "relaxed": (mu.table_relaxed.rpm, mu.table_relaxed.power),
+        "bands": (mu.table.rpm, mu.table.power)}
+
+    def points(rows, rpm):
+        return exact_points(result.mission, rotor, result.limits, prop.twist75_rad,
+                            pm.steps[rows], rpm)
+
+    result.diagnostics = schedule_diagnostics(result.mission, pm, schedules, tip,
+                                              result.limits, result.bands, optimum, points)
     result.wall_s += time.perf_counter() - t0
 
 

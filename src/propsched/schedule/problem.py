@@ -25,7 +25,6 @@ from propsched.schedule.nlp import (
     rotor_geometry,
     twist75,
 )
-from propsched.schedule.reach import thrust_reach
 
 INFEASIBLE = "Infeasible_Problem_Detected"
 #: Inflow angles of a start are clipped to the propeller region [rad] (a failed trim's may not
@@ -283,31 +282,3 @@ def _some_trusted_state(problem: ModeProblem, i: int, rpm_lb, rpm_ub, n_grid: in
     ok = (res.status[0] == OK) & res.alpha_trusted[0].all(axis=-1)
     return bool(np.any(ok))
 
-
-def unreachable_message(problem: ModeProblem, sol: NLPSolution, tol: float = 1e-4) -> str | None:
-    """One line per step whose required thrust is not reachable within the limits."""
-    bad = sol.infeasible_steps(tol)
-    if bad.size == 0:
-        return None
-    m = problem.mission
-    lim = problem.limits
-    shown = bad[:5]
-    reach = thrust_reach(problem, shown)  # the true range over the allowed rpm and pitch
-    parts = []
-    for k, i in enumerate(shown):
-        hi, lo = reach.max_thrust[k], reach.min_thrust[k]
-        if not np.isfinite(hi):
-            parts.append(f"step {m.step[i]}: required {m.thrust_N[i]:.1f} N, no rpm and pitch "
-                         "within the limits gives a valid BEM state")
-        elif sol.excess[i] > tol:
-            parts.append(f"step {m.step[i]}: required {m.thrust_N[i]:.1f} N is below the least "
-                         f"reachable thrust {lo:.1f} N")
-        else:
-            parts.append(f"step {m.step[i]}: required {m.thrust_N[i]:.1f} N, max reachable "
-                         f"{hi:.1f} N at {reach.rpm_at_max[k]:.0f} rpm ({reach.binding[k]})")
-    more = f" (and {bad.size - 5} more)" if bad.size > 5 else ""
-    return (f"thrust not reachable within the limits (rpm {lim.rpm_min:.0f}..{lim.rpm_max:.0f}, "
-            f"tip Mach <= {lim.tip_mach_max:g}, blade angle at 75 % radius "
-            f"{math.degrees(lim.beta75_min_rad):.1f}..{math.degrees(lim.beta75_max_rad):.1f} deg, "
-            "trusted polar alpha): "
-            + "; ".join(parts) + more)

@@ -32,6 +32,15 @@ class Reach:
     pitch_at_max: np.ndarray
     binding: list[str]
 
+    def outside(self, required) -> np.ndarray:
+        """Per asked step, whether the ``required`` thrust [N] is out of reach: above the
+        largest feasible thrust, below the least, or no feasible point at all. This, never an
+        NLP's failure to meet a thrust, is what makes a step out of reach."""
+        required = np.asarray(required, dtype=float)
+        with np.errstate(invalid="ignore"):
+            return ~(np.isfinite(self.max_thrust) & (required <= self.max_thrust)
+                     & (required >= self.min_thrust))
+
 
 def _feasible_thrust(rotor, m, steps, rpm, pitch):
     """Thrust [N] of each (step, rpm, pitch) point, nan where the point is infeasible."""
@@ -95,6 +104,33 @@ def thrust_reach(problem, steps, rpm_lb=None, rpm_ub=None) -> Reach:
     return Reach(steps, tmax, tmin, rmax, pmax, binding)
 
 
+def out_of_reach_message(problem, reach: Reach, shown: int = 5) -> str:
+    """One line naming the steps of ``reach`` whose required thrust is out of reach
+    (:meth:`Reach.outside`; at most ``shown`` of them) with the reachable range and the
+    limit that binds, and the limits searched."""
+    m, lim = problem.mission, problem.limits
+    required = m.thrust_N[reach.steps]
+    out = np.flatnonzero(reach.outside(required))
+    parts = []
+    for k in out[:shown]:
+        i, hi, lo = reach.steps[k], reach.max_thrust[k], reach.min_thrust[k]
+        if not np.isfinite(hi):
+            parts.append(f"step {m.step[i]}: required {m.thrust_N[i]:.1f} N, no rpm and pitch "
+                         "within the limits gives a valid BEM state")
+        elif m.thrust_N[i] < lo:
+            parts.append(f"step {m.step[i]}: required {m.thrust_N[i]:.1f} N is below the least "
+                         f"reachable thrust {lo:.1f} N")
+        else:
+            parts.append(f"step {m.step[i]}: required {m.thrust_N[i]:.1f} N exceeds the max "
+                         f"reachable {hi:.1f} N at {reach.rpm_at_max[k]:.0f} rpm "
+                         f"({reach.binding[k]})")
+    more = f" (and {out.size - shown} more)" if out.size > shown else ""
+    return (f"thrust not reachable within the limits (rpm {lim.rpm_min:.0f}..{lim.rpm_max:.0f}, "
+            f"tip Mach <= {lim.tip_mach_max:g}, blade angle at 75 % radius "
+            f"{math.degrees(lim.beta75_min_rad):.1f}..{math.degrees(lim.beta75_max_rad):.1f} deg, "
+            "trusted polar alpha; exact-BEM search): " + "; ".join(parts) + more)
+
+
 def _binding(problem, step: int, rpm: float, pitch: float, rpm_hi: float) -> str:
     """What limits the thrust of ``step`` at its maximum (``rpm``, collective ``pitch``):
     the rpm cap (--rpm-max, or the tip Mach limit of this step or of another step sharing
@@ -136,3 +172,70 @@ def fixed_rpm_reach(rotor, mission, steps, rpm, limits, twist75: float):
     bounds = limits.pitch_offset_bounds(twist75)
     tmax, _, pmax = _search(rotor, mission, bounds, steps, rpm, rpm, +1.0)
     return tmax, [pitch_binding(limits, p, bounds, twist75) for p in pmax]
+
+
+#: rpm candidates per rpm variable of :func:`feasible_points` (evenly over its bounds, plus
+#: one given rpm such as the reach search's rpm of the largest thrust)
+N_FEASIBLE_RPM = 25
+#: trims per vectorised batch of :func:`feasible_points` (bounds its memory on long levels)
+TRIM_CHUNK = 20_000
+
+
+@dataclass
+class FeasiblePoints:
+    """Exact-BEM feasible points of some rpm variables of a problem: per variable the
+    candidate rpm that flies every one of its steps (thrust met, valid BEM state, every
+    section inside its trusted alpha range, tip Mach) with the least energy, nan where no
+    candidate does; per step of those variables the trimmed collective offset [rad] and
+    inflow angles there, and the rpm range of the candidates at which that step alone flies
+    (nan where none)."""
+
+    variables: np.ndarray
+    rpm: np.ndarray
+    steps: np.ndarray
+    pitch: np.ndarray
+    phi: np.ndarray
+    step_rpm_range: np.ndarray  # (len(steps), 2)
+
+    @property
+    def found(self) -> np.ndarray:
+        return np.isfinite(self.rpm)
+
+
+def feasible_points(problem, variables, extra_rpm=None) -> FeasiblePoints:
+    """The least-energy feasible point of each of ``variables`` (rpm-variable indices of
+    ``problem``, a :class:`~propsched.schedule.problem.ModeProblem`) over
+    :data:`N_FEASIBLE_RPM` rpm from its lower to its upper bound and ``extra_rpm`` (one per
+    variable, clipped to the bounds), each step's pitch trimmed by the numpy BEM
+    (:meth:`ModeProblem.trim`): the feasible set of the schedule NLP (paper Eq. 21) searched
+    on the exact BEM, the restart points of an NLP that missed a reachable thrust."""
+    variables = np.unique(np.asarray(variables, dtype=int))
+    lo, hi = problem.rpm_lb0[variables], problem.rpm_ub0[variables]
+    cand = lo[:, None] + np.linspace(0.0, 1.0, N_FEASIBLE_RPM)[None, :] * (hi - lo)[:, None]
+    if extra_rpm is not None:
+        cand = np.c_[cand, np.clip(np.asarray(extra_rpm, dtype=float), lo, hi)]
+    steps = np.flatnonzero(np.isin(problem.var_of_step, variables))
+    pos = np.searchsorted(variables, problem.var_of_step[steps])
+    n_s, n_g = steps.size, cand.shape[1]
+    rpm = cand[pos].ravel()
+    flat = np.repeat(steps, n_g)
+    parts = [problem.trim(flat[a:a + TRIM_CHUNK], rpm[a:a + TRIM_CHUNK])
+             for a in range(0, flat.size, TRIM_CHUNK)]
+    pitch, phi, power, ok = (np.concatenate([p[j] for p in parts]) for j in range(4))
+    ok = ok.reshape(n_s, n_g)
+    step_energy = np.where(ok, power.reshape(n_s, n_g), np.inf) \
+        * problem.mission.duration_s[steps][:, None]
+    energy = np.zeros((variables.size, n_g))
+    np.add.at(energy, pos, step_energy)
+    best = np.argmin(energy, axis=1)
+    rows = np.arange(variables.size)
+    found = np.isfinite(energy[rows, best])
+    pick = best[pos] + n_g * np.arange(n_s)
+    rpm_grid = cand[pos]
+    with np.errstate(invalid="ignore"):
+        rng = np.c_[np.where(ok, rpm_grid, np.inf).min(axis=1),
+                    np.where(ok, rpm_grid, -np.inf).max(axis=1)]
+    rng[~ok.any(axis=1)] = np.nan
+    return FeasiblePoints(variables=variables,
+                          rpm=np.where(found, cand[rows, best], np.nan), steps=steps,
+                          pitch=pitch[pick], phi=phi[pick], step_rpm_range=rng)

@@ -59,6 +59,9 @@ class ModeOutcome:
     polish: exact_polish.PolishResult | None = None
     polish_relaxed: exact_polish.PolishResult | None = None
     sides: list[str] | None = None  # per rpm variable after the exact side check
+    #: how the relaxation was made to meet every reachable thrust (run._relaxation), if the
+    #: first solve missed one; ``defect`` in it: the NLP still misses a reachable step
+    recovery: dict | None = None
 
     def energy_var(self, which: str = "final") -> np.ndarray:
         """Exact-BEM energy of each rpm variable's steps [J]."""
@@ -134,13 +137,26 @@ class ScheduleResult:
 
     def baseline_comparisons(self) -> dict[str, dict]:
         """Multi vs each fixed-rpm baseline (:func:`propsched.schedule.baselines.comparison`;
-        energies over the steps the baseline reaches)."""
+        energies over the steps the baseline reaches), like for like: a baseline's rpm are
+        fixed, never moved out of a band, so the ``constrained`` figures (band-enforced multi
+        against it) are like for like only when none of its rpm lies inside a no-go band;
+        otherwise they are nan, with ``constrained_like_for_like`` false (the
+        ``unconstrained`` ones, both ignoring the bands, still are)."""
         mu = self.modes.get("multi")
         if mu is None:
             return {}
-        return {name: fixed.comparison(mu.table_relaxed, mu.table, fo.table, mu.dt,
-                                       fo.reachable)
-                for name, fo in self.baselines.items()}
+        out = {}
+        for name, fo in self.baselines.items():
+            c = fixed.comparison(mu.table_relaxed, mu.table, fo.table, mu.dt, fo.reachable)
+            c["constrained_like_for_like"] = not fo.in_band
+            if fo.in_band:
+                for key in [k for k in c if "constrained" in k and "unconstrained" not in k
+                            and k != "constrained_like_for_like"]:
+                    c[key] = np.full_like(c[key], np.nan) if isinstance(
+                        c[key], np.ndarray) else math.nan
+            out[name] = c
+        return out
+
     restarts: list[dict] = field(default_factory=list)  # multi re-solved from a baseline
     #: baselines that cannot fly the mission (mode -> steps, levels, reason, fix)
     infeasible_baselines: dict[str, dict] = field(default_factory=dict)
@@ -149,10 +165,14 @@ class ScheduleResult:
         """What must hold of every schedule and does not (empty when all is well): the exact
         BEM meets every step's thrust within :data:`THRUST_RTOL`; with bands, the relaxed
         schedule costs no more than the band-enforced one; multi-rpm needs no more power
-        than the 3-speed baseline at any step (:data:`NO_WORSE_RTOL`)."""
+        than the 3-speed baseline at any step (:data:`NO_WORSE_RTOL`); the NLP met the
+        thrust of every step the exact-BEM reach search reaches (``ModeOutcome.recovery``)."""
         m = self.mission
         out = []
         for mode, oc in self.modes.items():
+            if oc.recovery is not None and "defect" in oc.recovery:
+                out.append(f"{mode}: {oc.recovery['defect']} (summary.json modes.{mode}."
+                           "reach_recovery)")
             for name, t in (("no bands", oc.table_relaxed), ("bands enforced", oc.table)):
                 err = np.abs(t.thrust / m.thrust_N - 1.0)
                 if np.max(err) > THRUST_RTOL:
@@ -190,21 +210,28 @@ class ScheduleResult:
 
     # ------------------------------------------------------------------ comparisons
     def comparison(self) -> dict:
-        """Economy (Eq. 22; positive = multi saves), per-step and peak-power savings."""
+        """Multi vs 3-speed, like for like: each figure compares the two schedules under the
+        same constraints, the ``unconstrained`` ones both without the no-go bands (relaxed),
+        the ``constrained`` ones both with them (band-enforced; without bands the two are the
+        same). Economy (Eq. 22; positive = multi saves), per-step difference (Figs. 17/24),
+        largest per-step saving and its step, peak power (band-enforced)."""
         if not ("multi" in self.modes and "three" in self.modes):
             return {}
         mu, th = self.modes["multi"], self.modes["three"]
-        e3 = th.energy()
-        diff_free = export.per_step_difference_percent(mu.table_relaxed.power, th.table.power)
+        step = self.mission.step
+        diff_free = export.per_step_difference_percent(mu.table_relaxed.power,
+                                                       th.table_relaxed.power)
         diff_band = export.per_step_difference_percent(mu.table.power, th.table.power)
         peak3 = float(np.max(th.table.power))
         return {
-            "energy_saving_unconstrained_percent": -export.economy_percent(mu.energy("relaxed"),
-                                                                           e3),
-            "energy_saving_constrained_percent": -export.economy_percent(mu.energy(), e3),
+            "energy_saving_unconstrained_percent": -export.economy_percent(
+                mu.energy("relaxed"), th.energy("relaxed")),
+            "energy_saving_constrained_percent": -export.economy_percent(mu.energy(),
+                                                                         th.energy()),
             "max_step_saving_unconstrained_percent": float(-np.min(diff_free)),
             "max_step_saving_constrained_percent": float(-np.min(diff_band)),
-            "step_of_max_saving": int(self.mission.step[int(np.argmin(diff_band))]),
+            "step_of_max_saving_unconstrained": int(step[int(np.argmin(diff_free))]),
+            "step_of_max_saving": int(step[int(np.argmin(diff_band))]),
             "peak_power_three_kW": peak3 / 1e3,
             "peak_power_multi_kW": float(np.max(mu.table.power)) / 1e3,
             "peak_power_saving_percent": 100.0 * (peak3 - float(np.max(mu.table.power))) / peak3,
@@ -300,6 +327,8 @@ class ScheduleResult:
                 "verification": _verification(oc),
                 "polish": _polish_summary(oc.polish, oc.table_nlp, oc.table, oc.dt),
             }
+            if oc.recovery is not None:
+                entry["reach_recovery"] = oc.recovery
             if self.bands:
                 entry["polish_relaxed"] = _polish_summary(oc.polish_relaxed,
                                                           oc.table_relaxed_nlp,

@@ -13,8 +13,8 @@ import time
 
 import numpy as np
 
-from propsched.bem import Rotor
-from propsched.errors import UserError
+from propsched.bem import OK, Rotor
+from propsched.errors import InternalError, UserError
 from propsched.schedule import baselines as fixed
 from propsched.schedule import diagnostics as diag
 from propsched.schedule import export
@@ -29,8 +29,15 @@ from propsched.schedule.branch import (
 from propsched.schedule.casadi_polars import SmoothPolars
 from propsched.schedule.limits import Limits
 from propsched.schedule.mission import Mission
-from propsched.schedule.problem import ModeProblem, unreachable_message
-from propsched.schedule.result import ModeOutcome, ScheduleResult, worse_steps
+from propsched.schedule.nlp import NLPSolution
+from propsched.schedule.problem import START_FRACTIONS, ModeProblem
+from propsched.schedule.reach import (
+    FeasiblePoints,
+    feasible_points,
+    out_of_reach_message,
+    thrust_reach,
+)
+from propsched.schedule.result import THRUST_RTOL, ModeOutcome, ScheduleResult, worse_steps
 
 #: Why the exact-BEM polish is skipped with rate limits (see :mod:`propsched.schedule.polish`).
 COUPLED_NO_POLISH = ("--max-rpm-step/--max-pitch-step couple consecutive steps; a per-variable "
@@ -53,14 +60,7 @@ def _run_mode(mode, mission, prop, limits, bands, rotor, smooth, progress, start
     problem = ModeProblem(mode, mission, prop, limits, rotor=rotor, smooth=smooth)
     x0 = start if start is not None else (
         problem.start_at(start_rpm) if start_rpm is not None else None)
-    relaxed = problem.solve(x0=x0, label="relaxation")
-    msg = unreachable_message(problem, relaxed)
-    if msg:
-        bad = relaxed.infeasible_steps()
-        raise ModeUnreachable(f"{mission.source or mission.name}: {msg}", mode=mode,
-                              steps=[int(mission.step[i]) for i in bad],
-                              variables=sorted({problem.var_names[problem.var_of_step[i]]
-                                                for i in bad}))
+    relaxed, recovery = _relaxation(problem, x0)
     branch = nearest = None
     final = relaxed
     if bands:
@@ -71,6 +71,7 @@ def _run_mode(mode, mission, prop, limits, bands, rotor, smooth, progress, start
             nearest = None  # the nearest edge cannot deliver the thrust: no comparison
     problem.release_nlp()  # the mode's last solve: the polish and the outcome need the trim only
     t_relax0, t_relax, pol_relax, _ = _polished(problem, relaxed, None, [], limits)
+    _judge_recovery(recovery, mission, t_relax)
     sides = branch.side if branch is not None else None
     if bands:
         known = (t_relax0, t_relax, pol_relax) if final is relaxed else None
@@ -90,9 +91,162 @@ def _run_mode(mode, mission, prop, limits, bands, rotor, smooth, progress, start
     oc = ModeOutcome(mode=mode, problem=problem, relaxed=relaxed, final=final,
                      table_relaxed=t_relax, table=t_final, branch=branch, nearest=nearest,
                      table_nearest=t_near, table_nlp=t_final0, table_relaxed_nlp=t_relax0,
-                     polish=pol_final, polish_relaxed=pol_relax, sides=sides)
+                     polish=pol_final, polish_relaxed=pol_relax, sides=sides,
+                     recovery=recovery)
     oc.wall_s = time.perf_counter() - t0
     return oc
+
+
+def _unreachable(problem, steps, message: str) -> ModeUnreachable:
+    m = problem.mission
+    return ModeUnreachable(f"{m.source or m.name}: {message}", mode=problem.mode,
+                           steps=[int(m.step[i]) for i in steps],
+                           variables=sorted({problem.var_names[problem.var_of_step[i]]
+                                             for i in steps}))
+
+
+def _relaxation(problem: ModeProblem, x0) -> tuple[NLPSolution, dict | None]:
+    """The relaxed (no bands) NLP solution, meeting the thrust of every step that the
+    exact-BEM reach search (:func:`~propsched.schedule.reach.thrust_reach`) reaches, and the
+    record of how (None: the first solve met every thrust).
+
+    Out of reach is decided by that search only: a step it cannot reach raises
+    :class:`ModeUnreachable` (the user's mission or limits; exit 2). A step the NLP misses but
+    the search reaches is the NLP's failure (a poor local optimum of the elastic thrust, or an
+    Ipopt failure): the relaxation restarts from the exact-BEM feasible points of the missed
+    steps' rpm variables (:func:`~propsched.schedule.reach.feasible_points`); if that still
+    misses, a feasibility phase pins those variables at their feasible rpm and then frees them
+    from the pinned solution. Steps every attempt misses (``nlp_missed_steps``) are judged on
+    the exact BEM by :func:`_judge_recovery`. In the 3-speed mode a level none of whose
+    candidate rpm flies all its steps, each reachable alone, is a baseline that cannot fly
+    the mission (:class:`ModeUnreachable` naming the steps' rpm ranges)."""
+    m = problem.mission
+    try:
+        sol = problem.solve(x0=x0, label="relaxation")
+        missed, how = sol.infeasible_steps(), sol.status
+    except UserError as exc:  # Ipopt's failure is not a verdict on the mission
+        sol, missed, how = None, np.arange(m.n_steps), " ".join(str(exc).split())
+    if sol is not None and not missed.size:
+        return sol, None
+    reach = thrust_reach(problem, missed)
+    out = reach.outside(m.thrust_N[missed])
+    if np.any(out):
+        raise _unreachable(problem, missed[out], out_of_reach_message(problem, reach))
+    variables, first = np.unique(problem.var_of_step[missed], return_index=True)
+    extra = reach.rpm_at_max[first]  # the search's own feasible rpm, one per variable
+    pts = feasible_points(problem, variables, extra)
+    if problem.mode == "three" and not pts.found.all():
+        raise _unreachable(problem, missed, _no_common_rpm_message(problem, pts))
+    record = {"missed_steps": [int(m.step[i]) for i in missed], "first_solve": how,
+              "required_N": m.thrust_N[missed], "reach_max_N": reach.max_thrust,
+              "reach_min_N": reach.min_thrust,
+              "feasible_rpm": {problem.var_names[k]: r for k, r in
+                               zip(pts.variables, pts.rpm, strict=True)},
+              "attempts": []}
+    start = _start_at_points(problem, sol, pts)
+    tried = []
+
+    def attempt(how, **kw):
+        try:
+            s = problem.solve(label=f"relaxation {how}", must_succeed=False, **kw)
+        except UserError as exc:  # the NLP's diagnosis; the search has reached these steps
+            record["attempts"].append({"start": how, "error": " ".join(str(exc).split())})
+            return None
+        bad = s.infeasible_steps() if s.success else np.arange(m.n_steps)
+        record["attempts"].append({"start": how, "status": s.status,
+                                   "missed_steps": [int(m.step[i]) for i in bad]})
+        tried.append((bad.size, len(tried), s))
+        return s if s.success and not bad.size else None
+
+    done = attempt("from the reach search's feasible points", x0=start)
+    kept = "restart from the feasible points"
+    if done is None and pts.found.any():
+        lb, ub = problem.rpm_lb0.copy(), problem.rpm_ub0.copy()
+        pin = pts.variables[pts.found]
+        lb[pin] = ub[pin] = pts.rpm[pts.found]
+        pinned = attempt("feasibility phase (missed variables pinned)", rpm_lb=lb, rpm_ub=ub,
+                         x0=start)
+        if pinned is not None:
+            done = attempt("from the pinned solution", warm=pinned)
+            kept = "freed from the pinned solution"
+            if done is None or done.energy > pinned.energy:
+                done, kept = pinned, "pinned at the feasible points"
+    if done is None:  # judged on the exact BEM by _judge_recovery once the tables exist
+        done = min(tried, key=lambda t: t[:2])[2] if tried else sol
+        kept = "solve with the fewest missed steps"
+        if done is None or (not done.success and sol is not None):
+            done = sol
+        if done is None:  # not one solution to write: nothing to keep but the record
+            raise InternalError(f"{m.source or m.name} ({problem.mode}): no NLP solve "
+                                f"succeeded, although the exact-BEM search reaches every "
+                                f"step: {record}")
+        record["nlp_missed_steps"] = [int(m.step[i]) for i in done.infeasible_steps()]
+    record["kept"] = kept
+    return done, record
+
+
+def _judge_recovery(record: dict | None, mission: Mission, table) -> None:
+    """Judge the steps the relaxed NLP still misses after every restart of
+    :func:`_relaxation` on its exact-BEM table (the pitch re-trimmed at the NLP's rpm, then
+    the rpm polished): where the table meets their thrust within :data:`THRUST_RTOL` with a
+    valid BEM state and every section trusted, the shortfall was the smooth NLP model's own
+    and the written schedule flies them (``resolved``); else ``defect``: a bug of propsched
+    that :meth:`ScheduleResult.check_failures` reports (exit 1; the files and this record
+    in summary.json kept)."""
+    if not record or not record.get("nlp_missed_steps"):
+        return
+    at = np.flatnonzero(np.isin(mission.step, record["nlp_missed_steps"]))
+    err = np.abs(table.thrust[at] / mission.thrust_N[at] - 1.0)
+    flies = (err <= THRUST_RTOL) & table.alpha_trusted[at] & (table.status[at] == OK)
+    if np.all(flies):
+        record["resolved"] = ("the exact-BEM table flies them (pitch re-trimmed at the NLP's "
+                              "rpm): the smooth NLP model's own shortfall")
+    else:
+        record["defect"] = ("the schedule misses the thrust of step(s) "
+                            + ", ".join(str(mission.step[i]) for i in at[~flies][:10])
+                            + " that the exact-BEM reach search reaches, after every restart")
+
+
+def _start_at_points(problem: ModeProblem, sol: NLPSolution | None,
+                     pts: FeasiblePoints) -> np.ndarray:
+    """An NLP start with the rpm variables of ``pts`` at their feasible points (rpm, trimmed
+    pitch and inflow angles) and the others where ``sol`` left them (without ``sol``: at
+    the problem's first trim start fraction)."""
+    found = pts.variables[pts.found]
+    if sol is None:
+        rpm_var = problem.rpm_lb0 + START_FRACTIONS[0] * (problem.rpm_ub0 - problem.rpm_lb0)
+        rpm_var[found] = pts.rpm[pts.found]
+        return problem.start_at(rpm_var)
+    rpm_var, pitch, phi = sol.rpm_var.copy(), sol.pitch.copy(), sol.phi.copy()
+    rpm_var[found] = pts.rpm[pts.found]
+    at = np.isin(problem.var_of_step[pts.steps], found)
+    pitch[pts.steps[at]], phi[pts.steps[at]] = pts.pitch[at], pts.phi[at]
+    return problem.nlp.pack(rpm_var, pitch, phi)
+
+
+def _no_common_rpm_message(problem: ModeProblem, pts: FeasiblePoints) -> str:
+    """Why a level cannot fly its steps although each is reachable alone: on the exact-BEM
+    grid of :func:`~propsched.schedule.reach.feasible_points`, the step whose feasible rpm
+    start highest (it forces the level up) and the one whose feasible rpm end lowest (it caps
+    the level), or the steps that fly at no grid rpm."""
+    m = problem.mission
+    parts = []
+    for k in pts.variables[~pts.found]:
+        at = np.flatnonzero(problem.var_of_step[pts.steps] == k)
+        rng = pts.step_rpm_range[at]
+        head = (f"{problem.var_names[k]} ({problem.rpm_lb0[k]:.0f}..{problem.rpm_ub0[k]:.0f} "
+                "rpm): no rpm of an exact-BEM grid flies all its steps")
+        none = at[np.isnan(rng[:, 0])]
+        if none.size:
+            parts.append(f"{head}; step(s) {', '.join(str(m.step[pts.steps[j]]) for j in none[:5])}"
+                         " fly at no grid rpm (each reachable at some rpm of the search)")
+            continue
+        up, cap = at[int(np.argmax(rng[:, 0]))], at[int(np.argmin(rng[:, 1]))]
+        parts.append(f"{head}: step {m.step[pts.steps[up]]} flies at "
+                     f"{pts.step_rpm_range[up, 0]:.0f}-{pts.step_rpm_range[up, 1]:.0f} rpm only, "
+                     f"step {m.step[pts.steps[cap]]} at {pts.step_rpm_range[cap, 0]:.0f}-"
+                     f"{pts.step_rpm_range[cap, 1]:.0f} rpm only")
+    return "thrust not reachable at one rpm per level: " + "; ".join(parts)
 
 
 def _lowest_rival(power, rivals, which: str):

@@ -25,7 +25,7 @@ from __future__ import annotations
 import math
 import time
 import traceback
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from functools import lru_cache
 
 import numpy as np
@@ -37,6 +37,8 @@ from propsched.schedule.branch import Band, band_index
 from propsched.schedule.limits import Limits
 from propsched.schedule.mission import mission_from_arrays
 from propsched.schedule.nlp import twist75
+from propsched.schedule.problem import ModeProblem
+from propsched.schedule.reach import Reach, thrust_reach
 from propsched.schedule.run import schedule_mission
 
 #: Phase names of random missions (each contains a keyword of the 3-speed level mapping).
@@ -62,6 +64,7 @@ class _Context:
     rotor: object
     pitch_bounds: tuple[float, float]
     radius_m: float
+    reach: dict = field(default_factory=dict)  # (altitude, velocity) -> reach search figures
 
 
 @lru_cache(maxsize=4)
@@ -115,12 +118,9 @@ def feasible_steps(ctx: _Context, altitude, velocity, thrust, limits, env: Envel
     return ok.any(axis=1) & (hi > limits.rpm_min)
 
 
-def random_missions(n: int, seed: int = 0, propeller: str | None = None, limits=None,
-                    env: Envelope = Envelope(), max_rounds: int = 60) -> list:
-    """``n`` random feasible missions (:class:`propsched.schedule.mission.Mission`), seeded."""
-    limits = limits if limits is not None else Limits()
-    ctx = context(propeller, limits)
-    rng = np.random.default_rng(seed)
+def _flight_plans(n: int, rng, env: Envelope, prefix: str) -> list[dict]:
+    """``n`` random flight plans: steps in 1-5 phase segments, altitude and airspeed
+    interpolated between random segment end values, random phase names; thrust not drawn."""
     plans = []
     for j in range(n):
         n_steps = int(rng.integers(env.steps[0], env.steps[1] + 1))
@@ -135,8 +135,18 @@ def random_missions(n: int, seed: int = 0, propeller: str | None = None, limits=
             h += list(h0 + f * (h1 - h0))
             v += list(v0 + f * (v1 - v0))
             phase += [str(rng.choice(PHASES))] * size
-        plans.append({"name": f"random_{seed}_{j:03d}", "h": np.array(h), "v": np.array(v),
+        plans.append({"name": f"{prefix}_{j:03d}", "h": np.array(h), "v": np.array(v),
                       "phase": phase, "t": np.full(n_steps, np.nan)})
+    return plans
+
+
+def random_missions(n: int, seed: int = 0, propeller: str | None = None, limits=None,
+                    env: Envelope = Envelope(), max_rounds: int = 60) -> list:
+    """``n`` random feasible missions (:class:`propsched.schedule.mission.Mission`), seeded."""
+    limits = limits if limits is not None else Limits()
+    ctx = context(propeller, limits)
+    rng = np.random.default_rng(seed)
+    plans = _flight_plans(n, rng, env, f"random_{seed}")
     # thrusts: draw, check all pending steps at once, redraw the infeasible (their speed too
     # after a few rounds: some slow, high steps may have no feasible thrust at all)
     lo, hi = np.log(env.thrust_N[0]), np.log(env.thrust_N[1])
@@ -158,6 +168,100 @@ def random_missions(n: int, seed: int = 0, propeller: str | None = None, limits=
         raise RuntimeError("random_missions: could not draw feasible thrusts for every step")
     return [mission_from_arrays(np.round(p["h"], 1), np.round(p["v"], 2), p["t"],
                                 phase=p["phase"], name=p["name"]) for p in plans]
+
+
+def step_reach(ctx: _Context, mission, limits) -> Reach:
+    """The exact-BEM reach search (:func:`propsched.schedule.reach.thrust_reach`) of every
+    step of ``mission`` as the ``multi`` schedule sees it (its rpm and pitch limits). The
+    search does not depend on the required thrust: each flight condition is searched once
+    per process (cached on ``ctx``)."""
+    keys = list(zip(mission.altitude_m.tolist(), mission.velocity_mps.tolist(), strict=True))
+    new = sorted({k for k in keys if k not in ctx.reach})
+    if new:
+        h, v = (np.array(x) for x in zip(*new, strict=True))
+        probe = mission_from_arrays(h, v, np.full(h.size, 1000.0), phase=["cruise"] * h.size)
+        r = thrust_reach(ModeProblem("multi", probe, ctx.prop, limits, rotor=ctx.rotor),
+                         np.arange(h.size))
+        for j, k in enumerate(new):
+            ctx.reach[k] = (r.max_thrust[j], r.min_thrust[j], r.rpm_at_max[j],
+                            r.pitch_at_max[j], r.binding[j])
+    cols = list(zip(*(ctx.reach[k] for k in keys), strict=True))
+    return Reach(np.arange(mission.n_steps), *(np.array(c) for c in cols[:4]), list(cols[4]))
+
+
+def edge_missions(n: int, seed: int = 0, propeller: str | None = None, limits=None,
+                  env: Envelope = Envelope(), fraction=(0.9, 0.999),
+                  beyond_every: int = 0, max_rounds: int = 20) -> list:
+    """``n`` random missions whose steps ask for ``fraction`` (drawn uniformly) of the
+    largest thrust the exact-BEM reach search finds at their flight condition: the edge of
+    the envelope, where an NLP is most likely to miss a thrust (the takeoff of a designed
+    propeller, issue 21). With ``beyond_every`` = k, one step of every k-th mission asks for
+    1.02-1.2 times its reach instead (a mission to refuse). Flight conditions whose search
+    finds no feasible point are drawn again (altitude and airspeed)."""
+    limits = limits if limits is not None else Limits()
+    ctx = context(propeller, limits)
+    rng = np.random.default_rng(seed)
+    plans = _flight_plans(n, rng, env, f"edge_{seed}")
+    for _ in range(max_rounds):
+        h = np.concatenate([p["h"] for p in plans])
+        v = np.concatenate([p["v"] for p in plans])
+        probe = mission_from_arrays(h, v, np.full(h.size, 1000.0), phase=["cruise"] * h.size)
+        top = step_reach(ctx, probe, limits).max_thrust
+        if np.all(np.isfinite(top)):
+            break
+        k = 0
+        for p in plans:  # redraw the steps with no feasible point at all
+            bad = ~np.isfinite(top[k:k + p["h"].size])
+            p["h"][bad] = rng.uniform(*env.altitude_m, size=int(bad.sum()))
+            p["v"][bad] = rng.uniform(*env.velocity_mps, size=int(bad.sum()))
+            k += p["h"].size
+    else:
+        raise RuntimeError("edge_missions: some flight conditions have no feasible point")
+    out, k = [], 0
+    for j, p in enumerate(plans):
+        size = p["h"].size
+        f = rng.uniform(*fraction, size=size)
+        if beyond_every and j % beyond_every == 0:
+            f[int(rng.integers(size))] = rng.uniform(1.02, 1.2)
+        out.append(mission_from_arrays(p["h"], p["v"], np.floor(f * top[k:k + size] * 10) / 10,
+                                       phase=p["phase"], name=p["name"]))
+        k += size
+    return out
+
+
+def check_refusals(job: MissionJob) -> dict:
+    """Solve ``job`` in both modes without bands and check that it is refused exactly when
+    the exact-BEM reach search (:func:`step_reach`, the same limits) cannot reach one of its
+    steps, and then only for such steps; a flown mission must pass every check of the
+    schedule (:meth:`ScheduleResult.check_failures`: thrust met by the exact BEM, multi no
+    worse than the 3-speed baseline). Plain numbers (picklable)."""
+    from propsched.schedule.run import ModeUnreachable
+
+    mission = job.mission()
+    ctx = context(job.propeller, job.limits)
+    reach = step_reach(ctx, mission, job.limits)
+    outside = reach.outside(mission.thrust_N)
+    out = {"name": job.name, "steps": mission.n_steps,
+           "out_of_reach_steps": [int(s) for s in mission.step[outside]], "failures": []}
+    t0 = time.perf_counter()
+    try:
+        res = schedule_mission(mission, ctx.prop, job.limits, mode="both", progress=False,
+                               diagnostics=False)
+    except ModeUnreachable as exc:
+        out["refused_steps"] = list(exc.steps)
+        wrong = sorted(set(exc.steps) - set(out["out_of_reach_steps"]))
+        if wrong:
+            out["failures"].append(f"refused step(s) {wrong} that the reach search reaches: "
+                                   f"{' '.join(str(exc).split())}")
+        return {**out, "wall_s": round(time.perf_counter() - t0, 3)}
+    except Exception as exc:  # noqa: BLE001 - every failure is reported, none hidden
+        out["failures"].append(f"{type(exc).__name__}: {' '.join(str(exc).split())}")
+        return {**out, "wall_s": round(time.perf_counter() - t0, 3)}
+    out["failures"] += res.check_failures()
+    out["recovered"] = [oc.recovery["missed_steps"] for oc in res.modes.values()
+                        if oc.recovery is not None]
+    out["three_infeasible"] = "three" in res.infeasible_baselines
+    return {**out, "wall_s": round(time.perf_counter() - t0, 3)}
 
 
 def random_bands(rng, centres, n_max: int = 3, width=(40.0, 200.0)) -> list:

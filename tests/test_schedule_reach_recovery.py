@@ -1,0 +1,186 @@
+"""A mission is refused only for a step the exact-BEM reach search cannot reach, never for an
+NLP that misses a reachable thrust (issue 21 item 1).
+
+* the reproduction of the issue at small size: the first three steps of the reference mission
+  on a propeller the tool designed (tests/data/schedule/designed_nsga2_p20g5s1.json); the
+  NLP's first solve leaves step 1 (takeoff, rpm at the tip-Mach cap) 1 % short of its thrust,
+  and the run used to exit 2 with "required 11137.3 N, max reachable 12418.0 N"; it exits 0,
+  writes the multi schedule, and flies step 1 at the brute-force minimum power (a 1-rpm grid
+  of exact trims, :func:`propsched.schedule.verify.brute_force`);
+* an NLP miss forced on every solve (the solutions' thrust slack set) takes the restarts from
+  the search's feasible points and the feasibility phase, and the exact-BEM table still flies
+  the step; a miss the exact BEM cannot fly either is a defect: exit 1, files and the record
+  kept;
+* an Ipopt failure of the first solve is no user error: the relaxation restarts from the
+  search's feasible points;
+* a step truly out of reach is refused (exit 2) naming only that step, with a required thrust
+  above the maximum it quotes;
+* random missions at the edge of the reach (:func:`propsched.schedule.verify.edge_missions`,
+  ``scripts/random_missions.py --edge``): none the search reaches is refused.
+"""
+
+import json
+import re
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from propsched.cli import main
+from propsched.errors import UserError
+from propsched.geometry import load_propeller
+from propsched.schedule.limits import Limits
+from propsched.schedule.mission import load_mission
+from propsched.schedule.problem import ModeProblem
+from propsched.schedule.run import schedule_mission
+from propsched.schedule.verify import (
+    Envelope,
+    MissionJob,
+    brute_force,
+    check_refusals,
+    context,
+    edge_missions,
+    step_reach,
+)
+
+ROOT = Path(__file__).resolve().parents[1]
+DESIGNED = str(ROOT / "tests" / "data" / "schedule" / "designed_nsga2_p20g5s1.json")
+#: the first three steps of missions/reference_103.csv (takeoff and the first climb steps)
+MISSION = """step,phase,altitude_m,velocity_mps,thrust_N
+1,takeoff,0.0,47.30,11137.3
+2,climb,120.0,58.00,9300.0
+3,climb,309.0,62.28,8658.2
+"""
+
+
+def _mission(tmp_path, text=MISSION):
+    path = tmp_path / "mission.csv"
+    path.write_text(text)
+    return path
+
+
+def test_designed_propeller_takeoff_is_flown_not_refused(tmp_path, capsys):
+    path = _mission(tmp_path)
+    out = tmp_path / "out"
+    code = main(["schedule", str(path), "--propeller", DESIGNED, "--nogo", "none", "--mode",
+                 "both", "--plots", "none", "--no-diagnostics", "--out", str(out)])
+    assert code == 0, capsys.readouterr().err
+    df = pd.read_csv(out / "schedule_multi.csv")
+    mission = load_mission(path)
+    assert np.allclose(df.thrust_N, mission.thrust_N)
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["checks"]["failures"] == []
+    # the exact BEM of the written step 1 meets its thrust at the brute-force minimum power:
+    # 1-rpm grid, pitch trimmed; the schedule may sit between grid points, so it may be below
+    # the grid minimum by the power change over 1 rpm (< 1e-4 here), and above it by no more
+    # than the polish tolerance (0.1 %, as the random-mission acceptance)
+    ctx = context(DESIGNED, Limits())
+    ref, _ = brute_force(ctx, mission, Limits(), steps=[0]).best()
+    p1 = df.power_kW[0] * 1e3
+    assert ref[0] * (1 - 1e-4) <= p1 <= ref[0] * (1 + 1e-3)
+
+
+def _miss_step_0(monkeypatch, shortfall=0.01, rpm=None):
+    """Every NLP solve returns step 0 with a thrust shortfall (and, with ``rpm``, at that
+    rpm), as the issue's first solve did."""
+    solve = ModeProblem.solve
+
+    def missing(self, *args, **kw):
+        sol = solve(self, *args, **kw)
+        sol.shortfall[0] = shortfall
+        if rpm is not None:
+            sol.rpm[0] = sol.rpm_var[self.var_of_step[0]] = rpm
+        return sol
+
+    monkeypatch.setattr(ModeProblem, "solve", missing)
+
+
+def test_forced_misses_take_every_restart_and_the_exact_table_flies_the_step(monkeypatch):
+    prop = load_propeller(DESIGNED)
+    mission = _edge_mission()
+    _miss_step_0(monkeypatch)
+    result = schedule_mission(mission, prop, Limits(), mode="multi", progress=False,
+                              diagnostics=False)
+    rec = result.modes["multi"].recovery
+    assert rec["missed_steps"] == [1]
+    assert [a["start"] for a in rec["attempts"]] == [
+        "from the reach search's feasible points", "feasibility phase (missed variables pinned)"]
+    assert rec["nlp_missed_steps"] == [1] and "resolved" in rec and "defect" not in rec
+    assert result.check_failures() == []
+
+
+def _edge_mission():
+    from propsched.schedule.mission import mission_from_arrays
+
+    return mission_from_arrays([0.0, 3048.0], [47.3, 114.15], [11137.3, 3300.0],
+                               phase=["takeoff", "cruise"], name="edge")
+
+
+def test_a_miss_the_exact_bem_cannot_fly_is_a_defect_exit_1(tmp_path, monkeypatch, capsys):
+    # the NLP's "solution" leaves step 1 at --rpm-min, where the takeoff thrust is out of
+    # reach; with a rate limit the exact-BEM polish keeps the NLP's rpm, so the written table
+    # misses it too: a defect of propsched (exit 1), the files and the record kept
+    _miss_step_0(monkeypatch, shortfall=0.3, rpm=800.0)
+    path = _mission(tmp_path)
+    out = tmp_path / "out"
+    code = main(["schedule", str(path), "--propeller", DESIGNED, "--nogo", "none", "--mode",
+                 "multi", "--plots", "none", "--no-diagnostics", "--max-rpm-step", "3000",
+                 "--out", str(out)])
+    err = capsys.readouterr().err
+    assert code == 1, err
+    assert "FAILED check" in err and "reach search reaches" in err
+    rec = json.loads((out / "summary.json").read_text())["modes"]["multi"]["reach_recovery"]
+    assert "defect" in rec and rec["nlp_missed_steps"] == [1]
+    assert (out / "schedule_multi.csv").is_file()
+
+
+def test_an_ipopt_failure_of_the_first_solve_is_no_user_error(monkeypatch):
+    solve, calls = ModeProblem.solve, []
+
+    def first_fails(self, *args, **kw):
+        calls.append(kw.get("label"))
+        if len(calls) == 1:
+            raise UserError("Ipopt failed on the multi schedule (relaxation): status "
+                            "Maximum_Iterations_Exceeded after 3 starts")
+        return solve(self, *args, **kw)
+
+    monkeypatch.setattr(ModeProblem, "solve", first_fails)
+    result = schedule_mission(_edge_mission(), load_propeller(DESIGNED), Limits(), mode="multi",
+                              progress=False, diagnostics=False)
+    rec = result.modes["multi"].recovery
+    assert rec["first_solve"].startswith("Ipopt failed") and rec["missed_steps"] == [1, 2]
+    assert result.check_failures() == []
+
+
+def test_a_step_out_of_reach_is_refused_naming_only_it(tmp_path, capsys):
+    text = MISSION.replace("3,climb,309.0,62.28,8658.2", "3,climb,309.0,62.28,30000")
+    code = main(["schedule", str(_mission(tmp_path, text)), "--propeller", DESIGNED, "--nogo",
+                 "none", "--mode", "multi", "--plots", "none", "--out", str(tmp_path / "o")])
+    err = capsys.readouterr().err
+    assert code == 2
+    assert not (tmp_path / "o").exists()
+    named = re.findall(r"step (\d+): required ([\d.]+) N exceeds the max reachable ([\d.]+) N",
+                       err)
+    assert [n[0] for n in named] == ["3"], err
+    assert float(named[0][1]) > float(named[0][2])
+    assert "step 1" not in err
+
+
+@pytest.mark.parametrize("seed", [3])
+def test_edge_missions_reached_by_the_search_are_never_refused(seed):
+    limits = Limits()
+    missions = edge_missions(2, seed, DESIGNED, limits, Envelope(steps=(2, 3)),
+                             fraction=(0.5, 0.999), beyond_every=2)
+    results = [check_refusals(MissionJob.of(m, DESIGNED, limits)) for m in missions]
+    for m, r in zip(missions, results, strict=True):
+        assert r["failures"] == [], r
+        if r["out_of_reach_steps"]:  # the drawn one beyond the reach: refused for it only
+            assert set(r.get("refused_steps", r["out_of_reach_steps"])) <= set(
+                r["out_of_reach_steps"])
+        else:
+            assert "refused_steps" not in r
+            reach = step_reach(context(DESIGNED, limits), m, limits)
+            assert not reach.outside(m.thrust_N).any()
+    assert any(r["out_of_reach_steps"] for r in results)  # the refusal path is exercised
+    assert any("refused_steps" not in r for r in results)
