@@ -58,13 +58,14 @@ def test_schedule_accepts_load_nogo_and_matches_the_cli(tmp_path):
     assert [b.rpm_min for b in result.bands] == [1580.0]
     written = result.write(tmp_path / "api")
     assert {p.name for p in written} == {"schedule_multi.csv", "schedule_three.csv",
-                                         "schedule_multi_unconstrained.csv", "summary.json"}
-    for name in ("multi", "three", "multi_unconstrained"):
+                                         "schedule_multi_unconstrained.csv",
+                                         "schedule_three_unconstrained.csv", "summary.json"}
+    for name in ("multi", "three", "multi_unconstrained", "three_unconstrained"):
         pd.testing.assert_frame_equal(result.to_dataframe(name),
                                       pd.read_csv(tmp_path / "api" / f"schedule_{name}.csv"),
                                       check_dtype=False, rtol=1e-9)
     stacked = result.to_dataframe()
-    assert stacked.columns[0] == "schedule" and len(stacked) == 3 * 4
+    assert stacked.columns[0] == "schedule" and len(stacked) == 4 * 4
     # the CLI on the same inputs writes the same multi schedule
     assert main(["schedule", str(mission), "--propeller", PROP, "--nogo", str(nogo),
                  "--out", str(tmp_path / "cli")]) == 0

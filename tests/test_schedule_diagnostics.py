@@ -3,7 +3,7 @@ the power map against the exact-BEM trim it is made of."""
 
 import numpy as np
 import pytest
-from schedule_cases import LIMITS, schedule_propeller, schedule_rotor
+from schedule_cases import DATA, LIMITS, schedule_propeller, schedule_rotor
 
 from propsched.bem import Operating, trim_pitch
 from propsched.schedule.branch import Band
@@ -15,6 +15,7 @@ from propsched.schedule.diagnostics import (
     power_map,
     step_groups,
 )
+from propsched.schedule.limits import Limits
 from propsched.schedule.mission import mission_from_arrays
 from propsched.schedule.nlp import twist75
 
@@ -66,3 +67,73 @@ def test_power_map_is_the_exact_trim_and_respects_tip_mach():
     assert np.allclose(pm.power[1][ok], tr.result.power[0][ok], rtol=1e-6)
     assert np.all(np.isnan(pm.power[1][pm.rpm > pm.tip_rpm[1] + 1e-6]))
     assert not np.any(pm.feasible[:, pm.rpm > pm.tip_rpm.max() + 1e-6])
+
+
+DESIGNED = DATA / "designed_nsga2_p20g5s1.json"
+
+
+def _exact(prop, rotor, limits, mission, i, rpm):
+    """(power [W], feasible) of step ``i`` at ``rpm`` by the exact trim (as the schedule's
+    constraints: thrust reached, status ok, every section trusted, within the tip Mach)."""
+    rpm = np.atleast_1d(np.asarray(rpm, dtype=float))
+    op = Operating.flight(np.full(rpm.size, mission.velocity_mps[i]), rpm,
+                          np.full(rpm.size, mission.altitude_m[i]))
+    tr = trim_pitch(rotor, op, mission.thrust_N[i],
+                    pitch_bounds=limits.pitch_offset_bounds(twist75(prop)), xtol=1e-6)
+    r = tr.result
+    ok = tr.reachable[0] & (r.status[0] == 0) & r.alpha_trusted[0].all(axis=-1)
+    return r.power[0], ok
+
+
+def test_intervals_hold_their_optimum_and_end_at_the_binding_limit():
+    """Issue 21 item 5, on a designed propeller whose takeoff, climb and cruise optima ride
+    the tip-Mach limit, with --rpm-min above the descent's flat region and a band across the
+    cruise interval: every interval (1 %, 3 %; without and with the band) holds the multi
+    optimum of its step; an end named after a limit is that limit (to the 0.005 rpm of the
+    stored 2-decimal rounding); at an end named 'power' the power is within the fraction
+    0.2 rpm inside and beyond it (or infeasible) 0.2 rpm outside (bisection tolerance
+    0.05 rpm); an end named after the trusted alpha range is feasible 0.2 rpm inside and not
+    0.2 rpm outside (on the edge itself feasibility turns on the last 1e-6 rad of the trimmed
+    pitch)."""
+    from propsched.bem import Rotor
+    from propsched.geometry import load_propeller
+    from propsched.schedule.run import schedule_mission
+
+    prop = load_propeller(DESIGNED)
+    rotor = Rotor.from_propellers([prop])
+    limits = Limits(rpm_min=1450.0)
+    band = Band(2150.0, 2250.0)
+    m = mission_from_arrays([0.0, 120.0, 3048.0, 700.0], [47.3, 58.0, 114.15, 100.21],
+                            [11137.3, 9300.0, 3300.0, 1417.0],
+                            phase=["takeoff", "climb", "cruise", "descent"])
+    res = schedule_mission(m, prop, limits, mode="multi", bands=[band], progress=False)
+    dg, mu = res.diagnostics, res.modes["multi"]
+    steps = np.asarray(res.power_map.steps)
+    tip = mu.problem.tip_rpm[steps]
+    seen = set()
+    for suffix, table, bands in (("", mu.table_relaxed, []), ("_bands", mu.table, [band])):
+        rpm_opt, p_opt = table.rpm[steps], table.power[steps]
+        pm = res.power_map
+        allowed = np.ones(pm.rpm.size, bool) if not bands else ~band.contains(pm.rpm)
+        pmin = np.minimum(np.where(pm.feasible & allowed, pm.power, np.inf).min(axis=1), p_opt)
+        for f in (0.01, 0.03):
+            key = f"within_{round(100 * f)}pct_rpm{suffix}"
+            iv, ends = np.asarray(dg[key], dtype=float), dg[f"{key}_ends"]
+            assert np.all(iv[:, 0] - 0.005 <= rpm_opt) and np.all(rpm_opt <= iv[:, 1] + 0.005)
+            for k, i in enumerate(steps):
+                for side, out in ((0, -0.2), (1, 0.2)):
+                    end, why = iv[k, side], ends[k][side]
+                    seen.add(why)
+                    limit = {"tip Mach": tip[k], "band edge": (band.rpm_max, band.rpm_min)[side],
+                             "rpm limit": (limits.rpm_min, limits.rpm_max)[side]}.get(why)
+                    if limit is not None:
+                        assert end == pytest.approx(limit, abs=0.005), (key, k, why)
+                        continue
+                    (p_in, p_out), (ok_in, ok_out) = _exact(prop, rotor, limits, m, i,
+                                                             [end - out, end + out])
+                    assert ok_in and p_in <= pmin[k] * (1 + f), (key, k, why)
+                    if why == "power":
+                        assert not ok_out or p_out > pmin[k] * (1 + f), (key, k, side)
+                    else:
+                        assert why == "trusted alpha range" and not ok_out, (key, k, why)
+    assert {"tip Mach", "rpm limit", "band edge", "power"} <= seen

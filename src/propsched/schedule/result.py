@@ -271,13 +271,14 @@ class ScheduleResult:
 
     def schedule_tables(self) -> dict[str, export.StepTable]:
         """The exact-BEM step table of each written schedule CSV, by name: ``multi``,
-        ``three``, with bands ``multi_unconstrained``, then each fixed-rpm baseline
-        under its own name (schedule_<name>.csv)."""
+        ``three``, with bands ``multi_unconstrained`` and ``three_unconstrained`` (the
+        schedules the 'no structural constraint' savings compare), then each fixed-rpm
+        baseline under its own name (schedule_<name>.csv)."""
         tables = {}
         for mode, oc in self.modes.items():
             tables[mode] = oc.table
-            if mode == "multi" and self.bands:
-                tables["multi_unconstrained"] = oc.table_relaxed
+            if self.bands:
+                tables[f"{mode}_unconstrained"] = oc.table_relaxed
         tables.update({name: fo.table for name, fo in self.baselines.items()})
         return tables
 
