@@ -89,9 +89,10 @@ def main(argv=None) -> int:
     t_gen = time.perf_counter() - t0
     if args.write_missions:
         _write(missions, Path(args.write_missions))
+    band_every = 0 if args.edge else args.band_every  # --edge: no bands (the reach's own)
     jobs = [MissionJob.of(m, args.propeller, limits,
-                          band_seed=(args.seed * 100003 + j) if args.band_every
-                          and j % args.band_every == 0 else None)
+                          band_seed=(args.seed * 100003 + j) if band_every
+                          and j % band_every == 0 else None)
             for j, m in enumerate(missions)]
     print(f"{len(missions)} random missions ({sum(m.n_steps for m in missions)} steps, seed "
           f"{args.seed}) drawn in {t_gen:.1f} s; {sum(j.band_seed is not None for j in jobs)} "
@@ -105,6 +106,9 @@ def main(argv=None) -> int:
             results = eng.map(check, jobs)
     wall = time.perf_counter() - t0
     if args.edge:
+        if args.out:
+            Path(args.out).write_text(json.dumps({"results": results, "seed": args.seed,
+                                                  "n": args.n}, indent=1))
         return edge_report(results, wall)
     if args.baselines:
         return baseline_report(results, wall)

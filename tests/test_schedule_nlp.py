@@ -229,7 +229,7 @@ def test_unreachable_thrust_reports_step_required_and_reachable():
     with pytest.raises(UserError) as err:
         schedule_mission(m, schedule_propeller(), LIMITS, mode="multi", progress=False)
     msg = str(err.value)
-    assert "step 2: required 60000.0 N, max reachable" in msg
+    assert "step 2: required 60000.0 N exceeds the max reachable" in msg
     assert "step 1" not in msg and "step 3" not in msg
     reach = float(msg.split("max reachable ")[1].split(" N")[0])
     assert 5000.0 < reach < 60000.0

@@ -105,7 +105,7 @@ def test_forced_misses_take_every_restart_and_the_exact_table_flies_the_step(mon
     rec = result.modes["multi"].recovery
     assert rec["missed_steps"] == [1]
     assert [a["start"] for a in rec["attempts"]] == [
-        "from the reach search's feasible points", "feasibility phase (missed variables pinned)"]
+        "from the exact-BEM feasible points", "feasibility phase (missed variables pinned)"]
     assert rec["nlp_missed_steps"] == [1] and "resolved" in rec and "defect" not in rec
     assert result.check_failures() == []
 

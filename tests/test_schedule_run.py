@@ -107,7 +107,7 @@ def test_rate_limits_are_obeyed(tmp_path):
     (MISSION.replace("4,cruise,3048,114.15,3300", "4,cruise,3048,fast,3300"),
      "line 6, column velocity_mps"),
     (MISSION.replace("5,cruise,3048,114.15,3250", "5,cruise,3048,114.15,90000"),
-     "step 5: required 90000.0 N, max reachable"),
+     "step 5: required 90000.0 N exceeds the max reachable"),
 ])
 def test_errors_are_one_line_exit_2_and_leave_no_output(tmp_path, capsys, mission, expect):
     m, n = _files(tmp_path, mission)
@@ -168,7 +168,14 @@ def test_baselines_in_one_run_each_with_csv_economy_and_flags(tmp_path, capsys):
     assert np.allclose(pd.read_csv(out / "schedule_given.csv").rpm, given)
     for name in ("levels", "levels2", "given"):
         c = s["baselines"][name]["comparison"]
-        assert c["energy_saving_constrained_percent"] > 0  # fixed rpm cannot beat the optimum
+        # fixed rpm cannot beat the optimum; with a level inside a band (kept there) only the
+        # no-bands saving is like for like (issue 21 item 4)
+        assert c["energy_saving_unconstrained_percent"] > 0
+        if s["baselines"][name]["in_band"]:
+            assert c["energy_saving_constrained_percent"] is None
+            assert c["constrained_like_for_like"] is False
+        else:
+            assert c["energy_saving_constrained_percent"] > 0
         assert (out / f"fig17_power_economy_{name}.png").exists()
 
 

@@ -243,8 +243,8 @@ def headline(result: ScheduleResult) -> str:
         if oc.recovery is not None:
             rec = oc.recovery
             lines.append(f"  the NLP missed the thrust of step(s) "
-                         f"{', '.join(map(str, rec['missed_steps'][:10]))}, reachable by the "
-                         f"exact-BEM search: re-solved, kept the {rec['kept']}"
+                         f"{', '.join(map(str, rec['missed_steps'][:10]))}, reachable in the "
+                         f"exact BEM: re-solved, kept the {rec['kept']}"
                          + ("; the exact-BEM table flies them" if "resolved" in rec else "")
                          + (" -- STILL MISSED (a defect, see the checks)" if "defect" in rec
                             else ""))

@@ -116,7 +116,9 @@ def out_of_reach_message(problem, reach: Reach, shown: int = 5) -> str:
         i, hi, lo = reach.steps[k], reach.max_thrust[k], reach.min_thrust[k]
         if not np.isfinite(hi):
             parts.append(f"step {m.step[i]}: required {m.thrust_N[i]:.1f} N, no rpm and pitch "
-                         "within the limits gives a valid BEM state")
+                         "within the limits gives a valid BEM state with every blade section "
+                         "inside its polar's trusted alpha range (widen --beta75-min-deg/"
+                         "--beta75-max-deg or use polars trusted over a wider range)")
         elif m.thrust_N[i] < lo:
             parts.append(f"step {m.step[i]}: required {m.thrust_N[i]:.1f} N is below the least "
                          f"reachable thrust {lo:.1f} N")

@@ -110,11 +110,13 @@ def _relaxation(problem: ModeProblem, x0) -> tuple[NLPSolution, dict | None]:
     exact-BEM reach search (:func:`~propsched.schedule.reach.thrust_reach`) reaches, and the
     record of how (None: the first solve met every thrust).
 
-    Out of reach is decided by that search only: a step it cannot reach raises
+    Out of reach is decided on the exact BEM only, never by the NLP: a missed step that an
+    exact-BEM grid point flies (:func:`~propsched.schedule.reach.feasible_points`, cheap) is
+    reachable; the others go to the reach search, and one it cannot reach raises
     :class:`ModeUnreachable` (the user's mission or limits; exit 2). A step the NLP misses but
-    the search reaches is the NLP's failure (a poor local optimum of the elastic thrust, or an
-    Ipopt failure): the relaxation restarts from the exact-BEM feasible points of the missed
-    steps' rpm variables (:func:`~propsched.schedule.reach.feasible_points`); if that still
+    the exact BEM reaches is the NLP's failure (a poor local optimum of the elastic thrust, or
+    an Ipopt failure): the relaxation restarts from the feasible points of the missed steps'
+    rpm variables (the search's own point among the candidates); if that still
     misses, a feasibility phase pins those variables at their feasible rpm and then frees them
     from the pinned solution. Steps every attempt misses (``nlp_missed_steps``) are judged on
     the exact BEM by :func:`_judge_recovery`. In the 3-speed mode a level none of whose
@@ -128,21 +130,30 @@ def _relaxation(problem: ModeProblem, x0) -> tuple[NLPSolution, dict | None]:
         sol, missed, how = None, np.arange(m.n_steps), " ".join(str(exc).split())
     if sol is not None and not missed.size:
         return sol, None
-    reach = thrust_reach(problem, missed)
-    out = reach.outside(m.thrust_N[missed])
-    if np.any(out):
-        raise _unreachable(problem, missed[out], out_of_reach_message(problem, reach))
-    variables, first = np.unique(problem.var_of_step[missed], return_index=True)
-    extra = reach.rpm_at_max[first]  # the search's own feasible rpm, one per variable
-    pts = feasible_points(problem, variables, extra)
+    variables = np.unique(problem.var_of_step[missed])
+    pts = feasible_points(problem, variables)
+    # a feasible grid point proves a step reachable; the search decides the others
+    alone = np.isnan(pts.step_rpm_range[:, 0])
+    unsure = pts.steps[alone & np.isin(pts.steps, missed)]
+    record = {"missed_steps": [int(m.step[i]) for i in missed], "first_solve": how}
+    if unsure.size:
+        reach = thrust_reach(problem, unsure)
+        out = reach.outside(m.thrust_N[unsure])
+        if np.any(out):
+            raise _unreachable(problem, unsure[out], out_of_reach_message(problem, reach))
+        record["reach_search"] = {"steps": [int(m.step[i]) for i in unsure],
+                                  "required_N": m.thrust_N[unsure],
+                                  "max_N": reach.max_thrust, "min_N": reach.min_thrust}
+        # reachable off the grid: the grid again with the search's own rpm of each variable
+        extra = problem.rpm_lb0[variables].copy()
+        at = np.searchsorted(variables, problem.var_of_step[unsure])
+        extra[at] = reach.rpm_at_max
+        pts = feasible_points(problem, variables, extra)
     if problem.mode == "three" and not pts.found.all():
         raise _unreachable(problem, missed, _no_common_rpm_message(problem, pts))
-    record = {"missed_steps": [int(m.step[i]) for i in missed], "first_solve": how,
-              "required_N": m.thrust_N[missed], "reach_max_N": reach.max_thrust,
-              "reach_min_N": reach.min_thrust,
-              "feasible_rpm": {problem.var_names[k]: r for k, r in
-                               zip(pts.variables, pts.rpm, strict=True)},
-              "attempts": []}
+    record["feasible_rpm"] = {problem.var_names[k]: r for k, r in
+                              zip(pts.variables, pts.rpm, strict=True)}
+    record["attempts"] = []
     start = _start_at_points(problem, sol, pts)
     tried = []
 
@@ -158,7 +169,7 @@ def _relaxation(problem: ModeProblem, x0) -> tuple[NLPSolution, dict | None]:
         tried.append((bad.size, len(tried), s))
         return s if s.success and not bad.size else None
 
-    done = attempt("from the reach search's feasible points", x0=start)
+    done = attempt("from the exact-BEM feasible points", x0=start)
     kept = "restart from the feasible points"
     if done is None and pts.found.any():
         lb, ub = problem.rpm_lb0.copy(), problem.rpm_ub0.copy()
