@@ -184,3 +184,40 @@ def test_edge_missions_reached_by_the_search_are_never_refused(seed):
             assert not reach.outside(m.thrust_N).any()
     assert any(r["out_of_reach_steps"] for r in results)  # the refusal path is exercised
     assert any("refused_steps" not in r for r in results)
+
+
+@pytest.mark.slow
+def test_the_issue_reproduction_at_full_size(tmp_path, capsys):
+    """Issue 21's first reproduction on the whole reference mission (103 steps): exit 0, the
+    multi schedule written with every thrust met."""
+    out = tmp_path / "out"
+    code = main(["schedule", str(ROOT / "missions" / "reference_103.csv"), "--propeller",
+                 DESIGNED, "--nogo", "none", "--mode", "both", "--plots", "none", "--out",
+                 str(out)])
+    assert code == 0, capsys.readouterr().err
+    df = pd.read_csv(out / "schedule_multi.csv")
+    assert len(df) == 103
+    assert np.allclose(df.thrust_N, load_mission(ROOT / "missions" / "reference_103.csv").thrust_N)
+
+
+def test_a_level_no_rpm_of_which_flies_all_its_steps_names_the_binding_pair():
+    """The 3-speed message when each step of a level flies alone but no grid rpm flies them
+    all: the step whose feasible rpm start highest forces the level up, the one whose end
+    lowest caps it (synthetic ranges: the message is a function of them)."""
+    from types import SimpleNamespace
+
+    from propsched.schedule.mission import mission_from_arrays
+    from propsched.schedule.reach import FeasiblePoints
+    from propsched.schedule.run import _no_common_rpm_message
+
+    m = mission_from_arrays([0.0, 500.0, 3000.0], [47.3, 80.0, 110.0], [9000.0, 6000.0, 3000.0],
+                            phase=["climb"] * 3)
+    problem = SimpleNamespace(mission=m, var_of_step=np.zeros(3, int), var_names=["level climb"],
+                              rpm_lb0=np.array([800.0]), rpm_ub0=np.array([2500.0]))
+    pts = FeasiblePoints(variables=np.array([0]), rpm=np.array([np.nan]), steps=np.arange(3),
+                         pitch=np.zeros(3), phi=np.zeros((3, 2)),
+                         step_rpm_range=np.array([[2200.0, 2500.0], [1500.0, 2400.0],
+                                                  [800.0, 2100.0]]))
+    msg = _no_common_rpm_message(problem, pts)
+    assert "level climb (800..2500 rpm)" in msg
+    assert "step 1 flies at 2200-2500 rpm only, step 3 at 800-2100 rpm only" in msg
