@@ -91,9 +91,9 @@ def test_intervals_hold_their_optimum_and_end_at_the_binding_limit():
     cruise interval: every interval (1 %, 3 %; without and with the band) holds the multi
     optimum of its step; an end named after a limit is that limit (to the 0.005 rpm of the
     stored 2-decimal rounding); at an end named 'power' the power is within the fraction
-    0.2 rpm inside and beyond it (or infeasible) 0.2 rpm outside (bisection tolerance
-    0.05 rpm); an end named after the trusted alpha range is feasible 0.2 rpm inside and not
-    0.2 rpm outside (on the edge itself feasibility turns on the last 1e-6 rad of the trimmed
+    0.5 rpm inside and beyond it (or infeasible) 0.5 rpm outside (bisection tolerance
+    0.25 rpm); an end named after the trusted alpha range is feasible 0.5 rpm inside and not
+    0.5 rpm outside (on the edge itself feasibility turns on the last 1e-6 rad of the trimmed
     pitch)."""
     from propsched.bem import Rotor
     from propsched.geometry import load_propeller
@@ -121,7 +121,7 @@ def test_intervals_hold_their_optimum_and_end_at_the_binding_limit():
             iv, ends = np.asarray(dg[key], dtype=float), dg[f"{key}_ends"]
             assert np.all(iv[:, 0] - 0.005 <= rpm_opt) and np.all(rpm_opt <= iv[:, 1] + 0.005)
             for k, i in enumerate(steps):
-                for side, out in ((0, -0.2), (1, 0.2)):
+                for side, out in ((0, -0.5), (1, 0.5)):
                     end, why = iv[k, side], ends[k][side]
                     seen.add(why)
                     limit = {"tip Mach": tip[k], "band edge": (band.rpm_max, band.rpm_min)[side],

@@ -114,7 +114,9 @@ def exact_points(mission, rotor, limits: Limits, twist75_rad: float, steps, rpm)
 
 
 #: rpm tolerance of a flat-interval end found by bisection [rpm]
-INTERVAL_XTOL_RPM = 0.05
+INTERVAL_XTOL_RPM = 0.25
+#: half width of the first bracket tried around a power crossing's linear interpolation [rpm]
+GUESS_HALF_WIDTH_RPM = 0.5
 
 
 @dataclass
@@ -174,14 +176,14 @@ def flat_intervals(pm: PowerMap, fraction: float, extra_power=None, *, optimum_r
         for side, lim in ((0, lo_lim[k]), (1, hi_lim[k])):
             order = (np.flatnonzero((g < r0[k]) & (g > lim))[::-1] if side == 0
                      else np.flatnonzero((g > r0[k]) & (g < lim)))
-            a = r0[k]
+            a, pa = r0[k], np.nan
             for j in order:
                 if not inside[k, j]:
                     why = ("" if feas[k, j] else END_BAND if not allowed[0, j]
                            else UNTRUSTED if np.isfinite(pm.power[k, j]) else NOT_REACHED)
-                    brackets.append((k, side, a, g[j], why))
+                    brackets.append((k, side, a, g[j], why, pa, pm.power[k, j]))
                     break
-                a = g[j]
+                a, pa = g[j], pm.power[k, j]
             else:
                 pending.append((k, side, a))
     if pending:  # the limits themselves (and any gap between the map's range and a limit)
@@ -195,7 +197,7 @@ def flat_intervals(pm: PowerMap, fraction: float, extra_power=None, *, optimum_r
                 out[k, side] = lim
                 ends[k][side] = (lo_why if side == 0 else hi_why)[k]
             else:
-                brackets.append((k, side, a, lim, w))
+                brackets.append((k, side, a, lim, w, np.nan, np.nan))
     if brackets:
         _bisect_ends(brackets, points, thresh, out, ends)
     out = np.c_[np.minimum(out[:, 0], r0), np.maximum(out[:, 1], r0)]  # round-off at a limit
@@ -232,22 +234,43 @@ def _side_limits(pm: PowerMap, r0, limits, bands):
 
 
 def _bisect_ends(brackets, points, thresh, out, ends) -> None:
-    """Bisect every bracket ``(k, side, a in, b out, why b is out)`` at once to
-    :data:`INTERVAL_XTOL_RPM`; the end is the last rpm in (written to ``out``/``ends``)."""
+    """Shrink every bracket ``(k, side, a in, b out, why b is out, power at a, at b)`` at
+    once to :data:`INTERVAL_XTOL_RPM` and write the last rpm in to ``out``/``ends``. A power
+    crossing between two grid points (both powers known) is first tried on a bracket of
+    :data:`GUESS_HALF_WIDTH_RPM` either side of the linear interpolation (the old estimate;
+    kept where both sides confirm it, which saves most bisection rounds); then bisection."""
     k = np.array([t[0] for t in brackets])
     side = np.array([t[1] for t in brackets])
-    a = np.array([t[2] for t in brackets], dtype=float)
-    b = np.array([t[3] for t in brackets], dtype=float)
+    a, b, pa, pb = (np.array([t[j] for t in brackets], dtype=float) for j in (2, 3, 5, 6))
     why = np.array([t[4] or END_POWER for t in brackets], dtype=object)
+    thr = thresh[k]
+
+    def probe(idx, rpm):
+        pw, ok, w = points(k[idx], rpm)
+        good = ok & (pw <= thr[idx])
+        return good, np.where(np.asarray(w) == "", END_POWER, np.asarray(w))
+
+    guess = np.flatnonzero(np.isfinite(pa) & np.isfinite(pb) & (why == END_POWER)
+                           & (np.abs(b - a) > 4 * GUESS_HALF_WIDTH_RPM))
+    if guess.size:
+        x = a[guess] + (thr[guess] - pa[guess]) / (pb[guess] - pa[guess]) * (b[guess]
+                                                                              - a[guess])
+        step = np.sign(b[guess] - a[guess]) * GUESS_HALF_WIDTH_RPM
+        lo, hi = x - step, x + step  # the side of a, the side of b
+        both = np.r_[guess, guess]
+        good, w = probe(both, np.r_[lo, hi])
+        n = guess.size
+        a[guess] = np.where(good[:n], lo, a[guess])
+        out_hi = ~good[n:]
+        b[guess] = np.where(out_hi, hi, b[guess])
+        why[guess] = np.where(out_hi, w[n:], why[guess])
     todo = np.flatnonzero(np.abs(b - a) > INTERVAL_XTOL_RPM)
     while todo.size:
         mid = 0.5 * (a[todo] + b[todo])
-        pw, ok, w = points(k[todo], mid)
-        good = ok & (pw <= thresh[k[todo]])
+        good, w = probe(todo, mid)
         a[todo[good]] = mid[good]
-        bad = todo[~good]
-        b[bad] = mid[~good]
-        why[bad] = np.where(np.asarray(w)[~good] == "", END_POWER, np.asarray(w)[~good])
+        b[todo[~good]] = mid[~good]
+        why[todo[~good]] = w[~good]
         todo = todo[np.abs(b[todo] - a[todo]) > INTERVAL_XTOL_RPM]
     for j in range(k.size):
         out[k[j], side[j]] = a[j]
