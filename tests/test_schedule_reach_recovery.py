@@ -221,3 +221,26 @@ def test_a_level_no_rpm_of_which_flies_all_its_steps_names_the_binding_pair():
     msg = _no_common_rpm_message(problem, pts)
     assert "level climb (800..2500 rpm)" in msg
     assert "step 1 flies at 2200-2500 rpm only, step 3 at 800-2100 rpm only" in msg
+
+
+@pytest.mark.parametrize("band, code", [((2600.0, 3000.0), 2), ((2700.0, 2750.0), 0)])
+def test_with_bands_the_exact_bem_decides_too(tmp_path, capsys, band, code):
+    """The takeoff flies at 2673-2801 rpm only: a band over all of it makes the mission out of
+    reach (exit 2, the band edge named as what caps the rpm), a band inside it does not (the
+    takeoff's NLP miss, cleared by the exact BEM, is branched like any step, so no written rpm
+    lies inside the band)."""
+    from schedule_cases import write_nogo
+
+    nogo = write_nogo(tmp_path / "nogo.json", [band])
+    out = tmp_path / "out"
+    got = main(["schedule", str(_mission(tmp_path)), "--propeller", DESIGNED, "--nogo",
+                str(nogo), "--mode", "multi", "--plots", "none", "--no-diagnostics", "--out",
+                str(out)])
+    err = capsys.readouterr().err
+    assert got == code, err
+    if code == 2:
+        assert "outside the no-go bands" in err and "step 1: required 11137.3 N exceeds" in err
+        assert "edge of a no-go band" in err and not out.exists()
+    else:
+        rpm = pd.read_csv(out / "schedule_multi.csv").rpm
+        assert not np.any((rpm > band[0] + 1e-3) & (rpm < band[1] - 1e-3))

@@ -141,7 +141,9 @@ def _binding(problem, step: int, rpm: float, pitch: float, rpm_hi: float) -> str
     var = problem.var_of_step[step]
     parts = []
     if rpm >= rpm_hi - 0.01 * (rpm_hi - problem.rpm_lb0[var]) - 1e-6:
-        if rpm_hi < lim.rpm_max - 1e-6:
+        if rpm_hi < problem.rpm_ub0[var] - 1e-6:
+            parts.append(f"rpm capped at {rpm_hi:.0f} by the edge of a no-go band")
+        elif rpm_hi < lim.rpm_max - 1e-6:
             same = np.flatnonzero(problem.var_of_step == var)
             j = int(same[np.argmin(problem.tip_rpm[same])])
             at = ("" if j == step else
@@ -204,18 +206,23 @@ class FeasiblePoints:
         return np.isfinite(self.rpm)
 
 
-def feasible_points(problem, variables, extra_rpm=None) -> FeasiblePoints:
+def feasible_points(problem, variables, extra_rpm=None, bands=()) -> FeasiblePoints:
     """The least-energy feasible point of each of ``variables`` (rpm-variable indices of
     ``problem``, a :class:`~propsched.schedule.problem.ModeProblem`) over
     :data:`N_FEASIBLE_RPM` rpm from its lower to its upper bound and ``extra_rpm`` (one per
     variable, clipped to the bounds), each step's pitch trimmed by the numpy BEM
     (:meth:`ModeProblem.trim`): the feasible set of the schedule NLP (paper Eq. 21) searched
-    on the exact BEM, the restart points of an NLP that missed a reachable thrust."""
+    on the exact BEM, the restart points of an NLP that missed a reachable thrust. With
+    ``bands`` (no-go bands: ``rpm_min``, ``rpm_max``, ``contains``) the rpm inside them are
+    not feasible and their edges are candidates too."""
     variables = np.unique(np.asarray(variables, dtype=int))
     lo, hi = problem.rpm_lb0[variables], problem.rpm_ub0[variables]
     cand = lo[:, None] + np.linspace(0.0, 1.0, N_FEASIBLE_RPM)[None, :] * (hi - lo)[:, None]
     if extra_rpm is not None:
         cand = np.c_[cand, np.clip(np.asarray(extra_rpm, dtype=float), lo, hi)]
+    if bands:
+        edges = np.array([e for b in bands for e in (b.rpm_min, b.rpm_max)], dtype=float)
+        cand = np.c_[cand, np.clip(edges[None, :], lo[:, None], hi[:, None])]
     steps = np.flatnonzero(np.isin(problem.var_of_step, variables))
     pos = np.searchsorted(variables, problem.var_of_step[steps])
     n_s, n_g = steps.size, cand.shape[1]
@@ -225,6 +232,8 @@ def feasible_points(problem, variables, extra_rpm=None) -> FeasiblePoints:
              for a in range(0, flat.size, TRIM_CHUNK)]
     pitch, phi, power, ok = (np.concatenate([p[j] for p in parts]) for j in range(4))
     ok = ok.reshape(n_s, n_g)
+    for b in bands:
+        ok &= ~b.contains(cand[pos])
     step_energy = np.where(ok, power.reshape(n_s, n_g), np.inf) \
         * problem.mission.duration_s[steps][:, None]
     energy = np.zeros((variables.size, n_g))

@@ -163,9 +163,10 @@ class ScheduleResult:
 
     def check_failures(self) -> list[str]:
         """What must hold of every schedule and does not (empty when all is well): the exact
-        BEM meets every step's thrust within :data:`THRUST_RTOL`; with bands, the relaxed
-        schedule costs no more than the band-enforced one; multi-rpm needs no more power
-        than the 3-speed baseline at any step (:data:`NO_WORSE_RTOL`); the NLP met the
+        BEM meets every step's thrust within :data:`THRUST_RTOL`; with bands, no
+        band-enforced rpm lies inside a band and the relaxed schedule costs no more than the
+        band-enforced one; multi-rpm needs no more power than the 3-speed baseline at any
+        step (:data:`NO_WORSE_RTOL`); the NLP met the
         thrust of every step the exact-BEM reach search reaches (``ModeOutcome.recovery``)."""
         m = self.mission
         out = []
@@ -179,6 +180,10 @@ class ScheduleResult:
                     i = int(np.argmax(err))
                     out.append(f"{mode} ({name}): thrust off by {100 * err[i]:.3f} % at step "
                                f"{m.step[i]} (tolerance {100 * THRUST_RTOL:g} %)")
+            inside = [b.name for b in self.bands if np.any(b.contains(oc.table.rpm))]
+            if inside:
+                out.append(f"{mode} (bands enforced): an rpm inside the no-go band(s) "
+                           + ", ".join(inside))
             if self.bands and oc.energy() < oc.energy("relaxed") * (1 - 1e-9):
                 out.append(f"{mode}: bands enforced {export.kwh(oc.energy()):.3f} kWh below "
                            f"no bands {export.kwh(oc.energy('relaxed')):.3f} kWh")

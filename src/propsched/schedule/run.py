@@ -9,6 +9,7 @@ Library entry point: :func:`schedule_mission`, returning a
 
 from __future__ import annotations
 
+import itertools
 import time
 
 import numpy as np
@@ -64,7 +65,7 @@ def _run_mode(mode, mission, prop, limits, bands, rotor, smooth, progress, start
     branch = nearest = None
     final = relaxed
     if bands:
-        branch = enumerate_bands(problem, relaxed, bands, progress=progress, label=mode)
+        branch = _enumerate(problem, relaxed, bands, progress)
         final = branch.solution
         nearest = nearest_edge_rule(problem, relaxed, bands, label=mode)
         if nearest is not None and nearest.infeasible_steps().size:
@@ -191,9 +192,65 @@ def _relaxation(problem: ModeProblem, x0) -> tuple[NLPSolution, dict | None]:
             raise InternalError(f"{m.source or m.name} ({problem.mode}): no NLP solve "
                                 f"succeeded, although the exact-BEM search reaches every "
                                 f"step: {record}")
-        record["nlp_missed_steps"] = [int(m.step[i]) for i in done.infeasible_steps()]
+        still = done.infeasible_steps()
+        record["nlp_missed_steps"] = [int(m.step[i]) for i in still]
+        if done.success and np.all(problem.trim(still, done.rpm[still])[3]):
+            # the exact BEM flies them at the NLP's rpm: the shortfall is the smooth model's
+            # own, cleared so that the band enumeration branches these steps like the others
+            # (it takes a step it sees missed as infeasible); the tables judge them again
+            done.shortfall[still] = done.excess[still] = 0.0
+            record["nlp_slack_cleared"] = True
     record["kept"] = kept
     return done, record
+
+
+def _enumerate(problem: ModeProblem, relaxed: NLPSolution, bands, progress):
+    """The no-go band enumeration (:func:`~propsched.schedule.branch.enumerate_bands`). Where
+    it finds no side of a band that meets the thrust, the exact BEM judges, never the NLP: if
+    exact-BEM points outside every band fly every step
+    (:func:`~propsched.schedule.reach.feasible_points`), the enumeration failed (a defect of
+    propsched, :class:`InternalError`, exit 1); else the steps no grid point flies go to the
+    reach search on each gap between the bands, and one it reaches in none is out of reach
+    (:class:`ModeUnreachable`, naming its best gap's figures); a 3-speed level each of whose
+    steps flies alone but not together is refused as in :func:`_relaxation`."""
+    try:
+        return enumerate_bands(problem, relaxed, bands, progress=progress, label=problem.mode)
+    except UserError as exc:
+        failure = exc
+    m = problem.mission
+    pts = feasible_points(problem, np.arange(problem.n_var), bands=bands)
+    unsure = pts.steps[np.isnan(pts.step_rpm_range[:, 0])]
+    for i in unsure:
+        reaches = [thrust_reach(problem, [i], rpm_lb=lo, rpm_ub=hi)
+                   for lo, hi in _gaps(problem, problem.var_of_step[i], bands)]
+        if not any(not r.outside(m.thrust_N[[i]])[0] for r in reaches):
+            best = max(reaches, key=lambda r: np.nan_to_num(r.max_thrust[0], nan=-np.inf),
+                       default=None)
+            text = ("no rpm outside the no-go bands flies it" if best is None else
+                    out_of_reach_message(problem, best))
+            raise _unreachable(problem, [i], f"outside the no-go bands: {text}") from failure
+    if problem.mode == "three" and not pts.found.all():
+        raise _unreachable(problem, pts.steps[np.isin(problem.var_of_step[pts.steps],
+                                                      pts.variables[~pts.found])],
+                           "outside the no-go bands: " + _no_common_rpm_message(problem, pts)
+                           ) from failure
+    raise InternalError(f"{m.source or m.name} ({problem.mode}): the no-go band enumeration "
+                        f"found no feasible side ({' '.join(str(failure).split())}), but "
+                        "exact-BEM points outside every band fly every step: a defect of "
+                        "propsched") from failure
+
+
+def _gaps(problem: ModeProblem, var: int, bands):
+    """The rpm-variable bound arrays ``(lb, ub)`` of each gap between the bands inside the
+    bounds of ``var`` (the other variables at their own bounds)."""
+    lo, hi = problem.rpm_lb0[var], problem.rpm_ub0[var]
+    cuts = sorted({lo, hi, *(e for b in bands for e in (b.rpm_min, b.rpm_max) if lo < e < hi)})
+    for a, b in itertools.pairwise(cuts):
+        if any(band.contains(0.5 * (a + b)) for band in bands):
+            continue
+        lb, ub = problem.rpm_lb0.copy(), problem.rpm_ub0.copy()
+        lb[var], ub[var] = a, b
+        yield lb, ub
 
 
 def _judge_recovery(record: dict | None, mission: Mission, table) -> None:
