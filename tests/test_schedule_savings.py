@@ -3,7 +3,7 @@ item 4): the 'no structural constraint' figures relaxed multi against relaxed 3-
 'bands enforced' ones band-enforced against band-enforced; a fixed-rpm baseline with a level
 inside a band has no band-enforced saving.
 
-The bands are placed on the 3-speed levels of the test mission (cruise 2225 rpm, descent
+The bands are placed on the 3-speed levels of the test mission (cruise 2325 rpm, descent
 1703 rpm without bands), so the relaxed and band-enforced 3-speed schedules differ and a
 mixed comparison would show; every figure is recomputed from the written schedule CSVs
 (equal steps: energy ratios are power sums)."""
@@ -33,7 +33,7 @@ MISSION = """step,phase,altitude_m,velocity_mps,thrust_N
 7,descent,370,74.53,1445.9
 8,hold,300,75,2790
 """
-BANDS = ((2190.0, 2260.0), (1680.0, 1730.0))
+BANDS = ((2290.0, 2360.0), (1680.0, 1730.0))
 #: CSV power has 4 decimals in kW (0.1 W): savings recomputed from it agree to ~1e-5 %
 PCT_TOL = 1e-4
 
@@ -48,7 +48,7 @@ def run(tmp_path_factory):
     text = io.StringIO()
     with contextlib.redirect_stdout(text):
         code = main(["schedule", str(mission), "--propeller", PROP, "--nogo", str(nogo),
-                     "--mode", "both", "--levels", "climb=2532,cruise=2225,descent=1500",
+                     "--mode", "both", "--levels", "climb=2532,cruise=2325,descent=1500",
                      "--plots", "none", "--no-diagnostics", "--out", str(out)])
     assert code == 0
     power = {name: pd.read_csv(out / f"schedule_{name}.csv").power_kW.to_numpy()
