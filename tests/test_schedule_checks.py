@@ -137,18 +137,43 @@ CHAIN = ("step,phase,altitude_m,velocity_mps,thrust_N\n"
          "3,cruise,5000,110,2600\n4,descent,1000,90,1200\n")
 
 
-def test_an_infeasible_baseline_does_not_break_the_chain(tmp_path, capsys):
+#: the same chain with steps 1 and 2 pinned on one level by the user's own rpm_level column:
+#: the 3-speed search may not move them apart (it would fly step 1 on a level of its own)
+CHAIN_PINNED = ("step,phase,altitude_m,velocity_mps,thrust_N,rpm_level\n"
+                "1,go_around,4806.2,90.82,11957.0,climb\n2,go_around,4987.6,114.29,5564.2,climb\n"
+                "3,cruise,5000,110,2600,\n4,descent,1000,90,1200,\n")
+
+
+def test_a_shared_level_baseline_now_flies_by_its_assignment(tmp_path, capsys):
+    """The chain whose go-around the climb level cannot fly: the 3-speed search gives step 1
+    a level of its own and the baseline flies (issue 21, item 2)."""
     path = tmp_path / "chain.csv"
     path.write_text(CHAIN)
+    out = tmp_path / "out"
+    code = main(["schedule", str(path), "--nogo", "none", "--mode", "both", "--plots", "none",
+                 "--out", str(out)])
+    captured = capsys.readouterr()
+    assert code == 0, captured.err
+    assert (out / "schedule_three.csv").is_file()
+    levels = json.loads((out / "summary.json").read_text())["modes"]["three"]["level_of_step"]
+    assert levels[0] != levels[1]
+
+
+def test_an_infeasible_baseline_does_not_break_the_chain(tmp_path, capsys):
+    path = tmp_path / "chain.csv"
+    path.write_text(CHAIN_PINNED)
     out = tmp_path / "out"
     code = main(["schedule", str(path), "--nogo", "none", "--mode", "both", "--out", str(out)])
     captured = capsys.readouterr()
     assert code == 0, captured.err
     assert (out / "schedule_multi.csv").is_file() and not (out / "schedule_three.csv").exists()
     info = json.loads((out / "summary.json").read_text())["infeasible_baselines"]["three"]
-    assert info["steps"] == [1] and info["variables"] == ["level climb"]
-    assert "tip Mach limit 0.8 at step 2" in info["reason"] and "--tip-mach-max" in info["fix"]
-    assert "3-speed baseline: NOT FEASIBLE at step(s) 1 (level climb)" in captured.out
+    assert info["steps"] == [1, 2] and info["variables"] == ["climb"]
+    # the binding pair: step 1 forces the shared level up, step 2's tip Mach caps it
+    assert "step 1 (go_around) needs >=" in info["reason"]
+    assert "step 2 (go_around) is capped at" in info["reason"] and "tip Mach 0.8" in info["reason"]
+    assert "--tip-mach-max" in info["fix"]
+    assert "3-speed baseline: NOT FEASIBLE at step(s) 1, 2 (climb)" in captured.out
 
 
 def test_an_unreachable_fixed_baseline_does_not_break_the_chain(tmp_path, capsys):
@@ -172,11 +197,11 @@ def test_an_unreachable_fixed_baseline_does_not_break_the_chain(tmp_path, capsys
 
 def test_only_the_baseline_asked_for_is_an_error(tmp_path, capsys):
     path = tmp_path / "chain.csv"
-    path.write_text(CHAIN)
+    path.write_text(CHAIN_PINNED)
     out = tmp_path / "out"
     code = main(["schedule", str(path), "--nogo", "none", "--mode", "three", "--out", str(out)])
     err = capsys.readouterr().err
-    assert code == 2 and "max reachable" in err and len(err.strip().splitlines()) == 1
+    assert code == 2 and "is capped at" in err and len(err.strip().splitlines()) == 1
     assert not out.exists()
 
 

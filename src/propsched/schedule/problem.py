@@ -26,7 +26,6 @@ from propsched.schedule.nlp import (
     rotor_geometry,
     twist75,
 )
-from propsched.schedule.reach import thrust_reach
 
 INFEASIBLE = "Infeasible_Problem_Detected"
 #: Inflow angles of a start are clipped to the propeller region [rad] (a failed trim's may not
@@ -288,7 +287,7 @@ class ModeProblem:
         return sol
 
 
-def _at_powertrain_limit(problem: ModeProblem, sol: NLPSolution, steps) -> list[int]:
+def at_powertrain_limit(problem: ModeProblem, sol: NLPSolution, steps) -> list[int]:
     """The ``steps`` (indices) whose NLP solution sits on the powertrain's power or torque
     limit (within twice :data:`POWERTRAIN_LIMIT_MARGIN`)."""
     ob = problem.nlp.objective
@@ -379,39 +378,3 @@ def _some_trusted_state(problem: ModeProblem, i: int, rpm_lb, rpm_ub, n_grid: in
     res = analyze(problem.rotor, op, pitch[None, :])
     ok = (res.status[0] == OK) & res.alpha_trusted[0].all(axis=-1)
     return bool(np.any(ok))
-
-
-def unreachable_message(problem: ModeProblem, sol: NLPSolution, tol: float = 1e-4) -> str | None:
-    """One line per step whose required thrust is not reachable within the limits."""
-    bad = sol.infeasible_steps(tol)
-    if bad.size == 0:
-        return None
-    m = problem.mission
-    lim = problem.limits
-    shown = bad[:5]
-    reach = thrust_reach(problem, shown)  # the true range over the allowed rpm and pitch
-    parts = []
-    for k, i in enumerate(shown):
-        hi, lo = reach.max_thrust[k], reach.min_thrust[k]
-        if not np.isfinite(hi):
-            parts.append(f"step {m.step[i]}: required {m.thrust_N[i]:.1f} N, no rpm and pitch "
-                         "within the limits gives a valid BEM state")
-        elif sol.excess[i] > tol:
-            parts.append(f"step {m.step[i]}: required {m.thrust_N[i]:.1f} N is below the least "
-                         f"reachable thrust {lo:.1f} N")
-        else:
-            parts.append(f"step {m.step[i]}: required {m.thrust_N[i]:.1f} N, max reachable "
-                         f"{hi:.1f} N at {reach.rpm_at_max[k]:.0f} rpm ({reach.binding[k]})")
-    more = f" (and {bad.size - 5} more)" if bad.size > 5 else ""
-    at_limit = _at_powertrain_limit(problem, sol, shown)
-    first = ""
-    if at_limit:  # the powertrain holds these steps: said first (the reach below ignores it)
-        pt = problem.powertrain
-        first = (f"the powertrain's {pt.limit_text()} holds step(s) "
-                 f"{', '.join(str(m.step[i]) for i in at_limit)} below the required thrust "
-                 f"(raise it in {pt.file or pt.name}); ")
-    return (first + f"thrust not reachable within the limits (rpm {lim.rpm_min:.0f}.."
-            f"{lim.rpm_max:.0f}, tip Mach <= {lim.tip_mach_max:g}, blade angle at 75 % radius "
-            f"{math.degrees(lim.beta75_min_rad):.1f}..{math.degrees(lim.beta75_max_rad):.1f} deg, "
-            "trusted polar alpha): "
-            + "; ".join(parts) + more)

@@ -9,12 +9,13 @@ Library entry point: :func:`schedule_mission`, returning a
 
 from __future__ import annotations
 
+import itertools
 import time
 
 import numpy as np
 
-from propsched.bem import Rotor
-from propsched.errors import UserError
+from propsched.bem import OK, Rotor
+from propsched.errors import InternalError, UserError
 from propsched.schedule import baselines as fixed
 from propsched.schedule import diagnostics as diag
 from propsched.schedule import export
@@ -29,8 +30,15 @@ from propsched.schedule.branch import (
 from propsched.schedule.casadi_polars import SmoothPolars
 from propsched.schedule.limits import Limits
 from propsched.schedule.mission import Mission
-from propsched.schedule.problem import ModeProblem, unreachable_message
-from propsched.schedule.result import ModeOutcome, ScheduleResult, worse_steps
+from propsched.schedule.nlp import NLPSolution
+from propsched.schedule.problem import START_FRACTIONS, ModeProblem, at_powertrain_limit
+from propsched.schedule.reach import (
+    FeasiblePoints,
+    feasible_points,
+    out_of_reach_message,
+    thrust_reach,
+)
+from propsched.schedule.result import THRUST_RTOL, ModeOutcome, ScheduleResult, worse_steps
 
 #: Why the exact-BEM polish is skipped with rate limits (see :mod:`propsched.schedule.polish`).
 COUPLED_NO_POLISH = ("--max-rpm-step/--max-pitch-step couple consecutive steps; a per-variable "
@@ -55,24 +63,18 @@ def _run_mode(mode, mission, prop, limits, bands, rotor, smooth, progress, start
                           powertrain=powertrain, objective=objective)
     x0 = start if start is not None else (
         problem.start_at(start_rpm) if start_rpm is not None else None)
-    relaxed = problem.solve(x0=x0, label="relaxation")
-    msg = unreachable_message(problem, relaxed)
-    if msg:
-        bad = relaxed.infeasible_steps()
-        raise ModeUnreachable(f"{mission.source or mission.name}: {msg}", mode=mode,
-                              steps=[int(mission.step[i]) for i in bad],
-                              variables=sorted({problem.var_names[problem.var_of_step[i]]
-                                                for i in bad}))
+    relaxed, recovery = _relaxation(problem, x0)
     branch = nearest = None
     final = relaxed
     if bands:
-        branch = enumerate_bands(problem, relaxed, bands, progress=progress, label=mode)
+        branch = _enumerate(problem, relaxed, bands, progress)
         final = branch.solution
         nearest = nearest_edge_rule(problem, relaxed, bands, label=mode)
         if nearest is not None and nearest.infeasible_steps().size:
             nearest = None  # the nearest edge cannot deliver the thrust: no comparison
     problem.release_nlp()  # the mode's last solve: the polish and the outcome need the trim only
     t_relax0, t_relax, pol_relax, _ = _polished(problem, relaxed, None, [], limits)
+    _judge_recovery(recovery, mission, t_relax)
     sides = branch.side if branch is not None else None
     if bands:
         known = (t_relax0, t_relax, pol_relax) if final is relaxed else None
@@ -92,9 +94,236 @@ def _run_mode(mode, mission, prop, limits, bands, rotor, smooth, progress, start
     oc = ModeOutcome(mode=mode, problem=problem, relaxed=relaxed, final=final,
                      table_relaxed=t_relax, table=t_final, branch=branch, nearest=nearest,
                      table_nearest=t_near, table_nlp=t_final0, table_relaxed_nlp=t_relax0,
-                     polish=pol_final, polish_relaxed=pol_relax, sides=sides)
+                     polish=pol_final, polish_relaxed=pol_relax, sides=sides,
+                     recovery=recovery)
     oc.wall_s = time.perf_counter() - t0
     return oc
+
+
+def _unreachable(problem, steps, message: str) -> ModeUnreachable:
+    m = problem.mission
+    return ModeUnreachable(f"{m.source or m.name}: {message}", mode=problem.mode,
+                           steps=[int(m.step[i]) for i in steps],
+                           variables=sorted({problem.var_names[problem.var_of_step[i]]
+                                             for i in steps}))
+
+
+def _relaxation(problem: ModeProblem, x0) -> tuple[NLPSolution, dict | None]:
+    """The relaxed (no bands) NLP solution, meeting the thrust of every step that the
+    exact-BEM reach search (:func:`~propsched.schedule.reach.thrust_reach`) reaches, and the
+    record of how (None: the first solve met every thrust).
+
+    Out of reach is decided on the exact BEM only, never by the NLP: a missed step that an
+    exact-BEM grid point flies (:func:`~propsched.schedule.reach.feasible_points`, cheap) is
+    reachable; the others go to the reach search, and one it cannot reach raises
+    :class:`ModeUnreachable` (the user's mission or limits; exit 2). A step the NLP misses but
+    the exact BEM reaches is the NLP's failure (a poor local optimum of the elastic thrust, or
+    an Ipopt failure): the relaxation restarts from the feasible points of the missed steps'
+    rpm variables (the search's own point among the candidates); if that still
+    misses, a feasibility phase pins those variables at their feasible rpm and then frees them
+    from the pinned solution. Steps every attempt misses (``nlp_missed_steps``) are judged on
+    the exact BEM by :func:`_judge_recovery`. In the 3-speed mode a level none of whose
+    candidate rpm flies all its steps, each reachable alone, is a baseline that cannot fly
+    the mission (:class:`ModeUnreachable` naming the steps' rpm ranges)."""
+    m = problem.mission
+    try:
+        sol = problem.solve(x0=x0, label="relaxation")
+        missed, how = sol.infeasible_steps(), sol.status
+    except UserError as exc:  # Ipopt's failure is not a verdict on the mission
+        sol, missed, how = None, np.arange(m.n_steps), " ".join(str(exc).split())
+    if sol is not None and not missed.size:
+        return sol, None
+    variables = np.unique(problem.var_of_step[missed])
+    pts = feasible_points(problem, variables)
+    # a feasible grid point proves a step reachable; the search decides the others
+    alone = np.isnan(pts.step_rpm_range[:, 0])
+    unsure = pts.steps[alone & np.isin(pts.steps, missed)]
+    record = {"missed_steps": [int(m.step[i]) for i in missed], "first_solve": how}
+    if unsure.size:
+        reach = thrust_reach(problem, unsure)
+        out = reach.outside(m.thrust_N[unsure])
+        if np.any(out):
+            raise _unreachable(problem, unsure[out], out_of_reach_message(problem, reach))
+        record["reach_search"] = {"steps": [int(m.step[i]) for i in unsure],
+                                  "required_N": m.thrust_N[unsure],
+                                  "max_N": reach.max_thrust, "min_N": reach.min_thrust}
+        # reachable off the grid: the grid again with the search's own rpm of each variable
+        extra = problem.rpm_lb0[variables].copy()
+        at = np.searchsorted(variables, problem.var_of_step[unsure])
+        extra[at] = reach.rpm_at_max
+        pts = feasible_points(problem, variables, extra)
+    if problem.mode == "three" and not pts.found.all():
+        raise _unreachable(problem, missed, _no_common_rpm_message(problem, pts))
+    record["feasible_rpm"] = {problem.var_names[k]: r for k, r in
+                              zip(pts.variables, pts.rpm, strict=True)}
+    record["attempts"] = []
+    start = _start_at_points(problem, sol, pts)
+    tried = []
+
+    def attempt(how, **kw):
+        try:
+            s = problem.solve(label=f"relaxation {how}", must_succeed=False, **kw)
+        except UserError as exc:  # the NLP's diagnosis; the search has reached these steps
+            record["attempts"].append({"start": how, "error": " ".join(str(exc).split())})
+            return None
+        bad = s.infeasible_steps() if s.success else np.arange(m.n_steps)
+        record["attempts"].append({"start": how, "status": s.status,
+                                   "missed_steps": [int(m.step[i]) for i in bad]})
+        tried.append((bad.size, len(tried), s))
+        return s if s.success and not bad.size else None
+
+    done = attempt("from the exact-BEM feasible points", x0=start)
+    kept = "restart from the feasible points"
+    if done is None and pts.found.any():
+        lb, ub = problem.rpm_lb0.copy(), problem.rpm_ub0.copy()
+        pin = pts.variables[pts.found]
+        lb[pin] = ub[pin] = pts.rpm[pts.found]
+        pinned = attempt("feasibility phase (missed variables pinned)", rpm_lb=lb, rpm_ub=ub,
+                         x0=start)
+        if pinned is not None:
+            done = attempt("from the pinned solution", warm=pinned)
+            kept = "freed from the pinned solution"
+            if done is None or done.energy > pinned.energy:
+                done, kept = pinned, "pinned at the feasible points"
+    if done is None:  # judged on the exact BEM by _judge_recovery once the tables exist
+        done = min(tried, key=lambda t: t[:2])[2] if tried else sol
+        kept = "solve with the fewest missed steps"
+        if done is None or (not done.success and sol is not None):
+            done = sol
+        if done is None:  # not one solution to write: nothing to keep but the record
+            raise InternalError(f"{m.source or m.name} ({problem.mode}): no NLP solve "
+                                f"succeeded, although the exact-BEM search reaches every "
+                                f"step: {record}")
+        still = done.infeasible_steps()
+        record["nlp_missed_steps"] = [int(m.step[i]) for i in still]
+        held = at_powertrain_limit(problem, done, still)
+        if held:  # the exact-BEM reach knows no powertrain: its limit is the user's to raise
+            pt = problem.powertrain
+            raise _unreachable(problem, held, (
+                f"the powertrain's {pt.limit_text()} holds step(s) "
+                f"{', '.join(str(m.step[i]) for i in held)} below the required thrust "
+                f"(raise it in {pt.file or pt.name})"))
+        if done.success and np.all(problem.trim(still, done.rpm[still])[3]):
+            # the exact BEM flies them at the NLP's rpm: the shortfall is the smooth model's
+            # own, cleared so that the band enumeration branches these steps like the others
+            # (it takes a step it sees missed as infeasible); the tables judge them again
+            done.shortfall[still] = done.excess[still] = 0.0
+            record["nlp_slack_cleared"] = True
+    record["kept"] = kept
+    return done, record
+
+
+def _enumerate(problem: ModeProblem, relaxed: NLPSolution, bands, progress):
+    """The no-go band enumeration (:func:`~propsched.schedule.branch.enumerate_bands`). Where
+    it finds no side of a band that meets the thrust, the exact BEM judges, never the NLP: if
+    exact-BEM points outside every band fly every step
+    (:func:`~propsched.schedule.reach.feasible_points`), the enumeration failed (a defect of
+    propsched, :class:`InternalError`, exit 1); else the steps no grid point flies go to the
+    reach search on each gap between the bands, and one it reaches in none is out of reach
+    (:class:`ModeUnreachable`, naming its best gap's figures); a 3-speed level each of whose
+    steps flies alone but not together is refused as in :func:`_relaxation`."""
+    try:
+        return enumerate_bands(problem, relaxed, bands, progress=progress, label=problem.mode)
+    except UserError as exc:
+        failure = exc
+    m = problem.mission
+    pts = feasible_points(problem, np.arange(problem.n_var), bands=bands)
+    unsure = pts.steps[np.isnan(pts.step_rpm_range[:, 0])]
+    for i in unsure:
+        reaches = [thrust_reach(problem, [i], rpm_lb=lo, rpm_ub=hi)
+                   for lo, hi in _gaps(problem, problem.var_of_step[i], bands)]
+        if not any(not r.outside(m.thrust_N[[i]])[0] for r in reaches):
+            best = max(reaches, key=lambda r: np.nan_to_num(r.max_thrust[0], nan=-np.inf),
+                       default=None)
+            text = ("no rpm outside the no-go bands flies it" if best is None else
+                    out_of_reach_message(problem, best))
+            raise _unreachable(problem, [i], f"outside the no-go bands: {text}") from failure
+    if problem.mode == "three" and not pts.found.all():
+        raise _unreachable(problem, pts.steps[np.isin(problem.var_of_step[pts.steps],
+                                                      pts.variables[~pts.found])],
+                           "outside the no-go bands: " + _no_common_rpm_message(problem, pts)
+                           ) from failure
+    raise InternalError(f"{m.source or m.name} ({problem.mode}): the no-go band enumeration "
+                        f"found no feasible side ({' '.join(str(failure).split())}), but "
+                        "exact-BEM points outside every band fly every step: a defect of "
+                        "propsched") from failure
+
+
+def _gaps(problem: ModeProblem, var: int, bands):
+    """The rpm-variable bound arrays ``(lb, ub)`` of each gap between the bands inside the
+    bounds of ``var`` (the other variables at their own bounds)."""
+    lo, hi = problem.rpm_lb0[var], problem.rpm_ub0[var]
+    cuts = sorted({lo, hi, *(e for b in bands for e in (b.rpm_min, b.rpm_max) if lo < e < hi)})
+    for a, b in itertools.pairwise(cuts):
+        if any(band.contains(0.5 * (a + b)) for band in bands):
+            continue
+        lb, ub = problem.rpm_lb0.copy(), problem.rpm_ub0.copy()
+        lb[var], ub[var] = a, b
+        yield lb, ub
+
+
+def _judge_recovery(record: dict | None, mission: Mission, table) -> None:
+    """Judge the steps the relaxed NLP still misses after every restart of
+    :func:`_relaxation` on its exact-BEM table (the pitch re-trimmed at the NLP's rpm, then
+    the rpm polished): where the table meets their thrust within :data:`THRUST_RTOL` with a
+    valid BEM state and every section trusted, the shortfall was the smooth NLP model's own
+    and the written schedule flies them (``resolved``); else ``defect``: a bug of propsched
+    that :meth:`ScheduleResult.check_failures` reports (exit 1; the files and this record
+    in summary.json kept)."""
+    if not record or not record.get("nlp_missed_steps"):
+        return
+    at = np.flatnonzero(np.isin(mission.step, record["nlp_missed_steps"]))
+    err = np.abs(table.thrust[at] / mission.thrust_N[at] - 1.0)
+    flies = (err <= THRUST_RTOL) & table.alpha_trusted[at] & (table.status[at] == OK)
+    if np.all(flies):
+        record["resolved"] = ("the exact-BEM table flies them (pitch re-trimmed at the NLP's "
+                              "rpm): the smooth NLP model's own shortfall")
+    else:
+        record["defect"] = ("the schedule misses the thrust of step(s) "
+                            + ", ".join(str(mission.step[i]) for i in at[~flies][:10])
+                            + " that the exact-BEM reach search reaches, after every restart")
+
+
+def _start_at_points(problem: ModeProblem, sol: NLPSolution | None,
+                     pts: FeasiblePoints) -> np.ndarray:
+    """An NLP start with the rpm variables of ``pts`` at their feasible points (rpm, trimmed
+    pitch and inflow angles) and the others where ``sol`` left them (without ``sol``: at
+    the problem's first trim start fraction)."""
+    found = pts.variables[pts.found]
+    if sol is None:
+        rpm_var = problem.rpm_lb0 + START_FRACTIONS[0] * (problem.rpm_ub0 - problem.rpm_lb0)
+        rpm_var[found] = pts.rpm[pts.found]
+        return problem.start_at(rpm_var)
+    rpm_var, pitch, phi = sol.rpm_var.copy(), sol.pitch.copy(), sol.phi.copy()
+    rpm_var[found] = pts.rpm[pts.found]
+    at = np.isin(problem.var_of_step[pts.steps], found)
+    pitch[pts.steps[at]], phi[pts.steps[at]] = pts.pitch[at], pts.phi[at]
+    return problem.nlp.pack(rpm_var, pitch, phi)
+
+
+def _no_common_rpm_message(problem: ModeProblem, pts: FeasiblePoints) -> str:
+    """Why a level cannot fly its steps although each is reachable alone: on the exact-BEM
+    grid of :func:`~propsched.schedule.reach.feasible_points`, the step whose feasible rpm
+    start highest (it forces the level up) and the one whose feasible rpm end lowest (it caps
+    the level), or the steps that fly at no grid rpm."""
+    m = problem.mission
+    parts = []
+    for k in pts.variables[~pts.found]:
+        at = np.flatnonzero(problem.var_of_step[pts.steps] == k)
+        rng = pts.step_rpm_range[at]
+        head = (f"{problem.var_names[k]} ({problem.rpm_lb0[k]:.0f}..{problem.rpm_ub0[k]:.0f} "
+                "rpm): no rpm of an exact-BEM grid flies all its steps")
+        none = at[np.isnan(rng[:, 0])]
+        if none.size:
+            parts.append(f"{head}; step(s) {', '.join(str(m.step[pts.steps[j]]) for j in none[:5])}"
+                         " fly at no grid rpm (each reachable at some rpm of the search)")
+            continue
+        up, cap = at[int(np.argmax(rng[:, 0]))], at[int(np.argmin(rng[:, 1]))]
+        parts.append(f"{head}: step {m.step[pts.steps[up]]} flies at "
+                     f"{pts.step_rpm_range[up, 0]:.0f}-{pts.step_rpm_range[up, 1]:.0f} rpm only, "
+                     f"step {m.step[pts.steps[cap]]} at {pts.step_rpm_range[cap, 0]:.0f}-"
+                     f"{pts.step_rpm_range[cap, 1]:.0f} rpm only")
+    return "thrust not reachable at one rpm per level: " + "; ".join(parts)
 
 
 def _cost(problem, table) -> float:
