@@ -28,6 +28,15 @@ range). The optional mission objective is the energy ``sum_i P_i dt_i`` of a mis
 flown at minimum power per step (same search, all steps of all designs in one batch).
 Objectives: the powers of the points with role objective/both, then the mission energy.
 
+What steers the search with a mission (requirements ``[mission] search``, issue 21):
+``"objective"``: all objectives and constraints. ``"points"`` (default): pymoo sees only the
+point objectives and the constraints of the problem without the mission (:attr:`search_objectives`,
+:attr:`search_constraints`), so a run visits exactly the designs of the run without the
+mission (same seed); the mission (energy, ``mission_<m>``, ``alpha_<m>``) is flown only
+for the designs that meet every search constraint, like ``nogo`` (elsewhere the energy is
+nan and the two constraints 0), and the evaluation's feasibility includes it, so the
+merged front and the pick (lowest energy) are taken over the designs that fly the mission.
+
 Constraints, ``G <= 0`` (pymoo's constraint-dominance: feasible first, then by summed
 violation), each normalised to be O(1) at a clear violation
 (:meth:`DesignProblem.constraint_names`):
@@ -45,6 +54,8 @@ violation), each normalised to be O(1) at a clear violation
                 RPM_constraint): 0 if so, else the shortfall ``1 - T_max/T_req``.
 ``power_<p>``   (points with max_power_kW) ``P/P_max - 1``.
 ``mission_<m>`` (mission objective) the largest thrust shortfall over the mission's steps.
+``alpha_<m>``   (mission search "points") the alpha constraint over the mission's steps
+                (largest over the stations); ``alpha_1..4`` then cover the points only.
 ``mil``         a MIL blade with the design thrust exists: ``Tc/Tc_max - 1`` (A&L's
                 ``Tc <= I1^2/(4 I2)``), 0 when it does.
 """
@@ -225,9 +236,18 @@ class DesignProblem(Problem):
         xu = self.var_lo + (hi - self.var_lo) // self.var_step * self.var_step
         self.constraints = self.constraint_names()
         self.objective_names = req.objective_names
-        super().__init__(n_var=8, n_obj=len(self.objective_names),
-                         n_ieq_constr=len(self.constraints), xl=self.var_lo.copy(), xu=xu,
-                         vtype=int, elementwise=False)
+        #: the mission is flown for the pick only, not given to the search (module docstring)
+        self.mission_for_pick = req.mission is not None and req.mission.search == "points"
+        mission_columns = ((f"mission_{req.mission.name}", f"alpha_{req.mission.name}")
+                           if self.mission_for_pick else ())
+        #: the objective and constraint columns pymoo sees
+        self.search_objectives = np.arange(len(self.objective_names)
+                                           - int(self.mission_for_pick))
+        self.search_constraints = np.array([k for k, c in enumerate(self.constraints)
+                                            if c not in mission_columns], dtype=np.int64)
+        super().__init__(n_var=8, n_obj=self.search_objectives.size,
+                         n_ieq_constr=self.search_constraints.size, xl=self.var_lo.copy(),
+                         xu=xu, vtype=int, elementwise=False)
         # constant blade layout in blade fraction t = (r/R - h)/(1 - h): the blending
         # weights do not depend on the hub ratio
         self.t = (np.arange(n_sections) + 0.5) / n_sections
@@ -267,6 +287,8 @@ class DesignProblem(Problem):
             names.append(f"power_{self.dp.name}")
         if req.mission is not None:
             names.append(f"mission_{req.mission.name}")
+            if req.mission.search == "points":
+                names.append(f"alpha_{req.mission.name}")
         if req.structure is not None:
             names.append("nogo")
         return (*names, "mil")
@@ -412,7 +434,7 @@ class DesignProblem(Problem):
                 if p.max_power is not None:
                     G[:, col[f"power_{p.name}"]] = np.where(
                         np.isfinite(pw[:, k]), pw[:, k] / p.max_power - 1.0, 0.0)
-        if req.mission is not None:
+        if req.mission is not None and not self.mission_for_pick:
             g_m, alpha_m = self._mission(rotor, ok_i, energy, n, S)
             G[:, col[f"mission_{req.mission.name}"]] = g_m
             alphas.append(alpha_m)
@@ -420,6 +442,17 @@ class DesignProblem(Problem):
             idx, table, alphas, mil_ok)
         if self.margin is not None:
             G[:, col["nogo"]] = self._nogo(G, idx, D, B, h, r_over_R, chord, twist, col)
+        if self.mission_for_pick:  # the designs the search calls feasible fly the mission
+            k = np.flatnonzero(np.all(G <= 0.0, axis=1))  # mission columns still 0 here
+            if k.size:
+                sub = Rotor.from_arrays(r[k], dr[k], chord[k], twist[k], B[k], R[k],
+                                        (h * R)[k], table.cases(k))
+                g_m, alpha_m = self._mission(sub, k, energy, n, S)
+                flown = np.zeros(n, dtype=bool)
+                flown[k] = True
+                g_alpha = self._alpha_constraint(idx, table, [alpha_m], mil_ok).max(axis=1)
+                G[:, col[f"mission_{req.mission.name}"]] = np.where(flown, g_m, 0.0)
+                G[:, col[f"alpha_{req.mission.name}"]] = np.where(flown, g_alpha, 0.0)
         by_label = {dp.label: p_design, **{p.label: pw[:, k] for k, p in enumerate(self.off)}}
         objectives = [by_label[p.label] for p in req.points if p.objective]
         if req.mission is not None:
@@ -521,8 +554,8 @@ class DesignProblem(Problem):
         ev = self.evaluate_batch(X)
         if self.record:
             self.records.append(ev)
-        out["F"] = ev.F
-        out["G"] = ev.G
+        out["F"] = ev.F[:, self.search_objectives]
+        out["G"] = ev.G[:, self.search_constraints]
 
 
 @lru_cache(maxsize=4)

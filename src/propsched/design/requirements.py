@@ -62,12 +62,20 @@ class OperatingPoint:
 class MissionObjective:
     """Energy of the mission CSV ``file`` flown at minimum power per step (each step: rpm in
     ``rpm_bounds``, blade angle at 3/4 radius in ``beta75_bounds``, tip-Mach limit); the
-    arrays (per propeller, SI) are read by the commands layer (:func:`with_mission_arrays`)."""
+    arrays (per propeller, SI) are read by the commands layer (:func:`with_mission_arrays`).
+
+    ``search`` (key ``search``): what steers the design search. ``"points"`` (default when
+    some point is an objective): the point objectives and constraints alone, the same
+    search as without the mission (same seed, same designs); the mission energy is
+    estimated for every design that meets them and the pick is the lowest of those
+    (:mod:`propsched.design.problem`, issue 21). ``"objective"``: the energy is a search
+    objective and the mission's flyability a search constraint."""
 
     name: str
     file: str
     rpm_bounds: tuple[float, float] = (800.0, 3000.0)
     beta75_bounds: tuple[float, float] = (0.0, math.radians(75.0))
+    search: str = "points"
     altitude: tuple[float, ...] = ()
     velocity: tuple[float, ...] = ()
     thrust: tuple[float, ...] = ()
@@ -300,7 +308,7 @@ def parse_requirements(data: dict, where: str, folder: Path | None) -> Requireme
         loss = con.text("loss", loss, choices=LOSS_MODELS)
         con.used.add("tip_mach")
         con.done()
-    mission = _mission(top, folder, n_prop)
+    mission = _mission(top, folder, n_prop, any(p.objective for p in points))
     structure = _structure(top)
     operating = _operating(top)
     study = _study(top)
@@ -404,7 +412,12 @@ def _airfoils(var: _Table):
     return (names(v, "airfoils"),) * 4
 
 
-def _mission(top: _Table, folder: Path | None, n_prop: int) -> MissionObjective | None:
+#: what steers the search of a study with a mission (:class:`MissionObjective`)
+MISSION_SEARCHES = ("points", "objective")
+
+
+def _mission(top: _Table, folder: Path | None, n_prop: int,
+             point_objectives: bool) -> MissionObjective | None:
     m = top.table("mission")
     if m is None:
         return None
@@ -416,6 +429,11 @@ def _mission(top: _Table, folder: Path | None, n_prop: int) -> MissionObjective 
     rpm = m.pair("rpm", (800.0, 3000.0), lo=10.0, hi=100000.0)
     beta = m.pair("beta75_deg", (0.0, 75.0), lo=-30.0, hi=90.0)
     powertrain = m.text("powertrain", None)
+    search = m.text("search", "points" if point_objectives else "objective",
+                    choices=MISSION_SEARCHES)
+    if search == "points" and not point_objectives:
+        m.fail("search", '"points" needs a [[point]] with role = "objective" or "both"; '
+                         'use search = "objective"')
     m.done()
     kind = None
     if powertrain is not None:
@@ -429,7 +447,7 @@ def _mission(top: _Table, folder: Path | None, n_prop: int) -> MissionObjective 
             raise UserError(f"{m.path}, key mission.powertrain: {exc}") from None
     return MissionObjective(name=name, file=str(path), rpm_bounds=rpm,
                             beta75_bounds=(math.radians(beta[0]), math.radians(beta[1])),
-                            powertrain=powertrain, powertrain_kind=kind)
+                            powertrain=powertrain, powertrain_kind=kind, search=search)
 
 
 def _structure(top: _Table) -> StructuralMargin | None:
