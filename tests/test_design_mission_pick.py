@@ -31,7 +31,7 @@ def _paper_with_mission(search: str, stride: int = 10):
 
 
 def test_points_search_visits_the_paper_designs_and_picks_no_worse():
-    """pop 20, gen 5, seed 1 (the paper pick is among the designs that fly the mission)."""
+    """pop 20, gen 5, seed 1 (7 of 100 designs fly the mission; the paper pick is one)."""
     paper, req = _paper_with_mission("points")
     pa, pm = DesignProblem(paper), DesignProblem(req)
     assert pm.n_obj == 2 and pm.n_ieq_constr == pa.n_ieq_constr  # what pymoo sees
@@ -61,11 +61,13 @@ def test_points_search_visits_the_paper_designs_and_picks_no_worse():
 def test_objective_search_makes_the_energy_a_search_objective():
     _, req = _paper_with_mission("objective")
     pr = DesignProblem(req)
-    assert pr.n_obj == 3 and pr.constraints[-2] == "mission_ref"
+    assert pr.n_obj == 3 and "mission_ref" in pr.constraints
+    assert "alpha_ref" not in pr.constraints
     assert pr.n_ieq_constr == len(pr.constraints)
     _, req = _paper_with_mission("points")
     pr = DesignProblem(req)
-    assert pr.constraints[-2] == "mission_ref" and pr.n_ieq_constr == len(pr.constraints) - 1
+    assert pr.constraints[-3:-1] == ("mission_ref", "alpha_ref")
+    assert pr.n_ieq_constr == len(pr.constraints) - 2
 
 
 MISSION = '\n[mission]\nfile = "m.csv"\n'

@@ -29,19 +29,13 @@ flown at minimum power per step (same search, all steps of all designs in one ba
 Objectives: the powers of the points with role objective/both, then the mission energy.
 
 What steers the search with a mission (requirements ``[mission] search``, issue 21):
-``"objective"``: all objectives and constraints. ``"points"`` (default): pymoo sees only
-the point objectives and the constraints of the problem without the mission
-(:attr:`DesignProblem.search_objectives`, :attr:`DesignProblem.search_constraints`), so a
-run visits exactly the designs of the run without the mission (same seed). The mission
-(energy and ``mission_<m>``) is flown only for the designs that meet every search
-constraint, like ``nogo`` (elsewhere the energy is nan and the constraint 0), and the
-evaluation's feasibility includes it, so the merged front and the pick (lowest energy)
-are taken over the designs whose mission thrusts are reachable. The steps' alphas are not
-constrained then: a min-power trim may use untrusted polar data where the scheduler,
-which keeps every section trusted, flies a nearby trim (issue 21: the paper pick of seed
-4 leaves the trusted range by 0.3 deg at a step, yet flies 0.26 % below the pick that
-stays trusted), so the estimate tracks the scheduler's energy (docs/guide/baselines.md),
-it does not bound it.
+``"objective"``: all objectives and constraints. ``"points"`` (default): pymoo sees only the
+point objectives and the constraints of the problem without the mission (:attr:`search_objectives`,
+:attr:`search_constraints`), so a run visits exactly the designs of the run without the
+mission (same seed); the mission (energy, ``mission_<m>``, ``alpha_<m>``) is flown only
+for the designs that meet every search constraint, like ``nogo`` (elsewhere the energy is
+nan and the two constraints 0), and the evaluation's feasibility includes it, so the
+merged front and the pick (lowest energy) are taken over the designs that fly the mission.
 
 Constraints, ``G <= 0`` (pymoo's constraint-dominance: feasible first, then by summed
 violation), each normalised to be O(1) at a clear violation
@@ -60,7 +54,8 @@ violation), each normalised to be O(1) at a clear violation
                 RPM_constraint): 0 if so, else the shortfall ``1 - T_max/T_req``.
 ``power_<p>``   (points with max_power_kW) ``P/P_max - 1``.
 ``mission_<m>`` (mission objective) the largest thrust shortfall over the mission's steps.
-                With mission search "points" ``alpha_1..4`` cover the points only.
+``alpha_<m>``   (mission search "points") the alpha constraint over the mission's steps
+                (largest over the stations); ``alpha_1..4`` then cover the points only.
 ``mil``         a MIL blade with the design thrust exists: ``Tc/Tc_max - 1`` (A&L's
                 ``Tc <= I1^2/(4 I2)``), 0 when it does.
 """
@@ -243,7 +238,8 @@ class DesignProblem(Problem):
         self.objective_names = req.objective_names
         #: the mission is flown for the pick only, not given to the search (module docstring)
         self.mission_for_pick = req.mission is not None and req.mission.search == "points"
-        mission_columns = (f"mission_{req.mission.name}",) if self.mission_for_pick else ()
+        mission_columns = ((f"mission_{req.mission.name}", f"alpha_{req.mission.name}")
+                           if self.mission_for_pick else ())
         #: the objective and constraint columns pymoo sees
         self.search_objectives = np.arange(len(self.objective_names)
                                            - int(self.mission_for_pick))
@@ -291,6 +287,8 @@ class DesignProblem(Problem):
             names.append(f"power_{self.dp.name}")
         if req.mission is not None:
             names.append(f"mission_{req.mission.name}")
+            if req.mission.search == "points":
+                names.append(f"alpha_{req.mission.name}")
         if req.structure is not None:
             names.append("nogo")
         return (*names, "mil")
@@ -449,8 +447,12 @@ class DesignProblem(Problem):
             if k.size:
                 sub = Rotor.from_arrays(r[k], dr[k], chord[k], twist[k], B[k], R[k],
                                         (h * R)[k], table.cases(k))
-                g_m, _ = self._mission(sub, k, energy, n, S)
-                G[k, col[f"mission_{req.mission.name}"]] = g_m[k]
+                g_m, alpha_m = self._mission(sub, k, energy, n, S)
+                flown = np.zeros(n, dtype=bool)
+                flown[k] = True
+                g_alpha = self._alpha_constraint(idx, table, [alpha_m], mil_ok).max(axis=1)
+                G[:, col[f"mission_{req.mission.name}"]] = np.where(flown, g_m, 0.0)
+                G[:, col[f"alpha_{req.mission.name}"]] = np.where(flown, g_alpha, 0.0)
         by_label = {dp.label: p_design, **{p.label: pw[:, k] for k, p in enumerate(self.off)}}
         objectives = [by_label[p.label] for p in req.points if p.objective]
         if req.mission is not None:
