@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 from test_design_requirements import MINIMAL, _write
 
-from propsched.design.front import merged_front, select, variable_columns
+from propsched.design.front import merged_front, point_objective_pick, select, variable_columns
 from propsched.design.problem import DesignProblem, with_mission_arrays
 from propsched.design.requirements import MissionObjective, load_requirements
 from propsched.design.study import run_one
@@ -47,15 +47,18 @@ def test_points_search_visits_the_paper_designs_and_picks_no_worse():
     row_a, _ = select(front_a, None, pa.objective_names)
     row_m, rule = select(front_m, None, pm.objective_names)
     assert "lowest mission energy E_ref_kWh" in rule
-    paper_pick = front_a.iloc[row_a][cols].to_numpy(dtype=float)
+    paper_pick = front_a.iloc[[row_a]][cols].to_numpy(dtype=float)
+    assert np.array_equal(point_objective_pick(b.evaluations, pm)[cols].to_numpy(dtype=float),
+                          paper_pick)
     same = (b.evaluations[cols].to_numpy(dtype=float) == paper_pick).all(axis=1)
-    assert b.evaluations.loc[same, "feasible"].all()  # the comparison below is not vacuous
     e_paper = b.evaluations.loc[same, "E_ref_kWh"].min()
+    assert np.isfinite(e_paper)  # the paper pick flies the mission: not a vacuous test
     e_pick = front_m.iloc[row_m]["E_ref_kWh"]
     assert e_pick <= e_paper
-    # every design that flies the mission is a candidate: the pick is the archive's lowest
-    assert e_pick == pytest.approx(np.nanmin(
-        b.evaluations.loc[b.evaluations["feasible"], "E_ref_kWh"]), rel=0, abs=0)
+    # the pick is the lowest estimate of the designs that fly the mission trusted, or the
+    # paper pick where that is lower
+    trusted = b.evaluations.loc[b.evaluations["feasible"], "E_ref_kWh"]
+    assert e_pick == min(trusted.min(), e_paper)
 
 
 def test_objective_search_makes_the_energy_a_search_objective():

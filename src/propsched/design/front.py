@@ -31,14 +31,45 @@ def variable_columns(problem) -> list[str]:
 def merged_front(evals: pd.DataFrame, problem) -> pd.DataFrame:
     """Non-dominated feasible designs of all evaluations (distinct variable vectors), sorted
     by the objectives in order; the first evaluation that found each is kept (algorithm,
-    seed, generation)."""
+    seed, generation). With mission search "points" (:mod:`propsched.design.problem`) the
+    point-objective pick is a row too (:func:`point_objective_pick`)."""
     objectives = list(problem.objective_names)
     feas = evals[evals["feasible"]].drop_duplicates(subset=variable_columns(problem),
                                                     keep="first")
     F = feas[objectives].to_numpy()
     front = feas.iloc[nondominated(F)]
+    if getattr(problem, "mission_for_pick", False):
+        pick = point_objective_pick(evals, problem)
+        if pick is not None and not _contains(front, pick, variable_columns(problem)):
+            front = pd.concat([front, pick])
     front = front.sort_values(objectives, kind="mergesort")
     return front.reset_index(drop=True)
+
+
+def point_objective_pick(evals: pd.DataFrame, problem) -> pd.DataFrame | None:
+    """The design the study without the mission selects (the nearest-ideal design of the
+    front of the point objectives over the designs meeting the search constraints), one
+    row, if its mission thrusts are reachable (finite energy estimate), else None. It joins
+    the merged front of a mission search "points" even where a min-power trim leaves the
+    trusted range (the scheduler keeps every section trusted and may still fly it): the
+    lowest-energy pick is then never a design of higher estimated energy than the
+    point-objective pick, and a study whose paper pick flies the mission always has a pick
+    (issue 21: seed 4, 5 of docs/guide/baselines.md)."""
+    names = [problem.constraints[k] for k in problem.search_constraints]
+    points = [problem.objective_names[k] for k in problem.search_objectives]
+    ok = (evals[[f"g_{c}" for c in names]].to_numpy() <= 0.0).all(axis=1)
+    feas = evals[ok].drop_duplicates(subset=variable_columns(problem), keep="first")
+    if not len(feas):
+        return None
+    front = feas.iloc[nondominated(feas[points].to_numpy())]
+    front = front.sort_values(points, kind="mergesort").reset_index(drop=True)
+    row, _ = select(front, None, points)
+    energy = mission_energy_column(problem.objective_names)
+    return front.iloc[[row]] if np.isfinite(front.iloc[row][energy]) else None
+
+
+def _contains(frame: pd.DataFrame, row: pd.DataFrame, columns) -> bool:
+    return bool((frame[columns].to_numpy() == row[columns].to_numpy()).all(axis=1).any())
 
 
 def normalise(F, ideal, nadir):

@@ -29,13 +29,17 @@ flown at minimum power per step (same search, all steps of all designs in one ba
 Objectives: the powers of the points with role objective/both, then the mission energy.
 
 What steers the search with a mission (requirements ``[mission] search``, issue 21):
-``"objective"``: all objectives and constraints. ``"points"`` (default): pymoo sees only the
-point objectives and the constraints of the problem without the mission (:attr:`search_objectives`,
-:attr:`search_constraints`), so a run visits exactly the designs of the run without the
-mission (same seed); the mission (energy, ``mission_<m>``, ``alpha_<m>``) is flown only
-for the designs that meet every search constraint, like ``nogo`` (elsewhere the energy is
-nan and the two constraints 0), and the evaluation's feasibility includes it, so the
-merged front and the pick (lowest energy) are taken over the designs that fly the mission.
+``"objective"``: all objectives and constraints. ``"points"`` (default): pymoo sees only
+the point objectives and the constraints of the problem without the mission
+(:attr:`DesignProblem.search_objectives`, :attr:`DesignProblem.search_constraints`), so a
+run visits exactly the designs of the run without the mission (same seed). The mission
+(energy, ``mission_<m>``, ``alpha_<m>``) is flown only for the designs that meet every
+search constraint, like ``nogo`` (elsewhere the energy is nan and the two constraints 0);
+the evaluation's feasibility includes it: a feasible design flies every step at a trusted
+min-power trim, which the scheduler can fly too. The energy is kept where the thrusts
+are reachable even if a trim leaves the trusted range (the scheduler may still fly a
+trusted trim nearby): :func:`propsched.design.front.merged_front` uses it for the
+point-objective pick.
 
 Constraints, ``G <= 0`` (pymoo's constraint-dominance: feasible first, then by summed
 violation), each normalised to be O(1) at a clear violation
