@@ -125,9 +125,11 @@ def select(front: pd.DataFrame, pick: str | None, objectives) -> tuple[int, str]
     if pick is None and energy is not None:
         e = front[energy].to_numpy(dtype=float)
         row = int(np.nanargmin(e))
-        return row, (f"lowest mission energy {energy} of the merged front (the flown "
-                     "schedule's energy is within ~0.15 % of this estimate); --pick W1,..,Wn "
-                     "for the design nearest the ideal point instead")
+        return row, (f"lowest mission energy {energy} of the merged front, i.e. of every "
+                     "feasible design evaluated and, with [mission] search = \"points\", "
+                     "the point-objective pick (the flown schedule's energy is within "
+                     "~0.2 % of this estimate); --pick W1,..,Wn for the design nearest the "
+                     "ideal point instead")
     if pick is not None:
         text = str(pick).strip()
         if "," not in text:

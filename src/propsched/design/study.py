@@ -31,6 +31,14 @@ each, merged Pareto front, hypervolumes, the selected propeller and the figures
 * Hypervolume (pymoo ``HV``): objectives normalised by the ideal and nadir points of the
   merged front, reference point 1.1 x nadir in that scale, for each run's final
   population (feasible, non-dominated) and for its whole archive.
+* With a ``[mission]`` table the search is steered by requirements ``[mission] search``
+  (:mod:`propsched.design.problem`): ``"points"`` (default) by the point objectives and
+  constraints alone, the same designs as the study without the mission (same seeds), the
+  mission energy estimated for every design feasible there; ``"objective"`` by the
+  energy as a further objective and the mission's flyability as a constraint. Only
+  ``"points"`` guarantees a pick no worse (by the estimate) than the point-objective pick
+  of the same budget: that pick is one of its candidates
+  (:func:`propsched.design.front.point_objective_pick`; issue 21, docs/guide/baselines.md).
 * Selection (``--pick``): with a mission objective, default the merged-front design of
   lowest mission energy (:func:`propsched.design.front.select`); without one, the
   merged-front design nearest the ideal point in the normalised objectives (equal
