@@ -90,6 +90,8 @@ def test_design_mission_burns_no_more_fuel_than_at_minimum_power(tmp_path):
     from propsched.design.problem import DesignProblem, _mission_rate
 
     req, _ = read_requirements(ROOT / "aircraft" / "atr72_class.toml")
+    # search "objective": the mission flown for every design with a MIL blade
+    req = replace(req, mission=replace(req.mission, search="objective"))
     fuel = DesignProblem(req)
     shaft = DesignProblem(replace(req, mission=replace(req.mission, powertrain=None,
                                                        powertrain_kind=None)))

@@ -101,10 +101,13 @@ def hypervolume_table(runs: list[RunResult], front: pd.DataFrame,
 
 
 def mission_energy_column(objectives) -> str | None:
-    """The mission-energy objective (``E_<name>_kWh``, last by
-    :attr:`~propsched.design.requirements.Requirements.objective_names`), if any."""
+    """The mission objective (``E_<name>_kWh`` shaft energy, ``B_<name>_kWh`` battery energy
+    or ``F_<name>_kg`` fuel: :attr:`~propsched.design.requirements.MissionObjective.column`,
+    last by :attr:`~propsched.design.requirements.Requirements.objective_names`), if any."""
     last = list(objectives)[-1] if len(objectives) else ""
-    return last if last.startswith("E_") and last.endswith("_kWh") else None
+    ok = (last[:2] in ("E_", "B_") and last.endswith("_kWh")) or (
+        last.startswith("F_") and last.endswith("_kg"))
+    return last if ok else None
 
 
 def select(front: pd.DataFrame, pick: str | None, objectives) -> tuple[int, str]:
