@@ -1,10 +1,12 @@
 """Requirements files for the design stage (propsched.design.requirements): the bundled
-paper file reproduces the hard-wired study byte for byte, user mistakes are one-line errors
-naming file and key, and a custom aircraft's file changes the problem as it says."""
+paper file reproduces the hard-wired study (byte for byte in one process; within the solvers'
+tolerances against the front stored from main), user mistakes are one-line errors naming file
+and key, and a custom aircraft's file changes the problem as it says."""
 
 import textwrap
 
 import numpy as np
+import pandas as pd
 import pytest
 from test_design_problem import CONSTRAINTS
 
@@ -46,19 +48,56 @@ reynolds = "off"
 """
 
 
-def test_default_study_is_byte_identical_to_the_hard_wired_one(tmp_path, capsys):
-    out = tmp_path / "d"
+#: Tolerances of the stored front's float columns (tests/data/design_p20g5s3/pareto.csv, written
+#: by main's hard-wired study with the dependency releases of that day). Another numpy, SciPy
+#: or libm rounds differently, which moves every iterative solver of the chain inside its own
+#: stopping tolerance, so a fresh machine can only match the stored numbers that closely
+#: (measured: rpm_takeoff 2646.398222 against 2646.398148, 2.8e-8 relative):
+#: (column prefix, relative, absolute, why)
+FRONT_TOLERANCES = (
+    ("P_", 1e-5, 0.0, "thrust trimmed to 1e-6 relative; the minimum over rpm is flat"),
+    ("rpm_takeoff", 2.5e-4, 0.0, "Brent's rpm bracket stops at 2.5e-4 relative (bem.minpower)"),
+    ("pitch_takeoff_deg", 0.0, 0.02, "follows the rpm along the trimmed thrust"),
+    ("beta75_takeoff_deg", 0.0, 0.02, "follows the rpm along the trimmed thrust"),
+    ("re_station_", 1e-4, 0.0, "the MIL design's Re iteration stops at a 1e-4 change"),
+    ("g_", 0.0, 1e-3, "constraint values computed from the columns above"),
+)
+
+
+def _assert_same_front(path, reference):
+    """The front at ``path`` is the stored one: the same designs (every design variable,
+    airfoil, polar Re, feasibility: exact) and every float column within FRONT_TOLERANCES."""
+    got, ref = pd.read_csv(path), pd.read_csv(reference)
+    assert list(got.columns) == list(ref.columns) and len(got) == len(ref)
+    for column in ref.columns:
+        tol = next((t for t in FRONT_TOLERANCES if column.startswith(t[0])), None)
+        if tol is None:
+            assert got[column].tolist() == ref[column].tolist(), column
+        else:
+            np.testing.assert_allclose(got[column], ref[column], rtol=tol[1], atol=tol[2],
+                                       err_msg=f"{column}: {tol[3]}")
+
+
+@pytest.fixture(scope="module")
+def default_study(tmp_path_factory):
+    """``design`` without ``--requirements`` (the study of the stored reference front)."""
+    out = tmp_path_factory.mktemp("default") / "d"
     assert main(["design", *STUDY, "--out", str(out)]) == 0
-    assert (out / "pareto.csv").read_bytes() == open(BASELINE, "rb").read()
+    return out / "pareto.csv"
 
 
-def test_bundled_paper_file_given_explicitly_gives_the_same_front(tmp_path, capsys):
+def test_default_study_matches_the_hard_wired_one(default_study):
+    _assert_same_front(default_study, BASELINE)
+
+
+def test_bundled_paper_file_given_explicitly_gives_the_same_front(tmp_path, default_study):
+    """Both studies run in this process (same releases): the same bytes."""
     from propsched.design.requirements import PAPER_REQUIREMENTS_FILE
 
     out = tmp_path / "d"
     assert main(["design", *STUDY, "--requirements", str(PAPER_REQUIREMENTS_FILE),
                  "--out", str(out)]) == 0
-    assert (out / "pareto.csv").read_bytes() == open(BASELINE, "rb").read()
+    assert (out / "pareto.csv").read_bytes() == default_study.read_bytes()
 
 
 def _write(tmp_path, text):

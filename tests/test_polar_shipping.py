@@ -87,7 +87,10 @@ def test_stored_mantissa_is_rounded_as_declared():
 def test_shipped_values_match_a_fresh_build():
     """Rebuild two airfoils with scripts/build_polars.py in full precision and compare with
     the shipped float32 tables. Tolerance: relative 2**-17 (16-bit mantissa rounding, README
-    of polars/) + 2**-24 (float64 -> float32) = 7.69e-6. Needs the `polars` extra
+    of polars/) + 2**-24 (float64 -> float32) = 7.69e-6, plus 1e-12 absolute: where the
+    value is zero (cl at alpha 0 of the symmetric NACA 0012) both builds hold float64
+    rounding noise of the network's sums, ~1e-15, which differs between numpy releases
+    (measured: 7.8e-16 built here against 3.3e-16 shipped). Needs the `polars` extra
     (AeroSandbox, NeuralFoil); about 5 s."""
     pytest.importorskip("neuralfoil", reason="needs the polars extra: pip install .[polars]")
     pytest.importorskip("aerosandbox", reason="needs the polars extra: pip install .[polars]")
@@ -108,5 +111,5 @@ def test_shipped_values_match_a_fresh_build():
             for key, stored in (("cl", cl_all[row]), ("cd", cd_all[row])):
                 ref = p[key]
                 err = np.abs(stored.astype(float) - ref)
-                assert np.all(err <= tol * np.abs(ref) + 1e-30), (name, p["re"], key,
+                assert np.all(err <= tol * np.abs(ref) + 1e-12), (name, p["re"], key,
                                                                   float(np.max(err)))
