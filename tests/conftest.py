@@ -5,7 +5,8 @@
   It leaves out the tests marked ``e2e`` here: whole subcommands, design studies, worker or
   forked processes, full mission solves and every other test that took 0.6 s or more in
   ``pytest --durations=0`` (measured 2026-12-22 on the 2-core machine at load average 3-5:
-  the 84 functions below took 329 s of the 357 s default run, the rest 21 s).
+  84 of the functions below took 329 s of the 357 s default run, the rest 21 s; the
+  subprocess test of test_runtime was added since).
 * slow (``pytest -m slow``): heavier checks, deselected by default.
 
 The ``e2e`` marks are kept in this one table rather than as decorators in the test files, so
@@ -109,6 +110,9 @@ E2E: dict[str, tuple[str, ...]] = {
     ),
     "test_report": (
         "test_every_figure_is_embedded_and_every_table_listed",
+    ),
+    "test_runtime": (
+        "test_a_fresh_process_is_configured_by_the_command_not_by_the_library",
     ),
     "test_schedule_batch": (
         "test_a_failing_mission_does_not_stop_the_batch",

@@ -16,7 +16,7 @@ PACKAGE = SRC / "propsched"
 #: the layers, lowest first: a unit (top-level module or subpackage of propsched) may import
 #: units of strictly lower layers only; units of one layer are independent of each other
 LAYERS = (
-    {"propsched", "errors", "libc"},
+    {"propsched", "errors", "runtime"},  # runtime: process settings (commands apply them)
     {"io", "atmosphere", "parallel", "compressibility", "envelope"},
     {"polars", "powertrain"},  # powertrain: the motor / engine models beside the BEM
     {"geometry"},

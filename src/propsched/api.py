@@ -13,6 +13,9 @@ its unit (``rpm``, ``_deg``, ``_kW``), as in the CSV files. Every result has
   returning the paths written; :func:`write_figures` draws the CLI's figures beside them.
 
 Bad input raises :class:`~propsched.errors.UserError` with the message the CLI prints.
+
+:func:`configure` applies the process settings the CLI applies at start-up
+(:mod:`propsched.runtime`); the results are the same without it.
 """
 
 from __future__ import annotations
@@ -26,6 +29,7 @@ from typing import TYPE_CHECKING
 
 import pandas as pd
 
+from propsched import runtime
 from propsched.analysis import performance_table
 from propsched.bem import LossModel
 from propsched.envelope import Envelope, resolve
@@ -68,8 +72,18 @@ def __getattr__(name: str):
 
 __all__ = ["Analysis", "CampbellRun", "DesignStudy", "Limits", "Material", "Mission",
            "NogoBand", "Propeller", "ScheduleResult", "UserError", "analyze", "campbell",
-           "design_propeller", "load_mission", "load_nogo", "load_propeller",
+           "configure", "design_propeller", "load_mission", "load_nogo", "load_propeller",
            "schedule_mission", "write_figures"]
+
+
+def configure(**changes) -> runtime.Settings:
+    """Apply to this process what the ``propsched`` command applies when it starts
+    (:class:`propsched.runtime.Settings`, every item on unless ``changes`` turns it off, e.g.
+    ``configure(numba_cache=False)``): the BEM threads share one malloc arena, the heap's free
+    pages go back to the system before each Ipopt solve, pymoo's AGE-MOEA functions are kept in
+    numba's on-disk cache. Results are the same without it; memory peaks and the first design
+    study's start-up are not. Returns the settings in force."""
+    return runtime.configure(**changes)
 
 
 def _propeller(propeller) -> Propeller:

@@ -25,6 +25,7 @@ from collections.abc import Callable, Iterable
 from concurrent.futures import CancelledError, ProcessPoolExecutor
 from contextlib import contextmanager
 
+from propsched import runtime
 from propsched.errors import UserError
 
 CONNECT_TIMEOUT_S = 10.0  # waiting for a remote Dask scheduler
@@ -52,11 +53,14 @@ def _set_shared(values: dict) -> None:
 THREADS_ENV = "PROPSCHED_THREADS"
 
 
-def _start_worker(values: dict) -> None:
-    """Initialiser of a local worker process: the shared values, and one BEM block thread
-    (:mod:`propsched.bem.blocks`) since the workers already occupy the cores, unless the user
-    set ``PROPSCHED_THREADS``."""
+def _start_worker(values: dict, settings: runtime.Settings | None = None) -> None:
+    """Initialiser of a local worker process: the shared values, the client's process
+    settings (:mod:`propsched.runtime`; a forked worker has them already, a Dask worker is a
+    fresh process), and one BEM block thread (:mod:`propsched.bem.blocks`) since the workers
+    already occupy the cores, unless the user set ``PROPSCHED_THREADS``."""
     os.environ.setdefault(THREADS_ENV, "1")
+    if settings is not None:
+        runtime.configure(settings)
     _set_shared(values)
 
 
@@ -146,7 +150,7 @@ def engine(scheduler: str | None = None, workers: int = 1, shared: dict | None =
                 _SHARED.update(before)
         else:
             pool = ProcessPoolExecutor(max_workers=workers, initializer=_start_worker,
-                                       initargs=(shared,))
+                                       initargs=(shared, runtime.settings()))
             try:
                 yield _Pool(pool)
             except BaseException:
@@ -163,7 +167,7 @@ def engine(scheduler: str | None = None, workers: int = 1, shared: dict | None =
         with LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
                           host="127.0.0.1", dashboard_address=":0") as cluster, \
                 Client(cluster) as client:
-            client.run(_start_worker, shared)
+            client.run(_start_worker, shared, runtime.settings())
             yield _Dask(client)
         return
     try:
@@ -181,4 +185,6 @@ def engine(scheduler: str | None = None, workers: int = 1, shared: dict | None =
                             f"{scheduler}`") from None
         if shared:
             client.run(_set_shared, shared)
+        if runtime.settings() is not None:  # the client's process settings on its workers
+            client.run(runtime.configure, runtime.settings())
         yield _Dask(client)

@@ -16,6 +16,8 @@ its batch (every iteration is element-wise with per-element stopping; tested:
 * A batch larger than :data:`MAX_ELEMENTS_PER_BLOCK` elements is cut into blocks of at most
   that size even on one thread, so that the BEM's temporaries (~1 KB per element) stay bounded
   for any batch (a 10 000-step mission trimmed at once would otherwise hold ~0.4 GB of them).
+* The threads are the process's pool (:func:`propsched.runtime.thread_pool`; their malloc
+  arena is a process setting of :mod:`propsched.runtime`).
 """
 
 from __future__ import annotations
@@ -23,12 +25,11 @@ from __future__ import annotations
 import itertools
 import os
 import threading
-from concurrent.futures import ThreadPoolExecutor
 from dataclasses import fields, is_dataclass
 
 import numpy as np
 
-from propsched import libc
+from propsched import runtime
 from propsched.errors import UserError
 from propsched.parallel import THREADS_ENV
 
@@ -39,9 +40,6 @@ MIN_ELEMENTS_PER_BLOCK = 30_000
 MAX_ELEMENTS_PER_BLOCK = 65_536
 
 _state = threading.local()
-_pool: ThreadPoolExecutor | None = None
-_pool_size = 0
-_pool_lock = threading.Lock()
 
 
 def thread_count() -> int:
@@ -78,26 +76,6 @@ def point_blocks(n_points: int, elements_per_point: int) -> list[slice] | None:
     return [slice(int(a), int(b)) for a, b in itertools.pairwise(edges)]
 
 
-#: glibc's ``mallopt`` parameter number of ``M_ARENA_MAX`` (malloc.h).
-_M_ARENA_MAX = -8
-
-
-def _executor(n: int) -> ThreadPoolExecutor:
-    global _pool, _pool_size
-    with _pool_lock:
-        if _pool is None:
-            # the threads share the main malloc arena: with an arena per thread each kept
-            # the freed blocks of its BEM temporaries (measured: +70 MiB peak at 2 000 steps
-            # on two threads, none with one arena, no slower)
-            libc.call("mallopt", _M_ARENA_MAX, 1)
-        if _pool is None or _pool_size < n:
-            if _pool is not None:
-                _pool.shutdown(wait=True)
-            _pool, _pool_size = ThreadPoolExecutor(max_workers=n,
-                                                   thread_name_prefix="propsched-bem"), n
-        return _pool
-
-
 def run_blocks(fn, blocks: list[slice]):
     """``fn(block)`` for every block, on the thread pool (in this thread with one thread); the
     results in block order (an exception in a block is raised here)."""
@@ -112,7 +90,7 @@ def run_blocks(fn, blocks: list[slice]):
     threads = min(thread_count(), len(blocks))
     if threads == 1:  # blocks for bounded memory only: one after the other, here
         return [task(b) for b in blocks]
-    return list(_executor(threads).map(task, blocks))
+    return list(runtime.thread_pool(threads).map(task, blocks))
 
 
 def join(parts, axis: int = 1):

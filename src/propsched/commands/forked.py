@@ -25,12 +25,11 @@ from multiprocessing.connection import Pipe
 
 from threadpoolctl import threadpool_limits
 
-from propsched import libc
+from propsched import runtime
 from propsched.parallel import THREADS_ENV
 
 #: Set to 1 to run every background function in-process (debugging, profiling).
 NO_FORK_ENV = "PROPSCHED_NO_FORK"
-PR_SET_PDEATHSIG = 1  # linux/prctl.h
 
 
 def can_fork() -> bool:
@@ -128,18 +127,12 @@ class Forked:
         return False
 
 
-def _die_with_parent() -> None:
-    """Ask Linux to kill this child when the parent dies (e.g. SIGKILL), so no orphan goes on
-    writing into a staging folder (best effort: prctl PR_SET_PDEATHSIG)."""
-    libc.call("prctl", PR_SET_PDEATHSIG, int(signal.SIGKILL))
-
-
 def _child(send, fn, args) -> None:
     """Body of the forked child (never returns)."""
     code = 0
     try:
         signal.signal(signal.SIGINT, signal.SIG_IGN)  # Ctrl-C is the parent's to handle
-        _die_with_parent()
+        runtime.die_with_parent()
         try:
             out = ("ok", fn(*args))
         except BaseException as exc:  # noqa: BLE001 - every outcome goes to the parent

@@ -18,7 +18,7 @@ import sys
 import traceback
 from pathlib import Path
 
-from propsched import __version__
+from propsched import __version__, runtime
 from propsched.commands.help import HelpFormatter
 from propsched.errors import UserError
 from propsched.polars import DATABASE_ENV, resolve_database_path
@@ -163,6 +163,7 @@ def main(argv: list[str] | None = None) -> int:
     """Run the CLI; return the process exit code (see the module docstring)."""
     argv = sys.argv[1:] if argv is None else list(argv)
     args = build_parser(_chosen(argv)).parse_args(argv)
+    runtime.configure()  # the process settings of a run (threads' arena, heap trim, numba cache)
     try:
         if getattr(args, "compressibility", None) is not None:
             from propsched.polars import set_compressibility

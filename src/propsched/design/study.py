@@ -61,6 +61,7 @@ from pymoo.operators.sampling.rnd import IntegerRandomSampling
 from threadpoolctl import threadpool_limits
 from tqdm import tqdm
 
+from propsched import runtime
 from propsched.design import checkpoint as ckpt
 from propsched.design.problem import DesignProblem, ReynoldsRepair
 from propsched.errors import UserError
@@ -90,31 +91,11 @@ def make_algorithm(name: str, pop: int, problem=None):
         except Exception as exc:  # noqa: BLE001 - pymoo raises a bare Exception without numba
             raise UserError(f"AGE-MOEA needs numba ({exc}); install it or drop agemoea "
                             "from --algorithms") from None
-        cache_numba_functions(age, age.AGEMOEASurvival)
+        runtime.prepare_numba(age, age.AGEMOEASurvival)  # the on-disk cache, if configured
         return age.AGEMOEA(**kw)
     if name == "smsemoa":
         return SMSEMOA(**kw)
     raise UserError(f"unknown algorithm {name!r}; choose from {', '.join(ALGORITHMS)}")
-
-
-def cache_numba_functions(*owners) -> None:
-    """Keep the machine code of the numba-compiled functions of ``owners`` (modules or
-    classes) in numba's on-disk cache (``__pycache__`` beside their source, or
-    ``$NUMBA_CACHE_DIR``), as ``@jit(cache=True)`` would: pymoo's AGE-MOEA survival compiles
-    its functions on first call, ~2.5 s in every process of every study, where loading the
-    cache takes milliseconds. numba keys the cache on the source file and its own version.
-    Without a writable cache location the functions stay compiled per process."""
-    from numba.core.caching import NullCache
-    from numba.core.dispatcher import Dispatcher
-
-    for owner in owners:
-        for value in vars(owner).values():
-            fn = getattr(value, "__func__", value)  # a staticmethod's function
-            if isinstance(fn, Dispatcher) and isinstance(fn._cache, NullCache):
-                try:
-                    fn.enable_caching()
-                except RuntimeError:  # numba: no writable cache location
-                    return
 
 
 # ------------------------------------------------------------------------------ tables

@@ -11,7 +11,7 @@ import math
 
 import numpy as np
 
-from propsched import libc
+from propsched import runtime
 from propsched.atmosphere import isa
 from propsched.bem import OK, Operating, Rotor, analyze, tip_mach_rpm, trim_pitch
 from propsched.errors import UserError
@@ -260,9 +260,9 @@ class ModeProblem:
         for how, start in attempts:
             if not isinstance(start, np.ndarray):
                 start = self.start(lb, ub, start)
-            # the heap's free pages back to the system (glibc): the numpy trims before a solve
-            # leave freed blocks resident, and Ipopt's work memory would come on top of them
-            libc.call("malloc_trim", 0)
+            # the heap's free pages back to the system, if the run configured it: the numpy
+            # trims before a solve leave freed blocks resident, Ipopt's memory comes on top
+            runtime.release_free_memory()
             sol = self.nlp.solve(start, lbx, ubx, self.lbg, self.ubg)
             n_attempts += 1
             self.n_solves += 1
