@@ -32,43 +32,37 @@ import numpy as np
 from propsched.errors import UserError
 from propsched.schedule.nlp import NLPSolution
 from propsched.schedule.problem import ModeProblem
-from propsched.structure.nogo import load_nogo
+from propsched.structure.nogo import EDGE_TOL_RPM, NogoBand, load_nogo
 
-INSIDE_TOL_RPM = 1e-3  # an rpm within this of a band edge counts as outside (on the edge)
+#: an rpm within this of a band edge counts as outside (on the edge): NogoBand's tolerance
+INSIDE_TOL_RPM = EDGE_TOL_RPM
 PRUNE_RTOL = 1e-7
 FEAS_TOL = 1e-4  # relative thrust slack above which a branch is infeasible for a step
 
 
-@dataclass(frozen=True)
-class Band:
-    """A forbidden rpm interval (open: the edges themselves are allowed operating points)."""
+class Band(NogoBand):
+    """A no-go band as the schedule holds it: sorted and merged with the bands it overlaps
+    (:func:`bands_from_nogo`); the edge convention and :meth:`contains` are
+    :class:`~propsched.structure.nogo.NogoBand`'s (the edges are allowed)."""
 
-    rpm_min: float
-    rpm_max: float
-    label: str = ""
-
-    @property
-    def name(self) -> str:
-        return f"{self.rpm_min:.0f}-{self.rpm_max:.0f} rpm"
-
-    def contains(self, rpm) -> np.ndarray:
-        rpm = np.asarray(rpm, dtype=float)
-        return (rpm > self.rpm_min + INSIDE_TOL_RPM) & (rpm < self.rpm_max - INSIDE_TOL_RPM)
+    __slots__ = ()
 
 
 def bands_from_nogo(nogo_bands) -> list[Band]:
-    """Sorted, merged :class:`Band` list from ``NogoBand`` objects (overlaps merged)."""
-    items = sorted((float(b.rpm_min), float(b.rpm_max),
-                    f"{getattr(b, 'mode', '')} EO{getattr(b, 'engine_order', '')}".strip())
-                   for b in nogo_bands)
+    """Sorted, merged :class:`Band` list from ``NogoBand`` objects (overlaps merged; a merged
+    band names every cause: ``"flap1 EO8 + edge2 EO16"``)."""
+    items = sorted(nogo_bands, key=lambda b: (float(b.rpm_min), float(b.rpm_max)))
     merged: list[list] = []
-    for lo, hi, lab in items:
+    for b in items:
+        lo, hi = float(b.rpm_min), float(b.rpm_max)
         if merged and lo <= merged[-1][1]:
             merged[-1][1] = max(merged[-1][1], hi)
-            merged[-1][2] += f" + {lab}"
+            merged[-1][2].append(b)
         else:
-            merged.append([lo, hi, lab])
-    return [Band(lo, hi, lab) for lo, hi, lab in merged]
+            merged.append([lo, hi, [b]])
+    return [Band(lo, hi, parts[0].mode, parts[0].engine_order, parts[0].crossing_rpm)
+            if len(parts) == 1 else Band(lo, hi, " + ".join(p.label for p in parts))
+            for lo, hi, parts in merged]
 
 
 def load_bands(spec: str | None, prop, prop_path=None, rpm_range=(0.0, math.inf)) -> tuple[

@@ -22,25 +22,52 @@ import math
 from dataclasses import asdict, dataclass
 from pathlib import Path
 
+import numpy as np
+
 from propsched.errors import UserError
 from propsched.io import read_json, write_json_atomic
 
 FORMAT_VERSION = 1
 
 
+#: An rpm within this of a band's edge is on the edge, i.e. outside the band [rpm].
+EDGE_TOL_RPM = 1e-3
+
+
 @dataclass(frozen=True)
 class NogoBand:
-    """One forbidden rpm interval [rpm_min, rpm_max] caused by ``mode`` and ``engine_order``."""
+    """A no-go rpm band: the rotor must not run at ``rpm_min < rpm < rpm_max``.
+
+    The one band type of propsched (the Campbell analysis writes it, the schedule keeps every
+    step out of it). The edges are allowed operating points — a schedule pushed out of a band
+    sits on its edge, where the excitation is at the margin itself — and an rpm within
+    :data:`EDGE_TOL_RPM` of an edge counts as on it. ``mode`` and ``engine_order`` name the
+    resonance behind the band and ``crossing_rpm`` where its curves cross (None: they come
+    within the margin without crossing); a band merged from overlapping ones
+    (:func:`propsched.schedule.branch.bands_from_nogo`) names every cause in ``mode`` and has
+    ``engine_order`` 0.
+    """
 
     rpm_min: float
     rpm_max: float
-    mode: str
-    engine_order: int
+    mode: str = ""
+    engine_order: int = 0
     crossing_rpm: float | None = None
 
-    def contains(self, rpm: float) -> bool:
-        """True if ``rpm`` lies inside the closed band."""
-        return self.rpm_min <= rpm <= self.rpm_max
+    @property
+    def name(self) -> str:
+        """``"1213-1275 rpm"``."""
+        return f"{self.rpm_min:.0f}-{self.rpm_max:.0f} rpm"
+
+    @property
+    def label(self) -> str:
+        """What causes the band: ``"flap1 EO8"`` (or the causes of a merged band)."""
+        return f"{self.mode} EO{self.engine_order}".strip() if self.engine_order else self.mode
+
+    def contains(self, rpm):
+        """Whether ``rpm`` (a number or an array) lies inside the band, edges excluded."""
+        rpm = np.asarray(rpm, dtype=float)
+        return (rpm > self.rpm_min + EDGE_TOL_RPM) & (rpm < self.rpm_max - EDGE_TOL_RPM)
 
     def to_dict(self) -> dict:
         d = asdict(self)
