@@ -122,20 +122,30 @@ def _reject_renamed(args: argparse.Namespace) -> None:
             raise UserError(f"{old} was renamed to {new} (blade angle at 75 % radius)")
 
 
+#: the option that sets each :class:`~propsched.schedule.limits.Limits` parameter
+LIMIT_OPTIONS = {"rpm_min": "--rpm-min", "rpm_max": "--rpm-max",
+                 "beta75_min_rad": "--beta75-min-deg", "beta75_max_rad": "--beta75-max-deg",
+                 "tip_mach_max": "--tip-mach-max", "max_rpm_step": "--max-rpm-step",
+                 "max_pitch_step_rad": "--max-pitch-step"}
+
+
 def limits_from_args(args: argparse.Namespace, prop) -> Limits:
     """The :class:`~propsched.schedule.limits.Limits` of the options given, else of the
     propeller's operating block, else the built-in defaults (:func:`limits_for`, the API's
-    rule too; SI; it checks them)."""
+    rule too; SI; it checks them, and its errors are restated with the option names)."""
     _reject_renamed(args)
 
     def rad(deg):
         return None if deg is None else math.radians(deg)
 
-    return limits_for(
-        prop.operating, rpm_min=args.rpm_min, rpm_max=args.rpm_max,
-        beta75_min_rad=rad(args.beta75_min_deg), beta75_max_rad=rad(args.beta75_max_deg),
-        tip_mach_max=args.tip_mach_max, max_rpm_step=args.max_rpm_step,
-        max_pitch_step_rad=rad(args.max_pitch_step))
+    try:
+        return limits_for(
+            prop.operating, rpm_min=args.rpm_min, rpm_max=args.rpm_max,
+            beta75_min_rad=rad(args.beta75_min_deg), beta75_max_rad=rad(args.beta75_max_deg),
+            tip_mach_max=args.tip_mach_max, max_rpm_step=args.max_rpm_step,
+            max_pitch_step_rad=rad(args.max_pitch_step))
+    except UserError as exc:
+        raise exc.renamed(LIMIT_OPTIONS) from None
 
 
 @dataclass(frozen=True)

@@ -6,6 +6,7 @@
 from __future__ import annotations
 
 import math
+import numbers
 from dataclasses import dataclass
 
 from propsched.envelope import BUILT_IN, Envelope, provenance_text, resolve
@@ -33,25 +34,34 @@ class Limits:
     source: tuple[tuple[str, str], ...] = ()
 
     def __post_init__(self):
-        """Reject impossible limits with one line naming the CLI option that sets each."""
-        finite = all(math.isfinite(v) for v in (self.rpm_min, self.rpm_max, self.tip_mach_max))
+        """Reject impossible limits with one line naming the parameter (the CLI restates it
+        with its option names: ``commands.schedule.LIMIT_OPTIONS``)."""
+        for name in ("rpm_min", "rpm_max", "beta75_min_rad", "beta75_max_rad", "tip_mach_max",
+                     "max_rpm_step", "max_pitch_step_rad"):
+            value = getattr(self, name)
+            if value is not None and not (isinstance(value, numbers.Real)
+                                          and math.isfinite(value)):
+                raise UserError(f"{name} must be a finite number, got {value!r}",
+                                parameters=(name,))
         checks = [
-            (self.rpm_min > 0, "--rpm-min must be positive"),
-            (self.rpm_max > self.rpm_min, "--rpm-max must exceed --rpm-min"),
-            (self.beta75_max_rad > self.beta75_min_rad,
-             "--beta75-max-deg must exceed --beta75-min-deg"),
+            (self.rpm_min > 0, "rpm_min must be positive", ("rpm_min",)),
+            (self.rpm_max > self.rpm_min, "rpm_max must exceed rpm_min", ("rpm_max", "rpm_min")),
+            (self.beta75_max_rad > self.beta75_min_rad, "beta75_max_rad must exceed "
+             "beta75_min_rad", ("beta75_max_rad", "beta75_min_rad")),
             (abs(self.beta75_min_rad) < math.radians(89)
              and abs(self.beta75_max_rad) < math.radians(89),
-             "pitch limits (blade angle at 75 % radius) must lie within +-89 deg"),
-            (0.1 < self.tip_mach_max <= 1.5, "--tip-mach-max must lie in (0.1, 1.5]"),
+             "beta75_min_rad and beta75_max_rad (blade angle at 75 % radius) must lie within "
+             "+-89 deg", ("beta75_min_rad", "beta75_max_rad")),
+            (0.1 < self.tip_mach_max <= 1.5, "tip_mach_max must lie in (0.1, 1.5]",
+             ("tip_mach_max",)),
             (self.max_rpm_step is None or self.max_rpm_step > 0,
-             "--max-rpm-step must be positive"),
+             "max_rpm_step must be positive", ("max_rpm_step",)),
             (self.max_pitch_step_rad is None or self.max_pitch_step_rad > 0,
-             "--max-pitch-step must be positive"),
+             "max_pitch_step_rad must be positive", ("max_pitch_step_rad",)),
         ]
-        for ok, text in checks:
-            if not (ok and finite):
-                raise UserError(text)
+        for ok, text, names in checks:
+            if not ok:
+                raise UserError(text, parameters=names)
 
     @property
     def coupled(self) -> bool:
