@@ -61,9 +61,9 @@ nav:
       - Batches, clusters and resumable studies: guide/batches.md
       - Python API: guide/python-api.md
       - Tests and CI: guide/testing.md
+      - Operating envelope: guide/operating-envelope.md
       # pages of other branches, added to this section by the lead as each lands:
-      #   guide/operating-envelope.md, guide/schedule-results.md, guide/baselines.md,
-      #   guide/powertrain.md
+      #   guide/schedule-results.md, guide/baselines.md, guide/powertrain.md
   - Reference:
       - Command line: reference/cli.md
       - File formats: reference/file-formats.md
