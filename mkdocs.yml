@@ -62,8 +62,10 @@ nav:
       - Python API: guide/python-api.md
       - Tests and CI: guide/testing.md
       - Operating envelope: guide/operating-envelope.md
+      - Baselines: guide/baselines.md
+      - Powertrain: guide/powertrain.md
       # pages of other branches, added to this section by the lead as each lands:
-      #   guide/schedule-results.md, guide/baselines.md, guide/powertrain.md
+      #   guide/schedule-results.md
   - Reference:
       - Command line: reference/cli.md
       - File formats: reference/file-formats.md
