@@ -64,8 +64,7 @@ nav:
       - Operating envelope: guide/operating-envelope.md
       - Baselines: guide/baselines.md
       - Powertrain: guide/powertrain.md
-      # pages of other branches, added to this section by the lead as each lands:
-      #   guide/schedule-results.md
+      - Schedule results: guide/schedule-results.md
   - Reference:
       - Command line: reference/cli.md
       - File formats: reference/file-formats.md
