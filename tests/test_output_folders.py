@@ -42,19 +42,37 @@ def test_a_second_run_on_the_same_folder_is_refused(tmp_path, mission, capsys):
                  "--out", str(out)]) == 0  # the lock was released
 
 
+#: a child that leaves what SIGKILL leaves: an atomic temporary in the folder and in a
+#: subfolder, a staging folder beside it, and its lock
+KILLED_CHILD = """
+import os, signal, sys
+from pathlib import Path
+from propsched import io as folders
+out = Path(sys.argv[1])
+held = [folders.output_lock(out), folders.atomic_path(out / "summary.json"),
+        folders.atomic_path(out / "sub" / "state.npz"), folders.staged_folder(out)]
+entered = [cm.__enter__() for cm in held]  # kept referenced: never closed
+(entered[-1] / "schedule_multi.csv").write_text("partial")
+os.kill(os.getpid(), signal.SIGKILL)
+"""
+
+
+def _child(code, *args, **kw):
+    import propsched  # the child runs the propsched under test
+
+    env = {**os.environ, "PYTHONPATH": str(Path(propsched.__file__).parents[1])}
+    return subprocess.Popen([sys.executable, "-c", code, *map(str, args)], env=env, **kw)
+
+
 def test_leftovers_of_a_killed_run_are_cleaned(tmp_path, mission):
-    """A stale lock (dead process), 0-byte atomic temporaries and a staging folder, as SIGKILL
-    leaves them, are removed by the next run on the folder."""
+    """A stale lock (dead process), atomic temporaries and a staging folder, as SIGKILL
+    leaves them (made by a real killed run), are removed by the next run on the folder."""
     out = tmp_path / "out"
     out.mkdir()
-    (tmp_path / ".out.propsched-lock").write_text(f"{socket.gethostname()} {_dead_pid()}")
-    (out / ".summary.json.ab12cd34.tmp").write_bytes(b"")
-    (out / "sub").mkdir()
-    (out / "sub" / ".state.npz.x_y9z8w7.tmp").write_bytes(b"")
-    stage = tmp_path / ".out.staging-q1w2e3r4"
-    stage.mkdir()
-    (stage / "schedule_multi.csv").write_text("partial")
     (out / "keep.txt").write_text("user file")
+    _child(KILLED_CHILD, out).wait()
+    left = sorted(p.name for p in tmp_path.rglob(".*"))
+    assert len(left) == 5, left  # lock, two temporaries, the staging folder and its marker
     assert main(["schedule", str(mission), "--nogo", "none", "--mode", "multi",
                  "--out", str(out)]) == 0
     left = sorted(p.name for p in tmp_path.rglob(".*"))
@@ -63,14 +81,64 @@ def test_leftovers_of_a_killed_run_are_cleaned(tmp_path, mission):
     assert (out / "summary.json").is_file()
 
 
-def test_clean_stale_keeps_ordinary_files(tmp_path):
-    from propsched.io import clean_stale
+def test_user_files_that_look_like_temporaries_are_kept(tmp_path, mission):
+    """Issue 25 case 2: names like the temporaries of old versions, without propsched's
+    prefix and marker, are the user's."""
+    out = tmp_path / "out"
+    (out / "sub").mkdir(parents=True)
+    user = [out / ".notes.txt.abcdefgh.tmp", out / "sub" / ".draft.md.12345678.tmp",
+            out / ".thesis.staging-abcdefgh" / "chapter1.tex",
+            tmp_path / ".out.staging-abcdefgh" / "x.txt",
+            # propsched's pattern but no marker inside: not provably propsched's
+            tmp_path / f".out.propsched-staging-00000000-{_dead_pid()}-abcdef12" / "y.txt"]
+    for p in user:
+        p.parent.mkdir(parents=True, exist_ok=True)
+        p.write_text("mine")
+    assert main(["schedule", str(mission), "--nogo", "none", "--mode", "multi", "--plots",
+                 "none", "--no-diagnostics", "--out", str(out)]) == 0
+    assert [p.read_text() for p in user] == ["mine"] * len(user)
 
-    (tmp_path / ".hidden_config").write_text("x")
-    (tmp_path / "data.tmp").write_text("x")
-    (tmp_path / ".a.12345678.tmp").write_text("")
-    assert [p.name for p in clean_stale(tmp_path)] == [".a.12345678.tmp"]
-    assert sorted(p.name for p in tmp_path.iterdir()) == [".hidden_config", "data.tmp"]
+
+#: a child holding run A: the lock of P/a and a staging folder with a result in it, until
+#: told to publish on stdin
+LIVE_CHILD = """
+import sys
+from pathlib import Path
+from propsched import io as folders
+final = Path(sys.argv[1])
+with folders.output_lock(final), folders.staged_folder(final) as stage:
+    (stage / "schedule_multi.csv").write_text("A")
+    (stage / "summary.json").write_text("{}")
+    print("ready", flush=True)
+    sys.stdin.readline()
+"""
+
+
+def test_a_run_never_deletes_another_live_runs_staging(tmp_path, mission):
+    """Issue 25 case 1: run A writes P/a (staging beside it, in P) while run B starts on P:
+    B's cleanup keeps A's staging folder, and A publishes all its files."""
+    parent = tmp_path / "P"
+    child = _child(LIVE_CHILD, parent / "a", stdin=subprocess.PIPE, stdout=subprocess.PIPE,
+                   text=True)
+    try:
+        assert child.stdout.readline().strip() == "ready"
+        assert main(["schedule", str(mission), "--nogo", "none", "--mode", "multi",
+                     "--plots", "none", "--no-diagnostics", "--out", str(parent)]) == 0
+    finally:
+        child.communicate("go\n", timeout=60)
+    assert child.returncode == 0
+    assert sorted(p.name for p in (parent / "a").iterdir()) == ["schedule_multi.csv",
+                                                               "summary.json"]
+
+
+def test_a_live_runs_temporaries_survive_cleanup(tmp_path):
+    from propsched.io import atomic_path, clean_stale
+
+    with atomic_path(tmp_path / "x.csv") as tmp:  # this live process owns it
+        tmp.write_text("writing")
+        assert clean_stale(tmp_path) == []
+        assert tmp.read_text() == "writing"
+    assert (tmp_path / "x.csv").read_text() == "writing"
 
 
 @pytest.mark.parametrize("where", ["command", "figure child"])
@@ -151,3 +219,103 @@ def test_a_failed_run_leaves_no_folder_made_for_its_lock(tmp_path, capsys):
     assert main(["schedule", str(bad), "--nogo", "none", "--mode", "multi",
                  "--out", str(out)]) == 2
     assert sorted(p.name for p in tmp_path.iterdir()) == ["bad.csv"]
+
+
+@pytest.mark.parametrize("name", ["...csv", "..csv", ".hidden.csv"])
+def test_mission_names_that_are_no_folder_names_are_refused(tmp_path, capsys, name):
+    """Issue 25 case 3: a batch's mission folders are DIR/<mission stem>; the stems '..'
+    (``...csv``), '.' (``..csv``) and hidden names are refused before any work, and nothing
+    is written outside (or into the root of) --out."""
+    b = tmp_path / "top" / "b"
+    b.mkdir(parents=True)
+    (b / name).write_text(MISSION_TEXT)
+    (b / "a.csv").write_text(MISSION_TEXT)
+    out = tmp_path / "top" / "out"
+    code = main(["schedule", str(b / name), str(b / "a.csv"), "--mode", "multi", "--nogo",
+                 "none", "--plots", "none", "--no-diagnostics", "--out", str(out)])
+    err = capsys.readouterr().err.strip()
+    assert code == 2 and "\n" not in err and "output folder name" in err, err
+    assert sorted(p.name for p in (tmp_path / "top").iterdir()) == ["b"]
+
+
+def test_a_folder_scan_skips_dot_files(tmp_path, monkeypatch):
+    import propsched.commands.schedule as cmd
+
+    (tmp_path / "a.csv").write_text(MISSION_TEXT)
+    (tmp_path / ".a.csv.swp.csv").write_text(MISSION_TEXT)
+    (tmp_path / "..csv").write_text(MISSION_TEXT)
+    assert [p.name for p in cmd.mission_paths([tmp_path])] == ["a.csv"]
+
+
+def test_the_lock_holds_for_every_name_of_the_folder(tmp_path, mission, capsys):
+    """Issue 25 case 8: --out X and --out L (a symbolic link to X) exclude each other."""
+    from propsched.io import output_lock
+
+    real = tmp_path / "X"
+    real.mkdir()
+    link = tmp_path / "L"
+    link.symlink_to(real)
+    with output_lock(real):
+        code = main(["schedule", str(mission), "--nogo", "none", "--mode", "multi",
+                     "--plots", "none", "--no-diagnostics", "--out", str(link)])
+    err = capsys.readouterr().err
+    assert code == 2 and "another propsched run" in err
+    assert list(real.iterdir()) == []
+
+
+def test_a_dangling_symlink_out_is_refused_before_the_solve(tmp_path, mission, capsys,
+                                                           monkeypatch):
+    import propsched.commands.schedule as cmd
+
+    def forbidden(*a, **k):
+        raise AssertionError("solved before the output folder was checked")
+
+    monkeypatch.setattr(cmd, "schedule_mission", forbidden)
+    link = tmp_path / "L"
+    link.symlink_to(tmp_path / "nowhere")
+    code = main(["schedule", str(mission), "--nogo", "none", "--mode", "multi", "--plots",
+                 "none", "--out", str(link / "sub")])
+    err = capsys.readouterr().err.strip()
+    assert code == 2 and "symbolic link" in err and "\n" not in err, err
+    assert not (tmp_path / "nowhere").exists()
+
+
+@pytest.mark.parametrize("content", [b"", b"garbage", b"\xff\xfe\x00", b"host -1"])
+def test_an_empty_or_corrupt_stale_lock_is_recovered(tmp_path, mission, content):
+    """A 0-byte lock (left by a full disk) or a garbled one is no live run's: taken over."""
+    out = tmp_path / "out"
+    (tmp_path / ".out.propsched-lock").write_bytes(content)
+    assert main(["schedule", str(mission), "--nogo", "none", "--mode", "multi", "--plots",
+                 "none", "--no-diagnostics", "--out", str(out)]) == 0
+    assert (out / "summary.json").is_file()
+    assert not (tmp_path / ".out.propsched-lock").exists()
+
+
+def test_a_lock_of_a_reused_pid_is_stale(tmp_path):
+    """A lock naming a live process that started after the lock was written (the pid was
+    reused) is taken over."""
+    from propsched.io import output_lock
+
+    out = tmp_path / "out"
+    (tmp_path / ".out.propsched-lock").write_text(f"{socket.gethostname()} {os.getpid()} 1.0")
+    with output_lock(out):
+        pass
+
+
+def test_files_get_the_umask_mode_without_changing_it(tmp_path):
+    """Temporaries are created with a mode (the kernel applies the umask): the process
+    umask is never flipped (threads writing at once would see 0)."""
+    from propsched.io import staged_folder, write_text_atomic
+
+    old = os.umask(0o027)
+    try:
+        write_text_atomic(tmp_path / "a.txt", "x")
+        with staged_folder(tmp_path / "run") as stage:
+            write_text_atomic(stage / "b.txt", "y")
+        assert os.umask(0o027) == 0o027
+    finally:
+        os.umask(old)
+    assert (tmp_path / "a.txt").stat().st_mode & 0o777 == 0o640
+    assert (tmp_path / "run").stat().st_mode & 0o777 == 0o750
+    assert (tmp_path / "run" / "b.txt").stat().st_mode & 0o777 == 0o640
+    assert sorted(p.name for p in (tmp_path / "run").iterdir()) == ["b.txt"]

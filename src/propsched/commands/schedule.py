@@ -25,6 +25,7 @@ from propsched.commands.forked import Forked, Ready, SharedQueue
 from propsched.errors import UserError
 from propsched.geometry import load_propeller
 from propsched.io import check_output_dir, output_lock, staged_folder, write_csv_atomic
+from propsched.io.folders import folder_name
 from propsched.parallel import EngineLost, engine
 from propsched.polars import compressibility_enabled, set_compressibility
 from propsched.schedule import baselines as fixed
@@ -204,7 +205,8 @@ def mission_paths(items) -> list[Path]:
     for item in items:
         p = Path(item)
         if p.is_dir():
-            found = sorted(q for q in p.glob("*.csv") if q.is_file() and q.name != BATCH_SUMMARY)
+            found = sorted(q for q in p.glob("*.csv") if q.is_file() and q.name != BATCH_SUMMARY
+                           and not q.name.startswith("."))
             if not found:
                 raise UserError(f"{p}: folder holds no mission CSV (*.csv)")
             paths += found
@@ -472,7 +474,8 @@ def schedule_batch(paths: list[Path], args) -> int:
     load_bands(args.nogo, prop, args.propeller, rpm_range=(limits.rpm_min, limits.rpm_max))
     load_powertrain_option(args)
     out_root = check_output_dir(Path(args.out).resolve()) if args.out else None
-    out_dirs = [out_root / p.stem if out_root else default_out_dir(p.resolve()) for p in paths]
+    out_dirs = [out_root / folder_name(p.stem, p) if out_root else default_out_dir(p.resolve())
+                for p in paths]
     summary_dir = out_root or paths[0].resolve().parent / BATCH_DIR
     if out_root is None:
         for p, d in zip(paths, out_dirs, strict=True):

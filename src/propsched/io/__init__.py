@@ -1,0 +1,131 @@
+"""File input and output at the edge: guarded reads of user files (size and nesting limits
+checked before parsing, :mod:`propsched.io.validate` for the physical sanity of their data)
+and, from :mod:`propsched.io.folders` (the output-folder rules), atomic writes, output
+locks and staging folders."""
+
+from __future__ import annotations
+
+import json
+import os
+from pathlib import Path
+
+from propsched.errors import UserError
+from propsched.io.folders import (  # noqa: F401 (the writing half of the io interface)
+    atomic_path,
+    check_output_dir,
+    check_output_file,
+    clean_stale,
+    output_lock,
+    staged_folder,
+    write_csv_atomic,
+    write_json_atomic,
+    write_text_atomic,
+)
+
+# ---------------------------------------------------------------- reading user files
+
+#: largest user file read, per kind [bytes]: far above any real file of that kind, small enough
+#: that parsing cannot exhaust memory or take minutes (a 50 MB propeller JSON did)
+MAX_BYTES = {"propeller": 4_000_000, "nogo": 2_000_000, "mission": 20_000_000,
+             "rpm schedule": 20_000_000,
+             "polar": 10_000_000, "section-property": 10_000_000, "json": 20_000_000,
+             "csv": 50_000_000, "powertrain": 1_000_000, "powertrain map": 10_000_000}
+#: deepest nesting of brackets allowed in a user JSON file (propsched's own files use < 6)
+MAX_JSON_DEPTH = 32
+
+
+def check_size(path: str | os.PathLike, kind: str) -> Path:
+    """``path`` if it is a readable file no larger than ``MAX_BYTES[kind]``; UserError
+    otherwise (checked before the file is parsed)."""
+    path = Path(path)
+    try:
+        size = path.stat().st_size
+    except FileNotFoundError:
+        raise UserError(f"{kind} file not found: {path}") from None
+    except OSError as exc:
+        raise UserError(f"{path}: cannot read ({exc.strerror})") from None
+    if not path.is_file():
+        raise UserError(f"{path}: not a file (expected a {kind} file)")
+    limit = MAX_BYTES[kind]
+    if size > limit:
+        raise UserError(f"{path}: {size / 1e6:.1f} MB is larger than any {kind} file "
+                        f"propsched reads (limit {limit / 1e6:g} MB); check the file")
+    return path
+
+
+def json_depth(text: str) -> int:
+    """Deepest bracket nesting of a JSON text, counted on the raw characters before parsing
+    (brackets inside strings count too, so this is an upper bound for ordinary files)."""
+    import numpy as np
+
+    raw = np.frombuffer(text.encode("utf-8", "surrogatepass"), dtype=np.uint8)
+    step = (np.isin(raw, (ord("["), ord("{"))).astype(np.int64)
+            - np.isin(raw, (ord("]"), ord("}"))))
+    return int(np.cumsum(step).max(initial=0))
+
+
+def load_json_text(text: str, where: str):
+    """Parse a user JSON text after checking its nesting depth; UserError naming ``where``
+    with the line and column of a syntax error."""
+    if json_depth(text) > MAX_JSON_DEPTH:
+        raise UserError(f"{where}: JSON nested deeper than {MAX_JSON_DEPTH} levels; not a "
+                        "propsched file")
+    try:
+        return json.loads(text)
+    except json.JSONDecodeError as exc:
+        raise UserError(f"{where}: invalid JSON at line {exc.lineno} column {exc.colno}: "
+                        f"{exc.msg}") from None
+    except RecursionError:  # brackets hidden in strings fooled the depth count
+        raise UserError(f"{where}: JSON nested too deeply; not a propsched file") from None
+
+
+def read_json(path: str | os.PathLike, kind: str = "json"):
+    """Read a user JSON file: size (:data:`MAX_BYTES`) and depth (:data:`MAX_JSON_DEPTH`)
+    checked before parsing, UTF-8 with or without BOM; every failure a one-line UserError."""
+    path = check_size(path, kind)
+    try:
+        text = path.read_text(encoding="utf-8-sig")
+    except UnicodeDecodeError:
+        raise UserError(f"{path}: not UTF-8 text; save the {kind} JSON as UTF-8") from None
+    except OSError as exc:
+        raise UserError(f"{path}: cannot read ({exc.strerror})") from None
+    return load_json_text(text, str(path))
+
+
+def read_text_lines(path: str | os.PathLike) -> list[str]:
+    """The lines of a text file (UTF-8, a BOM tolerated; undecodable bytes replaced)."""
+    return Path(path).read_text(encoding="utf-8-sig", errors="replace").splitlines()
+
+
+def csv_data_line_numbers(path: str | os.PathLike) -> list[int]:
+    """File line number (1-based) of each data row of a CSV read with ``comment="#"``: the
+    header is the first line that is neither blank nor a ``#`` comment, and blank and comment
+    lines are skipped as pandas skips them, so error messages can name the line an editor
+    shows."""
+    numbers = [k for k, line in enumerate(read_text_lines(path), start=1)
+               if line.strip() and not line.lstrip().startswith("#")]
+    return numbers[1:]
+
+
+def csv_comment_fields(path: str | os.PathLike) -> dict[str, str]:
+    """``key: value`` pairs of the ``#`` comment lines before a CSV's header (keys lower
+    case), e.g. ``# reference: paper``."""
+    fields: dict[str, str] = {}
+    for line in read_text_lines(path):
+        text = line.strip()
+        if text and not text.startswith("#"):
+            break
+        key, sep, value = text.lstrip("#").partition(":")
+        if sep and key.strip() and " " not in key.strip():
+            fields[key.strip().lower()] = value.strip()
+    return fields
+
+
+def found_columns_text(found) -> str:
+    """``found 'a', 'b'`` for a missing-column message, with a hint when the header reads as
+    one column holding another delimiter (a ';', tab or '|' separated file)."""
+    found = [str(c) for c in found]
+    text = "found " + (", ".join(repr(c) for c in found) or "no header")
+    if len(found) == 1 and any(d in found[0] for d in ";\t|"):
+        text += " (one column: is the file separated by ';', tabs or '|'? use commas)"
+    return text
