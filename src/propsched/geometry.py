@@ -35,6 +35,7 @@ from propsched.compressibility import SectionMach
 from propsched.envelope import Envelope, envelope_from_json
 from propsched.errors import UserError
 from propsched.io import read_json, write_json_atomic
+from propsched.io.validate import excerpt
 from propsched.polars import (
     Polar,
     PolarTable,
@@ -320,15 +321,15 @@ def _require(data: dict, key: str, kind, where: str):
     if kind is float:
         if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(
                 value):
-            raise UserError(f"{where}: field {key!r} must be a finite number, got {value!r}")
+            raise UserError(f"{where}: field {key!r} must be a finite number, got {excerpt(value)}")
         return float(value)
     if kind is int:
         if isinstance(value, bool) or not isinstance(value, int):
-            raise UserError(f"{where}: field {key!r} must be an integer, got {value!r}")
+            raise UserError(f"{where}: field {key!r} must be an integer, got {excerpt(value)}")
         return value
     if not isinstance(value, kind) or (kind is str and not value.strip()):
         raise UserError(f"{where}: field {key!r} must be a non-empty {kind.__name__}, "
-                        f"got {value!r}")
+                        f"got {excerpt(value)}")
     return value
 
 

@@ -24,6 +24,7 @@ import numpy as np
 from propsched.compressibility import KORN_KAPPA_CONVENTIONAL, SectionMach, compressible
 from propsched.errors import UserError
 from propsched.io import check_size, csv_data_line_numbers, found_columns_text
+from propsched.io.validate import open_polar_database
 
 #: Common angle-of-attack grid of every polar [deg].
 ALPHA_GRID_DEG = np.linspace(-60.0, 60.0, 241)
@@ -114,7 +115,7 @@ def load_catalogue(path: str | os.PathLike | None = None) -> AirfoilCatalogue:
     names = ("airfoil_names", "airfoil_title", "airfoil_thickness", "airfoil_camber",
              "polar_airfoil", "polar_re")
     try:
-        with np.load(found, allow_pickle=False) as data:  # members are read on access only
+        with open_polar_database(found) as data:  # members are read (and checked) on access
             arrays = {k: data[k] for k in names}
     except (OSError, ValueError, KeyError) as exc:
         raise UserError(f"{found}: not a readable polar database ({exc})") from None
@@ -263,7 +264,7 @@ class PolarDatabase:
 
     def __init__(self, path: str | os.PathLike | None = None):
         self.path = resolve_database_path(path)
-        with np.load(self.path, allow_pickle=False) as data:
+        with open_polar_database(self.path) as data:  # io.validate: physical sanity
             self.airfoil_names = data["airfoil_names"].astype(str)
             self.airfoil_thickness = data["airfoil_thickness"].astype(float)
             self.airfoil_camber = data["airfoil_camber"].astype(float)

@@ -21,6 +21,7 @@ from pathlib import Path
 from propsched import __version__
 from propsched.commands.help import HelpFormatter
 from propsched.errors import UserError
+from propsched.io.folders import DISK_ERRNOS
 from propsched.polars import DATABASE_ENV, resolve_database_path
 
 #: set to 1 to print the full traceback of an internal error
@@ -138,8 +139,13 @@ def use_polar_database(path: str) -> None:
     os.environ[DATABASE_ENV] = str(found.resolve())
 
 
+#: longest error line printed [characters]: a message quoting a huge value is cut here
+MAX_MESSAGE = 600
+
+
 def _one_line(text: str) -> str:
-    return " ".join(str(text).split())
+    line = " ".join(str(text).split())
+    return line if len(line) <= MAX_MESSAGE else line[:MAX_MESSAGE] + " [...]"
 
 
 def internal_error_message(exc: BaseException) -> str:
@@ -189,10 +195,15 @@ def main(argv: list[str] | None = None) -> int:
         print(f"propsched: error: file not found: {exc.filename}", file=sys.stderr)
         return 2
     except OSError as exc:
-        if exc.filename is None:  # not about a file: a bug
+        if exc.filename is None and exc.errno not in DISK_ERRNOS:  # not about a file: a bug
             return _internal_error(exc)
         # the disk filled up, a folder went read-only during the run, ...
-        print(f"propsched: error: {exc.filename}: {exc.strerror}", file=sys.stderr)
+        print(f"propsched: error: {_one_line(exc.filename or 'writing the outputs')}: "
+              f"{exc.strerror or os.strerror(exc.errno)}", file=sys.stderr)
+        return 2
+    except MemoryError:
+        print("propsched: error: out of memory; make the problem smaller (fewer steps, "
+              "operating points, --pop or --elements)", file=sys.stderr)
         return 2
     except KeyboardInterrupt:
         print("propsched: interrupted", file=sys.stderr)

@@ -20,6 +20,7 @@ from propsched.atmosphere import isa
 from propsched.envelope import Envelope
 from propsched.errors import UserError
 from propsched.geometry import Shank
+from propsched.io import read_toml
 from propsched.structure.resonance import parse_orders
 from propsched.structure.stations import STEEL, Material
 
@@ -262,11 +263,8 @@ def load_requirements(path=None) -> Requirements:
         if not p.is_file():
             raise UserError(f"requirements file not found: {p}; give a TOML file (format: "
                             "README, 'Design your own propeller')")
-        try:
-            text = p.read_text(encoding="utf-8")
-        except (OSError, UnicodeDecodeError) as exc:
-            raise UserError(f"{p}: cannot read ({exc})") from None
-        where, folder = str(p), p.parent
+        # size, nesting and value limits (io.validate) checked before and after parsing
+        return parse_requirements(read_toml(p, "requirements"), str(p), p.parent)
     try:
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:

@@ -29,7 +29,8 @@ from propsched.io.folders import (  # noqa: F401 (the writing half of the io int
 MAX_BYTES = {"propeller": 4_000_000, "nogo": 2_000_000, "mission": 20_000_000,
              "rpm schedule": 20_000_000,
              "polar": 10_000_000, "section-property": 10_000_000, "json": 20_000_000,
-             "csv": 50_000_000, "powertrain": 1_000_000, "powertrain map": 10_000_000}
+             "csv": 50_000_000, "powertrain": 1_000_000, "powertrain map": 10_000_000,
+             "requirements": 1_000_000}
 #: deepest nesting of brackets allowed in a user JSON file (propsched's own files use < 6)
 MAX_JSON_DEPTH = 32
 
@@ -90,6 +91,34 @@ def read_json(path: str | os.PathLike, kind: str = "json"):
     except OSError as exc:
         raise UserError(f"{path}: cannot read ({exc.strerror})") from None
     return load_json_text(text, str(path))
+
+
+def read_toml(path: str | os.PathLike, kind: str = "requirements") -> dict:
+    """Read a user TOML file: size (:data:`MAX_BYTES`) and bracket nesting checked before
+    parsing, UTF-8, every value within the TOML limits of :mod:`propsched.io.validate`
+    (nesting, integer size, text and array length); every failure a one-line UserError."""
+    import tomllib
+
+    from propsched.io import validate
+
+    path = check_size(path, kind)
+    try:
+        text = path.read_text(encoding="utf-8")
+    except UnicodeDecodeError:
+        raise UserError(f"{path}: not UTF-8 text; save the {kind} TOML as UTF-8") from None
+    except OSError as exc:
+        raise UserError(f"{path}: cannot read ({exc.strerror})") from None
+    if validate.toml_depth(text) > validate.MAX_TOML_DEPTH:
+        raise UserError(f"{path}: TOML nested deeper than {validate.MAX_TOML_DEPTH} levels; "
+                        f"not a {kind} file")
+    try:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise UserError(f"{path}: not valid TOML ({exc}); fix the syntax") from None
+    except RecursionError:  # brackets hidden in strings fooled the depth count
+        raise UserError(f"{path}: TOML nested too deeply; not a {kind} file") from None
+    validate.check_toml_values(data, str(path))
+    return data
 
 
 def read_text_lines(path: str | os.PathLike) -> list[str]:

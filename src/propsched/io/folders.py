@@ -60,7 +60,7 @@ CLEAN_DEPTH = 3
 #: characters of a target's name kept in its temporaries' names (a file name has at most 255)
 _NAME_KEPT = 80
 #: errno values of a write that failed because of the disk or the file system, not propsched
-_DISK_ERRNOS = {errno.ENOSPC, errno.EDQUOT, errno.EFBIG, errno.EROFS, errno.EIO, errno.EACCES,
+DISK_ERRNOS = {errno.ENOSPC, errno.EDQUOT, errno.EFBIG, errno.EROFS, errno.EIO, errno.EACCES,
                 errno.EPERM, errno.ENAMETOOLONG, errno.EMLINK}
 
 _TEMP = re.compile(r"^\.(?P<name>.+)\.propsched-(?P<host>[0-9a-f]{8})-(?P<pid>[0-9]+)"
@@ -126,7 +126,7 @@ def _owner_gone(host: str, pid: int, since: float) -> bool:
 def write_error(path, exc: OSError) -> Exception:
     """The UserError of a write to ``path`` that the disk or file system refused (full,
     read-only, quota, permissions), or ``exc`` itself for any other OSError (a bug)."""
-    if exc.errno in _DISK_ERRNOS:
+    if exc.errno in DISK_ERRNOS:
         return UserError(f"{path}: cannot write ({exc.strerror or os.strerror(exc.errno)}); "
                          "free space or choose another location with --out (nothing was "
                          "published)")

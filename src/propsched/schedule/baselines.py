@@ -37,6 +37,7 @@ from propsched.atmosphere import isa
 from propsched.bem import OK, Operating, tip_mach_rpm, trim_pitch
 from propsched.errors import UserError
 from propsched.io import check_size, csv_data_line_numbers
+from propsched.io.validate import excerpt, given_step_order
 from propsched.schedule import export
 from propsched.schedule.branch import Band, band_index
 from propsched.schedule.diagnostics import step_groups
@@ -157,15 +158,15 @@ def load_rpm_schedule(path, mission: Mission) -> np.ndarray:
     if len(frame) != mission.n_steps:
         raise UserError(f"{path}: {len(frame)} rows, the mission has {mission.n_steps} steps; "
                         "give one rpm per step")
+    lines = csv_data_line_numbers(path)
+    lines = lines if len(lines) == len(frame) else list(range(2, len(frame) + 2))
     rpm = pd.to_numeric(frame["rpm"], errors="coerce").to_numpy(dtype=float)
     bad = np.flatnonzero(~np.isfinite(rpm) | (rpm <= 0))
     if bad.size:
         k = int(bad[0])
-        lines = csv_data_line_numbers(path)
-        line = lines[k] if len(lines) == len(frame) else k + 2
-        raise UserError(f"{path}, line {line}, column rpm: {frame['rpm'].iloc[k]!r} is not a "
-                        "positive rpm; fix the value")
-    return rpm
+        raise UserError(f"{path}, line {lines[k]}, column rpm: {excerpt(frame['rpm'].iloc[k])} "
+                        "is not a positive rpm; fix the value")
+    return rpm[given_step_order(frame, mission.step, path, lines)]
 
 
 @dataclass(frozen=True)

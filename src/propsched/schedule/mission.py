@@ -18,6 +18,7 @@ import numpy as np
 from propsched.atmosphere import H_MAX, H_MIN
 from propsched.errors import UserError
 from propsched.io import check_size, csv_comment_fields, csv_data_line_numbers, found_columns_text
+from propsched.io.validate import check_labels
 
 REQUIRED_COLUMNS = ("step", "phase", "altitude_m", "velocity_mps", "thrust_N")
 OPTIONAL_COLUMNS = ("duration_s", "rpm_level", "rpm")
@@ -172,6 +173,7 @@ def load_mission(path) -> Mission:
     velocity = _column(frame, "velocity_mps", where, lines, positive=True, hi=MAX_VELOCITY_MPS)
     thrust = _column(frame, "thrust_N", where, lines, positive=True, hi=MAX_THRUST_N)
     phase = frame["phase"].fillna("").astype(str).str.strip().to_numpy()
+    check_labels(phase, where, lines, "phase")
     for k, ph in enumerate(phase):
         if not ph:
             raise UserError(f"{where}, line {lines[k]}, column phase: empty; name the flight phase "

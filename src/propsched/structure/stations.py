@@ -45,6 +45,7 @@ import pandas as pd
 
 from propsched.errors import UserError
 from propsched.io import check_size
+from propsched.io.validate import check_blades, check_tip_mass
 from propsched.structure.sections import (
     ellipse_section,
     polygon_section_properties,
@@ -169,6 +170,13 @@ class BladeStations:
         if not (math.isfinite(self.precone_rad) and abs(self.precone_rad) < math.radians(45)):
             raise UserError(f"blade {self.name!r}: precone must be within +-45 deg")
         object.__setattr__(self, "hub_radius_m", hub)
+        if self.tip is not None:  # io.validate: a tip mass that is still a blade's
+            check_tip_mass(self.tip.mass_kg, (self.tip.inertia_flap_kgm2,
+                                              self.tip.inertia_edge_kgm2,
+                                              self.tip.inertia_torsion_kgm2),
+                           float(np.trapezoid(arrays["mass_per_length_kgpm"], arrays["r_m"])),
+                           float(arrays["r_m"][-1] - hub),
+                           f"{self.meta.get('source', 'blade')}: blade {self.name!r}")
 
     @property
     def tip_radius_m(self) -> float:
@@ -257,7 +265,11 @@ def read_sections_csv(path, hub_radius_m: float | None = None,
     if not path.is_file():
         raise UserError(f"{path}: section-property file not found")
     check_size(path, "section-property")
-    header = _read_header(path)
+    try:
+        header = _read_header(path)
+    except UnicodeDecodeError:
+        raise UserError(f"{path}: not UTF-8 text; save the section-property CSV as UTF-8"
+                        ) from None
     try:
         df = pd.read_csv(path, comment="#", skipinitialspace=True)
     except (pd.errors.ParserError, pd.errors.EmptyDataError, UnicodeDecodeError) as exc:
@@ -298,6 +310,7 @@ def read_sections_csv(path, hub_radius_m: float | None = None,
                         f"span_m {span[-1]} m")
     if blades is None and "blades" in header:
         blades = _header_number(header, "blades", path, int)
+    check_blades(blades, f"{path}: header or --blades")
     tip = None
     if "tip_mass_kg" in header:
         tip = TipMass(*(_header_number(header, k, path) if k in header else 0.0
