@@ -73,3 +73,56 @@ def test_user_mistakes_stay_one_line_exit_2(argv, text, capsys):
     err = capsys.readouterr().err
     assert code == 2 and err.startswith("propsched: error: ") and text in err
     assert err.count("\n") == 1
+
+
+SHADOW = "root:*:19000:0:99999:7:::\ndaemon:$6$abcdefgh$ijklmnop:19000:0:99999:7:::\n"
+
+
+def _propeller_naming(tmp_path, polar_csv):
+    import json
+
+    props = Path(__file__).resolve().parent / "data" / "props"
+    doc = json.loads((props / "apc_10x5.json").read_text())
+    for st in doc["stations"]:
+        st["polar_csv"] = polar_csv
+    path = tmp_path / "crafted.json"
+    path.write_text(json.dumps(doc))
+    return path
+
+
+@pytest.mark.parametrize("name", ["shadow", "shadow.csv"])
+def test_messages_never_quote_an_arbitrary_file(tmp_path, capsys, name):
+    """Issue 25 case 7: a propeller whose polar_csv names a password file (no CSV name, or
+    a CSV name over other contents) gets one line that quotes nothing of that file."""
+    secret = tmp_path / name
+    secret.write_text(SHADOW)
+    prop = _propeller_naming(tmp_path, str(secret))
+    code = main(["analyze", str(prop), "--rpm", "5000", "--velocity", "5"])
+    err = capsys.readouterr().err
+    assert code == 2 and err.count("\n") == 1, err
+    for word in ("root", "daemon", "$6$", "19000"):
+        assert word not in err.replace(str(tmp_path), ""), err
+
+
+def test_path_fields_are_relative_to_the_file_naming_them(tmp_path, monkeypatch, capsys):
+    """polar_csv "p.csv" is the p.csv beside the propeller JSON, wherever the run starts."""
+    import shutil
+
+    props = Path(__file__).resolve().parent / "data" / "props"
+    folder = tmp_path / "a" / "b"
+    folder.mkdir(parents=True)
+    shutil.copy(props / "naca4412_re5e4.csv", folder / "p.csv")
+    prop = _propeller_naming(folder, "p.csv")
+    elsewhere = tmp_path / "c"
+    elsewhere.mkdir()
+    (elsewhere / "p.csv").write_text("not,a,polar\n")  # the cwd's p.csv is not read
+    monkeypatch.chdir(elsewhere)
+    assert main(["analyze", str(prop), "--rpm", "5000", "--velocity", "5"]) == 0
+
+
+def test_a_delimiter_hint_still_quotes_column_names(tmp_path, capsys):
+    polar = tmp_path / "p.csv"
+    polar.write_text("alpha_deg;cl;cd\n0;0.1;0.01\n")
+    prop = _propeller_naming(tmp_path, str(polar))
+    assert main(["analyze", str(prop), "--rpm", "5000", "--velocity", "5"]) == 2
+    assert "found 'alpha_deg;cl;cd' (one column" in capsys.readouterr().err

@@ -145,3 +145,29 @@ def test_report_command_writes_html_and_rejects_empty_or_missing_folder(run_dir,
     capsys.readouterr()
     assert main(["report", str(tmp_path / "missing")]) == 2
     assert "run folder not found" in capsys.readouterr().err
+
+
+SECRET = "root:$6$secret-hash:19000:0:99999:7:::"
+
+
+def test_report_never_follows_links_out_of_the_run_folder(tmp_path):
+    """Issue 25 case 6: a PNG, JSON or CSV that is a symbolic link (to a file outside the
+    folder), a linked folder, and a file named .png that is no PNG never reach the HTML."""
+    outside = tmp_path / "outside"
+    (outside / "sub").mkdir(parents=True)
+    secret = outside / "passwd"
+    secret.write_text(SECRET + "\n")
+    (outside / "sub" / "summary.json").write_text(json.dumps({"secret": SECRET}))
+    (outside / "sub" / "t.csv").write_text(f"a\n{SECRET}\n")
+    run = tmp_path / "run"
+    run.mkdir()
+    (run / "ok.csv").write_text("a,b\n1,2\n")
+    for name in ("x.png", "y.json", "z.csv"):
+        (run / name).symlink_to(secret)
+    (run / "linked").symlink_to(outside / "sub")
+    (run / "fake.png").write_text(SECRET)  # a regular file, but not a PNG image
+    page = build_report(run)
+    encoded = base64.b64encode((SECRET + "\n").encode()).decode()[:24]
+    assert SECRET not in page and html.escape(SECRET) not in page
+    assert encoded not in page and base64.b64encode(SECRET.encode()).decode()[:24] not in page
+    assert "ok.csv" in page

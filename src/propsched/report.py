@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import base64
 import html
+import os
 from pathlib import Path
 
 import pandas as pd
@@ -148,6 +149,8 @@ def _headline(data: dict) -> str:
 
 def _json_section(path: Path, root: Path) -> str:
     data = read_json(path)
+    if not isinstance(data, dict):  # not one of propsched's summaries: shown as one value
+        data = {"value": data}
     if path.name == "design.json" or data.get("format") == "propsched.propeller":
         data = {k: v for k, v in data.items() if k != "sections"}
     rows: list[tuple[str, str]] = []
@@ -178,13 +181,37 @@ def _figure_order(path: Path) -> int:
     return (figure_entry(path.stem) or (99, ""))[0]
 
 
+#: the first bytes of every PNG file; a ``.png`` without them is not embedded
+PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
+#: largest figure embedded [bytes] (propsched's own are < 1 MB)
+MAX_FIGURE_BYTES = 20_000_000
+
+
 def _figure(path: Path, root: Path) -> str:
-    data = base64.b64encode(path.read_bytes()).decode()
     name = html.escape(str(path.relative_to(root)))
+    raw = path.read_bytes() if path.stat().st_size <= MAX_FIGURE_BYTES else b""
+    if not raw.startswith(PNG_SIGNATURE):
+        return f"<p><small>{name}: not a PNG image of propsched (skipped)</small></p>"
+    data = base64.b64encode(raw).decode()
     caption = (figure_entry(path.stem) or (99, path.stem.replace("_", " ")))[1]
     return (f"<figure><img src='data:image/png;base64,{data}' alt='{name}'>"
             f"<figcaption>{html.escape(caption)}<br><small>{name}</small></figcaption>"
             "</figure>")
+
+
+def run_files(root: Path) -> list[Path]:
+    """The regular files under ``root`` the report may show: found without following
+    symbolic links (a linked file or folder is skipped, so nothing outside the run folder is
+    read), hidden files and folders and the design study's private ``checkpoints`` left out."""
+    out = []
+    for folder, dirs, files in os.walk(root, followlinks=False):
+        dirs[:] = sorted(d for d in dirs if not d.startswith(".") and d != "checkpoints"
+                         and not os.path.islink(os.path.join(folder, d)))
+        for name in files:
+            path = Path(folder, name)
+            if not name.startswith(".") and not path.is_symlink() and path.is_file():
+                out.append(path)
+    return out
 
 
 def build_report(run_dir: str | Path) -> str:
@@ -192,12 +219,12 @@ def build_report(run_dir: str | Path) -> str:
     root = Path(run_dir)
     if not root.is_dir():
         raise UserError(f"run folder not found: {root}")
-    def results(pattern):
-        # skip hidden files and the design study's private checkpoints
-        return sorted(p for p in root.rglob(pattern) if not p.name.startswith(".")
-                      and "checkpoints" not in p.relative_to(root).parts)
+    found = run_files(root)
 
-    jsons, csvs, pngs = results("*.json"), results("*.csv"), results("*.png")
+    def results(suffix):
+        return sorted(p for p in found if p.suffix == suffix)
+
+    jsons, csvs, pngs = results(".json"), results(".csv"), results(".png")
     # figures in the paper's order (design, blade dynamics, schedule), runs in separate
     # folders kept apart, each folder placed by its first figure
     first = {}

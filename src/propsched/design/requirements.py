@@ -21,6 +21,7 @@ from propsched.envelope import Envelope
 from propsched.errors import UserError
 from propsched.geometry import Shank
 from propsched.io import read_toml
+from propsched.io.validate import excerpt
 from propsched.structure.resonance import parse_orders
 from propsched.structure.stations import STEEL, Material
 
@@ -421,6 +422,8 @@ def _mission(top: _Table, folder: Path | None, n_prop: int,
         return None
     file = m.text("file", required=True)
     path = Path(file) if folder is None or Path(file).is_absolute() else folder / file
+    if path.suffix.lower() != ".csv":  # a path field reads only a file named as its format
+        m.fail("file", f"{excerpt(file)} must name a mission CSV (*.csv)")
     name = m.text("name", "mission")
     if not name.replace("_", "").isalnum():
         m.fail("name", f"{name!r}: use letters, digits and _ only (it names CSV columns)")

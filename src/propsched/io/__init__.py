@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import json
 import os
+import re
 from pathlib import Path
 
 from propsched.errors import UserError
@@ -31,6 +32,9 @@ MAX_BYTES = {"propeller": 4_000_000, "nogo": 2_000_000, "mission": 20_000_000,
              "polar": 10_000_000, "section-property": 10_000_000, "json": 20_000_000,
              "csv": 50_000_000, "powertrain": 1_000_000, "powertrain map": 10_000_000,
              "requirements": 1_000_000}
+#: file-name endings a kind of file must have when another file names it (a propeller's
+#: ``polar_csv``): such a path cannot make propsched read a file that is no such CSV
+SUFFIXES = {"polar": (".csv", ".txt")}
 #: deepest nesting of brackets allowed in a user JSON file (propsched's own files use < 6)
 MAX_JSON_DEPTH = 32
 
@@ -39,6 +43,9 @@ def check_size(path: str | os.PathLike, kind: str) -> Path:
     """``path`` if it is a readable file no larger than ``MAX_BYTES[kind]``; UserError
     otherwise (checked before the file is parsed)."""
     path = Path(path)
+    if kind in SUFFIXES and path.suffix.lower() not in SUFFIXES[kind]:
+        raise UserError(f"{path}: a {kind} file must be named *{' or *'.join(SUFFIXES[kind])}; "
+                        f"propsched reads a {kind} file only under such a name")
     try:
         size = path.stat().st_size
     except FileNotFoundError:
@@ -150,11 +157,29 @@ def csv_comment_fields(path: str | os.PathLike) -> dict[str, str]:
     return fields
 
 
+#: what a column name quoted in a message looks like; a header cell that does not is no
+#: column name (the file is something else, and its contents are not repeated)
+_COLUMN_NAME = re.compile(r"^[A-Za-z_][A-Za-z0-9_ .()%/\[\]-]{0,39}$")
+#: most column names quoted in one message
+MAX_COLUMNS_SHOWN = 12
+
+
 def found_columns_text(found) -> str:
     """``found 'a', 'b'`` for a missing-column message, with a hint when the header reads as
-    one column holding another delimiter (a ';', tab or '|' separated file)."""
-    found = [str(c) for c in found]
-    text = "found " + (", ".join(repr(c) for c in found) or "no header")
+    one column holding another delimiter (a ';', tab or '|' separated file). Only cells that
+    look like column names are quoted (at most :data:`MAX_COLUMNS_SHOWN`): a header of other
+    text (a file that is no CSV of this kind) is described, never repeated."""
+    found = [str(c).strip() for c in found]
     if len(found) == 1 and any(d in found[0] for d in ";\t|"):
-        text += " (one column: is the file separated by ';', tabs or '|'? use commas)"
-    return text
+        parts = [p.strip() for p in re.split(r"[;\t|]", found[0])]
+        if all(_COLUMN_NAME.match(p) for p in parts):
+            return (f"found {found[0][:80]!r} (one column: is the file separated by ';', "
+                    "tabs or '|'? use commas)")
+    if not found:
+        return "found no header"
+    if not all(_COLUMN_NAME.match(c) for c in found):
+        return (f"found a first line of {len(found)} field(s) that are not column names (is "
+                "it a CSV file of this kind?)")
+    shown = ", ".join(repr(c) for c in found[:MAX_COLUMNS_SHOWN])
+    more = f" and {len(found) - MAX_COLUMNS_SHOWN} more" if len(found) > MAX_COLUMNS_SHOWN else ""
+    return f"found {shown}{more}"
