@@ -319,3 +319,106 @@ def test_files_get_the_umask_mode_without_changing_it(tmp_path):
     assert (tmp_path / "run").stat().st_mode & 0o777 == 0o750
     assert (tmp_path / "run" / "b.txt").stat().st_mode & 0o777 == 0o640
     assert sorted(p.name for p in (tmp_path / "run").iterdir()) == ["b.txt"]
+
+
+def _disk_full_after(monkeypatch, n_ok: int):
+    """os.replace (every atomic write's last step) fails with ENOSPC after ``n_ok`` calls:
+    the disk fills up while the outputs are written."""
+    import errno
+
+    real, calls = os.replace, []
+
+    def replace(src, dst, *a, **k):
+        calls.append(dst)
+        if len(calls) > n_ok:
+            raise OSError(errno.ENOSPC, "No space left on device")
+        return real(src, dst, *a, **k)
+
+    monkeypatch.setattr(os, "replace", replace)
+    return calls
+
+
+DESIGN = ["design", "--algorithms", "nsga2", "--seeds", "1", "--pop", "16", "--gen", "2",
+          "--seed", "1", "--plots", "none"]
+
+
+def _full_disk_cases(tmp_path, mission):
+    other = tmp_path / "m4.csv"
+    other.write_text(MISSION_TEXT)
+    run = tmp_path / "run"
+    run.mkdir()
+    (run / "t.csv").write_text("a,b\n1,2\n")
+    q = ["--nogo", "none", "--mode", "multi", "--plots", "none", "--no-diagnostics"]
+    return {
+        "schedule": (["schedule", str(mission), *q], "out"),
+        "batch": (["schedule", str(mission), str(other), *q], "out"),
+        "campbell": (["campbell", "--plots", "none"], "out"),
+        "analyze": (["analyze", "--rpm", "2000", "--velocity", "0:50:10"], "out.csv"),
+        "report": (["report", str(run)], "out.html"),
+        "design": (DESIGN, "out"),
+    }
+
+
+@pytest.mark.parametrize("command", ["schedule", "batch", "campbell", "analyze", "report",
+                                     "design"])
+def test_a_full_disk_is_one_line_exit_2_and_no_partial_output(tmp_path, mission, capsys,
+                                                              monkeypatch, command):
+    """Issue 25 case 9: the disk fills after the first file: one line naming the file, exit
+    2 (1 before in schedule, batch, analyze, report), and no partial output (campbell left
+    3 files, design 10); a design study keeps its checkpoints for --resume."""
+    argv, name = _full_disk_cases(tmp_path, mission)[command]
+    out = tmp_path / name
+    before = sorted(str(p) for p in tmp_path.rglob("*"))
+    # design: its checkpoints (study.json, an archive and a state per generation) take the
+    # first 5 replaces, the outputs fail after them; one-file outputs fail at once
+    _disk_full_after(monkeypatch, {"design": 5, "analyze": 0, "report": 0}.get(command, 1))
+    code = main([*argv, "--out", str(out)])
+    err = [line for line in capsys.readouterr().err.splitlines()
+           if line.startswith("propsched")]
+    assert code in (2, 3) and len(err) >= 1, (code, err)
+    assert "No space left on device" in err[-1 if command == "batch" else 0], err
+    monkeypatch.undo()
+    after = sorted(str(p) for p in tmp_path.rglob("*"))
+    new = sorted(set(after) - set(before))
+    if command == "design":  # the study's checkpoints stay for --resume, no output file
+        assert "checkpoints" not in err[0], err  # the disk filled while writing the outputs
+        assert new and all("checkpoints" in p or p == str(out) for p in new), new
+    elif command == "batch":  # each mission folder complete or absent; the table is written
+        assert code == 3 or code == 2
+        for p in new:
+            assert not p.endswith(".tmp") and "staging" not in p, new
+    else:
+        assert new == [], new
+
+
+def _exit_code(argv) -> int:
+    """``main(argv)``'s exit code, argparse's SystemExit included."""
+    try:
+        return main(argv)
+    except SystemExit as exc:
+        return exc.code
+
+
+@pytest.mark.parametrize("case", ["no feasible design", "bad PROPSCHED_THREADS", "huge --pop"])
+def test_a_design_that_fails_on_its_input_leaves_no_checkpoints(tmp_path, capsys,
+                                                                monkeypatch, case):
+    """Issue 25 case 9: a user error leaves no checkpoints/ (nor the --out it made)."""
+    from propsched.parallel import THREADS_ENV
+
+    argv = ["design", "--algorithms", "nsga2", "--seeds", "1", "--pop", "4", "--gen", "1",
+            "--plots", "none"]
+    if case == "bad PROPSCHED_THREADS":
+        monkeypatch.setenv(THREADS_ENV, "abc")
+    if case == "huge --pop":
+        argv[argv.index("--pop") + 1] = "1000000000"
+    out = tmp_path / "d"
+    code = _exit_code([*argv, "--out", str(out)])
+    err = [line for line in capsys.readouterr().err.splitlines()
+           if line.startswith("propsched")]
+    assert code == 2 and len(err) == 1, err
+    assert not out.exists()
+    kept = tmp_path / "kept"  # an --out that existed keeps everything but this run's files
+    kept.mkdir()
+    (kept / "notes.txt").write_text("mine")
+    assert _exit_code([*argv, "--out", str(kept)]) == 2
+    assert sorted(p.name for p in kept.iterdir()) == ["notes.txt"]

@@ -10,6 +10,7 @@ from pathlib import Path
 from propsched.api import campbell, write_figures
 from propsched.commands.common import (
     add_plots_option,
+    count_at_most,
     floats,
     holding_output_lock,
     number,
@@ -18,6 +19,7 @@ from propsched.commands.common import (
 from propsched.envelope import Envelope, resolve
 from propsched.errors import UserError
 from propsched.geometry import load_propeller
+from propsched.io import staged_folder
 from propsched.structure.campbell import blade_stations
 from propsched.structure.resonance import check_range
 from propsched.structure.stations import (
@@ -28,6 +30,9 @@ from propsched.structure.stations import (
     read_sections_csv,
     with_overrides,
 )
+
+#: most beam elements (a mesh study converges far below; more only costs memory)
+MAX_ELEMENTS = 2000
 
 
 def add_arguments(p) -> None:
@@ -53,7 +58,8 @@ def add_arguments(p) -> None:
                    help="LO,HI [rpm] of the zoomed diagram (default: the operating range, "
                         "from --operating-range or the propeller file; without one 350,750 as "
                         "the paper's Fig 22)")
-    p.add_argument("--elements", type=positive_int, default=25, help="beam elements (default 25)")
+    p.add_argument("--elements", type=count_at_most(MAX_ELEMENTS), default=25,
+                   help="beam elements (default 25)")
     p.add_argument("--grading", type=number, default=1.0,
                    help="tip/root element length ratio [-] (default 1: equal lengths; > 1 "
                         "refines the root)")
@@ -148,9 +154,11 @@ def run(args: argparse.Namespace) -> int:
                     modes=args.modes, material=None if args.sections else material,
                     operating=envelope)
     out = Path(args.out)
-    written = run_.write(out)
-    if args.plots != "none":
-        written += write_figures(run_, out, zoom=zoom)
+    with staged_folder(out, last="nogo.json") as stage:  # complete or unchanged (full disk)
+        files = run_.write(stage)
+        if args.plots != "none":
+            files += write_figures(run_, stage, zoom=zoom)
+    written = [out / p.relative_to(stage) for p in files]
     _print_summary(st, run_.result, args.elements, args.properties, run_.orders, args.margin,
                    run_.operating_range, run_.crossings, run_.bands)
     src, rng = run_.limits_source, run_.operating_range

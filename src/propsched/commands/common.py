@@ -36,9 +36,30 @@ def _whole(text: str, minimum: int) -> int:
     return value
 
 
+#: largest count any option takes (workers, elements, generations): beyond it, a typo
+MAX_COUNT = 1_000_000
+
+
 def positive_int(text: str) -> int:
-    """argparse type of a whole number >= 1 (counts: workers, elements, generations)."""
-    return _whole(text, 1)
+    """argparse type of a whole number 1 .. :data:`MAX_COUNT` (counts: workers, elements,
+    generations)."""
+    value = _whole(text, 1)
+    if value > MAX_COUNT:
+        raise argparse.ArgumentTypeError(f"must be <= {MAX_COUNT}, got {value}")
+    return value
+
+
+def count_at_most(limit: int):
+    """argparse type of a whole number 1 .. ``limit``."""
+
+    def count(text: str) -> int:
+        value = _whole(text, 1)
+        if value > limit:
+            raise argparse.ArgumentTypeError(f"must be <= {limit}, got {value}")
+        return value
+
+    count.__name__ = "count"
+    return count
 
 
 def seed_int(text: str) -> int:

@@ -18,6 +18,9 @@ from propsched.design import checkpoint as ckpt
 from propsched.design.outputs import DesignSettings, run_design, write_outputs
 from propsched.design.problem import with_mission_arrays
 from propsched.design.requirements import load_requirements
+from propsched.errors import UserError
+from propsched.io import staged_folder
+from propsched.io.folders import WriteError, remove_if_created
 
 #: spellings accepted by --algorithms
 ALIASES = {"nsgaii": "nsga2", "nsga2": "nsga2", "agemoea": "agemoea", "smsemoa": "smsemoa"}
@@ -101,12 +104,26 @@ def run(args: argparse.Namespace) -> int:
         scheduler=args.scheduler, resume=args.resume, pick=args.pick,
         requirements=args.requirements)
     settings.check_pick((requirements or load_requirements(None)).objective_names)
+    existed, had_checkpoints = out.exists(), (out / ckpt.FOLDER).exists()
     try:
-        runs, wall = run_design(settings, out, requirements=requirements)
+        return _study(args, settings, requirements, out)
     except KeyboardInterrupt:
         print(f"checkpoints in {out / ckpt.FOLDER}; continue with: python -m propsched "
               f"design --resume --out {out}", file=sys.stderr)
         raise
+    except (UserError, MemoryError) as exc:
+        # a study that failed on its input leaves nothing of its own: checkpoints this run
+        # made (io.folders: only what it created); an interrupted study, or one whose disk
+        # refused the outputs, keeps them for --resume
+        if not isinstance(exc, WriteError):
+            remove_if_created(out / ckpt.FOLDER, had_checkpoints)
+            remove_if_created(out, existed)
+        raise
+
+
+def _study(args, settings, requirements, out: Path) -> int:
+    """The study, its outputs (staged: complete or unchanged) and the headline line."""
+    runs, wall = run_design(settings, out, requirements=requirements)
     if settings.resume:
         resumed = [f"{r.algorithm} seed {r.seed} "
                    + ("(complete)" if r.resumed_from >= settings.gen
@@ -119,15 +136,16 @@ def run(args: argparse.Namespace) -> int:
         print(f"note: no checkpoints for {', '.join(lost)}: their worker does not see "
               f"{out / ckpt.FOLDER} (put --out on a folder shared by all machines to resume "
               "cluster studies)")
-    written = write_outputs(runs, out, pick=settings.pick, wall_seconds=wall,
-                            settings=settings, requirements=requirements)
-    if args.plots != "none":
-        # imported when drawing: matplotlib would slow the start of every other subcommand
-        from propsched.design.plots import all_figures
+    with staged_folder(out) as stage:
+        written = write_outputs(runs, stage, pick=settings.pick, wall_seconds=wall,
+                                settings=settings, requirements=requirements)
+        if args.plots != "none":
+            # imported when drawing: matplotlib would slow the start of every other subcommand
+            from propsched.design.plots import all_figures
 
-        # local processes draw the figures unless the runs went to a remote Dask cluster
-        local = settings.scheduler in (None, "", "none", "local")
-        all_figures(out, written, workers=settings.workers if local else 1)
+            # local processes draw the figures unless the runs went to a remote Dask cluster
+            local = settings.scheduler in (None, "", "none", "local")
+            all_figures(stage, written, workers=settings.workers if local else 1)
     summary = written.summary
     selected = ", ".join(f"{c.rsplit('_', 1)[0]} {v:.1f} {c.rsplit('_', 1)[1]}"
                          for c, v in summary["selected"].items())

@@ -33,6 +33,8 @@ from propsched.polars import load_database
 
 #: the settings that define a study (and are stored with its checkpoints)
 STUDY_KEYS = ("algorithms", "seeds", "pop", "gen", "seed")
+#: largest study settings (--pop 1000000000 ran out of memory after minutes)
+STUDY_LIMITS = {"--seeds": 1000, "--pop": 10_000, "--gen": 100_000, "--workers": 1024}
 
 
 @dataclass(frozen=True)
@@ -88,6 +90,8 @@ class DesignSettings:
                                   ("--gen", self.gen, 1), ("--workers", self.workers, 1)):
             if value < lo:
                 raise UserError(f"{option} must be at least {lo}, got {value}")
+            if value > STUDY_LIMITS[option]:  # a typo, or a study that would exhaust memory
+                raise UserError(f"{option} {value} is above the limit {STUDY_LIMITS[option]}")
         if self.seed < 0:
             raise UserError(f"--seed must be non-negative, got {self.seed}")
 

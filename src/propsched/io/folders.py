@@ -123,11 +123,15 @@ def _owner_gone(host: str, pid: int, since: float) -> bool:
 # ---------------------------------------------------------------- writing
 
 
+class WriteError(UserError):
+    """The disk or file system refused a write (full, read-only, quota, permissions)."""
+
+
 def write_error(path, exc: OSError) -> Exception:
-    """The UserError of a write to ``path`` that the disk or file system refused (full,
-    read-only, quota, permissions), or ``exc`` itself for any other OSError (a bug)."""
+    """The :class:`WriteError` of a write to ``path`` that the disk or file system refused,
+    or ``exc`` itself for any other OSError (a bug)."""
     if exc.errno in DISK_ERRNOS:
-        return UserError(f"{path}: cannot write ({exc.strerror or os.strerror(exc.errno)}); "
+        return WriteError(f"{path}: cannot write ({exc.strerror or os.strerror(exc.errno)}); "
                          "free space or choose another location with --out (nothing was "
                          "published)")
     return exc
@@ -226,7 +230,10 @@ def staged_folder(final: str | os.PathLike, last: str = "summary.json"):
     make_folders(final.parent)
     stage = _make_stage(final)
     try:
-        yield stage
+        try:
+            yield stage
+        except WriteError as exc:  # name the folder being written, not its staging copy
+            raise WriteError(str(exc).replace(str(stage), str(final))) from None
         (stage / MARKER).unlink()
         if not os.path.lexists(final):
             os.rename(stage, final)
