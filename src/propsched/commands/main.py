@@ -122,14 +122,40 @@ def build_parser(chosen: str | None = None) -> argparse.ArgumentParser:
     return parser
 
 
+#: most BEM threads (--threads, $PROPSCHED_THREADS): beyond it, a typo
+MAX_THREADS = 1024
+
+
 def _thread_count(text: str) -> int:
     try:
         n = int(text)
     except ValueError:
         n = 0
-    if n < 1:
-        raise argparse.ArgumentTypeError(f"--threads {text!r}: give a whole number >= 1")
+    if not 1 <= n <= MAX_THREADS:
+        raise argparse.ArgumentTypeError(f"--threads {text[:20]!r}: give a whole number "
+                                         f"1 .. {MAX_THREADS}")
     return n
+
+
+def check_environment(args: argparse.Namespace) -> None:
+    """The PROPSCHED_* variables of the environment in their form, before any work (the
+    library reads them later, in worker processes too): one line naming the variable."""
+    from propsched.parallel import THREADS_ENV
+    from propsched.polars import COMPRESSIBILITY_ENV
+
+    threads = os.environ.get(THREADS_ENV, "").strip()
+    if threads:
+        try:
+            _thread_count(threads)
+        except argparse.ArgumentTypeError:
+            raise UserError(f"${THREADS_ENV}={threads[:20]!r}: give a whole number of threads "
+                            f"1 .. {MAX_THREADS} (1 = no threading), or unset it") from None
+    value = os.environ.get(COMPRESSIBILITY_ENV)
+    if value is not None and value.strip().lower() not in ("on", "off"):
+        raise UserError(f"${COMPRESSIBILITY_ENV}={value[:20]!r}: give on or off, or unset it "
+                        "(the --compressibility option sets it)")
+    if args.polars is None and os.environ.get(DATABASE_ENV):
+        resolve_database_path()  # a missing file: one line naming the variable
 
 
 def use_polar_database(path: str) -> None:
@@ -170,6 +196,7 @@ def main(argv: list[str] | None = None) -> int:
     argv = sys.argv[1:] if argv is None else list(argv)
     args = build_parser(_chosen(argv)).parse_args(argv)
     try:
+        check_environment(args)
         if getattr(args, "compressibility", None) is not None:
             from propsched.polars import set_compressibility
 

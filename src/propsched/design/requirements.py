@@ -350,6 +350,12 @@ def _constraints_and_points(top: _Table, n_prop: int):
     return tip_mach, tuple(points)
 
 
+#: plausibility limits of an operating point (as a mission step's, schedule/mission.py)
+MAX_VELOCITY_MPS = 300.0
+MAX_THRUST_N = 1.0e6
+MAX_POWER_KW = 1.0e5
+
+
 def _point(t: _Table, n_prop: int, tip_mach: float) -> OperatingPoint:
     name = t.text("name", required=True)
     if not name.replace("_", "").isalnum():
@@ -358,13 +364,14 @@ def _point(t: _Table, n_prop: int, tip_mach: float) -> OperatingPoint:
     if not label.replace("_", "").isalnum():
         t.fail("label", f"{label!r}: use letters, digits and _ only")
     alt = t.number("altitude_m", required=True, lo=-500.0, hi=20000.0)
-    v, mach = t.number("velocity_mps", positive=True), t.number("mach", positive=True, hi=1.0)
+    v = t.number("velocity_mps", positive=True, hi=MAX_VELOCITY_MPS)
+    mach = t.number("mach", positive=True, hi=1.0)
     if (v is None) == (mach is None):
         t.fail("velocity_mps", "give exactly one of velocity_mps or mach")
     if v is None:
         v = mach * isa(alt).speed_of_sound_mps
-    thrust, total = t.number("thrust_N", positive=True), t.number("thrust_total_N",
-                                                                  positive=True)
+    thrust = t.number("thrust_N", positive=True, hi=MAX_THRUST_N)
+    total = t.number("thrust_total_N", positive=True, hi=MAX_THRUST_N * n_prop)
     if (thrust is None) == (total is None):
         t.fail("thrust_N", "give exactly one of thrust_N (per propeller) or thrust_total_N "
                            "(all propellers)")
@@ -375,11 +382,11 @@ def _point(t: _Table, n_prop: int, tip_mach: float) -> OperatingPoint:
     if not isinstance(design, bool):
         t.fail("design", f"{design!r} must be true or false")
     rpm = t.pair("rpm", (1000.0, 3000.0), lo=10.0, hi=100000.0)
-    rpm_step = t.number("rpm_step", 1, lo=1, integer=True)
+    rpm_step = t.number("rpm_step", 1, lo=1, hi=10_000, integer=True)
     if design and any(r != int(r) for r in rpm):
         t.fail("rpm", f"{list(rpm)}: the design point's rpm bounds must be whole numbers")
     beta = t.pair("beta75_deg", (0.0, 65.0), lo=-30.0, hi=90.0)
-    pmax = t.number("max_power_kW", positive=True)
+    pmax = t.number("max_power_kW", positive=True, hi=MAX_POWER_KW)
     if role == "both" and pmax is None:
         t.fail("max_power_kW", 'role = "both" needs max_power_kW (the power available per '
                                'propeller); without a limit use role = "objective"')

@@ -265,8 +265,10 @@ class PolarDatabaseFile:
                 raise self._bad(f"cd is <= 0 in {int(np.count_nonzero(arr <= 0))} entries "
                                 "(drag is positive)")
         elif key in ("polar_re", "re_values"):
-            if arr.ndim != 1 or np.any(arr <= 0):
+            if arr.ndim != 1 or arr.size == 0 or np.any(arr <= 0):
                 raise self._bad(f"{key} must list positive Reynolds numbers")
+            if key == "re_values" and not np.all(np.isin(self["polar_re"], arr)):
+                raise self._bad("re_values must list the Reynolds number of every polar")
         elif key == "polar_airfoil":
             self._shape(key, arr, (n_polars(),))
             if arr.size and (arr.min() < 0 or arr.max() >= n_airfoils()):

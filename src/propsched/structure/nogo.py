@@ -24,6 +24,7 @@ from pathlib import Path
 
 from propsched.errors import UserError
 from propsched.io import read_json, write_json_atomic
+from propsched.io.validate import excerpt
 
 FORMAT_VERSION = 1
 
@@ -98,11 +99,17 @@ def load_nogo_document(path) -> tuple[dict, list[NogoBand]]:
         if not (0 <= lo <= hi):
             raise UserError(f"{where}: need 0 <= rpm_min <= rpm_max, got {lo}, {hi}")
         eo = b["engine_order"]
-        if isinstance(eo, bool) or not isinstance(eo, (int, float)) or eo != int(eo) or eo < 1:
-            raise UserError(f"{where}.engine_order: expected a positive integer, got {eo!r}")
+        if isinstance(eo, bool) or not isinstance(eo, (int, float)) or not math.isfinite(eo) \
+                or eo != int(eo) or not 1 <= eo <= 1000:
+            raise UserError(f"{where}.engine_order: expected a whole number 1 .. 1000, got "
+                            f"{excerpt(eo)}")
         cr = b.get("crossing_rpm")
         cr = None if cr is None else _number(cr, f"{where}.crossing_rpm")
-        bands.append(NogoBand(lo, hi, str(b["mode"]), int(eo), cr))
+        mode = b["mode"]
+        if not isinstance(mode, str) or not mode.strip() or len(mode) > 64:
+            raise UserError(f"{where}.mode: expected a mode name such as 'flap1', got "
+                            f"{excerpt(mode)}")
+        bands.append(NogoBand(lo, hi, mode, int(eo), cr))
     margin = doc.get("margin")
     if margin is not None:
         _number(margin, f"{path}: margin")
@@ -120,5 +127,5 @@ def load_nogo(path) -> list[NogoBand]:
 
 def _number(value, where: str) -> float:
     if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
-        raise UserError(f"{where}: expected a finite number, got {value!r}")
+        raise UserError(f"{where}: expected a finite number, got {excerpt(value)}")
     return float(value)
