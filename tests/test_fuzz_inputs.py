@@ -167,3 +167,52 @@ def test_unwritable_output_locations_fail_before_any_work(tmp_path, capsys, monk
     assert sorted(str(p) for p in tmp_path.rglob("*")) == before
     assert (tmp_path / "a_file").read_text() == "keep me\n"
     assert n == 18
+
+
+# ------------------------------------------------------------------ every other surface
+
+NEW_SURFACES = ("requirements TOML", "sections CSV", "nogo.json", "given rpm file",
+                "polar CSV", "polar database", "environment")
+
+
+@pytest.mark.parametrize("surface", NEW_SURFACES)
+def test_every_input_surface_fails_cleanly(tmp_path, surface):
+    """Issue 25: every corrupted file of every surface (and every bad environment value)
+    ends in one line, exit 2, nothing written, and never reaches the work (the command's
+    solver, study or sweep is replaced by a sentinel that counts as 'accepted')."""
+    from fuzz_inputs import reliability
+
+    row = reliability(tmp_path, 30, surfaces=(surface,))[surface]
+    assert row["failures"] == [], row["failures"][:5]
+    assert row.get("clean", 0) >= 18
+
+
+@pytest.mark.slow
+def test_every_input_surface_fails_cleanly_at_scale(tmp_path):
+    """The figures of docs/reference/threat-model.md: 300 cases per surface."""
+    from fuzz_inputs import SURFACES, reliability
+
+    table = reliability(tmp_path, 300, surfaces=SURFACES)
+    assert {s: r["failures"][:3] for s, r in table.items() if r["failures"]} == {}
+
+
+def test_the_harness_sees_each_outcome(tmp_path, monkeypatch):
+    """The classifier can fail: a valid input is 'accepted', a bug 'crash', two lines
+    'partial' (so a clean figure means something)."""
+    from fuzz_inputs import run_case
+
+    import propsched.commands.analyze as analyze
+
+    out = tmp_path / "p.csv"
+    base = ["analyze", "--rpm", "2000", "--velocity", "50"]
+    assert run_case([*base, "--out", str(out)], out) == "accepted"
+    clean = tmp_path / "c.csv"
+    assert run_case(["analyze", "--rpm", "2000", "--out", str(clean)], clean) == "clean"
+
+    def bug(*a, **k):
+        raise IndexError("injected")
+
+    monkeypatch.setattr(analyze, "performance_table", bug)
+    assert run_case([*base, "--out", str(tmp_path / "q.csv")], tmp_path / "q.csv") == "crash"
+    # refused, but an output is there (the accepted run above wrote it)
+    assert run_case(["analyze", "--rpm", "2000", "--out", str(out)], out) == "partial"
