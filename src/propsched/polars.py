@@ -24,7 +24,7 @@ import numpy as np
 from propsched.compressibility import KORN_KAPPA_CONVENTIONAL, SectionMach, compressible
 from propsched.errors import UserError
 from propsched.io import check_size, csv_data_line_numbers, found_columns_text
-from propsched.io.validate import open_polar_database
+from propsched.io.validate import excerpt, open_polar_database
 
 #: Common angle-of-attack grid of every polar [deg].
 ALPHA_GRID_DEG = np.linspace(-60.0, 60.0, 241)
@@ -226,7 +226,7 @@ def polar_from_csv(path: str | os.PathLike, re: float | None = None,
         bad = np.flatnonzero(~np.isfinite(values.to_numpy(dtype=float)))
         if bad.size:
             raise UserError(f"{path}: line {lines[bad[0]]}, column {col}: "
-                            f"{frame[col].iloc[bad[0]]!r} is not a finite number")
+                            f"{excerpt(frame[col].iloc[bad[0]])} is not a finite number")
         frame[col] = values
     chosen_re = None
     if "Re" in frame.columns:

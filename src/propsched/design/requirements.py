@@ -205,13 +205,13 @@ class _Table:
         if v is None or (v is default and name not in self.data):
             return v
         if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
-            self.fail(name, f"{v!r} is not a finite number")
+            self.fail(name, f"{excerpt(v)} is not a finite number")
         if integer and v != int(v):
-            self.fail(name, f"{v!r} must be a whole number")
+            self.fail(name, f"{excerpt(v)} must be a whole number")
         if positive and v <= 0:
-            self.fail(name, f"{v!r} must be positive")
+            self.fail(name, f"{excerpt(v)} must be positive")
         if (lo is not None and v < lo) or (hi is not None and v > hi):
-            self.fail(name, f"{v!r} outside {lo} .. {hi}")
+            self.fail(name, f"{excerpt(v)} outside {lo} .. {hi}")
         return int(v) if integer else float(v)
 
     def pair(self, name: str, default=None, *, required=False, lo=None, hi=None,
@@ -223,11 +223,11 @@ class _Table:
             isinstance(x, (int, float)) and not isinstance(x, bool) and math.isfinite(x)
             for x in v)
         if not ok or v[0] > v[1]:
-            self.fail(name, f"{v!r} must be [LOW, HIGH] with LOW <= HIGH")
+            self.fail(name, f"{excerpt(v)} must be [LOW, HIGH] with LOW <= HIGH")
         if integer and any(x != int(x) for x in v):
-            self.fail(name, f"{v!r} must be whole numbers")
+            self.fail(name, f"{excerpt(v)} must be whole numbers")
         if (lo is not None and v[0] < lo) or (hi is not None and v[1] > hi):
-            self.fail(name, f"{v!r} outside {lo} .. {hi}")
+            self.fail(name, f"{excerpt(v)} outside {lo} .. {hi}")
         return (int(v[0]), int(v[1])) if integer else (float(v[0]), float(v[1]))
 
     def text(self, name: str, default=None, *, required=False, choices=None):
@@ -235,9 +235,9 @@ class _Table:
         if v is None or (v is default and name not in self.data):
             return v
         if not isinstance(v, str) or not v.strip():
-            self.fail(name, f"{v!r} must be a non-empty string")
+            self.fail(name, f"{excerpt(v)} must be a non-empty string")
         if choices is not None and v not in choices:
-            self.fail(name, f"{v!r} is not one of {', '.join(choices)}")
+            self.fail(name, f"{excerpt(v)} is not one of {', '.join(choices)}")
         return v
 
     def table(self, name: str, *, required=False) -> _Table | None:

@@ -51,10 +51,15 @@ def excerpt(value, limit: int = EXCERPT_CHARS) -> str:
     """A short, printable quotation of ``value`` for a message: numbers as they are (if
     short), lists and objects by their size, text cut to ``limit`` characters with every
     character outside printable ASCII shown as ``?``."""
-    if isinstance(value, (list, tuple)):
-        return f"a list of {len(value)} values"
-    if isinstance(value, dict):
-        return f"an object with {len(value)} fields"
+    if isinstance(value, (list, tuple, dict)):
+        try:
+            text = repr(value) if len(value) <= limit else ""
+        except (ValueError, RecursionError):  # a 400-digit integer inside, deep nesting
+            text = ""
+        if text and len(text) <= limit and text.isascii() and text.isprintable():
+            return text
+        return (f"an object with {len(value)} fields" if isinstance(value, dict)
+                else f"a list of {len(value)} values")
     if isinstance(value, (bool, int, float, np.number)):
         text = repr(value.item() if isinstance(value, np.number) else value)
         return text if len(text) <= limit else f"a number of {len(text)} characters"

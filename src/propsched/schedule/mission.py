@@ -18,7 +18,7 @@ import numpy as np
 from propsched.atmosphere import H_MAX, H_MIN
 from propsched.errors import UserError
 from propsched.io import check_size, csv_comment_fields, csv_data_line_numbers, found_columns_text
-from propsched.io.validate import check_labels
+from propsched.io.validate import check_labels, excerpt
 
 REQUIRED_COLUMNS = ("step", "phase", "altitude_m", "velocity_mps", "thrust_N")
 OPTIONAL_COLUMNS = ("duration_s", "rpm_level", "rpm")
@@ -120,7 +120,7 @@ def _column(frame, col: str, path: str, lines, *, positive: bool = False, lo=Non
     for k, v in enumerate(values):
         row = lines[k]
         if not math.isfinite(v):
-            raise UserError(f"{path}, line {row}, column {col}: {raw[k]!r} is not a finite "
+            raise UserError(f"{path}, line {row}, column {col}: {excerpt(raw[k])} is not a finite "
                             "number; fix the value")
         if positive and v <= 0:
             raise UserError(f"{path}, line {row}, column {col}: must be positive, got {v:g}")
@@ -190,14 +190,15 @@ def load_mission(path) -> Mission:
         if given is not None and given[k]:
             lev = given[k]
             if not valid_level_name(lev):
-                raise UserError(f"{where}, line {lines[k]}, column rpm_level: {given[k]!r} is not "
-                                "a level name (letters, digits, _ or -, starting with a "
-                                f"letter), e.g. {', '.join(LEVELS)} or takeoff")
+                raise UserError(f"{where}, line {lines[k]}, column rpm_level: "
+                                f"{excerpt(given[k])} is not a level name (letters, digits, "
+                                f"_ or -, starting with a letter), e.g. {', '.join(LEVELS)} "
+                                "or takeoff")
         else:
             lev = level_for_phase(ph)
             if lev is None:
                 raise UserError(f"{where}, line {lines[k]}, column phase: no rpm level known for "
-                                f"phase {ph!r}; add an rpm_level column "
+                                f"phase {excerpt(ph)}; add an rpm_level column "
                                 f"({'|'.join(LEVELS)}) or use a phase name containing one of "
                                 f"{', '.join(sorted({kw for kw, _ in PHASE_KEYWORDS}))}")
         levels.append(lev)

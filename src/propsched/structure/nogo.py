@@ -101,8 +101,8 @@ def load_nogo_document(path) -> tuple[dict, list[NogoBand]]:
         eo = b["engine_order"]
         if isinstance(eo, bool) or not isinstance(eo, (int, float)) or not math.isfinite(eo) \
                 or eo != int(eo) or not 1 <= eo <= 1000:
-            raise UserError(f"{where}.engine_order: expected a whole number 1 .. 1000, got "
-                            f"{excerpt(eo)}")
+            raise UserError(f"{where}.engine_order: expected a positive integer (at most "
+                            f"1000), got {excerpt(eo)}")
         cr = b.get("crossing_rpm")
         cr = None if cr is None else _number(cr, f"{where}.crossing_rpm")
         mode = b["mode"]

@@ -45,7 +45,7 @@ import pandas as pd
 
 from propsched.errors import UserError
 from propsched.io import check_size
-from propsched.io.validate import check_blades, check_tip_mass
+from propsched.io.validate import check_blades, check_tip_mass, excerpt
 from propsched.structure.sections import (
     ellipse_section,
     polygon_section_properties,
@@ -284,8 +284,8 @@ def read_sections_csv(path, hub_radius_m: float | None = None,
         num = pd.to_numeric(df[col], errors="coerce")
         bad = np.flatnonzero(~np.isfinite(num.to_numpy(dtype=float)))
         if bad.size:
-            raise UserError(f"{path}: row {bad[0] + 1}, column {col}: {df[col].iloc[bad[0]]!r} "
-                            "is not a finite number")
+            raise UserError(f"{path}: row {bad[0] + 1}, column {col}: "
+                            f"{excerpt(df[col].iloc[bad[0]])} is not a finite number")
         values[col] = num.to_numpy(dtype=float)
     if len(df) < 2:
         raise UserError(f"{path}: need at least 2 stations (rows), got {len(df)}")
