@@ -321,14 +321,17 @@ def test_files_get_the_umask_mode_without_changing_it(tmp_path):
     assert sorted(p.name for p in (tmp_path / "run").iterdir()) == ["b.txt"]
 
 
-def _disk_full_after(monkeypatch, n_ok: int):
-    """os.replace (every atomic write's last step) fails with ENOSPC after ``n_ok`` calls:
-    the disk fills up while the outputs are written."""
+def _disk_full_after(monkeypatch, n_ok: int, spared: str | None = None):
+    """os.replace (every atomic write's last step) fails with ENOSPC after ``n_ok`` calls
+    (calls for paths holding ``spared`` not counted, nor failed): the disk fills up while
+    the outputs are written."""
     import errno
 
     real, calls = os.replace, []
 
     def replace(src, dst, *a, **k):
+        if spared is not None and spared in str(dst):
+            return real(src, dst, *a, **k)
         calls.append(dst)
         if len(calls) > n_ok:
             raise OSError(errno.ENOSPC, "No space left on device")
@@ -338,7 +341,8 @@ def _disk_full_after(monkeypatch, n_ok: int):
     return calls
 
 
-DESIGN = ["design", "--algorithms", "nsga2", "--seeds", "1", "--pop", "16", "--gen", "2",
+#: a study small enough for a test with a feasible front (as tests/test_report.py's)
+DESIGN = ["design", "--algorithms", "nsga2", "--seeds", "1", "--pop", "16", "--gen", "4",
           "--seed", "1", "--plots", "none"]
 
 
@@ -369,9 +373,10 @@ def test_a_full_disk_is_one_line_exit_2_and_no_partial_output(tmp_path, mission,
     argv, name = _full_disk_cases(tmp_path, mission)[command]
     out = tmp_path / name
     before = sorted(str(p) for p in tmp_path.rglob("*"))
-    # design: its checkpoints (study.json, an archive and a state per generation) take the
-    # first 5 replaces, the outputs fail after them; one-file outputs fail at once
-    _disk_full_after(monkeypatch, {"design": 5, "analyze": 0, "report": 0}.get(command, 1))
+    # design: its checkpoints are written, its first output fails; one-file outputs fail at
+    # once, the others after their first file
+    _disk_full_after(monkeypatch, {"design": 0, "analyze": 0, "report": 0}.get(command, 1),
+                     spared="checkpoints" if command == "design" else None)
     code = main([*argv, "--out", str(out)])
     err = [line for line in capsys.readouterr().err.splitlines()
            if line.startswith("propsched")]
