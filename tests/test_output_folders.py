@@ -427,3 +427,27 @@ def test_a_design_that_fails_on_its_input_leaves_no_checkpoints(tmp_path, capsys
     (kept / "notes.txt").write_text("mine")
     assert _exit_code([*argv, "--out", str(kept)]) == 2
     assert sorted(p.name for p in kept.iterdir()) == ["notes.txt"]
+
+
+def test_leftovers_are_cleaned_through_a_linked_out(tmp_path, mission):
+    """--out L (a link to X): a killed run's temporaries inside X are removed, a link inside
+    X is not followed."""
+    real, link = tmp_path / "X", tmp_path / "L"
+    real.mkdir()
+    link.symlink_to(real)
+    elsewhere = tmp_path / "elsewhere"
+    elsewhere.mkdir()
+    (real / "linked").symlink_to(elsewhere)
+    _child(KILLED_CHILD, real).wait()
+    stale = f".x.csv.propsched-{folders_host()}-{_dead_pid()}-abcdef12.tmp"
+    (elsewhere / stale).write_text("")  # behind a link: never removed
+    assert main(["schedule", str(mission), "--nogo", "none", "--mode", "multi", "--plots",
+                 "none", "--no-diagnostics", "--out", str(link)]) == 0
+    assert sorted(p.name for p in real.rglob(".*")) == []
+    assert (elsewhere / stale).exists()
+
+
+def folders_host() -> str:
+    from propsched.io.folders import host_id
+
+    return host_id()

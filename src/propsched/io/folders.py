@@ -466,10 +466,13 @@ def clean_stale(folder: str | os.PathLike, depth: int = CLEAN_DEPTH) -> list[Pat
     beside ``folder`` those of ``folder`` itself, inside it down to ``depth`` levels; call
     only while holding :func:`output_lock`. Returns what was removed."""
     folder = Path(folder)
+    real = Path(os.path.realpath(folder))  # --out itself may be a link; links below it not
     removed: list[Path] = []
-    mine = (f".{folder.name[:_NAME_KEPT]}.propsched-", f"..{folder.name}.propsched-lock")
-    candidates = [e for e in _entries(folder.parent) if e.name.startswith(mine)]
-    level = [folder] if folder.is_dir() and not folder.is_symlink() else []
+    candidates = []
+    for name, parent in {(folder.name, folder.parent), (real.name, real.parent)}:
+        mine = (f".{name[:_NAME_KEPT]}.propsched-", f"..{name}.propsched-lock")
+        candidates += [e for e in _entries(parent) if e.name.startswith(mine)]
+    level = [real] if real.is_dir() else []
     for _ in range(depth):
         nxt = []
         for d in level:
