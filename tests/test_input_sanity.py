@@ -27,7 +27,9 @@ def fresh_polar_tables(monkeypatch):
     import propsched.geometry as geometry
     from propsched.polars import DATABASE_ENV
 
-    monkeypatch.delenv(DATABASE_ENV, raising=False)
+    # set first so that monkeypatch records it and removes what --polars sets
+    monkeypatch.setenv(DATABASE_ENV, "")
+    monkeypatch.delenv(DATABASE_ENV)
     geometry._POLAR_TABLES.clear()
     yield
     geometry._POLAR_TABLES.clear()
