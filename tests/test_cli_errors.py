@@ -126,3 +126,16 @@ def test_a_delimiter_hint_still_quotes_column_names(tmp_path, capsys):
     prop = _propeller_naming(tmp_path, str(polar))
     assert main(["analyze", str(prop), "--rpm", "5000", "--velocity", "5"]) == 2
     assert "found 'alpha_deg;cl;cd' (one column" in capsys.readouterr().err
+
+
+def test_an_unwritable_plot_is_refused_before_the_work(tmp_path, capsys, monkeypatch):
+    def forbidden(*a, **k):
+        raise AssertionError("work started before --plot was checked")
+
+    monkeypatch.setattr(analyze, "performance_table", forbidden)
+    link = tmp_path / "L"
+    link.symlink_to(tmp_path / "nowhere")
+    for plot in (tmp_path, link / "p.png"):
+        code = main(["analyze", "--rpm", "2000", "--velocity", "50", "--plot", str(plot)])
+        err = capsys.readouterr().err
+        assert code == 2 and err.startswith("propsched: error: --plot") and err.count("\n") == 1

@@ -66,6 +66,8 @@ def run(args: argparse.Namespace) -> int:
             raise UserError(message)
     if args.out:
         check_output_file(args.out)
+    if args.plot:  # checked before the work too (a dangling link, a folder, /proc)
+        check_output_file(args.plot, "--plot", "perf.png")
     prop = load_propeller(args.propeller)
     lim = resolve(prop.operating, **{
         f"beta75_{end}_rad": None if v is None else math.radians(v)
