@@ -311,3 +311,28 @@ def test_efficiencies_lie_in_zero_one():
     for bad in (0.0, -0.1, 1.0001, float("nan"), float("inf"), "0.9"):
         with pytest.raises(UserError, match="efficiency"):
             check_efficiency(bad, "motor")
+
+
+def test_names_that_are_printed_hold_no_control_characters(tmp_path, capsys):
+    """A propeller, blade or phase name is printed: a terminal escape sequence in it is
+    refused (it would drive the user's terminal)."""
+    import json
+    from pathlib import Path
+
+    doc = json.loads((Path(__file__).parent / "data" / "props" / "apc_10x5.json").read_text())
+    doc["name"] = "prop\x1b]0;owned\x07"
+    for st in doc["stations"]:
+        st["polar_csv"] = str(Path(__file__).parent / "data" / "props" / st["polar_csv"])
+    prop = tmp_path / "p.json"
+    prop.write_text(json.dumps(doc))
+    code = main(["analyze", str(prop), "--rpm", "5000", "--velocity", "5"])
+    assert "\x1b" not in _one_line_exit_2(code, capsys, "printable")
+    sections = tmp_path / "s.csv"
+    sections.write_text("# name = bl\x1b[2Jade\n" + SECTIONS)
+    code = main(["campbell", "--sections", str(sections), "--plots", "none",
+                 "--out", str(tmp_path / "out")])
+    assert "\x1b" not in _one_line_exit_2(code, capsys, "printable")
+    mission = tmp_path / "m.csv"
+    mission.write_text(MISSION.replace("cruise", "cru\x1b[31mise"))
+    code = main(["schedule", str(mission), *QUIET, "--out", str(tmp_path / "o")])
+    assert "\x1b" not in _one_line_exit_2(code, capsys, "control characters")

@@ -35,7 +35,7 @@ from propsched.compressibility import SectionMach
 from propsched.envelope import Envelope, envelope_from_json
 from propsched.errors import UserError
 from propsched.io import read_json, write_json_atomic
-from propsched.io.validate import excerpt
+from propsched.io.validate import check_name, excerpt
 from propsched.polars import (
     Polar,
     PolarTable,
@@ -348,7 +348,7 @@ def propeller_from_json(data, where: str = "propeller JSON", base_dir: str = "."
     if version != FORMAT_VERSION:
         raise UserError(f"{where}: unsupported format_version {version} (this propsched "
                         f"reads {FORMAT_VERSION})")
-    name = str(data.get("name", "propeller"))
+    name = check_name(str(data.get("name", "propeller")), where)
     diameter = _require(data, "diameter_m", float, where)
     hub_ratio = _require(data, "hub_ratio", float, where)
     blades = _require(data, "blades", int, where)

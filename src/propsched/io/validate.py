@@ -68,11 +68,28 @@ def excerpt(value, limit: int = EXCERPT_CHARS) -> str:
 
 
 def check_labels(names, where: str, lines, column: str) -> None:
-    """Every name of ``column`` (phase, level) at most :data:`MAX_LABEL` characters."""
+    """Every name of ``column`` (phase, level) printable and at most :data:`MAX_LABEL`
+    characters."""
     for k, name in enumerate(names):
         if len(name) > MAX_LABEL:
             raise UserError(f"{where}, line {lines[k]}, column {column}: a name of {len(name)} "
                             f"characters; use at most {MAX_LABEL}")
+        if not name.isprintable():
+            raise UserError(f"{where}, line {lines[k]}, column {column}: {excerpt(name)} holds "
+                            "control characters; use printable text")
+
+
+#: longest propeller or blade name [characters]
+MAX_NAME = 200
+
+
+def check_name(name: str, where: str) -> str:
+    """A name that is printed (propeller, blade): printable (no terminal control sequences)
+    and at most :data:`MAX_NAME` characters."""
+    if len(name) > MAX_NAME or not name.isprintable():
+        raise UserError(f"{where}: name {excerpt(name)} must be printable text of at most "
+                        f"{MAX_NAME} characters")
+    return name
 
 
 def check_blades(blades: int | None, where: str) -> int | None:

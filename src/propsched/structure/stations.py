@@ -45,7 +45,7 @@ import pandas as pd
 
 from propsched.errors import UserError
 from propsched.io import check_size
-from propsched.io.validate import check_blades, check_tip_mass, excerpt
+from propsched.io.validate import check_blades, check_name, check_tip_mass, excerpt
 from propsched.structure.sections import (
     ellipse_section,
     polygon_section_properties,
@@ -327,7 +327,8 @@ def read_sections_csv(path, hub_radius_m: float | None = None,
         r_m=values["span_m"], mass_per_length_kgpm=values["mass_per_length_kgpm"],
         EI_flap_Nm2=values["EI_flap_Nm2"], EI_edge_Nm2=values["EI_edge_Nm2"],
         beta_rad=np.radians(values["twist_deg"]), hub_radius_m=hub_radius_m,
-        name=header.get("name", path.stem), blades=blades, meta={"source": str(path)},
+        name=check_name(header.get("name", path.stem), str(path)), blades=blades,
+        meta={"source": str(path)},
         GJ_Nm2=values.get("GJ_Nm2"), inertia_flap_kgm=values.get("inertia_flap_kgm"),
         inertia_edge_kgm=values.get("inertia_edge_kgm"),
         inertia_beta_rad=None if twist_i is None else np.radians(twist_i),
