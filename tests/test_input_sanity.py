@@ -303,14 +303,16 @@ def test_excerpts_are_short_and_printable():
     assert excerpt(2.5) == "2.5"
 
 
-def test_efficiencies_lie_in_zero_one():
-    from propsched.io.validate import check_efficiency
-
-    assert check_efficiency(0.95, "x") == 0.95
-    assert check_efficiency(1, "x") == 1.0
-    for bad in (0.0, -0.1, 1.0001, float("nan"), float("inf"), "0.9"):
-        with pytest.raises(UserError, match="efficiency"):
-            check_efficiency(bad, "motor")
+@pytest.mark.parametrize("text, what", [
+    ("a = " + "[" * 5000 + "]" * 5000 + "\n", "nested"),
+    ("[powertrain]\nname = 'x'\ntype = 'electric'\nrated_kW = " + "9" * 400 + "\n", "digits"),
+])
+def test_hostile_powertrain_toml_is_one_line(tmp_path, mission, capsys, text, what):
+    path = tmp_path / "pt.toml"
+    path.write_text(text)
+    code = main(["schedule", str(mission), *QUIET, "--powertrain", str(path),
+                 "--out", str(tmp_path / "out")])
+    _one_line_exit_2(code, capsys, what, "pt.toml")
 
 
 def test_names_that_are_printed_hold_no_control_characters(tmp_path, capsys):

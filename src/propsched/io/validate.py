@@ -7,8 +7,8 @@ read (the readers call these; the limits are listed in docs/reference/threat-mod
   numbers > 0, trusted ranges ordered, the airfoil of every polar in the airfoil list;
 * given rpm schedules (:func:`given_step_order`): rows matched to the mission by ``step``;
 * labels (:func:`check_labels`): phase and level names at most :data:`MAX_LABEL` characters;
-* blade counts (:func:`check_blades`), efficiencies (:func:`check_efficiency`), tip masses
-  (:func:`check_tip_mass`);
+* blade counts (:func:`check_blades`), tip masses (:func:`check_tip_mass`), printed names
+  (:func:`check_name`);
 * parsed TOML documents (:func:`check_toml_values`): nesting, integer size, text and array
   lengths.
 
@@ -98,13 +98,6 @@ def check_blades(blades: int | None, where: str) -> int | None:
         raise UserError(f"{where}: blades = {excerpt(blades)}; a propeller has 1 .. "
                         f"{MAX_BLADES} blades")
     return blades
-
-
-def check_efficiency(value: float, where: str) -> float:
-    """An efficiency in (0, 1] (a motor, gearbox, inverter or propulsive efficiency)."""
-    if not (isinstance(value, (int, float)) and math.isfinite(value) and 0.0 < value <= 1.0):
-        raise UserError(f"{where}: efficiency {excerpt(value)} must lie in (0, 1]")
-    return float(value)
 
 
 def check_tip_mass(mass_kg: float, inertias_kgm2, blade_mass_kg: float, span_m: float,

@@ -36,13 +36,12 @@ from __future__ import annotations
 
 import csv
 import math
-import tomllib
 from pathlib import Path
 
 import numpy as np
 
 from propsched.errors import UserError
-from propsched.io import check_size
+from propsched.io import check_size, read_toml
 from propsched.powertrain.models import (
     DCMotor,
     Gearbox,
@@ -119,14 +118,8 @@ def load_powertrain(path) -> Powertrain:
     p = Path(path)
     if not p.exists() and (BUNDLED / f"{path}.toml").is_file():
         p = BUNDLED / f"{path}.toml"
-    p = check_size(p, "powertrain")
     where = str(p)
-    try:
-        data = tomllib.loads(p.read_text(encoding="utf-8"))
-    except (OSError, UnicodeDecodeError) as exc:
-        raise UserError(f"{where}: cannot read ({exc})") from None
-    except tomllib.TOMLDecodeError as exc:
-        raise UserError(f"{where}: not valid TOML ({exc}); fix the syntax") from None
+    data = read_toml(p, "powertrain")  # size, nesting and value limits (io.validate)
     top = _Table(data, "", where)
     top.used.update(("powertrain", "gearbox", "limits", *TYPES))
     top.done()
