@@ -35,6 +35,7 @@ from propsched.compressibility import SectionMach
 from propsched.envelope import Envelope, envelope_from_json
 from propsched.errors import UserError
 from propsched.io import read_json, write_json_atomic
+from propsched.io.validate import check_name, excerpt
 from propsched.polars import (
     Polar,
     PolarTable,
@@ -320,15 +321,15 @@ def _require(data: dict, key: str, kind, where: str):
     if kind is float:
         if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(
                 value):
-            raise UserError(f"{where}: field {key!r} must be a finite number, got {value!r}")
+            raise UserError(f"{where}: field {key!r} must be a finite number, got {excerpt(value)}")
         return float(value)
     if kind is int:
         if isinstance(value, bool) or not isinstance(value, int):
-            raise UserError(f"{where}: field {key!r} must be an integer, got {value!r}")
+            raise UserError(f"{where}: field {key!r} must be an integer, got {excerpt(value)}")
         return value
     if not isinstance(value, kind) or (kind is str and not value.strip()):
         raise UserError(f"{where}: field {key!r} must be a non-empty {kind.__name__}, "
-                        f"got {value!r}")
+                        f"got {excerpt(value)}")
     return value
 
 
@@ -347,7 +348,7 @@ def propeller_from_json(data, where: str = "propeller JSON", base_dir: str = "."
     if version != FORMAT_VERSION:
         raise UserError(f"{where}: unsupported format_version {version} (this propsched "
                         f"reads {FORMAT_VERSION})")
-    name = str(data.get("name", "propeller"))
+    name = check_name(str(data.get("name", "propeller")), where)
     diameter = _require(data, "diameter_m", float, where)
     hub_ratio = _require(data, "hub_ratio", float, where)
     blades = _require(data, "blades", int, where)

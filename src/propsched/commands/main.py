@@ -21,6 +21,7 @@ from pathlib import Path
 from propsched import __version__, runtime
 from propsched.commands.help import HelpFormatter
 from propsched.errors import UserError
+from propsched.io.folders import DISK_ERRNOS
 from propsched.polars import DATABASE_ENV, resolve_database_path
 
 #: set to 1 to print the full traceback of an internal error
@@ -121,14 +122,40 @@ def build_parser(chosen: str | None = None) -> argparse.ArgumentParser:
     return parser
 
 
+#: most BEM threads (--threads, $PROPSCHED_THREADS): beyond it, a typo
+MAX_THREADS = 1024
+
+
 def _thread_count(text: str) -> int:
     try:
         n = int(text)
     except ValueError:
         n = 0
-    if n < 1:
-        raise argparse.ArgumentTypeError(f"--threads {text!r}: give a whole number >= 1")
+    if not 1 <= n <= MAX_THREADS:
+        raise argparse.ArgumentTypeError(f"--threads {text[:20]!r}: give a whole number "
+                                         f"1 .. {MAX_THREADS}")
     return n
+
+
+def check_environment(args: argparse.Namespace) -> None:
+    """The PROPSCHED_* variables of the environment in their form, before any work (the
+    library reads them later, in worker processes too): one line naming the variable."""
+    from propsched.parallel import THREADS_ENV
+    from propsched.polars import COMPRESSIBILITY_ENV
+
+    threads = os.environ.get(THREADS_ENV, "").strip()
+    if threads:
+        try:
+            _thread_count(threads)
+        except argparse.ArgumentTypeError:
+            raise UserError(f"${THREADS_ENV}={threads[:20]!r}: give a whole number of threads "
+                            f"1 .. {MAX_THREADS} (1 = no threading), or unset it") from None
+    value = os.environ.get(COMPRESSIBILITY_ENV)
+    if value is not None and value.strip().lower() not in ("on", "off"):
+        raise UserError(f"${COMPRESSIBILITY_ENV}={value[:20]!r}: give on or off, or unset it "
+                        "(the --compressibility option sets it)")
+    if args.polars is None and os.environ.get(DATABASE_ENV):
+        resolve_database_path()  # a missing file: one line naming the variable
 
 
 def use_polar_database(path: str) -> None:
@@ -138,8 +165,13 @@ def use_polar_database(path: str) -> None:
     os.environ[DATABASE_ENV] = str(found.resolve())
 
 
+#: longest error line printed [characters]: a message quoting a huge value is cut here
+MAX_MESSAGE = 600
+
+
 def _one_line(text: str) -> str:
-    return " ".join(str(text).split())
+    line = " ".join(str(text).split())
+    return line if len(line) <= MAX_MESSAGE else line[:MAX_MESSAGE] + " [...]"
 
 
 def internal_error_message(exc: BaseException) -> str:
@@ -165,6 +197,7 @@ def main(argv: list[str] | None = None) -> int:
     args = build_parser(_chosen(argv)).parse_args(argv)
     runtime.configure()  # the process settings of a run (threads' arena, heap trim, numba cache)
     try:
+        check_environment(args)
         if getattr(args, "compressibility", None) is not None:
             from propsched.polars import set_compressibility
 
@@ -190,10 +223,15 @@ def main(argv: list[str] | None = None) -> int:
         print(f"propsched: error: file not found: {exc.filename}", file=sys.stderr)
         return 2
     except OSError as exc:
-        if exc.filename is None:  # not about a file: a bug
+        if exc.filename is None and exc.errno not in DISK_ERRNOS:  # not about a file: a bug
             return _internal_error(exc)
         # the disk filled up, a folder went read-only during the run, ...
-        print(f"propsched: error: {exc.filename}: {exc.strerror}", file=sys.stderr)
+        print(f"propsched: error: {_one_line(exc.filename or 'writing the outputs')}: "
+              f"{exc.strerror or os.strerror(exc.errno)}", file=sys.stderr)
+        return 2
+    except MemoryError:
+        print("propsched: error: out of memory; make the problem smaller (fewer steps, "
+              "operating points, --pop or --elements)", file=sys.stderr)
         return 2
     except KeyboardInterrupt:
         print("propsched: interrupted", file=sys.stderr)

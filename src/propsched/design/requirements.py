@@ -20,6 +20,8 @@ from propsched.atmosphere import isa
 from propsched.envelope import Envelope
 from propsched.errors import UserError
 from propsched.geometry import Shank
+from propsched.io import read_toml
+from propsched.io.validate import excerpt
 from propsched.structure.resonance import parse_orders
 from propsched.structure.stations import STEEL, Material
 
@@ -203,13 +205,13 @@ class _Table:
         if v is None or (v is default and name not in self.data):
             return v
         if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
-            self.fail(name, f"{v!r} is not a finite number")
+            self.fail(name, f"{excerpt(v)} is not a finite number")
         if integer and v != int(v):
-            self.fail(name, f"{v!r} must be a whole number")
+            self.fail(name, f"{excerpt(v)} must be a whole number")
         if positive and v <= 0:
-            self.fail(name, f"{v!r} must be positive")
+            self.fail(name, f"{excerpt(v)} must be positive")
         if (lo is not None and v < lo) or (hi is not None and v > hi):
-            self.fail(name, f"{v!r} outside {lo} .. {hi}")
+            self.fail(name, f"{excerpt(v)} outside {lo} .. {hi}")
         return int(v) if integer else float(v)
 
     def pair(self, name: str, default=None, *, required=False, lo=None, hi=None,
@@ -221,11 +223,11 @@ class _Table:
             isinstance(x, (int, float)) and not isinstance(x, bool) and math.isfinite(x)
             for x in v)
         if not ok or v[0] > v[1]:
-            self.fail(name, f"{v!r} must be [LOW, HIGH] with LOW <= HIGH")
+            self.fail(name, f"{excerpt(v)} must be [LOW, HIGH] with LOW <= HIGH")
         if integer and any(x != int(x) for x in v):
-            self.fail(name, f"{v!r} must be whole numbers")
+            self.fail(name, f"{excerpt(v)} must be whole numbers")
         if (lo is not None and v[0] < lo) or (hi is not None and v[1] > hi):
-            self.fail(name, f"{v!r} outside {lo} .. {hi}")
+            self.fail(name, f"{excerpt(v)} outside {lo} .. {hi}")
         return (int(v[0]), int(v[1])) if integer else (float(v[0]), float(v[1]))
 
     def text(self, name: str, default=None, *, required=False, choices=None):
@@ -233,9 +235,9 @@ class _Table:
         if v is None or (v is default and name not in self.data):
             return v
         if not isinstance(v, str) or not v.strip():
-            self.fail(name, f"{v!r} must be a non-empty string")
+            self.fail(name, f"{excerpt(v)} must be a non-empty string")
         if choices is not None and v not in choices:
-            self.fail(name, f"{v!r} is not one of {', '.join(choices)}")
+            self.fail(name, f"{excerpt(v)} is not one of {', '.join(choices)}")
         return v
 
     def table(self, name: str, *, required=False) -> _Table | None:
@@ -262,11 +264,8 @@ def load_requirements(path=None) -> Requirements:
         if not p.is_file():
             raise UserError(f"requirements file not found: {p}; give a TOML file (format: "
                             "README, 'Design your own propeller')")
-        try:
-            text = p.read_text(encoding="utf-8")
-        except (OSError, UnicodeDecodeError) as exc:
-            raise UserError(f"{p}: cannot read ({exc})") from None
-        where, folder = str(p), p.parent
+        # size, nesting and value limits (io.validate) checked before and after parsing
+        return parse_requirements(read_toml(p, "requirements"), str(p), p.parent)
     try:
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
@@ -351,6 +350,12 @@ def _constraints_and_points(top: _Table, n_prop: int):
     return tip_mach, tuple(points)
 
 
+#: plausibility limits of an operating point (as a mission step's, schedule/mission.py)
+MAX_VELOCITY_MPS = 300.0
+MAX_THRUST_N = 1.0e6
+MAX_POWER_KW = 1.0e5
+
+
 def _point(t: _Table, n_prop: int, tip_mach: float) -> OperatingPoint:
     name = t.text("name", required=True)
     if not name.replace("_", "").isalnum():
@@ -359,13 +364,14 @@ def _point(t: _Table, n_prop: int, tip_mach: float) -> OperatingPoint:
     if not label.replace("_", "").isalnum():
         t.fail("label", f"{label!r}: use letters, digits and _ only")
     alt = t.number("altitude_m", required=True, lo=-500.0, hi=20000.0)
-    v, mach = t.number("velocity_mps", positive=True), t.number("mach", positive=True, hi=1.0)
+    v = t.number("velocity_mps", positive=True, hi=MAX_VELOCITY_MPS)
+    mach = t.number("mach", positive=True, hi=1.0)
     if (v is None) == (mach is None):
         t.fail("velocity_mps", "give exactly one of velocity_mps or mach")
     if v is None:
         v = mach * isa(alt).speed_of_sound_mps
-    thrust, total = t.number("thrust_N", positive=True), t.number("thrust_total_N",
-                                                                  positive=True)
+    thrust = t.number("thrust_N", positive=True, hi=MAX_THRUST_N)
+    total = t.number("thrust_total_N", positive=True, hi=MAX_THRUST_N * n_prop)
     if (thrust is None) == (total is None):
         t.fail("thrust_N", "give exactly one of thrust_N (per propeller) or thrust_total_N "
                            "(all propellers)")
@@ -376,11 +382,11 @@ def _point(t: _Table, n_prop: int, tip_mach: float) -> OperatingPoint:
     if not isinstance(design, bool):
         t.fail("design", f"{design!r} must be true or false")
     rpm = t.pair("rpm", (1000.0, 3000.0), lo=10.0, hi=100000.0)
-    rpm_step = t.number("rpm_step", 1, lo=1, integer=True)
+    rpm_step = t.number("rpm_step", 1, lo=1, hi=10_000, integer=True)
     if design and any(r != int(r) for r in rpm):
         t.fail("rpm", f"{list(rpm)}: the design point's rpm bounds must be whole numbers")
     beta = t.pair("beta75_deg", (0.0, 65.0), lo=-30.0, hi=90.0)
-    pmax = t.number("max_power_kW", positive=True)
+    pmax = t.number("max_power_kW", positive=True, hi=MAX_POWER_KW)
     if role == "both" and pmax is None:
         t.fail("max_power_kW", 'role = "both" needs max_power_kW (the power available per '
                                'propeller); without a limit use role = "objective"')
@@ -423,6 +429,8 @@ def _mission(top: _Table, folder: Path | None, n_prop: int,
         return None
     file = m.text("file", required=True)
     path = Path(file) if folder is None or Path(file).is_absolute() else folder / file
+    if path.suffix.lower() != ".csv":  # a path field reads only a file named as its format
+        m.fail("file", f"{excerpt(file)} must name a mission CSV (*.csv)")
     name = m.text("name", "mission")
     if not name.replace("_", "").isalnum():
         m.fail("name", f"{name!r}: use letters, digits and _ only (it names CSV columns)")
