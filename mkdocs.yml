@@ -71,8 +71,7 @@ nav:
       - Missions: reference/missions.md
       - Python API: reference/api.md
       - Code layout: reference/layout.md
-      # pages of other branches, added by the lead as each lands:
-      #   reference/threat-model.md
+      - Threat model and input limits: reference/threat-model.md
   - Theory:
       - BEM: theory/bem.md
       - Design: theory/design.md
