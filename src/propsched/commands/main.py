@@ -22,7 +22,11 @@ from propsched import __version__, runtime
 from propsched.commands.help import HelpFormatter
 from propsched.errors import UserError
 from propsched.io.folders import DISK_ERRNOS
-from propsched.polars import DATABASE_ENV, resolve_database_path
+
+#: the environment variable naming the polar database, ``propsched.polars.DATABASE_ENV``
+#: (spelled out here so that ``--help`` and ``--version`` do not load numpy with
+#: propsched.polars; tests/test_cli_startup.py checks that the two agree)
+DATABASE_ENV = "PROPSCHED_POLARS"
 
 #: set to 1 to print the full traceback of an internal error
 DEBUG_ENV = "PROPSCHED_DEBUG"
@@ -141,7 +145,7 @@ def check_environment(args: argparse.Namespace) -> None:
     """The PROPSCHED_* variables of the environment in their form, before any work (the
     library reads them later, in worker processes too): one line naming the variable."""
     from propsched.parallel import THREADS_ENV
-    from propsched.polars import COMPRESSIBILITY_ENV
+    from propsched.polars import COMPRESSIBILITY_ENV, resolve_database_path
 
     threads = os.environ.get(THREADS_ENV, "").strip()
     if threads:
@@ -161,6 +165,8 @@ def check_environment(args: argparse.Namespace) -> None:
 def use_polar_database(path: str) -> None:
     """Point this process and the worker processes it starts (they inherit the environment)
     at the polar database ``path`` (``--polars FILE``)."""
+    from propsched.polars import resolve_database_path
+
     found = resolve_database_path(path)
     os.environ[DATABASE_ENV] = str(found.resolve())
 

@@ -6,11 +6,10 @@ from __future__ import annotations
 import argparse
 import math
 
-import numpy as np
-
 from propsched.commands.help import HelpFormatter
 from propsched.errors import UserError
-from propsched.polars import ALPHA_GRID_DEG, load_catalogue, load_database
+
+# numpy and propsched.polars are imported by the actions, not for `polars --help`
 
 
 def add_arguments(p) -> None:
@@ -37,6 +36,10 @@ def add_arguments(p) -> None:
 def run_list(args: argparse.Namespace) -> int:
     """One line per airfoil with t/c, camber and Re values (from the database's catalogue:
     the polar tables are not read)."""
+    import numpy as np
+
+    from propsched.polars import load_catalogue
+
     db = load_catalogue()
     count = 0
     for i, name in enumerate(db.airfoil_names):
@@ -55,6 +58,10 @@ def run_list(args: argparse.Namespace) -> int:
 
 def run_show(args: argparse.Namespace) -> int:
     """Per-Re summary of one airfoil and an optional cl/cd/L-D plot."""
+    import numpy as np
+
+    from propsched.polars import ALPHA_GRID_DEG, load_database
+
     db = load_database()
     i = db.airfoil_index(args.name)
     rows = np.flatnonzero(db.polar_airfoil == i)

@@ -7,7 +7,6 @@ import argparse
 from pathlib import Path
 
 from propsched.io import check_output_file, write_text_atomic
-from propsched.report import build_report
 
 
 def add_arguments(p) -> None:
@@ -18,6 +17,8 @@ def add_arguments(p) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    from propsched.report import build_report  # pandas: not for `report --help`
+
     out = check_output_file(Path(args.out) if args.out else Path(args.run_dir) / "report.html",
                             example="report.html")
     write_text_atomic(out, build_report(args.run_dir))

@@ -1,0 +1,46 @@
+"""Start-up cost of the CLI (issue #26 item 5): ``--help``, ``--version`` and the help of the
+light subcommands parse without importing numpy (nor anything that needs it). Checked through
+``sys.modules`` of a fresh interpreter, not by timing."""
+
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+SRC = Path(__file__).resolve().parents[1] / "src"
+
+HEAVY = ("numpy", "scipy", "pandas", "matplotlib", "casadi", "pymoo", "numba", "dask")
+
+
+def _loaded_after(argv: list[str]) -> tuple[str, list[str]]:
+    """(stdout, heavy modules loaded) after ``propsched ARGV`` parsed in a fresh process."""
+    code = ("import sys\n"
+            "from propsched.commands.main import main\n"
+            "try:\n"
+            f"    main({argv!r})\n"
+            "except SystemExit:\n"
+            "    pass\n"
+            f"print('loaded:', *sorted(m for m in {HEAVY!r} if m in sys.modules))\n")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         check=True, env={"PYTHONPATH": str(SRC), "PATH": ""})
+    *text, loaded = out.stdout.strip().splitlines()
+    assert loaded.startswith("loaded:"), out.stdout
+    return "\n".join(text), loaded.split()[1:]
+
+
+@pytest.mark.parametrize("argv", [["--help"], ["--version"], ["polars", "--help"],
+                                  ["polars", "list", "--help"], ["report", "--help"]])
+def test_help_and_version_load_no_numpy(argv):
+    text, loaded = _loaded_after(argv)
+    assert text  # the help or the version was printed
+    assert loaded == []
+
+
+def test_help_names_the_database_variable_of_the_polars_module():
+    # main.py spells the variable out so as not to import propsched.polars (numpy)
+    from propsched.commands import main
+    from propsched.polars import DATABASE_ENV
+
+    assert main.DATABASE_ENV == DATABASE_ENV
+    assert f"${DATABASE_ENV}" in " ".join(main.build_parser().format_help().split())
