@@ -20,7 +20,8 @@ __version__ = "0.1.0"
 #: the public API, re-exported lazily from propsched.api
 __all__ = ["Analysis", "CampbellRun", "DesignStudy", "Limits", "Material", "Mission",
            "NogoBand", "Propeller", "ScheduleResult", "UserError", "__version__", "analyze",
-           "campbell", "configure", "design_propeller", "load_mission", "load_nogo",
+           "analyze_point", "campbell", "configure", "design_propeller", "load_mission",
+           "load_nogo",
            "load_propeller", "schedule_mission", "write_figures"]
 
 # (the design study and the mission schedule are design_propeller and schedule_mission:

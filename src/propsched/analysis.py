@@ -13,11 +13,20 @@ and, for a converged case with sections outside their polar's trusted angle-of-a
 them with the rule the schedule enforces on every step (:attr:`propsched.bem.BEMResult.
 alpha_trusted`, :func:`propsched.bem.types.alpha_in_range` on the blended polars' trusted
 range); ``valid`` stays the BEM's own verdict (a converged, physical state).
+
+The BEM arrays of a propeller (its sections and blended polar table, a
+:class:`~propsched.bem.Rotor`) are built once per propeller content, polar database and
+compressibility setting and kept (:func:`prepared_rotor`), so that a caller asking for one
+point after another (the Python API in a loop, :func:`propsched.api.analyze_point`) pays only
+for the BEM solve.
 """
 
 from __future__ import annotations
 
 import math
+import os
+from dataclasses import dataclass
+from functools import lru_cache
 
 import numpy as np
 import pandas as pd
@@ -26,12 +35,13 @@ from propsched.bem import OK, STATUS_TEXT, LossModel, Operating, Rotor, analyze,
 from propsched.envelope import BETA75_RANGE_DEG
 from propsched.errors import UserError
 from propsched.geometry import Propeller
+from propsched.polars import DATABASE_ENV, compressibility_enabled, resolve_database_path
 
 COLUMNS = ["velocity_mps", "altitude_m", "rpm", "pitch_offset_deg", "beta75_deg", "thrust_N",
            "torque_Nm", "power_kW", "CT", "CP", "J", "eta", "tip_mach", "valid",
            "sections_outside_trusted_alpha", "status"]
-__all__ = ["BETA75_RANGE_DEG", "COLUMNS", "performance_groups", "performance_table",
-           "stall_status"]
+__all__ = ["BETA75_RANGE_DEG", "COLUMNS", "PreparedRotor", "performance_columns",
+           "performance_groups", "performance_table", "prepared_rotor", "stall_status"]
 
 
 def _positive(values, name: str, allow_zero: bool = False) -> np.ndarray:
@@ -53,6 +63,66 @@ def _chunks(n: int, size: int):
     return [slice(i, min(i + size, n)) for i in range(0, n, size)]
 
 
+@dataclass(frozen=True)
+class PreparedRotor:
+    """The BEM arrays of one propeller (:meth:`propsched.bem.Rotor.from_propellers`: section
+    radii, chords, twist and the blended, Mach-corrected polar table), shared between calls:
+    read it, do not modify it. ``key`` is what they were built from (:func:`rotor_key`)."""
+
+    key: tuple
+    rotor: Rotor
+    twist75_rad: float  # the propeller's twist at 75 % radius (beta75 = twist75 + offset)
+
+
+#: propellers whose BEM arrays :func:`prepared_rotor` keeps (least recently built dropped)
+PREPARED_CACHE_SIZE = 16
+_PREPARED: dict[tuple, PreparedRotor] = {}
+
+
+def rotor_key(prop: Propeller) -> tuple:
+    """What the BEM arrays of ``prop`` depend on, by value (hashable): its geometry (sections
+    bit for bit, blades, diameter, hub), its polar sources (stations, polar-CSV files with
+    size and modification time, :meth:`Propeller._polar_key`), the polar database file (path,
+    size, modification time) and the compressibility setting. Two equal propellers loaded
+    twice share a key; an edited one (or an edited database) gets a new one."""
+    try:
+        db = _database_file(os.environ.get(DATABASE_ENV) or None)
+        st = db.stat()
+        database = (str(db), st.st_size, st.st_mtime_ns)
+    except (UserError, OSError):  # propellers of polar CSVs only need no database
+        database = None
+    geometry = (float(prop.diameter_m), float(prop.hub_ratio), int(prop.blades),
+                *(np.asarray(a, dtype=float).tobytes()
+                  for a in (prop.r_over_R, prop.chord_m, prop.twist_rad)))
+    return geometry, prop._polar_key(), database, compressibility_enabled()
+
+
+@lru_cache(maxsize=8)
+def _database_file(env_value: str | None):
+    """The resolved polar-database path for a value of ``$PROPSCHED_POLARS`` (None: the
+    bundled file); its size and modification time are read on every call of
+    :func:`rotor_key`."""
+    return resolve_database_path(env_value).resolve()
+
+
+def prepared_rotor(prop: Propeller) -> PreparedRotor:
+    """The :class:`PreparedRotor` of ``prop``, built on the first call for its
+    :func:`rotor_key` and kept (at most :data:`PREPARED_CACHE_SIZE` propellers)."""
+    key = rotor_key(prop)
+    found = _PREPARED.get(key)
+    if found is None:
+        found = PreparedRotor(key, Rotor.from_propellers([prop]), prop.twist75_rad)
+        _PREPARED[key] = found
+        while len(_PREPARED) > PREPARED_CACHE_SIZE:
+            _PREPARED.pop(next(iter(_PREPARED)))
+    return found
+
+
+def clear_prepared() -> None:
+    """Forget every prepared rotor (the next call rebuilds; tests and benchmarks)."""
+    _PREPARED.clear()
+
+
 def performance_table(prop: Propeller, rpm, *, velocity_mps=None, J=None,
                       altitude_m: float = 0.0, beta75_deg=None, pitch_offset_deg=None,
                       thrust_N: float | None = None, beta75_range_deg=BETA75_RANGE_DEG,
@@ -60,7 +130,22 @@ def performance_table(prop: Propeller, rpm, *, velocity_mps=None, J=None,
     """One row per (rpm, blade setting, speed): the propeller at each rpm and speed (or
     advance ratio ``J``) with blade angle(s) ``beta75_deg``, offset(s) ``pitch_offset_deg``
     (default offset 0) or trimmed to ``thrust_N`` within ``beta75_range_deg``. Units at this
-    edge: rpm, deg, kW; SI inside."""
+    edge: rpm, deg, kW; SI inside. The columns of :func:`performance_columns` as a table."""
+    columns, n_settings = performance_columns(
+        prop, rpm, velocity_mps=velocity_mps, J=J, altitude_m=altitude_m,
+        beta75_deg=beta75_deg, pitch_offset_deg=pitch_offset_deg, thrust_N=thrust_N,
+        beta75_range_deg=beta75_range_deg, loss=loss)
+    table = pd.DataFrame(columns)[COLUMNS]
+    table.attrs["settings"] = n_settings  # blade settings per rpm (curves to plot)
+    return table
+
+
+def performance_columns(prop: Propeller, rpm, *, velocity_mps=None, J=None,
+                        altitude_m: float = 0.0, beta75_deg=None, pitch_offset_deg=None,
+                        thrust_N: float | None = None, beta75_range_deg=BETA75_RANGE_DEG,
+                        loss: LossModel | None = None) -> tuple[dict[str, np.ndarray], int]:
+    """The :data:`COLUMNS` of :func:`performance_table` as arrays (no pandas: the per-point
+    path of the API), and the number of blade settings per rpm."""
     rpm = _positive(rpm, "--rpm")
     if (velocity_mps is None) == (J is None):
         raise UserError("give the flight speeds (--velocity) or the advance ratios (--J)")
@@ -69,7 +154,8 @@ def performance_table(prop: Propeller, rpm, *, velocity_mps=None, J=None,
     if sum(x is not None for x in (beta75_deg, pitch_offset_deg, thrust_N)) > 1:
         raise UserError("give one of --beta75-deg, --pitch-offset-deg and --thrust-N")
     loss = loss or LossModel()
-    t75 = prop.twist75_rad
+    prepared = prepared_rotor(prop)
+    rotor, t75 = prepared.rotor, prepared.twist75_rad
     if beta75_deg is not None:
         settings = np.radians(np.atleast_1d(np.asarray(beta75_deg, float))) - t75
     elif pitch_offset_deg is not None:
@@ -84,29 +170,28 @@ def performance_table(prop: Propeller, rpm, *, velocity_mps=None, J=None,
     # every combination, speed fastest: (rpm, setting, speed)
     r, p, s = (a.ravel() for a in np.meshgrid(rpm, settings, speeds, indexing="ij"))
     v = s * (r / 60.0) * prop.diameter_m if J is not None else s
-    rotor = Rotor.from_propellers([prop])
     frames = []
     for part in _chunks(v.size, CHUNK_POINTS):  # bounded memory for any sweep size
         vp, rp = v[part], r[part]
         if thrust_N is not None:
-            res = _trimmed(rotor, vp, rp, float(altitude_m), prop, float(thrust_N),
+            res = _trimmed(rotor, vp, rp, float(altitude_m), t75, float(thrust_N),
                            beta75_range_deg, loss)
         else:
             op = Operating.flight(vp, rp, np.full(vp.size, float(altitude_m)))
             res = analyze(rotor, op, p[None, part], loss)
         pitch = res.pitch[0]
-        frames.append(pd.DataFrame({
-            "velocity_mps": vp, "altitude_m": float(altitude_m), "rpm": rp,
+        frames.append({
+            "velocity_mps": vp, "altitude_m": np.full(vp.size, float(altitude_m)), "rpm": rp,
             "pitch_offset_deg": np.degrees(pitch), "beta75_deg": np.degrees(pitch + t75),
             "thrust_N": res.thrust[0], "torque_Nm": res.torque[0],
             "power_kW": res.power[0] / 1e3, "CT": res.CT[0], "CP": res.CP[0], "J": res.J[0],
             "eta": res.eta[0], "tip_mach": res.tip_mach[0], "valid": res.valid[0],
             "sections_outside_trusted_alpha": res.sections_outside_trusted[0],
             "status": stall_status(res, rotor.polars)[0],
-        }))
-    table = pd.concat(frames, ignore_index=True)[COLUMNS]
-    table.attrs["settings"] = int(settings.size)  # blade settings per rpm (curves to plot)
-    return table
+        })
+    if len(frames) == 1:
+        return frames[0], int(settings.size)
+    return {c: np.concatenate([f[c] for f in frames]) for c in COLUMNS}, int(settings.size)
 
 
 def stall_status(res, polars) -> np.ndarray:
@@ -127,15 +212,14 @@ def stall_status(res, polars) -> np.ndarray:
     return text
 
 
-def _trimmed(rotor, velocity, rpm, altitude_m, prop, thrust_N, beta75_range_deg, loss):
+def _trimmed(rotor, velocity, rpm, altitude_m, t75, thrust_N, beta75_range_deg, loss):
     """BEM result with the pitch trimmed to ``thrust_N``; a :class:`UserError` naming the
-    binding bound where the thrust is out of reach."""
+    binding bound where the thrust is out of reach (``t75``: the twist at 75 % radius)."""
     if not (math.isfinite(thrust_N) and thrust_N > 0):
         raise UserError(f"--thrust-N must be a positive number, got {thrust_N}")
     lo_deg, hi_deg = beta75_range_deg
     if not (math.isfinite(lo_deg) and math.isfinite(hi_deg) and lo_deg < hi_deg):
         raise UserError(f"blade-angle range {lo_deg}..{hi_deg} deg must be increasing")
-    t75 = prop.twist75_rad
     bounds = (math.radians(lo_deg) - t75, math.radians(hi_deg) - t75)
     op = Operating.flight(velocity, rpm, np.full(velocity.size, altitude_m))
     trim = trim_pitch(rotor, op, thrust_N, pitch_bounds=bounds, loss=loss)

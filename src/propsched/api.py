@@ -30,7 +30,7 @@ from typing import TYPE_CHECKING
 import pandas as pd
 
 from propsched import runtime
-from propsched.analysis import performance_table
+from propsched.analysis import COLUMNS, performance_columns, performance_table
 from propsched.bem import LossModel
 from propsched.envelope import Envelope, resolve
 from propsched.errors import UserError
@@ -71,8 +71,9 @@ def __getattr__(name: str):
 
 
 __all__ = ["Analysis", "CampbellRun", "DesignStudy", "Limits", "Material", "Mission",
-           "NogoBand", "Propeller", "ScheduleResult", "UserError", "analyze", "campbell",
-           "configure", "design_propeller", "load_mission", "load_nogo", "load_propeller",
+           "NogoBand", "Propeller", "ScheduleResult", "UserError", "analyze", "analyze_point",
+           "campbell", "configure", "design_propeller", "load_mission", "load_nogo",
+           "load_propeller",
            "schedule_mission", "write_figures"]
 
 
@@ -134,16 +135,47 @@ def analyze(propeller=None, *, rpm, velocity_mps=None, J=None, altitude_m: float
     block, else 0-75 deg; either end may be None) (the CLI's ``analyze``; numbers or
     sequences)."""
     prop = _propeller(propeller)
+    table = performance_table(prop, _floats(rpm), **_sweep(
+        prop, velocity_mps, J, altitude_m, beta75_deg, pitch_offset_deg, thrust_N,
+        beta75_range_deg, tip_loss, hub_loss))
+    return Analysis(prop, table)
+
+
+def analyze_point(propeller=None, *, rpm: float, velocity_mps: float | None = None,
+                  J: float | None = None, altitude_m: float = 0.0,
+                  beta75_deg: float | None = None, pitch_offset_deg: float | None = None,
+                  thrust_N: float | None = None, beta75_range_deg=None, tip_loss: bool = True,
+                  hub_loss: bool = True) -> dict:
+    """One operating point of :func:`analyze` (same arguments, one number each) as a dict
+    of its table row (the columns of ``analyze --out``: ``thrust_N``, ``power_kW``, ``eta``,
+    ``status``, ...), without building a table: for calling point after point. The
+    propeller's BEM arrays are built once per propeller content, polar database and
+    compressibility setting (:func:`propsched.analysis.prepared_rotor`); pass a
+    :class:`Propeller` object (a path is read again on every call)."""
+    prop = _propeller(propeller)
+    columns, _ = performance_columns(prop, [float(rpm)], **_sweep(
+        prop, velocity_mps, J, altitude_m, beta75_deg, pitch_offset_deg, thrust_N,
+        beta75_range_deg, tip_loss, hub_loss))
+    if columns["rpm"].size != 1:
+        raise UserError("analyze_point takes one rpm, one speed and one blade setting; use "
+                        "analyze for sweeps")
+    return {c: columns[c][0].item() if hasattr(columns[c][0], "item") else columns[c][0]
+            for c in COLUMNS}
+
+
+def _sweep(prop: Propeller, velocity_mps, J, altitude_m, beta75_deg, pitch_offset_deg,
+           thrust_N, beta75_range_deg, tip_loss: bool, hub_loss: bool) -> dict:
+    """The keyword arguments of :func:`propsched.analysis.performance_table` from those of
+    :func:`analyze` (the blade-angle range resolved against the propeller's envelope)."""
     lo, hi = (None, None) if beta75_range_deg is None else beta75_range_deg
     lim = resolve(prop.operating, **{f"beta75_{end}_rad": None if v is None else math.radians(v)
                                      for end, v in (("min", lo), ("max", hi))})
-    table = performance_table(
-        prop, _floats(rpm), velocity_mps=_floats(velocity_mps), J=_floats(J),
-        altitude_m=float(altitude_m), beta75_deg=_floats(beta75_deg),
-        pitch_offset_deg=_floats(pitch_offset_deg), thrust_N=thrust_N,
-        beta75_range_deg=(math.degrees(lim.beta75_min_rad), math.degrees(lim.beta75_max_rad)),
-        loss=LossModel(tip=tip_loss, hub=hub_loss))
-    return Analysis(prop, table)
+    return {"velocity_mps": _floats(velocity_mps), "J": _floats(J),
+            "altitude_m": float(altitude_m), "beta75_deg": _floats(beta75_deg),
+            "pitch_offset_deg": _floats(pitch_offset_deg), "thrust_N": thrust_N,
+            "beta75_range_deg": (math.degrees(lim.beta75_min_rad),
+                                 math.degrees(lim.beta75_max_rad)),
+            "loss": LossModel(tip=tip_loss, hub=hub_loss)}
 
 
 def _floats(values) -> list[float] | None:
