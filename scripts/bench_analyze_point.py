@@ -48,10 +48,16 @@ def main() -> None:
     rng = np.random.default_rng(args.seed)
     rpm = rng.uniform(1200.0, 2200.0, args.points)
     speed = rng.uniform(0.0, 130.0, args.points)
-    setting = (rng.uniform(2000.0, 15000.0, args.points) if args.thrust
-               else rng.uniform(15.0, 45.0, args.points))
+    setting = rng.uniform(15.0, 45.0, args.points)
     key = "thrust_N" if args.thrust else "beta75_deg"
     prop = load_propeller(BUNDLED)
+    if args.thrust:  # a reachable thrust: 80 % of the thrust at the random blade angle
+        setting = np.array([0.8 * api.analyze_point(prop, rpm=n, velocity_mps=v,
+                                                    beta75_deg=b)["thrust_N"]
+                            for n, v, b in zip(rpm, speed, setting, strict=True)])
+        keep = setting > 100.0
+        rpm, speed, setting = rpm[keep], speed[keep], setting[keep]
+        args.points = int(keep.sum())
     api.analyze_point(prop, rpm=2000.0, velocity_mps=50.0, beta75_deg=30.0)  # first: imports
     rotor = prepared_rotor(prop).rotor
     twist75 = prop.twist75_rad
