@@ -21,10 +21,17 @@ from propsched.commands.common import (
     positive_int,
     print_table,
 )
+from propsched.commands.fleet import BATCH_TOTALS, batch_totals
 from propsched.commands.forked import Forked, Ready, SharedQueue
 from propsched.errors import UserError
 from propsched.geometry import load_propeller
-from propsched.io import check_output_dir, output_lock, staged_folder, write_csv_atomic
+from propsched.io import (
+    check_output_dir,
+    output_lock,
+    staged_folder,
+    write_csv_atomic,
+    write_json_atomic,
+)
 from propsched.io.folders import folder_name
 from propsched.parallel import EngineLost, engine
 from propsched.polars import compressibility_enabled, set_compressibility
@@ -108,6 +115,10 @@ def add_arguments(p) -> None:
                         "or a scheduler address tcp://HOST:PORT (default: in-process)")
     p.add_argument("--workers", type=positive_int, default=1,
                    help="worker processes for a batch of missions")
+    p.add_argument("--summary-only", action="store_true",
+                   help="for a batch (a fleet of missions): write only batch_summary.csv (one "
+                        "row of totals per mission) and batch_totals.json in --out, no "
+                        "per-mission folders or figures")
     add_compressibility_option(p)
     add_plots_option(p)
     p.set_defaults(func=run)
@@ -400,7 +411,7 @@ class ScheduleJob:
     limits: Limits
     mode: str
     nogo: str
-    out_dir: str
+    out_dir: str | None  # None: --summary-only, the mission's folder is not written
     compressibility: bool = True  # the client's --compressibility (remote workers too)
     baselines: BaselineOptions = BaselineOptions()
     diagnostics: bool = True
@@ -439,15 +450,16 @@ def run_schedule_job(job: ScheduleJob) -> dict:
                                   baselines=build_baselines(job.baselines, mission),
                                   diagnostics=job.diagnostics, powertrain=powertrain,
                                   objective=job.objective)
-        with staged_folder(job.out_dir) as stage:
-            write_all(result, stage, plots=job.plots)
+        if job.out_dir is not None:
+            with staged_folder(job.out_dir) as stage:
+                write_all(result, stage, plots=job.plots)
     except UserError as exc:
         return {**row, "status": "failed", "error": " ".join(str(exc).split())}
     failures = result.check_failures()
     if failures:
         row.update({"status": "check failed", "error": "; ".join(failures)})
     comp = result.comparison()
-    row.update({"steps": mission.n_steps, "out_dir": job.out_dir,
+    row.update({"steps": mission.n_steps, "out_dir": job.out_dir or "",
                 "wall_s": round(result.wall_s, 3)})
     for mode, oc in result.modes.items():
         row[f"energy_{mode}_kWh"] = export.kwh(oc.energy())
@@ -487,6 +499,9 @@ def schedule_batch(paths: list[Path], args) -> int:
     out_dirs = [out_root / folder_name(p.stem, p) if out_root else default_out_dir(p.resolve())
                 for p in paths]
     summary_dir = out_root or paths[0].resolve().parent / BATCH_DIR
+    if args.summary_only:  # no mission folders: only the summary folder is checked, locked
+        out_dirs = [None] * len(paths)
+        out_root = out_root or check_output_dir(summary_dir, "batch summary folder")
     if out_root is None:
         for p, d in zip(paths, out_dirs, strict=True):
             check_output_dir(d, f"output folder of {p}")
@@ -494,10 +509,11 @@ def schedule_batch(paths: list[Path], args) -> int:
     nogo = args.nogo if args.nogo in ("auto", "none") else _absolute(args.nogo)
     bopts = replace(bopts, specs=tuple(_absolute_given(s) for s in bopts.specs))
     jobs = [ScheduleJob(mission=_absolute(p), propeller=_absolute(args.propeller),
-                        limits=limits, mode=mode, nogo=nogo, out_dir=str(d),
+                        limits=limits, mode=mode, nogo=nogo,
+                        out_dir=None if d is None else str(d),
                         compressibility=compressibility_enabled(),
                         baselines=bopts, diagnostics=not args.no_diagnostics,
-                        plots=args.plots != "none",
+                        plots=args.plots != "none" and not args.summary_only,
                         powertrain=(args.powertrain if args.powertrain is None
                                     or not Path(args.powertrain).exists()
                                     else _absolute(args.powertrain)),
@@ -521,6 +537,8 @@ def schedule_batch(paths: list[Path], args) -> int:
         table = pd.DataFrame(rows)
         summary_path = summary_dir / BATCH_SUMMARY
         write_csv_atomic(summary_path, table)
+        if args.summary_only:
+            write_json_atomic(summary_dir / BATCH_TOTALS, batch_totals(rows))
     if lost is not None:
         finished = [r["mission"] for r in rows if r["status"] == "ok"]
         raise UserError(f"--scheduler {args.scheduler}: lost the Dask cluster ({lost.cause}) "
@@ -528,7 +546,12 @@ def schedule_batch(paths: list[Path], args) -> int:
                         f"{', '.join(finished) or 'none'}; the others are marked 'lost' in "
                         f"{summary_path}: run them again")
     shown = table.drop(columns=[c for c in ("out_dir", "error") if c in table])
-    print_table(shown)
+    if args.summary_only:
+        print(f"wrote {summary_dir / BATCH_TOTALS}:")
+        for key, value in batch_totals(rows).items():
+            print(f"  {key}: {value}")
+    else:
+        print_table(shown)
     print(f"wrote {summary_path}")
     failed = table[table.status != "ok"]
     for _, r in failed.iterrows():
@@ -546,7 +569,7 @@ def run(args: argparse.Namespace) -> int:
     (:mod:`propsched.commands.forked`): the ``--nogo auto`` Campbell bands beside the import
     of matplotlib, the figures shared out beside the diagnostics; the results are the same."""
     paths = mission_paths(args.mission)
-    if len(paths) > 1 or args.scheduler:
+    if len(paths) > 1 or args.scheduler or args.summary_only:
         return schedule_batch(paths, args)
     mission = load_mission(paths[0])
     mode, bopts = baseline_options(args)
