@@ -117,8 +117,9 @@ def add_arguments(p) -> None:
                    help="worker processes for a batch of missions")
     p.add_argument("--summary-only", action="store_true",
                    help="for a batch (a fleet of missions): write only batch_summary.csv (one "
-                        "row of totals per mission) and batch_totals.json in --out, no "
-                        "per-mission folders or figures")
+                        "row of totals per mission) and batch_totals.json in --out (or "
+                        "batch_out beside the first mission), no per-mission folders or "
+                        "figures")
     add_compressibility_option(p)
     add_plots_option(p)
     p.set_defaults(func=run)
