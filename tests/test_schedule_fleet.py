@@ -39,7 +39,8 @@ def test_summary_only_writes_the_totals_of_the_full_batch(tmp_path):
     totals = json.loads((fleet / "batch_totals.json").read_text())
     assert totals["missions"] == 2 and totals["status"] == {"ok": 2}
     assert totals["steps"] == 12
-    assert totals["energy_multi_kWh"] == pytest.approx(a.energy_multi_kWh.sum(), rel=1e-12)
+    assert totals["energy_kWh"]["multi"] == pytest.approx(a.energy_multi_kWh.sum(), rel=1e-12)
+    assert totals["missions_per_mode"] == {"multi": 2, "three": 2}
     e3 = a.energy_three_kWh.sum()
     assert totals["energy_saving_constrained_percent"] == pytest.approx(
         100 * (1 - a.energy_multi_kWh.sum() / e3), rel=1e-12)
@@ -50,13 +51,18 @@ def test_totals_sum_solved_missions_and_weigh_by_energy():
              "energy_multi_kWh": 90.0, "energy_three_kWh": 100.0},
             {"mission": "b", "status": "ok", "steps": 5, "wall_s": 0.5,
              "energy_multi_kWh": 1.0, "energy_three_kWh": 2.0},  # 50 % on a tiny hop
-            {"mission": "c", "status": "failed", "error": "unreachable"}]
+            {"mission": "c", "status": "failed", "error": "unreachable"},
+            {"mission": "d", "status": "ok", "steps": 7, "wall_s": 0.25,
+             "energy_multi_kWh": 40.0}]  # its 3-speed baseline was infeasible
     t = batch_totals(rows)
-    assert t["missions"] == 3 and t["status"] == {"ok": 2, "failed": 1}
-    assert t["steps"] == 15 and t["solver_wall_s"] == 1.5
-    assert t["energy_multi_kWh"] == 91.0 and t["energy_three_kWh"] == 102.0
-    # fleet energy 91 vs 102 kWh: 10.78 %, not the mean of 10 % and 50 %
+    assert t["missions"] == 4 and t["status"] == {"ok": 3, "failed": 1}
+    assert t["steps"] == 22 and t["solver_wall_s"] == 1.75
+    assert t["energy_kWh"] == {"multi": 131.0, "three": 102.0}
+    assert t["missions_per_mode"] == {"multi": 3, "three": 2}
+    # over the missions with both modes, 91 vs 102 kWh: 10.78 %, not the mean of 10 % and
+    # 50 %, and not 131 vs 102 kWh (d has no baseline to compare with)
     assert t["energy_saving_constrained_percent"] == pytest.approx(100 * (1 - 91 / 102))
+    assert t["saving_over_missions"] == 2
 
 
 def test_summary_only_of_one_mission_writes_no_mission_folder(tmp_path):
