@@ -72,3 +72,27 @@ def test_summary_only_of_one_mission_writes_no_mission_folder(tmp_path):
     assert sorted(p.name for p in out.iterdir()) == ["batch_summary.csv", "batch_totals.json"]
     assert "energy_saving_constrained_percent" not in json.loads(
         (out / "batch_totals.json").read_text())  # no baseline solved: no saving to state
+
+
+def test_bands_found_once_for_the_batch_equal_the_jobs_own(tmp_path):
+    # a batch finds the --nogo auto bands once on the client and hands them to every job;
+    # the job then solves exactly what it solved finding them itself
+    from dataclasses import replace
+
+    from propsched.commands.schedule import ScheduleJob, run_schedule_job
+    from propsched.geometry import load_propeller
+    from propsched.schedule.branch import load_bands
+    from propsched.schedule.limits import limits_for
+
+    missions = tmp_path / "missions"
+    _small_missions(missions)
+    prop = load_propeller(None)
+    limits = limits_for(prop.operating)
+    own = ScheduleJob(mission=str(missions / "climb6.csv"), propeller=None, limits=limits,
+                      mode="both", nogo="auto", out_dir=None, diagnostics=False, plots=False)
+    bands, source = load_bands("auto", prop, None, rpm_range=(limits.rpm_min, limits.rpm_max))
+    assert bands  # the bundled propeller has no-go bands in its rpm range
+    given = replace(own, bands=tuple(bands), band_source=source)
+    a, b = run_schedule_job(own), run_schedule_job(given)
+    a.pop("wall_s"), b.pop("wall_s")
+    assert a == b and a["status"] == "ok"

@@ -419,6 +419,10 @@ class ScheduleJob:
     plots: bool = True
     powertrain: str | None = None  # --powertrain (a path or bundled name)
     objective: str = "shaft"
+    #: the batch's no-go bands and where they came from, found once on the client (the same
+    #: propeller and limits for every mission; None: the job finds them from ``nogo``)
+    bands: tuple | None = None
+    band_source: str = ""
 
 
 def _absolute(path) -> str | None:
@@ -442,8 +446,11 @@ def run_schedule_job(job: ScheduleJob) -> dict:
     try:
         mission = load_mission(job.mission)
         prop = load_propeller(job.propeller)
-        bands, source = load_bands(job.nogo, prop, job.propeller,
-                                   rpm_range=(job.limits.rpm_min, job.limits.rpm_max))
+        if job.bands is not None:
+            bands, source = list(job.bands), job.band_source
+        else:
+            bands, source = load_bands(job.nogo, prop, job.propeller,
+                                       rpm_range=(job.limits.rpm_min, job.limits.rpm_max))
         powertrain = load_powertrain_option(argparse.Namespace(powertrain=job.powertrain,
                                                                objective=job.objective))
         result = schedule_mission(mission, prop, job.limits, mode=job.mode, bands=bands,
@@ -494,7 +501,8 @@ def schedule_batch(paths: list[Path], args) -> int:
         build_baselines(bopts, load_mission(p))
     prop = load_propeller(args.propeller)
     limits = limits_from_args(args, prop)
-    load_bands(args.nogo, prop, args.propeller, rpm_range=(limits.rpm_min, limits.rpm_max))
+    bands, band_source = load_bands(args.nogo, prop, args.propeller,
+                                    rpm_range=(limits.rpm_min, limits.rpm_max))
     load_powertrain_option(args)
     out_root = check_output_dir(Path(args.out).resolve()) if args.out else None
     out_dirs = [out_root / folder_name(p.stem, p) if out_root else default_out_dir(p.resolve())
@@ -518,7 +526,10 @@ def schedule_batch(paths: list[Path], args) -> int:
                         powertrain=(args.powertrain if args.powertrain is None
                                     or not Path(args.powertrain).exists()
                                     else _absolute(args.powertrain)),
-                        objective=args.objective)
+                        objective=args.objective,
+                        # the costly --nogo auto bands once here; a FILE each job reads
+                        **({"bands": tuple(bands), "band_source": band_source}
+                           if str(args.nogo).lower() == "auto" else {}))
             for p, d in zip(paths, out_dirs, strict=True)]
     print(f"scheduling {len(jobs)} missions ({args.scheduler or 'in-process'}, "
           f"{args.workers} worker(s))")
