@@ -167,6 +167,11 @@ E2E: dict[str, tuple[str, ...]] = {
     "test_structure_campbell": (
         "test_cli_campbell_writes_frequencies_nogo_and_plots",
     ),
+    "test_schedule_fleet": (
+        "test_summary_only_writes_the_totals_of_the_full_batch",
+        "test_bands_found_once_for_the_batch_equal_the_jobs_own",
+        "test_summary_only_of_one_mission_writes_no_mission_folder",
+    ),
     "test_structure_physics": (
         "test_campbell_finds_every_crossing_an_every_frequency_search_finds",
         "test_rotating_twisted_tapered_blade_with_torsion_matches_pybmodes",
