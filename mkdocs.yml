@@ -82,5 +82,7 @@ nav:
       - Against the paper: validation/paper.md
       - Against peer codes and analytical solutions: validation/peers.md
       - Against measured data: validation/measured.md
-  - Benchmarks: benchmarks.md
+  - Benchmarks:
+      - Figures: benchmarks.md
+      - Start-up, analysis point, fleet: benchmarks/speed.md
   - Changelog: changelog.md
