@@ -4,7 +4,10 @@ Prints rotor cases/s (one case = one propeller at one operating point, 31 sectio
 batch of 100 propellers x 20 operating points, and the same cases solved section by section
 with ``scipy.optimize.brentq`` (bracket (eps, pi/2], as a plain implementation would).
 
-    python scripts/bench_bem.py [--designs 100] [--points 20] [--loop-cases 200]
+    python scripts/bench_bem.py [--designs 100] [--points 20] [--loop-cases 200] [--reynolds]
+
+``--reynolds``: Reynolds-dependent tables (the database's 8 levels, each element at its own Re,
+:mod:`propsched.reynolds`) instead of one table per section.
 """
 
 from __future__ import annotations
@@ -19,10 +22,15 @@ from scipy.optimize import brentq
 from propsched.bem import LossModel, Operating, Rotor, analyze
 from propsched.bem.equations import inflow_residual, section_loads
 from propsched.polars import ALPHA_GRID_RAD, PolarTable
+from propsched.reynolds import element_reynolds, interpolate_levels
+
+#: the polar database's Reynolds levels (--reynolds)
+RE_LEVELS = np.array([3e4, 5e4, 1e5, 2e5, 5e5, 1e6, 2e6, 5e6])
 
 
-def synthetic_batch(n_designs: int, n_points: int, seed: int = 0):
-    """Random propellers (31 cell-centred sections) on a smooth thin-airfoil polar."""
+def synthetic_batch(n_designs: int, n_points: int, seed: int = 0, reynolds: bool = False):
+    """Random propellers (31 cell-centred sections) on a smooth thin-airfoil polar (with
+    ``reynolds``, one per database Re level: lift slope and drag scaled with ln Re)."""
     rng = np.random.default_rng(seed)
     n_s = 31
     r_tip = rng.uniform(0.6, 1.0, n_designs)
@@ -37,9 +45,19 @@ def synthetic_batch(n_designs: int, n_points: int, seed: int = 0):
     cl = np.clip(2 * math.pi * a + 0.4, -1.2, 1.5)
     cd = 0.008 + 0.01 * (cl - 0.4) ** 2 + 1.5 * np.sin(a) ** 2
     shape = (n_designs, n_s, a.size)
-    table = PolarTable(np.broadcast_to(cl, shape), np.broadcast_to(cd, shape),
-                       np.full(shape[:2], a[0]), np.full(shape[:2], a[-1]),
-                       np.full(shape[:2], -0.3), np.full(shape[:2], 0.3))
+    if reynolds:
+        x = np.log(RE_LEVELS / 1e6)[:, None]
+        cl_l = cl * (1.0 + 0.04 * x)
+        cd_l = cd * np.exp(-0.2 * x)
+        shape = (n_designs, n_s, RE_LEVELS.size, a.size)
+        table = PolarTable(np.broadcast_to(cl_l, shape), np.broadcast_to(cd_l, shape),
+                           np.full(shape[:2], a[0]), np.full(shape[:2], a[-1]),
+                           np.full(shape[:3], -0.3), np.full(shape[:3], 0.3),
+                           log_re=np.log(RE_LEVELS))
+    else:
+        table = PolarTable(np.broadcast_to(cl, shape), np.broadcast_to(cd, shape),
+                           np.full(shape[:2], a[0]), np.full(shape[:2], a[-1]),
+                           np.full(shape[:2], -0.3), np.full(shape[:2], 0.3))
     rotor = Rotor.from_arrays(r, dr, chord, twist, rng.integers(3, 9, n_designs), r_tip,
                               hub * r_tip, table)
     op = Operating.flight(rng.uniform(20, 120, (n_designs, n_points)),
@@ -58,9 +76,16 @@ def brentq_loop(rotor: Rotor, op: Operating, cases, loss: LossModel):
                   "r_tip": rotor.r_tip[d, 0, 0], "r_hub": rotor.r_hub[d, 0, 0],
                   "velocity": op.velocity[d, p], "omega": op.omega[d, p], "loss": loss}
 
-            def polar(alpha, d=d, s=s):
-                return (np.interp(alpha, ALPHA_GRID_RAD, rotor.polars.cl[d, s]),
-                        np.interp(alpha, ALPHA_GRID_RAD, rotor.polars.cd[d, s]))
+            cl_e, cd_e = rotor.polars.cl[d, s], rotor.polars.cd[d, s]
+            if rotor.polars.log_re is not None:  # the element's polar at its own Re
+                re = element_reynolds(kw["chord"], kw["velocity"], kw["omega"], kw["r"],
+                                      op.nu[d, p])
+                cl_e, cd_e = (interpolate_levels(rotor.polars.log_re, t, re) for t in
+                              (cl_e, cd_e))
+
+            def polar(alpha, cl_e=cl_e, cd_e=cd_e):
+                return (np.interp(alpha, ALPHA_GRID_RAD, cl_e),
+                        np.interp(alpha, ALPHA_GRID_RAD, cd_e))
 
             phi = brentq(lambda x: inflow_residual(x, polar=polar, **kw)[0], 1e-6,  # noqa: B023
                          0.5 * math.pi, xtol=1e-10)
@@ -77,9 +102,11 @@ def main() -> None:
     parser.add_argument("--loop-cases", type=int, default=200,
                         help="cases timed through the brentq loop (extrapolated per case)")
     parser.add_argument("--repeat", type=int, default=3)
+    parser.add_argument("--reynolds", action="store_true",
+                        help="Reynolds-dependent tables (8 levels, each element at its Re)")
     args = parser.parse_args()
     loss = LossModel()
-    rotor, op = synthetic_batch(args.designs, args.points)
+    rotor, op = synthetic_batch(args.designs, args.points, reynolds=args.reynolds)
     analyze(rotor, op, 0.0, loss)  # warm-up
     best = best_cpu = math.inf
     for _ in range(args.repeat):

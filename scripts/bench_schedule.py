@@ -93,10 +93,11 @@ def main(argv=None) -> int:
                     help="Mach-corrected polars (default on, as the CLI)")
     args = ap.parse_args(argv)
 
+    from propsched.config import current, set_process_config
     from propsched.geometry import load_propeller
-    from propsched.polars import set_compressibility
 
-    set_compressibility(args.compressibility == "on")
+    set_process_config(current().replace(
+        compressibility="karman-tsien" if args.compressibility == "on" else "off"))
     from propsched.schedule import export
     from propsched.schedule.branch import load_bands
     from propsched.schedule.limits import Limits

@@ -7,7 +7,8 @@ Geometry: every UIUC coordinate file bundled in the AeroSandbox wheel
 parameterisation (NX cosine-spaced x/c stations, upper and lower y/c at the same x), then
 filtered by the geometric rules documented in ``polars/README.md``.
 
-Aerodynamics: NeuralFoil (n_crit 9, Mach 0, free transition) over alpha -60..60 deg and the
+Aerodynamics: NeuralFoil (n_crit 9 or ``--ncrit N``, its own e^N transition input; Mach 0, free
+transition) over alpha -60..60 deg and the
 Reynolds numbers in ``RE_VALUES``.  Outside the trusted (confident) alpha range the polar is
 replaced by a Viterna-Corrigan post-stall extrapolation anchored at the edge of that range.
 
@@ -239,8 +240,10 @@ def kulfan_fit(coords: np.ndarray):
     return kaf, err
 
 
-def neuralfoil_polars(kaf, model_size: str = MODEL_SIZE, re_values=RE_VALUES):
-    """Raw NeuralFoil cl, cd, confidence, each (n_re, n_alpha), one vectorised call."""
+def neuralfoil_polars(kaf, model_size: str = MODEL_SIZE, re_values=RE_VALUES,
+                      ncrit: float = NCRIT):
+    """Raw NeuralFoil cl, cd, confidence, each (n_re, n_alpha), one vectorised call at the
+    transition setting ``ncrit`` (NeuralFoil's ``n_crit``)."""
     import neuralfoil as nf
 
     re_values = np.asarray(re_values, dtype=float)
@@ -249,7 +252,7 @@ def neuralfoil_polars(kaf, model_size: str = MODEL_SIZE, re_values=RE_VALUES):
         kulfan_parameters=kaf.kulfan_parameters,
         alpha=np.tile(ALPHA_DEG, nr),
         Re=np.repeat(re_values, na),
-        n_crit=NCRIT,
+        n_crit=ncrit,
         xtr_upper=XTR_UPPER,
         xtr_lower=XTR_LOWER,
         model_size=model_size,
@@ -351,16 +354,19 @@ def polar_metrics(cl, cd, lo: int, hi: int):
 def select_files(match: str | None) -> list[Path]:
     files = sorted(database_dir().glob("*.dat"), key=lambda f: f.stem)
     if match:
-        pat = match.lower()
-        files = [f for f in files if pat in f.stem.lower()]
+        # "=name" entries match a file stem exactly, others as a substring (comma separated)
+        pats = [p.strip().lower() for p in match.split(",") if p.strip()]
+        files = [f for f in files if any(f.stem.lower() == p[1:] if p.startswith("=")
+                                         else p in f.stem.lower() for p in pats)]
     return files
 
 
 def process_airfoil(task: tuple) -> dict:
     """Geometry, filter and NeuralFoil polars of one .dat file (runs in a worker process);
-    ``task = (path, model_size[, re_values])``."""
+    ``task = (path, model_size[, re_values[, ncrit]])``."""
     path, model_size, *rest = task
     re_values = np.asarray(rest[0] if rest else RE_VALUES, dtype=float)
+    ncrit = float(rest[1]) if len(rest) > 1 else NCRIT
     f = Path(path)
     name = f.stem
     geo = {}
@@ -374,7 +380,7 @@ def process_airfoil(task: tuple) -> dict:
                 "camber": geo.get("camber", 0.0)}
     except Exception as e:  # noqa: BLE001 - any unreadable file is recorded and skipped
         return {"name": name, "rejected": "parse_error", "error": type(e).__name__}
-    cl_all, cd_all, conf_all = neuralfoil_polars(kaf, model_size, re_values)
+    cl_all, cd_all, conf_all = neuralfoil_polars(kaf, model_size, re_values, ncrit)
     kept, dropped = [], []
     for j, re_ in enumerate(re_values):
         rng = trusted_range(conf_all[j])
@@ -412,7 +418,8 @@ def process_airfoil(task: tuple) -> dict:
     }
 
 
-def build_database(out: Path, match: str | None, model_size: str, jobs: int) -> dict:
+def build_database(out: Path, match: str | None, model_size: str, jobs: int,
+                   ncrit: float = NCRIT) -> dict:
     from tqdm import tqdm
 
     t0 = time.perf_counter()
@@ -424,7 +431,7 @@ def build_database(out: Path, match: str | None, model_size: str, jobs: int) -> 
     airfoils = []  # dicts
     polars = []  # dicts
     dropped_polars: list[tuple[str, float]] = []
-    tasks = [(str(f), model_size) for f in files]
+    tasks = [(str(f), model_size, tuple(RE_VALUES), ncrit) for f in files]
     jobs = max(1, min(jobs, len(tasks)))
     if jobs > 1:
         pool = multiprocessing.get_context().Pool(jobs)
@@ -453,7 +460,7 @@ def build_database(out: Path, match: str | None, model_size: str, jobs: int) -> 
 
     if not airfoils:
         raise SystemExit("no airfoil survived the filters")
-    arrays = assemble(airfoils, polars, model_size)
+    arrays = assemble(airfoils, polars, model_size, ncrit)
     arrays.update(metadata_fields(arrays["airfoil_title"], rejected_rows))
     save_npz(out, arrays)
     wall = time.perf_counter() - t0
@@ -617,14 +624,15 @@ def round_mantissa(x: np.ndarray, bits: int = MANTISSA_BITS) -> np.ndarray:
     return ((u + np.uint32(1 << (drop - 1))) & mask).view(np.float32)
 
 
-def assemble(airfoils: list[dict], polars: list[dict], model_size: str) -> dict:
+def assemble(airfoils: list[dict], polars: list[dict], model_size: str,
+             ncrit: float = NCRIT) -> dict:
     def ustr(values):
         width = max(1, max(len(v) for v in values))
         return np.array(values, dtype=f"<U{width}")
 
     return {
         "format_version": np.array([FORMAT_VERSION], dtype=np.int64),
-        "ncrit": np.array([NCRIT]),
+        "ncrit": np.array([ncrit]),
         "mach": np.array([MACH]),
         "xtr": np.array([XTR_UPPER, XTR_LOWER]),
         "re_values": RE_VALUES.astype(np.float64),
@@ -703,10 +711,15 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument(
         "--match",
         default=None,
-        help="only airfoils whose file stem contains TEXT (case-insensitive); "
+        help="only airfoils whose file stem contains TEXT (case-insensitive; comma-separated "
+        "list, =NAME for an exact stem); "
         "for the xfoil engine the default subset is the paper's four airfoils",
     )
     ap.add_argument("--engine", choices=["neuralfoil", "xfoil"], default="neuralfoil")
+    ap.add_argument("--ncrit", type=float, default=NCRIT,
+                    help="e^N transition setting (NeuralFoil's n_crit; default %(default)s, a "
+                    "low-turbulence tunnel; 5-6 is propeller-like); the bundled database for "
+                    "Ncrit N is src/propsched/data/polars_ncrit<N>.npz (--ncrit on the CLI)")
     ap.add_argument("--re", default=None,
                     help="xfoil engine: comma-separated Reynolds numbers (default: the "
                     "database's eight)")
@@ -730,7 +743,9 @@ def main(argv: list[str] | None = None) -> int:
     )
     args = ap.parse_args(argv)
     if args.out is None:
-        args.out = Path("polars") if args.engine == "xfoil" else DEFAULT_OUT
+        args.out = Path("polars") if args.engine == "xfoil" else (
+            DEFAULT_OUT if args.ncrit == NCRIT else
+            DEFAULT_OUT.with_name(f"polars_ncrit{args.ncrit:g}.npz"))
     if args.update_metadata:
         update_metadata(args.out)
         return 0
@@ -746,7 +761,7 @@ def main(argv: list[str] | None = None) -> int:
             [float(r) for r in args.re.split(",")])
         xfoil_check(args.match, out_dir, args.model_size, re_values, args.prefix)
         return 0
-    summary = build_database(args.out, args.match, args.model_size, args.jobs)
+    summary = build_database(args.out, args.match, args.model_size, args.jobs, args.ncrit)
     short = {
         k: v
         for k, v in summary.items()

@@ -18,6 +18,8 @@ from __future__ import annotations
 
 import pytest
 
+from propsched.config import RunConfig, to_environment, use
+
 #: test module (without ``.py``) -> its test functions (every parametrisation) in the e2e tier
 E2E: dict[str, tuple[str, ...]] = {
     "test_aircraft_chain": (
@@ -186,3 +188,18 @@ def pytest_collection_modifyitems(config, items):
         name = getattr(item, "originalname", None) or item.name.split("[")[0]
         if name in E2E.get(module, ()):
             item.add_marker(mark)
+
+
+#: the polar physics before issue 22 (the paper's station Re, Prandtl-Glauert on the whole
+#: table): the setting some tests' constructed cases and expected figures were derived with
+FORMER_POLARS = RunConfig(reynolds="station", compressibility="prandtl-glauert")
+
+
+@pytest.fixture
+def former_polars(monkeypatch):
+    """Run a test under :data:`FORMER_POLARS`, in this process (``config.use``) and in the
+    command-line processes it starts (the ``PROPSCHED_*`` variables the commands layer reads)."""
+    for name, value in to_environment(FORMER_POLARS).items():
+        monkeypatch.setenv(name, value)
+    with use(FORMER_POLARS):
+        yield

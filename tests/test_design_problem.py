@@ -21,6 +21,8 @@ import pytest
 
 from propsched.bem import OK, Operating, Rotor, analyze, max_rpm_for_tip_mach
 from propsched.bem.trim import trim_scan
+from propsched.config import PAPER as PAPER_PHYSICS
+from propsched.config import use
 from propsched.design.front import paper_design_variables
 from propsched.design.mil import PAPER_TOC, design_propeller
 from propsched.design.problem import (
@@ -42,10 +44,12 @@ CONSTRAINTS = ("cr_max", "cr_min", "alpha_1", "alpha_2", "alpha_3", "alpha_4", "
 
 
 @pytest.fixture(autouse=True)
-def _paper_mach0(monkeypatch):
+def _paper_mach0():
     """These tests check the paper's problem and its (Mach-0) selected design: the paper's
-    polars are Mach 0, so they run with --compressibility off unless a test says otherwise."""
-    monkeypatch.setenv("PROPSCHED_COMPRESSIBILITY", "off")
+    polars are Mach 0 at the stations' fixed Reynolds numbers (the design loop's rule), so they
+    run under propsched.config.PAPER unless a test says otherwise."""
+    with use(PAPER_PHYSICS):
+        yield
 
 
 @pytest.fixture(scope="module")
@@ -76,10 +80,16 @@ def _col(name):
 
 
 @pytest.mark.parametrize("compressibility", ["on", "off"])
-def test_known_design_matches_public_path(problem, paper_X, compressibility, monkeypatch):
-    """The batch evaluation is the public MIL design + BEM, with Mach-corrected polars
-    (default) and with the paper's Mach-0 ones."""
-    monkeypatch.setenv("PROPSCHED_COMPRESSIBILITY", compressibility)
+def test_known_design_matches_public_path(problem, paper_X, compressibility):
+    """The batch evaluation is the public MIL design + BEM at the stations' Reynolds numbers
+    (the design loop's rule), with Mach-corrected polars (default) and with the paper's
+    Mach-0 ones."""
+    model = {"on": "karman-tsien", "off": "off"}[compressibility]
+    with use(PAPER_PHYSICS.replace(compressibility=model)):
+        _known_design_matches_public_path(problem, paper_X)
+
+
+def _known_design_matches_public_path(problem, paper_X):
     ev = problem.evaluate_batch(paper_X)
     re = problem.db.polar_re[paper_X[0, :4]]  # the same station polars on both paths
     prop, _ = design_propeller(AIRFOILS, 1.879, 8, 0.225, PAPER_TOC, re=re, loss=PAPER_LOSS)

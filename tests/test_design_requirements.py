@@ -18,6 +18,9 @@ from propsched.errors import UserError
 BASELINE = "tests/data/design_p20g5s3/pareto.csv"
 STUDY = ["--pop", "20", "--gen", "5", "--seeds", "1", "--algorithms", "nsga2,agemoea",
          "--seed", "3"]
+#: the polar physics the stored front was made with (before issue 22: station Re,
+#: Prandtl-Glauert on the whole table)
+FORMER_POLARS = ["--reynolds", "station", "--compressibility", "prandtl-glauert"]
 
 MINIMAL = """
 [aircraft]
@@ -82,7 +85,7 @@ def _assert_same_front(path, reference):
 def default_study(tmp_path_factory):
     """``design`` without ``--requirements`` (the study of the stored reference front)."""
     out = tmp_path_factory.mktemp("default") / "d"
-    assert main(["design", *STUDY, "--out", str(out)]) == 0
+    assert main(["design", *STUDY, *FORMER_POLARS, "--out", str(out)]) == 0
     return out / "pareto.csv"
 
 
@@ -95,8 +98,8 @@ def test_bundled_paper_file_given_explicitly_gives_the_same_front(tmp_path, defa
     from propsched.design.requirements import PAPER_REQUIREMENTS_FILE
 
     out = tmp_path / "d"
-    assert main(["design", *STUDY, "--requirements", str(PAPER_REQUIREMENTS_FILE),
-                 "--out", str(out)]) == 0
+    assert main(["design", *STUDY, *FORMER_POLARS, "--requirements",
+                 str(PAPER_REQUIREMENTS_FILE), "--out", str(out)]) == 0
     assert (out / "pareto.csv").read_bytes() == default_study.read_bytes()
 
 

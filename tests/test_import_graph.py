@@ -17,7 +17,7 @@ PACKAGE = SRC / "propsched"
 #: units of strictly lower layers only; units of one layer are independent of each other
 LAYERS = (
     {"propsched", "errors", "runtime"},  # runtime: process settings (commands apply them)
-    {"io", "atmosphere", "parallel", "compressibility", "envelope"},
+    {"io", "atmosphere", "parallel", "compressibility", "envelope", "config", "reynolds"},
     {"polars", "powertrain"},  # powertrain: the motor / engine models beside the BEM
     {"geometry"},
     {"bem"},

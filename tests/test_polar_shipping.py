@@ -12,8 +12,8 @@ import numpy as np
 import pytest
 
 from propsched.cli import main
+from propsched.config import DATABASE_ENV, RunConfig, from_environment, use
 from propsched.polars import (
-    DATABASE_ENV,
     bundled_database_path,
     load_catalogue,
     load_database,
@@ -34,12 +34,17 @@ def test_bundled_database_is_package_data(monkeypatch):
 
 
 def test_environment_and_option_override(tmp_path, monkeypatch, capsys):
-    """A copy named by $PROPSCHED_POLARS or --polars is the one opened; a missing one is a
-    user error naming it."""
+    """A copy named by the run configuration (from $PROPSCHED_POLARS, read by the commands
+    layer only, or --polars) is the one opened; a missing one is a user error naming it."""
     copy = tmp_path / "my_polars.npz"
     shutil.copyfile(bundled_database_path(), copy)
     monkeypatch.setenv(DATABASE_ENV, str(copy))
-    assert load_database().path.resolve() == copy.resolve()
+    assert load_database().path.resolve() == bundled_database_path().resolve()  # library
+    cfg = from_environment({DATABASE_ENV: str(copy)})
+    with use(cfg):
+        assert load_database().path.resolve() == copy.resolve()
+    with use(RunConfig(polars=str(copy))):
+        assert load_database().path.resolve() == copy.resolve()
     monkeypatch.delenv(DATABASE_ENV)
     assert main(["--polars", str(copy), "polars", "list", "--match", "naca0012"]) == 0
     assert str(copy) in capsys.readouterr().out
@@ -53,7 +58,8 @@ def test_missing_bundled_database_says_how_to_fix(tmp_path, monkeypatch):
     from propsched.errors import UserError
 
     monkeypatch.delenv(DATABASE_ENV, raising=False)
-    monkeypatch.setattr(polars, "bundled_database_path", lambda: tmp_path / "polars.npz")
+    monkeypatch.setattr(polars, "bundled_database_path",
+                        lambda ncrit=None: tmp_path / "polars.npz")
     with pytest.raises(UserError, match=r"reinstall propsched.*--polars FILE"):
         polars.resolve_database_path()
 

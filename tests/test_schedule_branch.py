@@ -9,6 +9,7 @@ import pytest
 from schedule_cases import LIMITS, schedule_propeller, schedule_rotor
 
 from propsched.bem import OK, Operating, Rotor, trim_pitch
+from propsched.config import PAPER, use
 from propsched.schedule.branch import Band, band_index, enumerate_bands, nearest_edge_rule
 from propsched.schedule.limits import Limits
 from propsched.schedule.mission import mission_from_arrays
@@ -46,11 +47,15 @@ def _constructed_case(rotor):
     raise AssertionError("power curve not asymmetric enough for the constructed case")
 
 
-def test_enumeration_finds_the_better_side_where_nearest_edge_is_not_optimal(monkeypatch):
+def test_enumeration_finds_the_better_side_where_nearest_edge_is_not_optimal():
     """Built on the Mach-0 (paper) polars, whose descent power curve is flat above the optimum
     and steep below; with the Mach drag rise (default) it is nearly symmetric and no band of
     this shape exists (README, "Compressibility")."""
-    monkeypatch.setenv("PROPSCHED_COMPRESSIBILITY", "off")
+    with use(PAPER):
+        _enumeration_case()
+
+
+def _enumeration_case():
     rotor = Rotor.from_propellers([schedule_propeller()])
     band, _, p, allowed = _constructed_case(rotor)
     v, h, t = DESCENT

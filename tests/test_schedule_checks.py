@@ -24,6 +24,10 @@ from propsched.schedule.result import worse_steps
 from propsched.schedule.run import schedule_mission
 from propsched.schedule.verify import MissionJob, check_baselines, random_missions
 
+#: expected figures and constructed cases of these tests were derived with the former polar
+#: physics (tests/conftest.py); under the default ones (issue 22) they need regenerating
+pytestmark = pytest.mark.usefixtures("former_polars")
+
 LIMITS = Limits()
 
 

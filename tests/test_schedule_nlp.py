@@ -20,7 +20,9 @@ from schedule_cases import LIMITS, schedule_propeller, schedule_rotor
 from propsched.bem import OK, Operating, analyze, trim_pitch
 from propsched.bem.backend import NUMPY
 from propsched.bem.equations import LossModel, inflow_residual, section_loads
+from propsched.config import RunConfig
 from propsched.errors import UserError
+from propsched.geometry import load_propeller
 from propsched.schedule.casadi_polars import SmoothPolars
 from propsched.schedule.derivative_check import check_derivatives
 from propsched.schedule.mission import mission_from_arrays
@@ -73,24 +75,40 @@ def _three_step_solution():
     return problem, problem.solve()
 
 
+@pytest.mark.parametrize("reynolds", [False, True])
 @pytest.mark.parametrize("compressible", [False, True])
-def test_casadi_section_function_is_the_shared_numpy_equations(compressible):
+def test_casadi_section_function_is_the_shared_numpy_equations(compressible, reynolds):
     """The NLP builds its constraints from propsched.bem.equations: evaluated numerically, the
     CasADi function returns what the numpy path of the same equations returns (Mach-0 polars,
-    and polars corrected to the element Mach number at a tip-like 0.78)."""
-    prop = schedule_propeller()
-    smooth = SmoothPolars(prop.polar_table(compressibility=True))
+    and polars corrected to the element Mach number at a tip-like 0.78; station-Re polars, and
+    Reynolds-dependent ones at the element's own Re, the unknown then being the position in
+    the trusted range there)."""
+    # the schedule tests' propeller has Re-less CSV polars; the bundled one database airfoils
+    prop = load_propeller(None) if reynolds else schedule_propeller()
+    mode = "flight" if reynolds else "station"
+    smooth = SmoothPolars(prop.polar_table(config=RunConfig(reynolds=mode)))
     sec = prop.sections()
     s = 17
-    omega, pitch, phi, v, rho = 190.0, math.radians(2.0), math.radians(38.0), 95.0, 1.0
+    omega, pitch, phi, v, rho, nu = 190.0, math.radians(2.0), math.radians(38.0), 95.0, 1.0, 2e-5
     sound = math.hypot(v, omega * sec.r_m[s]) / 0.78  # element Mach 0.78
     alpha = sec.twist_rad + pitch - phi  # every section at the same phi; use section s
-    model = smooth.model_inputs(alpha)[:, s]
+    re = sec.chord_m * np.hypot(v, omega * sec.r_m) / nu
+    model = smooth.model_inputs(alpha, re if reynolds else None)[:, s]
     mach = smooth.section_mach
     mach_q = [sound, mach.thickness[s], mach.kappa[s], mach.mach_ref[s]]
-    polar = SmoothPolars.local_model(*model)
+    stall = [a[s] for a in smooth.stall_data(re if reynolds else None)]
+    trusted = [0.0] * 4
+    z2 = alpha[s]
+    x = None
+    if reynolds:
+        trusted = [a[s] for a in smooth.trusted_model(re)]
+        z2 = (alpha[s] - trusted[0]) / (trusted[2] - trusted[0])
+        x = math.log(re[s])
+    polar = SmoothPolars.local_model(*model, x=x)
     if compressible:
-        polar = SmoothPolars.local_model_mach(*model, *mach_q[1:], ops=np, smoothing=SMOOTHING)
+        polar = SmoothPolars.local_model_mach(*model, thickness=mach_q[1], kappa=mach_q[2],
+                                              mach_ref=mach_q[3], stall=stall, ops=np,
+                                              smoothing=SMOOTHING, x=x)
     kw = {"theta": sec.twist_rad[s] + pitch, "r": sec.r_m[s], "chord": sec.chord_m[s],
           "blades": prop.blades, "r_tip": prop.radius_m, "r_hub": prop.hub_radius_m,
           "velocity": v, "omega": omega, "polar": polar,
@@ -100,15 +118,15 @@ def test_casadi_section_function_is_the_shared_numpy_equations(compressible):
     loads = section_loads(phi, rho=rho, **kw)
     ref = np.array([res, loads.dT_dr * sec.dr_m[s], loads.dQ_dr * sec.dr_m[s] * omega])
     q = [v, rho, sec.r_m[s], sec.chord_m[s], sec.twist_rad[s], sec.dr_m[s], prop.blades,
-         prop.radius_m, prop.hub_radius_m, *model, *mach_q]
-    funs_of = (section_functions(compressible=compressible),
-               compiled_section_functions(compressible=compressible)[0])
+         prop.radius_m, prop.hub_radius_m, *model, *mach_q, nu, *trusted, *stall]
+    funs_of = (section_functions(compressible=compressible, reynolds=reynolds),
+               compiled_section_functions(compressible=compressible, reynolds=reynolds)[0])
     for funs in funs_of:
-        got = np.asarray(funs[0](ca.DM([omega, pitch, alpha[s]]), ca.DM(q))).ravel()
+        got = np.asarray(funs[0](ca.DM([omega, pitch, z2]), ca.DM(q))).ravel()
         assert np.allclose(got, ref, rtol=1e-12, atol=1e-13)
     if compressible:  # the correction changes the answer: the test exercises it
-        z = ca.DM([omega, pitch, alpha[s]])
-        plain = np.asarray(section_functions()[0](z, ca.DM(q))).ravel()
+        z = ca.DM([omega, pitch, z2])
+        plain = np.asarray(section_functions(reynolds=reynolds)[0](z, ca.DM(q))).ravel()
         assert abs(plain[1] / ref[1] - 1) > 1e-3
 
 

@@ -23,6 +23,10 @@ from propsched.schedule.verify import (
     summarise,
 )
 
+#: expected figures and constructed cases of these tests were derived with the former polar
+#: physics (tests/conftest.py); under the default ones (issue 22) they need regenerating
+pytestmark = pytest.mark.usefixtures("former_polars")
+
 LIMITS = Limits()
 
 

@@ -19,6 +19,7 @@ import numpy as np
 import pytest
 
 from propsched.bem import OK, Operating, Rotor, trim_pitch
+from propsched.config import PAPER, use
 from propsched.geometry import load_propeller
 from propsched.schedule.branch import band_index, bands_from_nogo
 from propsched.schedule.export import evaluate
@@ -130,11 +131,14 @@ ISSUE12_ROWS = (
 )
 
 
-def test_issue12_baseline_table_through_the_new_options(monkeypatch):
-    from propsched.polars import COMPRESSIBILITY_ENV
+def test_issue12_baseline_table_through_the_new_options():
+    with use(PAPER):  # the issue's Mach-0 polars at the stations' Re
+        _issue12_baseline_table()
+
+
+def _issue12_baseline_table():
     from propsched.schedule.baselines import Baseline, parse_levels
 
-    monkeypatch.setenv(COMPRESSIBILITY_ENV, "off")  # the issue's Mach-0 polars
     mission = load_mission(ROOT / "missions" / "reference_103.csv")
     prop = load_propeller(None)
     baselines = [Baseline(f"row{k}", "levels", levels=parse_levels(text), past_tip_mach=past)

@@ -24,7 +24,6 @@ for the BEM solve.
 from __future__ import annotations
 
 import math
-import os
 from dataclasses import dataclass
 from functools import lru_cache
 
@@ -35,11 +34,11 @@ from propsched.bem import OK, STATUS_TEXT, LossModel, Operating, Rotor, analyze,
 from propsched.envelope import BETA75_RANGE_DEG
 from propsched.errors import UserError
 from propsched.geometry import Propeller
-from propsched.polars import DATABASE_ENV, compressibility_enabled, resolve_database_path
+from propsched.polars import config_key, resolve_database_path
 
 COLUMNS = ["velocity_mps", "altitude_m", "rpm", "pitch_offset_deg", "beta75_deg", "thrust_N",
            "torque_Nm", "power_kW", "CT", "CP", "J", "eta", "tip_mach", "valid",
-           "sections_outside_trusted_alpha", "status"]
+           "sections_outside_trusted_alpha", "status", "mach_in_range", "re_in_range"]
 __all__ = ["BETA75_RANGE_DEG", "COLUMNS", "PreparedRotor", "performance_columns",
            "performance_groups", "performance_table", "prepared_rotor", "stall_status"]
 
@@ -83,10 +82,11 @@ def rotor_key(prop: Propeller) -> tuple:
     """What the BEM arrays of ``prop`` depend on, by value (hashable): its geometry (sections
     bit for bit, blades, diameter, hub), its polar sources (stations, polar-CSV files with
     size and modification time, :meth:`Propeller._polar_key`), the polar database file (path,
-    size, modification time) and the compressibility setting. Two equal propellers loaded
-    twice share a key; an edited one (or an edited database) gets a new one."""
+    size, modification time) and the run configuration (:func:`propsched.polars.config_key`).
+    Two equal propellers loaded twice share a key; an edited one (or an edited database) gets
+    a new one."""
     try:
-        db = _database_file(os.environ.get(DATABASE_ENV) or None)
+        db = _database_file(None)  # the run configuration's database
         st = db.stat()
         database = (str(db), st.st_size, st.st_mtime_ns)
     except (UserError, OSError):  # propellers of polar CSVs only need no database
@@ -94,7 +94,7 @@ def rotor_key(prop: Propeller) -> tuple:
     geometry = (float(prop.diameter_m), float(prop.hub_ratio), int(prop.blades),
                 *(np.asarray(a, dtype=float).tobytes()
                   for a in (prop.r_over_R, prop.chord_m, prop.twist_rad)))
-    return geometry, prop._polar_key(), database, compressibility_enabled()
+    return geometry, prop._polar_key(), database, config_key()
 
 
 @lru_cache(maxsize=8)
@@ -188,6 +188,10 @@ def performance_columns(prop: Propeller, rpm, *, velocity_mps=None, J=None,
             "eta": res.eta[0], "tip_mach": res.tip_mach[0], "valid": res.valid[0],
             "sections_outside_trusted_alpha": res.sections_outside_trusted[0],
             "status": stall_status(res, rotor.polars)[0],
+            # every section within the compressibility model's Mach range / the database's
+            # Reynolds levels (else the polar is frozen / clamped there: a flag, like stall)
+            "mach_in_range": res.mach_in_range[0].all(axis=-1),
+            "re_in_range": res.re_in_range[0].all(axis=-1),
         })
     if len(frames) == 1:
         return frames[0], int(settings.size)

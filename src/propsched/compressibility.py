@@ -1,12 +1,28 @@
-"""Compressibility correction of section polars: lift by Prandtl-Glauert, drag rise by the
-Korn critical-Mach relation and Lock's fourth-power law.
+"""Compressibility correction of section polars with a stated range: lift by Karman-Tsien
+(or Prandtl-Glauert), the stall lift reduced with Mach as XROTOR does, drag rise by the Korn
+critical-Mach relation and Lock's fourth-power law.
 
 The stored polars (NeuralFoil, XFOIL, user CSVs) are incompressible or measured at one reference
-Mach number ``M_ref``. At an element Mach number ``M`` below 1 the correction is
+Mach number ``M_ref``. At an element Mach number ``M`` the correction is
 
-* lift, Prandtl-Glauert: ``cl(M) = cl(M_ref) beta(M_ref) / beta(M)`` with
-  ``beta = sqrt(1 - M^2)`` (Glauert 1928; the lift model of XROTOR's ``CLCDCM`` and of
-  AeroSandbox's NeuralFoil compressible path);
+* lift in the attached range (between the angles of the polar's minimum and maximum lift in
+  its trusted range), Karman-Tsien (von Karman 1941;
+  Tsien 1939) ``Cp = Cp_0 / (beta + M^2 / (1 + beta) Cp_0 / 2)``, ``beta = sqrt(1 - M^2)``,
+  applied to a two-surface model of the section: mean surface pressures
+  ``Cp_0 = -2 t/c -+ cl_0 / 2`` (upper/lower: the thickness suction of a thin elliptic section
+  on both sides, the loading split evenly), ``cl = Cp_lower - Cp_upper``. The suction side is
+  amplified more than the pressure side, so the lift grows faster than Prandtl-Glauert's
+  (4-7 % more at M 0.6 for a 12 % section at cl 0.5); ``cl_0`` is the incompressible value (the
+  table's at ``M_ref`` converted back by the inverse of the same rule). ``model=
+  "prandtl-glauert"``: the former correction, ``cl(M) = cl_0 / beta`` (Glauert 1928) on the
+  whole table (post-stall and cl_max scaled too, no stall limit), kept to reproduce earlier
+  results;
+  Beyond the stall angles (post-stall) the lift is left unscaled: the correction fades out
+  over :data:`STALL_FADE_RAD` beyond them, so the post-stall branch does not grow with Mach;
+* stall lift reduced with Mach (XROTOR ``CLCDCM``, Drela): the section stalls where the
+  compressible drag reaches a stall level ``CDMSTALL = 0.1``; with this module's drag model
+  that is ``|cl| <= cl_lim(M) = 10 (kappa - t/c - (0.1/80)^(1/3) + dM_stall - M)``,
+  ``dM_stall = (0.1/20)^(1/4)``, and ``|cl|`` is limited to it (smoothly for NLP builds);
 * critical Mach, Korn's relation as given by Mason (*Configuration Aerodynamics*, ch. 7; Gur,
   Mason & Schetz, *J. Aircraft* 47(6), 2010): drag-divergence Mach
   ``M_dd = kappa - t/c - |cl|/10`` (unswept section; ``kappa`` 0.87 for conventional sections,
@@ -15,17 +31,23 @@ Mach number ``M_ref``. At an element Mach number ``M`` below 1 the correction is
   below), so that ``dcd/dM = 0.1`` exactly at ``M_dd``, the usual drag-divergence definition.
 
 Polars measured at ``M_ref > 0`` already contain their wave drag at ``M_ref``; it is removed
-before adding the one at ``M``. Element Mach numbers are limited to :data:`MACH_MAX` (the
-Prandtl-Glauert factor is singular at 1; XROTOR limits M^2 to 0.99 for the same reason).
+before adding the one at ``M``.
+
+Range: the model is a subsonic-section model; it is used up to an element Mach number of
+:data:`MACH_VALID_MAX` (0.9: beyond it the section carries strong shocks that neither
+Karman-Tsien nor Lock's law describe). Above it the evaluation is frozen at ``MACH_VALID_MAX``
+and the BEM flags the element (``BEMResult.mach_in_range``), like an angle of attack outside
+the trusted range; a tip-Mach limit above it is refused (:func:`check_tip_mach_limit`).
 
 The functions run on numpy arrays (``ops = numpy``) and on CasADi symbols (``ops`` =
 :class:`propsched.bem.backend.CasadiOps`); they need only ``sqrt, fabs, fmin, fmax``. Everything
-is C2 except ``|cl|``, which is smoothed as ``sqrt(cl^2 + eps^2)`` when ``smoothing = eps > 0``
-(NLP builds).
+is C2 except ``|cl|`` and the stall limit, which are smoothed when ``smoothing = eps > 0`` (NLP
+builds).
 """
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -38,8 +60,23 @@ KORN_KAPPA_SUPERCRITICAL = 0.95
 LOCK_FACTOR = 20.0
 #: ``M_dd - M_crit`` implied by Lock's law and ``dcd/dM = 0.1`` at ``M_dd``.
 LOCK_DMACH = (0.1 / (4.0 * LOCK_FACTOR)) ** (1.0 / 3.0)
-#: Largest element Mach number the correction is evaluated at.
-MACH_MAX = 0.95
+#: Largest element Mach number the model is valid at (and evaluated at: frozen beyond).
+MACH_VALID_MAX = 0.9
+#: kept for callers of the former name
+MACH_MAX = MACH_VALID_MAX
+#: XROTOR's compressible-stall drag level ``CDMSTALL``
+CD_STALL = 0.1
+#: Mach excess over M_crit at which Lock's law reaches :data:`CD_STALL`
+STALL_DMACH = (CD_STALL / LOCK_FACTOR) ** 0.25
+#: width [rad] over which the lift correction fades out beyond the trusted alpha range
+STALL_FADE_RAD = math.radians(3.0)
+#: lift models; "off" is handled by the callers (no correction at all)
+LIFT_MODELS = ("karman-tsien", "prandtl-glauert")
+#: mean thickness suction ``-Cp_0 = 2 t/c`` of both surfaces (thin elliptic section, whose
+#: surface speed is ``V (1 + t/c)``) in the two-surface Karman-Tsien lift model
+THICKNESS_SUCTION = 2.0
+#: Newton steps of :func:`incompressible_lift` (converged to 1e-12 below M 0.8)
+INVERSE_STEPS = 4
 
 
 @dataclass(frozen=True)
@@ -58,35 +95,143 @@ class SectionMach:
                                                          self.mach_ref)))
 
 
+def check_tip_mach_limit(tip_mach_max: float) -> float:
+    """``tip_mach_max`` if the compressibility model covers it, else a ValueError naming the
+    model's range (the commands layer maps it to its flag)."""
+    if not (0.0 < tip_mach_max <= MACH_VALID_MAX):
+        raise ValueError(f"tip Mach limit {tip_mach_max:g} is outside the compressibility "
+                         f"model's range (0, {MACH_VALID_MAX:g}]: Karman-Tsien lift and Lock's "
+                         "drag rise describe subsonic sections only")
+    return tip_mach_max
+
+
+def mach_in_range(mach) -> np.ndarray:
+    """Element Mach numbers within the model's range (:data:`MACH_VALID_MAX`)."""
+    return np.asarray(mach) <= MACH_VALID_MAX + 1e-12
+
+
 def prandtl_glauert_beta(mach, ops=np):
-    """``sqrt(1 - M^2)`` with ``M`` limited to :data:`MACH_MAX`."""
-    m = ops.fmin(mach, MACH_MAX)
+    """``sqrt(1 - M^2)`` with ``M`` limited to :data:`MACH_VALID_MAX`."""
+    m = ops.fmin(mach, MACH_VALID_MAX)
     return ops.sqrt(1.0 - m * m)
+
+
+def _smooth_max(x, floor, ops, eps):
+    d = x - floor
+    return 0.5 * (x + floor + ops.sqrt(d * d + eps * eps))
+
+
+def _abs(x, ops, smoothing):
+    return ops.sqrt(x * x + smoothing**2) if smoothing > 0 else ops.fabs(x)
+
+
+def karman_tsien_cp(cp0, mach, ops=np):
+    """Karman-Tsien rule ``Cp = Cp_0 / (beta + M^2 / (1 + beta) Cp_0 / 2)`` (von Karman 1941),
+    the denominator kept above ``beta / 2`` (locally supersonic beyond: outside the rule)."""
+    beta = prandtl_glauert_beta(mach, ops)
+    m = ops.fmin(mach, MACH_VALID_MAX)
+    den = ops.fmax(beta + (m * m / (1.0 + beta)) * 0.5 * cp0, 0.5 * beta)
+    return cp0 / den
+
+
+def compressible_lift(cl0, mach, thickness, model: str = "karman-tsien", ops=np):
+    """Lift coefficient at ``mach`` of the incompressible ``cl0``: Prandtl-Glauert
+    ``cl0 / beta``, or Karman-Tsien on a two-surface pressure model (module docstring): mean
+    surface pressures ``Cp_0 = -2 t/c -+ cl0/2`` (thickness suction of an elliptic section on
+    both sides, the loading split evenly), each corrected by :func:`karman_tsien_cp`,
+    ``cl = Cp_lower - Cp_upper``."""
+    if model == "prandtl-glauert":
+        return cl0 / prandtl_glauert_beta(mach, ops)
+    tau = THICKNESS_SUCTION * thickness
+    return (karman_tsien_cp(-tau + 0.5 * cl0, mach, ops)
+            - karman_tsien_cp(-tau - 0.5 * cl0, mach, ops))
+
+
+def incompressible_lift(cl, mach, thickness, model: str = "karman-tsien", ops=np):
+    """The inverse of :func:`compressible_lift` (Newton steps from the Prandtl-Glauert value,
+    unrolled so that it also runs on CasADi symbols)."""
+    beta = prandtl_glauert_beta(mach, ops)
+    cl0 = cl * beta
+    if model == "prandtl-glauert":
+        return cl0
+    for _ in range(INVERSE_STEPS):
+        eps = 1e-6
+        f = compressible_lift(cl0, mach, thickness, model, ops)
+        slope = (compressible_lift(cl0 + eps, mach, thickness, model, ops) - f) / eps
+        cl0 = cl0 + (cl - f) / slope
+    return cl0
+
+
+def stall_lift_limit(mach, thickness, kappa, ops=np):
+    """XROTOR-like compressible stall limit ``cl_lim(M)`` of ``|cl|`` (module docstring)."""
+    m = ops.fmin(mach, MACH_VALID_MAX)
+    return ops.fmax(10.0 * (kappa - thickness - LOCK_DMACH + STALL_DMACH - m), 0.0)
 
 
 def critical_mach(cl, thickness, kappa, ops=np, smoothing: float = 0.0):
     """Korn critical Mach ``kappa - t/c - |cl|/10 - (0.1/80)^(1/3)`` of an unswept section."""
-    abs_cl = ops.sqrt(cl * cl + smoothing**2) if smoothing > 0 else ops.fabs(cl)
-    return kappa - thickness - 0.1 * abs_cl - LOCK_DMACH
+    return kappa - thickness - 0.1 * _abs(cl, ops, smoothing) - LOCK_DMACH
 
 
 def wave_drag(mach, mach_crit, ops=np):
     """Lock's law ``20 max(0, M - M_crit)^4`` (C3 in M)."""
-    excess = ops.fmax(ops.fmin(mach, MACH_MAX) - mach_crit, 0.0)
+    excess = ops.fmax(ops.fmin(mach, MACH_VALID_MAX) - mach_crit, 0.0)
     excess2 = excess * excess
     return LOCK_FACTOR * excess2 * excess2
 
 
+def attached_weight(alpha, stall_min, stall_max, ops=np, smoothing: float = 0.0):
+    """1 between the stall angles (the angles of the polar's minimum and maximum lift in its
+    trusted range), fading linearly to 0 over :data:`STALL_FADE_RAD` beyond them: how much of
+    the lift correction applies (smoothed corners when ``smoothing > 0``)."""
+    if smoothing > 0:
+        beyond = _smooth_max(stall_min - alpha, alpha - stall_max, ops, smoothing)
+        frac = _smooth_max(beyond, 0.0, ops, smoothing) / STALL_FADE_RAD
+        return 1.0 - (-_smooth_max(-frac, -1.0, ops, smoothing))
+    beyond = ops.fmax(stall_min - alpha, alpha - stall_max)
+    return 1.0 - ops.fmin(ops.fmax(beyond, 0.0) / STALL_FADE_RAD, 1.0)
+
+
 def compressible(cl_ref, cd_ref, mach, section: SectionMach, ops=np,
-                 smoothing: float = 0.0):
-    """``(cl, cd)`` at element Mach ``mach`` from the tabulated ``(cl_ref, cd_ref)`` at
-    ``section.mach_ref`` (see the module docstring)."""
-    beta_ref = prandtl_glauert_beta(section.mach_ref, ops)
-    cl = cl_ref * (beta_ref / prandtl_glauert_beta(mach, ops))
+                 smoothing: float = 0.0, model: str = "karman-tsien", stall=None):
+    """``(cl, cd)`` at element Mach ``mach`` from the tabulated incompressible lift
+    ``cl_ref`` (a table given at ``M_ref > 0`` is converted once when built,
+    :func:`incompressible_lift`) and drag ``cd_ref`` at ``section.mach_ref`` (see the module
+    docstring). ``stall = (alpha, alpha_clmin,
+    alpha_clmax, cl_min, cl_max)``: the angle of attack and the table's stall angles and
+    lift extremes (in its trusted range); the lift correction then fades out beyond the stall
+    angles and the lift stays within ``[cl_min, cl_max]`` (neither grows with Mach, XROTOR's
+    rule). Without it the whole correction applies."""
+    cl0 = cl_ref
+    rise = compressible_lift(cl0, mach, section.thickness, model, ops) - cl_ref
+    if model == "prandtl-glauert":  # the former correction: the whole table scaled
+        cl = cl_ref + rise
+        crit = critical_mach(cl, section.thickness, section.kappa, ops, smoothing)
+        cl_at_ref = compressible_lift(cl0, section.mach_ref, section.thickness, model, ops)
+        crit_ref = critical_mach(cl_at_ref, section.thickness, section.kappa, ops, smoothing)
+        return cl, (cd_ref + wave_drag(mach, crit, ops)
+                    - wave_drag(section.mach_ref, crit_ref, ops))
+    limit = stall_lift_limit(mach, section.thickness, section.kappa, ops)
+    lo, hi = -limit, limit
+    if stall is not None:
+        alpha, a_min, a_max, cl_min, cl_max = stall
+        rise = rise * attached_weight(alpha, a_min, a_max, ops, smoothing)
+        lo = _smooth_max(lo, ops.fmin(cl_min, cl_ref), ops, smoothing) if smoothing > 0 \
+            else ops.fmax(lo, ops.fmin(cl_min, cl_ref))
+        hi = -_smooth_max(-hi, -ops.fmax(cl_max, cl_ref), ops, smoothing) if smoothing > 0 \
+            else ops.fmin(hi, ops.fmax(cl_max, cl_ref))
+    cl = cl_ref + rise
+    if smoothing > 0:  # smooth clip of cl to [lo, hi]
+        cl = -_smooth_max(-_smooth_max(cl, lo, ops, smoothing), -hi, ops, smoothing)
+    else:
+        cl = ops.fmin(ops.fmax(cl, lo), hi)
     crit = critical_mach(cl, section.thickness, section.kappa, ops, smoothing)
-    crit_ref = critical_mach(cl_ref, section.thickness, section.kappa, ops, smoothing)
-    cd = cd_ref + wave_drag(mach, crit, ops) - wave_drag(section.mach_ref, crit_ref, ops)
-    return cl, cd
+    cd = cd_ref + wave_drag(mach, crit, ops)
+    if ops is np and not np.any(section.mach_ref):  # Mach-0 tables: no wave drag to remove
+        return cl, cd
+    cl_at_ref = compressible_lift(cl0, section.mach_ref, section.thickness, model, ops)
+    crit_ref = critical_mach(cl_at_ref, section.thickness, section.kappa, ops, smoothing)
+    return cl, cd - wave_drag(section.mach_ref, crit_ref, ops)
 
 
 def drag_divergence_mach(cl, thickness, kappa=KORN_KAPPA_CONVENTIONAL):

@@ -24,25 +24,29 @@ from __future__ import annotations
 import json
 import math
 import os
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from importlib import resources
 from itertools import pairwise
 from pathlib import Path
 
 import numpy as np
 
-from propsched.compressibility import SectionMach
+from propsched.compressibility import SectionMach, incompressible_lift
+from propsched.config import RunConfig
+from propsched.config import current as current_config
 from propsched.envelope import Envelope, envelope_from_json
 from propsched.errors import UserError
 from propsched.io import read_json, write_json_atomic
 from propsched.io.validate import check_name, excerpt
 from propsched.polars import (
     Polar,
+    PolarLevels,
     PolarTable,
-    compressibility_enabled,
+    config_key,
+    levels_from_csv,
     load_database,
-    polar_from_csv,
 )
+from propsched.reynolds import log_levels
 
 FORMAT = "propsched.propeller"
 FORMAT_VERSION = 1
@@ -158,34 +162,51 @@ class Propeller:
         """(n_sections, n_stations) linear blending weights of the station airfoils."""
         return blend_weights([s.r_over_R for s in self.stations], self.r_over_R)
 
-    def station_polars(self) -> list[Polar]:
-        """The polar of each station (database row or user CSV)."""
-        polars = []
+    def station_levels(self) -> list[PolarLevels]:
+        """The polars of each station at every Reynolds number of its source (database rows
+        of its airfoil, or the Re values of its polar CSV)."""
+        out = []
         for s in self.stations:
             if s.polar_csv is not None:
                 path = Path(s.polar_csv)
                 if not path.is_absolute():
                     path = Path(self.base_dir) / path
-                polars.append(polar_from_csv(path, s.re, s.thickness))
+                out.append(levels_from_csv(path, s.thickness))
             else:
-                db = load_database()
-                polars.append(db.polar(db.polar_index(s.airfoil, s.re)))
-        return polars
+                out.append(load_database().airfoil_levels(s.airfoil))
+        return out
 
-    def polar_table(self, compressibility: bool | None = None) -> PolarTable:
-        """Blended section polars (n_sections x n_alpha) with their data/trusted ranges,
-        corrected to the element Mach number when ``compressibility`` is on (None: the
-        ``--compressibility`` setting, :func:`propsched.polars.compressibility_enabled`).
+    def station_polars(self) -> list[Polar]:
+        """The polar of each station at its fixed ``re`` (the paper's station Reynolds number;
+        interpolated in ln Re between the source's levels, the highest level without ``re``)."""
+        return [lv.at(s.re) for s, lv in zip(self.stations, self.station_levels(), strict=True)]
+
+    def polar_table(self, compressibility: bool | str | None = None,
+                    config: RunConfig | None = None) -> PolarTable:
+        """Blended section polars with their data/trusted ranges under ``config`` (default:
+        the active :func:`propsched.config.current`): with Reynolds mode ``"flight"`` a
+        Reynolds-dependent table (n_sections x L x n_alpha over the stations' Re levels, each
+        element at its own Re in the BEM), with ``"station"`` one polar per section from the
+        stations' fixed ``re``; corrected to the element Mach number unless its
+        compressibility is ``"off"``. ``compressibility`` (True/False or a model name)
+        overrides the configuration's model.
 
         Computed once per process for a given set of stations, sections, polar-CSV files
         (the key holds each CSV's size and modification time, so an edited file is re-read)
-        and compressibility; the table is shared between calls: read it, do not modify it."""
-        if compressibility is None:
-            compressibility = compressibility_enabled()
-        key = (self._polar_key(), bool(compressibility))
+        and configuration (database file, models); the table is shared between calls: read
+        it, do not modify it."""
+        cfg = config if config is not None else current_config()
+        if compressibility is not None:
+            model = {True: "karman-tsien", False: "off"}.get(compressibility, compressibility)
+            cfg = cfg.replace(compressibility=model)
+        key = (self._polar_key(), config_key(cfg))
         table = _POLAR_TABLES.get(key)
         if table is None:
-            table = blend_polars(self.station_polars(), self.station_weights(), compressibility)
+            weights = self.station_weights()
+            if cfg.reynolds == "station":
+                table = blend_polars(self.station_polars(), weights, cfg.compressibility)
+            else:
+                table = blend_levels(self.station_levels(), weights, cfg.compressibility)
             _POLAR_TABLES[key] = table
             while len(_POLAR_TABLES) > POLAR_TABLE_CACHE_SIZE:
                 _POLAR_TABLES.pop(next(iter(_POLAR_TABLES)))
@@ -267,38 +288,99 @@ def blend_weights(station_r, section_r) -> np.ndarray:
                     axis=1)
 
 
+def _model(compressibility: bool | str) -> str:
+    """The compressibility model name of a bool (True: Karman-Tsien) or model name."""
+    return {True: "karman-tsien", False: "off"}.get(compressibility, compressibility)
+
+
+def _incompressible(polars, model: str):
+    """The polars with the lift of those given at a reference Mach number > 0 converted to
+    incompressible values (:func:`propsched.compressibility.incompressible_lift`), which the
+    Mach correction starts from."""
+    if model == "off":
+        return polars
+    return [replace(p, cl=incompressible_lift(p.cl, p.mach_ref, p.thickness, model))
+            if p.mach_ref > 0 and p.thickness is not None else p for p in polars]
+
+
+def _section_mach(polars, weights, model: str) -> SectionMach | None:
+    """Blended t/c, Korn factor and reference Mach of the sections (None: Mach-0 polars; a
+    UserError if a polar CSV station gives no ``thickness``)."""
+    if model == "off":
+        return None
+    missing = [p.name for p in polars if p.thickness is None]
+    if missing:
+        raise UserError(f"polar CSV {missing[0]!r} has no section thickness: add "
+                        "\"thickness\": t/c to its station in the propeller JSON (the Mach "
+                        "drag-rise model needs it) or run with --compressibility off")
+    return SectionMach(*(weights @ np.array([getattr(p, f) for p in polars])
+                         for f in ("thickness", "korn_kappa", "mach_ref")))
+
+
+def _intersect(used, values, reduce):
+    """Per section, the max (``reduce`` np.max) or min of ``values`` (stations along the
+    last axis, leading axes broadcasting) over the stations the section mixes."""
+    v = np.asarray(values, dtype=float)
+    fill = -np.inf if reduce is np.max else np.inf
+    return reduce(np.where(used, v, fill), axis=-1)
+
+
 def blend_polars(polars: list[Polar], weights: np.ndarray,
-                 compressibility: bool = False) -> PolarTable:
+                 compressibility: bool | str = False) -> PolarTable:
     """Section polars as the weighted mix of the station polars; a section's data and trusted
     ranges are the intersection of those of the stations it mixes. With ``compressibility``
-    the sections also get blended t/c, Korn factor and reference Mach for the Mach correction
-    (a UserError if a polar CSV station gives no ``thickness``)."""
+    (True or a model name of :mod:`propsched.compressibility`) the sections also get blended
+    t/c, Korn factor and reference Mach for the Mach correction."""
+    model = _model(compressibility)
+    polars = _incompressible(polars, model)
     cl = np.stack([p.cl for p in polars])
     cd = np.stack([p.cd for p in polars])
     used = weights > 1e-12
-
-    def _intersect(values, reduce):
-        v = np.asarray(values)[None, :]
-        fill = -np.inf if reduce is np.max else np.inf
-        return reduce(np.where(used, v, fill), axis=1)
-
-    mach = None
-    if compressibility:
-        missing = [p.name for p in polars if p.thickness is None]
-        if missing:
-            raise UserError(f"polar CSV {missing[0]!r} has no section thickness: add "
-                            "\"thickness\": t/c to its station in the propeller JSON (the Mach "
-                            "drag-rise model needs it) or run with --compressibility off")
-        mach = SectionMach(*(weights @ np.array([getattr(p, f) for p in polars])
-                             for f in ("thickness", "korn_kappa", "mach_ref")))
     return PolarTable(
         weights @ cl, weights @ cd,
-        _intersect([p.alpha_data_min for p in polars], np.max),
-        _intersect([p.alpha_data_max for p in polars], np.min),
-        _intersect([p.alpha_trusted_min for p in polars], np.max),
-        _intersect([p.alpha_trusted_max for p in polars], np.min),
-        mach,
-    )
+        _intersect(used, [p.alpha_data_min for p in polars], np.max),
+        _intersect(used, [p.alpha_data_max for p in polars], np.min),
+        _intersect(used, [p.alpha_trusted_min for p in polars], np.max),
+        _intersect(used, [p.alpha_trusted_max for p in polars], np.min),
+        _section_mach(polars, weights, model), compressibility=model if model != "off"
+        else "karman-tsien")
+
+
+def reynolds_grid(levels: list[PolarLevels]) -> np.ndarray | None:
+    """The union of the stations' Reynolds levels (None when no station depends on Re)."""
+    found = [lv.re for lv in levels if lv.re is not None]
+    return np.unique(np.concatenate(found)) if found else None
+
+
+def blend_levels(levels: list[PolarLevels], weights: np.ndarray,
+                 compressibility: bool | str = False) -> PolarTable:
+    """Reynolds-dependent section polars: each station resampled onto the union of the
+    stations' Re levels (:meth:`PolarLevels.on`; a polar without Re holds at all of them), then
+    mixed per level as :func:`blend_polars` does (trusted range per level: the intersection
+    over the mixed stations). A single level gives a Re-less table."""
+    grid = reynolds_grid(levels)
+    if grid is None or grid.size == 1:
+        return blend_polars([lv.at(None) for lv in levels], weights, compressibility)
+    model = _model(compressibility)
+    on = [lv.on(grid) if lv.re is not None else PolarLevels(
+        lv.name, grid, np.repeat(lv.cl, grid.size, 0), np.repeat(lv.cd, grid.size, 0),
+        lv.alpha_data_min, lv.alpha_data_max, np.repeat(lv.alpha_trusted_min, grid.size),
+        np.repeat(lv.alpha_trusted_max, grid.size), lv.thickness, lv.korn_kappa, lv.mach_ref)
+        for lv in levels]
+    on = _incompressible(on, model)
+    used = weights > 1e-12  # (S, K)
+    cl = np.einsum("sk,kla->sla", weights, np.stack([lv.cl for lv in on]))
+    cd = np.einsum("sk,kla->sla", weights, np.stack([lv.cd for lv in on]))
+    tmin = np.stack([lv.alpha_trusted_min for lv in on], axis=-1)  # (L, K)
+    tmax = np.stack([lv.alpha_trusted_max for lv in on], axis=-1)
+    return PolarTable(
+        cl, cd,
+        _intersect(used, [lv.alpha_data_min for lv in on], np.max),
+        _intersect(used, [lv.alpha_data_max for lv in on], np.min),
+        _intersect(used[:, None, :], tmin[None], np.max),  # (S, L)
+        _intersect(used[:, None, :], tmax[None], np.min),
+        _section_mach(on, weights, model), log_re=log_levels(grid),
+        compressibility=model if model != "off" else "karman-tsien")
 
 
 def paper_station_positions(hub_ratio: float) -> np.ndarray:

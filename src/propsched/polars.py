@@ -21,71 +21,104 @@ from pathlib import Path
 
 import numpy as np
 
-from propsched.compressibility import KORN_KAPPA_CONVENTIONAL, SectionMach, compressible
+from propsched.compressibility import (
+    KORN_KAPPA_CONVENTIONAL,
+    SectionMach,
+    compressible,
+)
+from propsched.config import DATABASE_ENV as DATABASE_ENV  # re-exported: the variable name
+from propsched.config import RunConfig, process_config, set_process_config
+from propsched.config import current as current_config
 from propsched.errors import UserError
 from propsched.io import check_size, csv_data_line_numbers, found_columns_text
 from propsched.io.validate import excerpt, open_polar_database
+from propsched.reynolds import (
+    hermite_weights,
+    interpolate_levels,
+    linear_weights,
+    locate,
+    log_levels,
+    pchip_slopes,
+)
 
 #: Common angle-of-attack grid of every polar [deg].
 ALPHA_GRID_DEG = np.linspace(-60.0, 60.0, 241)
 ALPHA_GRID_RAD = np.radians(ALPHA_GRID_DEG)
 
-#: environment variable naming another database file (the CLI's ``--polars FILE`` sets it)
-DATABASE_ENV = "PROPSCHED_POLARS"
-#: ``on`` (default) or ``off``: whether section polars are corrected to the element Mach number
-#: (CLI ``--compressibility``); an environment variable so that worker processes inherit it.
-COMPRESSIBILITY_ENV = "PROPSCHED_COMPRESSIBILITY"
-
-
-def set_compressibility(on: bool) -> None:
-    """Switch the Mach correction of every polar table built afterwards (on by default; off
-    reproduces the paper's Mach-0 polars)."""
-    os.environ[COMPRESSIBILITY_ENV] = "on" if on else "off"
-
-
-def compressibility_enabled() -> bool:
-    """The current ``--compressibility`` setting (``$PROPSCHED_COMPRESSIBILITY``)."""
-    value = os.environ.get(COMPRESSIBILITY_ENV, "on").strip().lower()
-    if value not in ("on", "off"):
-        raise UserError(f"${COMPRESSIBILITY_ENV} must be 'on' or 'off', got {value!r}")
-    return value == "on"
-
-
-#: file name of the database shipped as package data in ``propsched/data/``
+#: file name of the database shipped as package data in ``propsched/data/`` (Ncrit 9)
 BUNDLED_DATABASE = "polars.npz"
+#: Ncrit of :data:`BUNDLED_DATABASE`
+BUNDLED_NCRIT = 9.0
 
 
-def bundled_database_path() -> Path:
-    """The database shipped inside the installed package (``propsched/data/polars.npz``)."""
-    found = resources.files("propsched") / "data" / BUNDLED_DATABASE
+def bundled_database_name(ncrit: float | None = None) -> str:
+    """File name of the bundled database for transition setting ``ncrit`` (None or 9: the
+    default ``polars.npz``; else ``polars_ncrit<N>.npz``, built by ``scripts/build_polars.py
+    --ncrit N``)."""
+    if ncrit is None or ncrit == BUNDLED_NCRIT:
+        return BUNDLED_DATABASE
+    return f"polars_ncrit{ncrit:g}.npz"
+
+
+def bundled_database_path(ncrit: float | None = None) -> Path:
+    """The database shipped inside the installed package (``propsched/data/polars*.npz``)."""
+    found = resources.files("propsched") / "data" / bundled_database_name(ncrit)
     if not isinstance(found, Path):  # e.g. imported from a zip archive
         raise UserError("propsched is not installed as plain files, so its bundled polar "
-                        f"database cannot be opened; set ${DATABASE_ENV} to a polars.npz")
+                        "database cannot be opened; give a polars.npz with --polars FILE")
     return found
 
 
-def default_database_path() -> Path:
-    """``$PROPSCHED_POLARS`` when set, else :func:`bundled_database_path`."""
-    env = os.environ.get(DATABASE_ENV)
-    if env:
-        return Path(env)
-    return bundled_database_path()
+def default_database_path(config: RunConfig | None = None) -> Path:
+    """The database of ``config`` (default: the active :func:`propsched.config.current`): its
+    ``polars`` file when set, else the bundled one for its ``ncrit``."""
+    cfg = config if config is not None else current_config()
+    if cfg.polars:
+        return Path(cfg.polars)
+    return bundled_database_path(cfg.ncrit)
 
 
-def resolve_database_path(path: str | os.PathLike | None = None) -> Path:
+def resolve_database_path(path: str | os.PathLike | None = None,
+                          config: RunConfig | None = None) -> Path:
     """``path``, or :func:`default_database_path`; a UserError saying where it looked and
     how to fix it when the file does not exist."""
-    from_env = path is None and bool(os.environ.get(DATABASE_ENV))
-    found = Path(path) if path is not None else default_database_path()
+    cfg = config if config is not None else current_config()
+    given = path is not None or bool(cfg.polars)
+    found = Path(path) if path is not None else default_database_path(cfg)
     if found.is_file():
         return found
-    if path is None and not from_env:
+    if not given and cfg.ncrit not in (None, BUNDLED_NCRIT):
+        raise UserError(f"no bundled polar database for Ncrit {cfg.ncrit:g} ({found.name}); "
+                        f"build it with `python scripts/build_polars.py --ncrit {cfg.ncrit:g} "
+                        f"--out {found}` or give a database with --polars FILE")
+    if not given:
         raise UserError(f"the polar database shipped with propsched is missing ({found}); "
-                        "reinstall propsched, or give a database with --polars FILE or "
-                        f"${DATABASE_ENV} (rebuild one with `python scripts/build_polars.py`)")
-    raise UserError(f"polar database not found: {found}"
-                    + (f" (from ${DATABASE_ENV}; unset it to use the bundled database)"
-                       if from_env else "; give an existing polars.npz"))
+                        "reinstall propsched, or give a database with --polars FILE "
+                        "(rebuild one with `python scripts/build_polars.py`)")
+    raise UserError(f"polar database not found: {found}; give an existing polars.npz")
+
+
+def compressibility_enabled() -> bool:
+    """Whether the active run configuration corrects polars to the element Mach number."""
+    return current_config().compressible
+
+
+def set_compressibility(on: bool) -> None:
+    """Switch this process's compressibility model (on: Karman-Tsien, off: Mach 0); prefer
+    ``propsched.config.use(RunConfig(compressibility=...))`` for a block of code."""
+    set_process_config(process_config().replace(
+        compressibility="karman-tsien" if on else "off"))
+
+
+def config_key(config: RunConfig | None = None) -> tuple:
+    """What a polar table built under ``config`` (default: the active one) depends on: the
+    resolved database file, the compressibility model and the Reynolds mode (hashable)."""
+    cfg = config if config is not None else current_config()
+    try:
+        db = str(resolve_database_path(None, cfg).resolve())
+    except UserError:
+        db = f"missing:{cfg.polars}:{cfg.ncrit}"
+    return (db, cfg.compressibility, cfg.reynolds)
 
 
 @dataclass(frozen=True)
@@ -166,6 +199,67 @@ class Polar:
         return self.name if self.re is None else f"{self.name}@Re={self.re:.3g}"
 
 
+@dataclass(frozen=True)
+class PolarLevels:
+    """One airfoil's polars at several Reynolds numbers ``re`` (L,) on the common grid:
+    ``cl``, ``cd`` (L, n_alpha), trusted range per level (L,), one data range; interpolated in
+    ``ln Re`` by :mod:`propsched.reynolds` (:meth:`at`, :meth:`on`). ``re`` None: one polar
+    that holds at every Reynolds number (a CSV without an Re column)."""
+
+    name: str
+    re: np.ndarray | None
+    cl: np.ndarray
+    cd: np.ndarray
+    alpha_data_min: float
+    alpha_data_max: float
+    alpha_trusted_min: np.ndarray
+    alpha_trusted_max: np.ndarray
+    thickness: float | None = None
+    korn_kappa: float = KORN_KAPPA_CONVENTIONAL
+    mach_ref: float = 0.0
+
+    @classmethod
+    def single(cls, polar: Polar) -> PolarLevels:
+        return cls(polar.name, None if polar.re is None else np.array([polar.re]),
+                   polar.cl[None], polar.cd[None], polar.alpha_data_min, polar.alpha_data_max,
+                   np.array([polar.alpha_trusted_min]), np.array([polar.alpha_trusted_max]),
+                   polar.thickness, polar.korn_kappa, polar.mach_ref)
+
+    def at(self, re: float | None) -> Polar:
+        """The polar at Reynolds number ``re`` (Hermite in ``ln Re``, clamped beyond the
+        levels; None: the highest level)."""
+        if self.re is None or self.re.size == 1 or re is None:
+            k = -1
+            cl, cd = self.cl[k], self.cd[k]
+            lo, hi = float(self.alpha_trusted_min[k]), float(self.alpha_trusted_max[k])
+            chosen = None if self.re is None else float(self.re[k])
+        else:
+            x = log_levels(self.re)
+            cl = interpolate_levels(x, self.cl, re)
+            cd = np.maximum(interpolate_levels(x, self.cd, re), 1e-6)
+            pos = locate(x, re)
+            w0, w1 = linear_weights(pos)
+            j = int(pos.j)
+            lo = float(w0 * self.alpha_trusted_min[j] + w1 * self.alpha_trusted_min[j + 1])
+            hi = float(w0 * self.alpha_trusted_max[j] + w1 * self.alpha_trusted_max[j + 1])
+            chosen = float(re)
+        a_ld, cl_max = _polar_stats(cl, cd, lo, hi)
+        return Polar(self.name, chosen, cl, cd, self.alpha_data_min, self.alpha_data_max, lo, hi,
+                     a_ld, cl_max, self.thickness, self.korn_kappa, self.mach_ref)
+
+    def on(self, re_grid: np.ndarray) -> PolarLevels:
+        """These polars resampled onto the levels ``re_grid`` (exact at the own levels)."""
+        if self.re is not None and np.array_equal(self.re, re_grid):
+            return self
+        polars = [self.at(float(r)) for r in re_grid]
+        return PolarLevels(self.name, np.asarray(re_grid, dtype=float),
+                           np.stack([p.cl for p in polars]), np.stack([p.cd for p in polars]),
+                           self.alpha_data_min, self.alpha_data_max,
+                           np.array([p.alpha_trusted_min for p in polars]),
+                           np.array([p.alpha_trusted_max for p in polars]),
+                           self.thickness, self.korn_kappa, self.mach_ref)
+
+
 def _polar_stats(cl: np.ndarray, cd: np.ndarray, lo: float, hi: float) -> tuple[float, float]:
     """Alpha of max cl/cd and cl_max inside the trusted range [lo, hi] (rad)."""
     inside = (ALPHA_GRID_RAD >= lo - 1e-12) & (ALPHA_GRID_RAD <= hi + 1e-12)
@@ -193,15 +287,16 @@ def _polar_columns(frame, path: Path):
     return frame
 
 
-def polar_from_csv(path: str | os.PathLike, re: float | None = None,
-                   thickness: float | None = None) -> Polar:
+def csv_polars(path: str | os.PathLike, thickness: float | None = None
+               ) -> list[tuple[float | None, Polar]]:
     """Read a user polar CSV with columns ``alpha_deg, cl, cd`` and optional ``Re``, ``mach``
     (any case, ``#`` comment lines allowed).
 
-    With several Reynolds numbers in the file, ``re`` picks the nearest (geometrically);
-    the table is resampled linearly onto the common grid, its own alpha range is both the data
-    and the trusted range. ``mach`` (one value per file) is the Mach number the data were
-    measured or computed at (default 0); the Mach correction starts from it. ``thickness``:
+    Returns ``(Re, polar)`` per Reynolds number of the file in increasing order (one pair with
+    Re None without an Re column); each table is resampled linearly onto the common grid, its
+    own alpha range is both the data and the trusted range. ``mach`` (one value per file) is
+    the Mach number the data were measured or computed at (default 0); the Mach correction
+    starts from it. ``thickness``:
     the section's t/c, needed by the drag-rise model.
     """
     import pandas as pd
@@ -228,14 +323,6 @@ def polar_from_csv(path: str | os.PathLike, re: float | None = None,
             raise UserError(f"{path}: line {lines[bad[0]]}, column {col}: "
                             f"{excerpt(frame[col].iloc[bad[0]])} is not a finite number")
         frame[col] = values
-    chosen_re = None
-    if "Re" in frame.columns:
-        levels = np.unique(frame["Re"].to_numpy(dtype=float))
-        if np.any(levels <= 0):
-            raise UserError(f"{path}: column Re must be positive")
-        target = levels[0] if re is None else re
-        chosen_re = float(levels[np.argmin(np.abs(np.log(levels / target)))])
-        frame = frame[frame["Re"] == chosen_re]
     mach_ref = 0.0
     if "mach" in frame.columns:
         levels = np.unique(frame["mach"].to_numpy(dtype=float))
@@ -244,6 +331,17 @@ def polar_from_csv(path: str | os.PathLike, re: float | None = None,
                             f"(found {', '.join(f'{m:g}' for m in levels)}); the Mach "
                             "correction starts from that one table")
         mach_ref = float(levels[0])
+    if "Re" not in frame.columns:
+        return [(None, _csv_polar(frame, path, None, thickness, mach_ref))]
+    levels = np.unique(frame["Re"].to_numpy(dtype=float))
+    if np.any(levels <= 0):
+        raise UserError(f"{path}: column Re must be positive")
+    return [(float(lv), _csv_polar(frame[frame["Re"] == lv], path, float(lv), thickness,
+                                   mach_ref)) for lv in levels]
+
+
+def _csv_polar(frame, path: Path, re: float | None, thickness, mach_ref: float) -> Polar:
+    """The :class:`Polar` of the rows ``frame`` (one Reynolds number) of a polar CSV."""
     frame = frame.sort_values("alpha_deg")
     alpha = np.radians(frame["alpha_deg"].to_numpy(dtype=float))
     if alpha.size < 3 or np.any(np.diff(alpha) <= 0):
@@ -254,9 +352,37 @@ def polar_from_csv(path: str | os.PathLike, re: float | None = None,
     cd = np.interp(ALPHA_GRID_RAD, alpha, frame["cd"].to_numpy(dtype=float))
     lo, hi = max(alpha[0], ALPHA_GRID_RAD[0]), min(alpha[-1], ALPHA_GRID_RAD[-1])
     a_ld, cl_max = _polar_stats(cl, cd, lo, hi)
-    return Polar(name=path.stem, re=chosen_re, cl=cl, cd=cd, alpha_data_min=lo,
+    return Polar(name=path.stem, re=re, cl=cl, cd=cd, alpha_data_min=lo,
                  alpha_data_max=hi, alpha_trusted_min=lo, alpha_trusted_max=hi,
                  alpha_max_ld=a_ld, cl_max=cl_max, thickness=thickness, mach_ref=mach_ref)
+
+
+def polar_from_csv(path: str | os.PathLike, re: float | None = None,
+                   thickness: float | None = None) -> Polar:
+    """The polar of a user polar CSV (:func:`csv_polars`) at the Reynolds number of the file
+    nearest to ``re`` (geometrically; the lowest when ``re`` is None)."""
+    found = csv_polars(path, thickness)
+    if found[0][0] is None:
+        return found[0][1]
+    levels = np.array([lv for lv, _ in found])
+    target = levels[0] if re is None else re
+    return found[int(np.argmin(np.abs(np.log(levels / target))))][1]
+
+
+def levels_from_csv(path: str | os.PathLike, thickness: float | None = None) -> PolarLevels:
+    """Every Reynolds number of a user polar CSV as :class:`PolarLevels` (data and trusted
+    range: the alpha range common to all of them)."""
+    found = csv_polars(path, thickness)
+    first = found[0][1]
+    if found[0][0] is None:
+        return PolarLevels.single(first)
+    lo = max(p.alpha_data_min for _, p in found)
+    hi = min(p.alpha_data_max for _, p in found)
+    return PolarLevels(first.name, np.array([lv for lv, _ in found]),
+                       np.stack([p.cl for _, p in found]), np.stack([p.cd for _, p in found]),
+                       lo, hi, np.array([p.alpha_trusted_min for _, p in found]),
+                       np.array([p.alpha_trusted_max for _, p in found]), thickness,
+                       first.korn_kappa, first.mach_ref)
 
 
 class PolarDatabase:
@@ -279,6 +405,8 @@ class PolarDatabase:
             self.alpha_max_ld = np.radians(data["alpha_max_ld"].astype(float))
             self.cl_max = data["cl_max"].astype(float)
             self.re_values = np.unique(data["re_values"].astype(float))
+            #: the e^N transition setting the database was built with
+            self.ncrit = float(data["ncrit"][0]) if "ncrit" in data.files else BUNDLED_NCRIT
             alpha = data["alpha_deg"].astype(float)
             n_af = self.airfoil_names.size
             self.airfoil_korn_kappa = (data["airfoil_korn_kappa"].astype(float)
@@ -341,6 +469,22 @@ class PolarDatabase:
             raise UserError(f"Reynolds number must be positive, got {re!r}")
         return int(rows[np.argmin(np.abs(np.log(self.polar_re[rows] / re)))])
 
+    def airfoil_levels(self, name: str) -> PolarLevels:
+        """Every polar of airfoil ``name`` as :class:`PolarLevels` (increasing Re)."""
+        rows = np.flatnonzero(self.polar_airfoil == self.airfoil_index(name))
+        if rows.size == 0:
+            raise UserError(f"airfoil {name!r} has no polar in the database")
+        rows = rows[np.argsort(self.polar_re[rows])]
+        af = self.polar_airfoil[rows[0]]
+        return PolarLevels(
+            name=str(self.airfoil_names[af]), re=self.polar_re[rows].copy(),
+            cl=self.cl[rows], cd=self.cd[rows],
+            alpha_data_min=float(ALPHA_GRID_RAD[0]), alpha_data_max=float(ALPHA_GRID_RAD[-1]),
+            alpha_trusted_min=self.alpha_trusted_min[rows],
+            alpha_trusted_max=self.alpha_trusted_max[rows],
+            thickness=float(self.airfoil_thickness[af]),
+            korn_kappa=float(self.airfoil_korn_kappa[af]))
+
     def polar(self, index: int) -> Polar:
         """The polar stored at row ``index``."""
         return Polar(
@@ -371,41 +515,125 @@ def _load_cached(path: Path) -> PolarDatabase:
     return PolarDatabase(path)
 
 
+@dataclass(frozen=True)
+class ElementReynolds:
+    """Per-element Reynolds data of a Reynolds-dependent table (flat, like the element
+    offsets): ``offsets`` into the table at the element's lower level, the Hermite
+    weights (4, n) of :func:`propsched.reynolds.hermite_weights`, the linear weights (2, n)
+    of its trusted range and ``in_range`` (False: clamped to the database's Re range)."""
+
+    offsets: np.ndarray
+    weights: np.ndarray
+    in_range: np.ndarray
+
+    def take(self, idx) -> ElementReynolds:
+        return ElementReynolds(self.offsets[idx], self.weights[:, idx], self.in_range[idx])
+
+
+def _pack_rows(cl: np.ndarray, cd: np.ndarray, log_re: np.ndarray | None) -> np.ndarray:
+    """One row per table grid point for a single gather: ``(cl, dcl, cd, dcd)`` (Re-less
+    tables, rows in (..., n_alpha) order), or also the ``ln Re`` slopes ``(m_cl, dm_cl, m_cd,
+    dm_cd)`` of tables (..., L, n_alpha), rows in (..., n_alpha, L) order: the two levels an
+    element mixes are adjacent rows (one cache line apart). ``d*`` is the step to the next
+    angle (the step of a table's last angle is never used: indices stop at n - 2)."""
+    cols = [cl, cd]
+    if log_re is not None:
+        cols += [pchip_slopes(log_re, cl, -2), pchip_slopes(log_re, cd, -2)]
+    out = []
+    for c in cols:
+        c = np.asarray(c, dtype=float)
+        step = np.concatenate([np.diff(c, axis=-1), np.zeros((*c.shape[:-1], 1))], axis=-1)
+        if log_re is not None:  # angle-major, level-minor
+            c, step = (np.swapaxes(a, -1, -2) for a in (c, step))
+        out += [np.ascontiguousarray(c).reshape(-1), np.ascontiguousarray(step).reshape(-1)]
+    return np.stack(out, axis=1)
+
+
+def stall_stats(cl: np.ndarray, trusted_min, trusted_max) -> np.ndarray:
+    """``(alpha_clmin, alpha_clmax, cl_min, cl_max)`` (4, ...) of polars ``cl`` (..., n_alpha)
+    on the common grid within their trusted ranges (...): the stall angles and lift extremes
+    the Mach correction keeps (:func:`propsched.compressibility.compressible`)."""
+    grid = ALPHA_GRID_RAD
+    inside = ((grid >= np.asarray(trusted_min)[..., None] - 1e-12)
+              & (grid <= np.asarray(trusted_max)[..., None] + 1e-12))
+    hi = np.where(inside, cl, -np.inf)
+    lo = np.where(inside, cl, np.inf)
+    i_max, i_min = np.argmax(hi, axis=-1), np.argmin(lo, axis=-1)
+    return np.stack([grid[i_min], grid[i_max], np.take_along_axis(cl, i_min[..., None], -1)[..., 0],
+                     np.take_along_axis(cl, i_max[..., None], -1)[..., 0]])
+
+
+def lookup(rows: np.ndarray, offsets, alpha, weights=None, n_levels: int = 1):
+    """The one tabulated-polar kernel: ``(cl, cd)`` at ``alpha`` of the table rows
+    ``offsets + i`` (linear in alpha on the common grid, clamped at its ends), and with the
+    Hermite ``weights`` (4, ...) of a Reynolds-dependent table (``rows`` of :func:`_pack_rows`,
+    ``offsets`` at the element's lower level, ``n_levels`` levels) the mix of the element's two
+    bracketing Re levels."""
+    x = (np.asarray(alpha) - ALPHA_GRID_RAD[0]) * (1.0 / (ALPHA_GRID_RAD[1] - ALPHA_GRID_RAD[0]))
+    x = np.clip(x, 0.0, ALPHA_GRID_RAD.size - 1.000001)
+    i = x.astype(np.intp)
+    frac = x - i
+    if weights is None:
+        g = np.take(rows, offsets + i, axis=0)
+        return g[..., 0] + frac * g[..., 1], g[..., 2] + frac * g[..., 3]
+    k = offsets + i * n_levels
+    v0 = np.take(rows, k, axis=0)  # level j
+    v1 = np.take(rows, k + 1, axis=0)  # level j + 1: the next row
+    v0 = v0[..., 0::2] + frac[..., None] * v0[..., 1::2]  # (cl, cd, m_cl, m_cd)
+    v1 = v1[..., 0::2] + frac[..., None] * v1[..., 1::2]
+    w = weights
+    cl = w[0] * v0[..., 0] + w[1] * v1[..., 0] + w[2] * v0[..., 2] + w[3] * v1[..., 2]
+    cd = w[0] * v0[..., 1] + w[1] * v1[..., 1] + w[2] * v0[..., 3] + w[3] * v1[..., 3]
+    return cl, np.maximum(cd, 1e-6)
+
+
 class PolarTable:
     """Stacked tabulated polars ``cl, cd`` of shape ``(..., n_sections, n_alpha)`` on the common
-    grid, evaluated by linear interpolation with one vectorised gather.
+    grid, or with ``log_re`` (L,) the ``ln Re`` of L Reynolds levels, ``(..., n_sections, L,
+    n_alpha)`` (each section at each level); evaluated by linear interpolation in alpha (and
+    :mod:`propsched.reynolds` in Re) with one vectorised gather per level.
 
     Calling it with ``alpha`` of shape ``(..., n_points, n_sections)`` (the BEM layout: designs x
     operating points x sections, the design axis broadcasting with the table's leading axes)
-    returns ``(cl, cd)`` of the same shape. Angles beyond the grid are clamped to its ends
-    (the BEM flags them through ``alpha_data_*``). With ``section_mach`` (per-section
-    :class:`~propsched.compressibility.SectionMach` arrays of shape (..., n_sections)),
-    ``table(alpha, mach)`` returns the polars corrected to the element Mach numbers ``mach``
-    (same shape as ``alpha``); without it ``mach`` is ignored.
+    returns ``(cl, cd)`` of the same shape; a Reynolds-dependent table also needs the element
+    Reynolds numbers ``re`` (same shape; clamped to the levels). Angles beyond the grid are
+    clamped to its ends (the BEM flags them through ``alpha_data_*``). With ``section_mach``
+    (per-section :class:`~propsched.compressibility.SectionMach` arrays of shape
+    (..., n_sections)), ``table(alpha, mach)`` returns the polars corrected to the element Mach
+    numbers ``mach`` (same shape as ``alpha``); without it ``mach`` is ignored.
+
+    ``alpha_trusted_min/max`` (..., n_sections) hold the trusted range of a Re-less table, and
+    of a Reynolds-dependent one its range at the levels' intersection (conservative);
+    :meth:`trusted_range` gives the range at the element Reynolds numbers (``level_trusted_*``
+    (..., n_sections, L) interpolated linearly in ``ln Re``).
     """
 
     def __init__(self, cl: np.ndarray, cd: np.ndarray, alpha_data_min, alpha_data_max,
-                 alpha_trusted_min, alpha_trusted_max, section_mach: SectionMach | None = None):
+                 alpha_trusted_min, alpha_trusted_max, section_mach: SectionMach | None = None,
+                 log_re: np.ndarray | None = None, compressibility: str = "karman-tsien"):
         self.cl = np.ascontiguousarray(cl, dtype=float)
         self.cd = np.ascontiguousarray(cd, dtype=float)
+        self.log_re = None if log_re is None else np.asarray(log_re, dtype=float)
+        self.compressibility = compressibility
         self.alpha_data_min = np.asarray(alpha_data_min, dtype=float)
         self.alpha_data_max = np.asarray(alpha_data_max, dtype=float)
-        self.alpha_trusted_min = np.asarray(alpha_trusted_min, dtype=float)
-        self.alpha_trusted_max = np.asarray(alpha_trusted_max, dtype=float)
-        self._alpha0 = float(ALPHA_GRID_RAD[0])
-        self._dalpha = float(ALPHA_GRID_RAD[1] - ALPHA_GRID_RAD[0])
+        tmin = np.asarray(alpha_trusted_min, dtype=float)
+        tmax = np.asarray(alpha_trusted_max, dtype=float)
+        #: (4, ..., n_sections[, L]) stall angles and lift extremes (:func:`stall_stats`)
+        self.stall = stall_stats(self.cl, tmin, tmax)
+        if self.log_re is not None:
+            self.level_trusted_min, self.level_trusted_max = tmin, tmax
+            tmin, tmax = tmin.max(axis=-1), tmax.min(axis=-1)
+        self.alpha_trusted_min, self.alpha_trusted_max = tmin, tmax
         self._n = ALPHA_GRID_RAD.size
-        lead = self.cl.shape[:-2]
-        n_sec = self.cl.shape[-2]
+        n_lev = 1 if self.log_re is None else self.log_re.size
+        lead = self.cl.shape[:-2] if self.log_re is None else self.cl.shape[:-3]
+        n_sec = self.cl.shape[len(lead)]
         # row offset of each (design, section) table in the flattened array, laid out so it
         # broadcasts against alpha of shape (*lead, n_points, n_sections)
         rows = np.arange(int(np.prod(lead, dtype=int)) * n_sec).reshape(*lead, 1, n_sec)
-        self._offset = rows * self._n
-        # one row per grid point: (cl, dcl, cd, dcd) so that a single gather serves both
-        # coefficients (the slope of a row's last point is never used: indices stop at n - 2)
-        flat_cl, flat_cd = self.cl.reshape(-1), self.cd.reshape(-1)
-        self._rows = np.stack([flat_cl, np.append(np.diff(flat_cl), 0.0),
-                               flat_cd, np.append(np.diff(flat_cd), 0.0)], axis=1)
+        self._offset = rows * (self._n * n_lev)
+        self._rows = _pack_rows(self.cl, self.cd, self.log_re)
         self.section_mach = section_mach
         self._mach = None
         if section_mach is not None:  # (*lead, 1, S): broadcasts like the row offsets
@@ -414,16 +642,51 @@ class PolarTable:
                                        for a in (section_mach.thickness, section_mach.kappa,
                                                  section_mach.mach_ref)))
 
-    def __call__(self, alpha, mach=None):
-        cl, cd = self._interp(alpha, self._offset)
+    @property
+    def reynolds_dependent(self) -> bool:
+        return self.log_re is not None
+
+    def __call__(self, alpha, mach=None, re=None):
+        if self.log_re is None:
+            cl, cd = lookup(self._rows, self._offset, alpha)
+        else:
+            if re is None:
+                raise ValueError("a Reynolds-dependent polar table needs the element Re")
+            shape = np.broadcast_shapes(np.shape(alpha), np.shape(re), self._offset.shape)
+            el = self.element_reynolds(shape, np.broadcast_to(re, shape).reshape(-1))
+            cl, cd = lookup(self._rows, el.offsets.reshape(shape), alpha,
+                            el.weights.reshape(4, *shape), self.log_re.size)
         if mach is None or self._mach is None:
             return cl, cd
-        return compressible(cl, cd, mach, self._mach)
+        return compressible(cl, cd, mach, self._mach, model=self.compressibility,
+                            stall=(alpha, *self.stall_data(re)))
+
+    def stall_data(self, re=None):
+        """:func:`stall_stats` at the element Reynolds numbers ``re`` (..., n_points,
+        n_sections), linear in ln Re between levels (a Re-less table: (..., 1, n_sections))."""
+        return level_values(self.log_re, self.stall[..., None, :, :] if self.log_re is not None
+                            else self.stall[..., None, :], re)
 
     def element_offsets(self, shape) -> np.ndarray:
         """Flat table offsets of every element of an ``alpha`` array of ``shape`` (for
         :meth:`at`)."""
         return np.broadcast_to(self._offset, shape).reshape(-1)
+
+    def element_reynolds(self, shape, re_flat) -> ElementReynolds:
+        """:class:`ElementReynolds` of the elements of an ``alpha`` array of ``shape`` at the
+        flat Reynolds numbers ``re_flat``."""
+        pos = locate(self.log_re, re_flat)
+        return ElementReynolds(self.element_offsets(shape) + pos.j,
+                               np.stack(hermite_weights(pos)), pos.in_range)
+
+    def trusted_range(self, re=None):
+        """Trusted alpha range ``(lo, hi)`` at the element Reynolds numbers ``re`` (shape
+        (..., n_points, n_sections)); a Re-less table returns its (..., 1, n_sections)
+        range."""
+        if self.log_re is None or re is None:
+            return self.alpha_trusted_min[..., None, :], self.alpha_trusted_max[..., None, :]
+        return level_trusted(self.log_re, self.level_trusted_min[..., None, :, :],
+                             self.level_trusted_max[..., None, :, :], re)
 
     def element_mach_data(self, shape) -> SectionMach | None:
         """The Mach-correction data of every element of an ``alpha`` array of ``shape``, flat
@@ -433,29 +696,73 @@ class PolarTable:
         return SectionMach(*(np.broadcast_to(a, shape).reshape(-1) for a in
                              (self._mach.thickness, self._mach.kappa, self._mach.mach_ref)))
 
-    def at(self, offsets):
-        """``alpha -> (cl, cd)`` of the flat elements with table ``offsets`` (Mach 0)."""
-        return lambda alpha: self._interp(alpha, offsets)
-
-    def _interp(self, alpha, offset):
-        x = (np.asarray(alpha) - self._alpha0) * (1.0 / self._dalpha)
-        x = np.clip(x, 0.0, self._n - 1.000001)
-        i = x.astype(np.intp)
-        frac = x - i
-        g = np.take(self._rows, offset + i, axis=0)
-        return g[..., 0] + frac * g[..., 1], g[..., 2] + frac * g[..., 3]
+    def at(self, offsets, reynolds: ElementReynolds | None = None):
+        """``alpha -> (cl, cd)`` of the flat elements with table ``offsets`` (Mach 0; for a
+        Reynolds-dependent table ``reynolds`` of those elements, whose offsets are used)."""
+        if reynolds is None:
+            return lambda alpha: lookup(self._rows, offsets, alpha)
+        n_lev = self.log_re.size
+        return lambda alpha: lookup(self._rows, reynolds.offsets, alpha, reynolds.weights,
+                                    n_lev)
 
     @classmethod
     def stack(cls, tables: list[PolarTable]) -> PolarTable:
-        """Stack per-propeller tables (all with the same number of sections) along a new
-        leading design axis (compressible only if every table is)."""
+        """Stack per-propeller tables (all with the same number of sections and the same Re
+        levels) along a new leading design axis (compressible only if every table is)."""
         mach = None
+        first = tables[0]
         if all(t.section_mach is not None for t in tables):
-            mach = SectionMach(*(np.stack([np.broadcast_to(getattr(t.section_mach, f),
-                                                           t.cl.shape[:-1]) for t in tables])
+            n_sec = [t.alpha_data_min.shape for t in tables]
+            mach = SectionMach(*(np.stack([np.broadcast_to(getattr(t.section_mach, f), n)
+                                           for t, n in zip(tables, n_sec, strict=True)])
                                  for f in ("thickness", "kappa", "mach_ref")))
+        if first.log_re is not None:
+            if any(t.log_re is None or not np.array_equal(t.log_re, first.log_re)
+                   for t in tables):
+                raise ValueError("stacked Reynolds-dependent tables need the same Re levels")
+            tmin = np.stack([t.level_trusted_min for t in tables])
+            tmax = np.stack([t.level_trusted_max for t in tables])
+        else:
+            tmin = np.stack([t.alpha_trusted_min for t in tables])
+            tmax = np.stack([t.alpha_trusted_max for t in tables])
         return cls(np.stack([t.cl for t in tables]), np.stack([t.cd for t in tables]),
-                   np.stack([t.alpha_data_min for t in tables]),
-                   np.stack([t.alpha_data_max for t in tables]),
-                   np.stack([t.alpha_trusted_min for t in tables]),
-                   np.stack([t.alpha_trusted_max for t in tables]), mach)
+                   np.stack([np.broadcast_to(t.alpha_data_min, t.alpha_trusted_min.shape)
+                             for t in tables]),
+                   np.stack([np.broadcast_to(t.alpha_data_max, t.alpha_trusted_max.shape)
+                             for t in tables]),
+                   tmin, tmax, mach, first.log_re, first.compressibility)
+
+
+def level_values(log_re, levels, re):
+    """Per-level values ``levels`` (k, ..., L) at Reynolds numbers ``re`` (linear in ln Re,
+    clamped beyond the levels): a list of k arrays; a Re-less table (``log_re`` None) returns
+    its k arrays as they are."""
+    if log_re is None or re is None:
+        return list(levels if log_re is None else levels[..., -1])
+    pos = locate(log_re, re)
+    w0, w1 = linear_weights(pos)
+    shape = np.broadcast_shapes(np.shape(re), levels.shape[1:-1])
+    j = np.broadcast_to(pos.j, shape)[..., None]
+    out = []
+    for lv in levels:
+        lv = np.broadcast_to(lv, (*shape, lv.shape[-1]))
+        out.append(w0 * np.take_along_axis(lv, j, -1)[..., 0]
+                   + w1 * np.take_along_axis(lv, j + 1, -1)[..., 0])
+    return out
+
+
+def level_trusted(log_re, level_min, level_max, re):
+    """The trusted range ``(lo, hi)`` at Reynolds numbers ``re`` from per-level ranges
+    ``level_min/max`` (..., L) broadcasting against ``re`` (...,): linear in ``ln Re``,
+    clamped beyond the levels."""
+    pos = locate(log_re, re)
+    w0, w1 = linear_weights(pos)
+    shape = np.broadcast_shapes(np.shape(re), level_min.shape[:-1])
+    j = np.broadcast_to(pos.j, shape)[..., None]
+
+    def at(levels):
+        lv = np.broadcast_to(levels, (*shape, levels.shape[-1]))
+        return (w0 * np.take_along_axis(lv, j, -1)[..., 0]
+                + w1 * np.take_along_axis(lv, j + 1, -1)[..., 0])
+
+    return at(level_min), at(level_max)

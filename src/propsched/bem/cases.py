@@ -10,21 +10,36 @@ import numpy as np
 
 from propsched.bem.types import Operating, Rotor
 from propsched.compressibility import SectionMach, compressible
-from propsched.polars import ALPHA_GRID_RAD
+from propsched.polars import (
+    ALPHA_GRID_RAD,
+    ElementReynolds,
+    level_trusted,
+    level_values,
+    lookup,
+    stall_stats,
+)
+from propsched.reynolds import hermite_weights, locate
 
 
 class CasePolars:
     """Section polars of K rotor cases as a view on a parent table (case k uses design row
     ``d[k]`` of a :class:`PolarTable` or any object with its ``cl, cd`` (D, S, n_alpha)
     arrays on the common grid and ``alpha_*`` (D, S) ranges), evaluated like the table:
-    linear interpolation, ``alpha`` of shape (..., K, P, S). Usable as a :class:`Rotor`
-    polar; ``take`` selects cases and ``rows`` single elements, both without copying the
-    tables. ``section_mach``: the Mach-correction data laid out like the offsets, or None
-    (Mach-0 polars)."""
+    linear interpolation in alpha (and, for a Reynolds-dependent :class:`PolarTable`, Hermite
+    in ln Re at the element Reynolds numbers ``re``), ``alpha`` of shape (..., K, P, S). Usable
+    as a :class:`Rotor` polar; ``take`` selects cases and ``rows`` single elements, both
+    without copying the tables. ``section_mach``: the Mach-correction data laid out like the
+    offsets, or None (Mach-0 polars)."""
 
     def __init__(self, cl, cd, off, data_min, data_max, trusted_min, trusted_max,
-                 section_mach: SectionMach | None = None):
+                 section_mach: SectionMach | None = None, *, rows=None, log_re=None,
+                 level_trusted=None, compressibility: str = "karman-tsien", stall=None):
         self._cl, self._cd, self._off = cl, cd, off  # flat tables, (K, 1, S) row offsets
+        self._rows = rows  # packed rows of a PolarTable (polars.lookup), or None
+        self.log_re = log_re
+        self.level_trusted = level_trusted  # (K, S, L) pairs (min, max) of a Re table
+        self.compressibility = compressibility
+        self.stall = stall  # (4, K, S[, L]) stall angles and lift extremes, or None
         self.section_mach = section_mach
         self.alpha_data_min, self.alpha_data_max = data_min, data_max  # (K, S)
         self.alpha_trusted_min, self.alpha_trusted_max = trusted_min, trusted_max
@@ -32,39 +47,99 @@ class CasePolars:
         self._a0 = float(ALPHA_GRID_RAD[0])
         self._inv = 1.0 / float(ALPHA_GRID_RAD[1] - ALPHA_GRID_RAD[0])
 
+    @property
+    def reynolds_dependent(self) -> bool:
+        return self.log_re is not None
+
     @classmethod
     def from_table(cls, pol, d=None) -> CasePolars:
         """Cases ``d`` (design rows; default all) of a tabulated polar (see
         :func:`tabulated`)."""
-        n_s, n_a = pol.cl.shape[1], pol.cl.shape[2]
+        log_re = getattr(pol, "log_re", None)
+        n_lev = 1 if log_re is None else log_re.size
+        n_d, n_s = pol.cl.shape[0], pol.cl.shape[1]
         if d is None:
-            d = np.arange(pol.cl.shape[0])
-        dp = d if pol.cl.shape[0] > 1 else np.zeros_like(d)
-        off = ((dp[:, None] * n_s + np.arange(n_s)[None, :]) * n_a)[:, None, :]
+            d = np.arange(n_d)
+        dp = d if n_d > 1 else np.zeros_like(d)
+        off = ((dp[:, None] * n_s + np.arange(n_s)[None, :]) * (n_lev * pol.cl.shape[-1])
+               )[:, None, :]
 
         def rows(x):
-            return np.broadcast_to(np.asarray(x, dtype=float), pol.cl.shape[:2])[dp]
+            return np.broadcast_to(np.asarray(x, dtype=float), (n_d, n_s))[dp]
 
         mach = getattr(pol, "section_mach", None)
         if mach is not None:
             mach = _map(mach, lambda a: rows(a)[:, None, :])
-        return cls(pol.cl.reshape(-1), pol.cd.reshape(-1), off, rows(pol.alpha_data_min),
-                   rows(pol.alpha_data_max), rows(pol.alpha_trusted_min),
-                   rows(pol.alpha_trusted_max), mach)
+        packed = getattr(pol, "_rows", None)
+        stall = getattr(pol, "stall", None)
+        if stall is None and mach is not None:
+            stall = stall_stats(pol.cl, np.broadcast_to(pol.alpha_trusted_min, (n_d, n_s)),
+                                np.broadcast_to(pol.alpha_trusted_max, (n_d, n_s)))
+        if stall is not None:
+            stall = np.broadcast_to(stall, (4, n_d, *stall.shape[2:]))[:, dp]
+        level = None
+        if log_re is not None:
+            level = (pol.level_trusted_min[dp], pol.level_trusted_max[dp])
+        return cls(None if packed is not None else pol.cl.reshape(-1),
+                   None if packed is not None else pol.cd.reshape(-1), off,
+                   rows(pol.alpha_data_min), rows(pol.alpha_data_max),
+                   rows(pol.alpha_trusted_min), rows(pol.alpha_trusted_max), mach, rows=packed,
+                   log_re=log_re, level_trusted=level,
+                   compressibility=getattr(pol, "compressibility", "karman-tsien"),
+                   stall=stall)
+
+    def _like(self, off, k, mach) -> CasePolars:
+        level = None if self.level_trusted is None else tuple(a[k] for a in self.level_trusted)
+        pick = (lambda a: a[k]) if k is not None else (lambda a: a)
+        return CasePolars(self._cl, self._cd, off,
+                          *(None if a is None else pick(a) for a in (
+                              self.alpha_data_min, self.alpha_data_max,
+                              self.alpha_trusted_min, self.alpha_trusted_max)),
+                          mach, rows=self._rows, log_re=self.log_re, level_trusted=level,
+                          compressibility=self.compressibility,
+                          stall=None if self.stall is None or k is None else self.stall[:, k])
 
     def take(self, k) -> CasePolars:
         mach = None if self.section_mach is None else _map(self.section_mach, lambda a: a[k])
-        return CasePolars(self._cl, self._cd, self._off[k], self.alpha_data_min[k],
-                          self.alpha_data_max[k], self.alpha_trusted_min[k],
-                          self.alpha_trusted_max[k], mach)
+        return self._like(self._off[k], k, mach)
 
-    def rows(self, k, s) -> CasePolars:
-        """Flat elements (case k[i], section s[i]): a polar of alpha (..., n_elements)."""
-        return self.at(self._off[k, 0, s])
+    def rows(self, k, s, re=None):
+        """Flat elements (case k[i], section s[i]): ``alpha -> (cl, cd)`` (Mach 0) of alpha
+        (..., n_elements), at the elements' Reynolds numbers ``re`` (n_elements,) for a
+        Reynolds-dependent table."""
+        off = self._off[k, 0, s]
+        if self.log_re is None:
+            return self.at(off)
+        pos = locate(self.log_re, re)
+        el = ElementReynolds(off + pos.j, np.stack(hermite_weights(pos)),
+                             pos.in_range)
+        return self.at(el.offsets, el)
 
     def element_offsets(self, shape) -> np.ndarray:
         """Flat table offsets of every element of a (K or 1, P, S) problem ``shape``."""
         return np.broadcast_to(self._off, shape).reshape(-1)
+
+    def element_reynolds(self, shape, re_flat) -> ElementReynolds:
+        """:class:`~propsched.polars.ElementReynolds` of the elements of ``shape`` at the
+        flat Reynolds numbers ``re_flat``."""
+        pos = locate(self.log_re, re_flat)
+        return ElementReynolds(self.element_offsets(shape) + pos.j,
+                               np.stack(hermite_weights(pos)), pos.in_range)
+
+    def trusted_range(self, re=None):
+        """Trusted alpha range ``(lo, hi)`` (K, P, S) at the element Reynolds numbers ``re``
+        (a Re-less table: its (K, 1, S) range)."""
+        if self.log_re is None or re is None:
+            return self.alpha_trusted_min[:, None, :], self.alpha_trusted_max[:, None, :]
+        lo, hi = self.level_trusted
+        return level_trusted(self.log_re, lo[:, None], hi[:, None], re)
+
+    def stall_data(self, re=None):
+        """Stall angles and lift extremes (4 arrays (K, P, S)) at the element Reynolds numbers
+        ``re`` (:func:`propsched.polars.stall_stats`)."""
+        if self.log_re is None:
+            return list(self.stall[:, :, None, :])
+        return level_values(self.log_re, self.stall[:, :, None], re)
 
     def element_mach_data(self, shape) -> SectionMach | None:
         """The Mach-correction data of every element of a (K or 1, P, S) problem ``shape``,
@@ -73,21 +148,39 @@ class CasePolars:
             return None
         return _map(self.section_mach, lambda a: np.broadcast_to(a, shape).reshape(-1))
 
-    def at(self, offsets) -> CasePolars:
+    def at(self, offsets, reynolds: ElementReynolds | None = None) -> CasePolars:
         """The polar of flat elements given by their table ``offsets`` (from
-        :meth:`element_offsets`): a (Mach-0) polar of alpha (..., n_elements)."""
-        return CasePolars(self._cl, self._cd, offsets, None, None, None, None)
+        :meth:`element_offsets`, or with ``reynolds`` its offsets): a (Mach-0) polar of alpha
+        (..., n_elements)."""
+        if reynolds is not None:
+            rows, n_lev = self._rows, self.log_re.size
+            return lambda alpha: lookup(rows, reynolds.offsets, alpha, reynolds.weights, n_lev)
+        return CasePolars(self._cl, self._cd, offsets, None, None, None, None, rows=self._rows,
+                          compressibility=self.compressibility)
 
-    def __call__(self, alpha, mach=None):
-        x = np.clip((np.asarray(alpha) - self._a0) * self._inv, 0.0, self._n - 1.000001)
-        i = x.astype(np.intp)
-        frac = x - i
-        k = self._off + i
-        cl0, cd0 = self._cl[k], self._cd[k]
-        cl, cd = cl0 + frac * (self._cl[k + 1] - cl0), cd0 + frac * (self._cd[k + 1] - cd0)
+    def __call__(self, alpha, mach=None, re=None):
+        if self.log_re is not None:
+            if re is None:
+                raise ValueError("a Reynolds-dependent polar needs the element Re")
+            shape = np.broadcast_shapes(np.shape(alpha), np.shape(re), self._off.shape)
+            el = self.element_reynolds(shape, np.broadcast_to(re, shape).reshape(-1))
+            off = el.offsets.reshape(shape)
+            cl, cd = lookup(self._rows, off, alpha, el.weights.reshape(4, *shape),
+                            self.log_re.size)
+        elif self._rows is not None:
+            cl, cd = lookup(self._rows, self._off, alpha)
+        else:
+            x = np.clip((np.asarray(alpha) - self._a0) * self._inv, 0.0, self._n - 1.000001)
+            i = x.astype(np.intp)
+            frac = x - i
+            k = self._off + i
+            cl0, cd0 = self._cl[k], self._cd[k]
+            cl, cd = cl0 + frac * (self._cl[k + 1] - cl0), cd0 + frac * (self._cd[k + 1] - cd0)
         if mach is None or self.section_mach is None:
             return cl, cd
-        return compressible(cl, cd, mach, self.section_mach)
+        stall = None if self.stall is None else (alpha, *self.stall_data(re))
+        return compressible(cl, cd, mach, self.section_mach, model=self.compressibility,
+                            stall=stall)
 
 
 def _map(mach: SectionMach, index) -> SectionMach:
@@ -102,7 +195,8 @@ def tabulated(pol) -> bool:
     if isinstance(pol, CasePolars):
         return True
     cl = getattr(pol, "cl", None)
-    return (isinstance(cl, np.ndarray) and cl.ndim == 3 and cl.flags.c_contiguous
+    n_dim = 3 if getattr(pol, "log_re", None) is None else 4
+    return (isinstance(cl, np.ndarray) and cl.ndim == n_dim and cl.flags.c_contiguous
             and all(hasattr(pol, k) for k in ("cd", "alpha_data_min", "alpha_data_max",
                                               "alpha_trusted_min", "alpha_trusted_max")))
 

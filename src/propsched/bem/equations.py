@@ -27,6 +27,7 @@ import math
 from dataclasses import dataclass
 
 from propsched.bem.backend import NUMPY, smooth_abs, smooth_max
+from propsched.reynolds import element_reynolds
 
 #: Floor on the Prandtl factor so that a section placed exactly at the tip or hub stays finite:
 #: the residual then drives it to (almost) zero lift, i.e. zero load, which is the physical limit.
@@ -150,24 +151,31 @@ def element_mach(velocity, omega, r, speed_of_sound, ops=NUMPY):
     return ops.sqrt(velocity * velocity + (omega * r) ** 2) / speed_of_sound
 
 
-def at_element_mach(polar, *, velocity, omega, r, speed_of_sound, ops=NUMPY):
-    """``polar`` itself, or with ``speed_of_sound`` given, ``alpha -> polar(alpha, mach)`` at the
-    :func:`element_mach` (a Mach-corrected polar, :mod:`propsched.compressibility`)."""
-    if speed_of_sound is None:
+def at_element_mach(polar, *, velocity, omega, r, speed_of_sound, ops=NUMPY, chord=None,
+                    nu=None):
+    """``polar`` itself, or ``alpha -> polar(alpha, mach, re)`` at the :func:`element_mach`
+    when ``speed_of_sound`` is given (a Mach-corrected polar, :mod:`propsched.compressibility`)
+    and at the :func:`propsched.reynolds.element_reynolds` when the kinematic viscosity ``nu``
+    is given (a Reynolds-dependent polar)."""
+    if speed_of_sound is None and nu is None:
         return polar
-    mach = element_mach(velocity, omega, r, speed_of_sound, ops)
-    return lambda alpha: polar(alpha, mach)
+    mach = None if speed_of_sound is None else element_mach(velocity, omega, r,
+                                                            speed_of_sound, ops)
+    if nu is None:
+        return lambda alpha: polar(alpha, mach)
+    re = element_reynolds(chord, velocity, omega, r, nu, ops)
+    return lambda alpha: polar(alpha, mach, re)
 
 
 def inflow_residual(phi, *, theta, r, chord, blades, r_tip, r_hub, velocity, omega, polar,
-                    loss: LossModel, ops=NUMPY, speed_of_sound=None):
+                    loss: LossModel, ops=NUMPY, speed_of_sound=None, nu=None):
     """Ning's residual ``R(phi) = sin(phi)(1 - k) - V/(Omega r) cos(phi)(1 + k')``; with
-    ``speed_of_sound`` [m/s] the polar is called as ``polar(alpha, mach)``
-    (:func:`at_element_mach`).
+    ``speed_of_sound`` [m/s] and/or ``nu`` [m^2/s] the polar is called at the element Mach and
+    Reynolds numbers (:func:`at_element_mach`).
 
     Returns ``(R, cl, cd, F)``."""
     polar = at_element_mach(polar, velocity=velocity, omega=omega, r=r,
-                            speed_of_sound=speed_of_sound, ops=ops)
+                            speed_of_sound=speed_of_sound, ops=ops, chord=chord, nu=nu)
     st = element_state(phi, theta=theta, r=r, chord=chord, blades=blades, r_tip=r_tip,
                        r_hub=r_hub, polar=polar, loss=loss, ops=ops)
     return state_residual(st, r=r, velocity=velocity, omega=omega), st.cl, st.cd, st.F
@@ -202,17 +210,17 @@ def element_loads(W, rho, chord, blades, r, cn, ct):
 
 
 def section_loads(phi, *, theta, r, chord, blades, r_tip, r_hub, velocity, omega, rho, polar,
-                  loss: LossModel, ops=NUMPY, speed_of_sound=None) -> SectionLoads:
+                  loss: LossModel, ops=NUMPY, speed_of_sound=None, nu=None) -> SectionLoads:
     """Loads of each blade element at inflow angle ``phi`` (all ``blades`` blades together).
 
     ``1 + a = 1/(1 - k)``, ``1 - a' = 1/(1 + k')``; the relative speed comes from the better
     conditioned side of the velocity triangle, ``W = Omega r (1 - a') / cos(phi)`` or
     ``W = V (1 + a) / sin(phi)`` (equal at a solution of the residual; the first also holds in
-    hover, V = 0); loads by :func:`element_loads`. ``speed_of_sound``: as in
+    hover, V = 0); loads by :func:`element_loads`. ``speed_of_sound``, ``nu``: as in
     :func:`inflow_residual`.
     """
     polar = at_element_mach(polar, velocity=velocity, omega=omega, r=r,
-                            speed_of_sound=speed_of_sound, ops=ops)
+                            speed_of_sound=speed_of_sound, ops=ops, chord=chord, nu=nu)
     st = element_state(phi, theta=theta, r=r, chord=chord, blades=blades, r_tip=r_tip,
                        r_hub=r_hub, polar=polar, loss=loss, ops=ops)
     one_minus_k = _nonzero(ops, 1.0 - st.k)

@@ -26,8 +26,16 @@ from propsched.bem.equations import (
     state_residual,
 )
 from propsched.bem.numerics import first_bracket, illinois
-from propsched.bem.types import OK, BEMResult, Operating, Rotor, alpha_in_range, case_status
-from propsched.compressibility import compressible
+from propsched.bem.types import (
+    ALPHA_RANGE_TOL,
+    OK,
+    BEMResult,
+    Operating,
+    Rotor,
+    case_status,
+)
+from propsched.compressibility import compressible, mach_in_range
+from propsched.reynolds import element_reynolds, locate
 
 PHI_EPS = 1e-6
 N_SCAN = 7  # bracket scan points per search region (15 deg apart in the propeller region)
@@ -44,6 +52,21 @@ def sound_for(rotor: Rotor, op: Operating):
     if getattr(rotor.polars, "section_mach", None) is None:
         return None
     return op.speed_of_sound[..., None]
+
+
+def nu_for(rotor: Rotor, op: Operating):
+    """Kinematic viscosity (..., 1) for the equations when the rotor polar depends on the
+    Reynolds number (:mod:`propsched.reynolds`), else None."""
+    if not getattr(rotor.polars, "reynolds_dependent", False):
+        return None
+    return op.nu[..., None]
+
+
+def element_re(rotor: Rotor, op: Operating):
+    """Element Reynolds numbers (D, P, S) of the undisturbed relative flow
+    (:func:`propsched.reynolds.element_reynolds`)."""
+    return element_reynolds(rotor.chord, op.velocity[..., None], op.omega[..., None], rotor.r,
+                            op.nu[..., None])
 
 
 class ElementResidual:
@@ -78,33 +101,55 @@ class ElementResidual:
             self._table = CasePolars.from_table(pol)
         else:
             self._table, self._polar = None, pol
+        # Reynolds-dependent polars: the (phi-independent) element Reynolds numbers and their
+        # level offsets and weights, computed once
+        self._re = self._reynolds = None
+        if getattr(pol, "reynolds_dependent", False):
+            self._re = flat(element_re(rotor, op))
+            if self._table is not None:
+                self._reynolds = self._table.element_reynolds(self.shape, self._re)
         if self._table is not None:
             self._offsets = self._table.element_offsets(self.shape)
-        # Mach-corrected polars: the (phi-independent) element Mach numbers, computed once
+        # Mach-corrected polars: the (phi-independent) element Mach numbers, computed once,
+        # and the trusted range that bounds the attached-flow lift correction
         self._mach = self._mach_data = None
         if getattr(pol, "section_mach", None) is not None:
             self._mach = flat(element_mach(v, w, rotor.r, op.speed_of_sound[..., None]))
             if self._table is not None:
                 self._mach_data = self._table.element_mach_data(self.shape)
+                stall = self._table.stall_data(
+                    None if self._re is None else self._re.reshape(self.shape))
+                self._stall = np.stack([flat(x) for x in stall])
+        self._model = getattr(pol, "compressibility", "karman-tsien")
 
     def polar(self, idx):
         """``alpha -> (cl, cd)`` of the flat elements ``idx``."""
         everything = len(idx) == self.size
         if self._table is not None:
-            base = self._table.at(self._offsets if everything else self._offsets[idx])
+            reynolds = self._reynolds
+            if reynolds is not None and not everything:
+                reynolds = reynolds.take(idx)
+            base = self._table.at(self._offsets if everything else self._offsets[idx],
+                                  reynolds)
             if self._mach_data is None:
                 return base
             mach = self._mach if everything else self._mach[idx]
             data = self._mach_data if everything else self._mach_data.take(idx)
-            return lambda alpha: compressible(*base(alpha), mach, data)
+            stall = self._stall if everything else self._stall[:, idx]
+            model = self._model
+            return lambda alpha: compressible(*base(alpha), mach, data, model=model,
+                                              stall=(alpha, *stall))
 
         def whole(alpha):
             full = np.zeros(self.shape)
             full.reshape(-1)[idx] = alpha
-            if self._mach is None:
+            mach = None if self._mach is None else self._mach.reshape(self.shape)
+            if self._re is not None:
+                cl, cd = self._polar(full, mach, self._re.reshape(self.shape))
+            elif self._mach is None:
                 cl, cd = self._polar(full)
             else:
-                cl, cd = self._polar(full, self._mach.reshape(self.shape))
+                cl, cd = self._polar(full, mach)
             return (np.broadcast_to(cl, self.shape).reshape(-1)[idx],
                     np.broadcast_to(cd, self.shape).reshape(-1)[idx])
 
@@ -206,7 +251,7 @@ def _loads(rotor: Rotor, op: Operating, pitch, phi, loss: LossModel):
     s = section_loads(phi, theta=theta, r=rotor.r, chord=rotor.chord, blades=rotor.blades,
                       r_tip=rotor.r_tip, r_hub=rotor.r_hub, velocity=op.velocity[..., None],
                       omega=op.omega[..., None], rho=op.rho[..., None], polar=rotor.polars,
-                      speed_of_sound=sound_for(rotor, op),
+                      speed_of_sound=sound_for(rotor, op), nu=nu_for(rotor, op),
                       loss=loss)
     return s, np.sum(s.dT_dr * rotor.dr, axis=-1), np.sum(s.dQ_dr * rotor.dr, axis=-1)
 
@@ -238,13 +283,25 @@ def analyze(rotor: Rotor, op: Operating, pitch=0.0, loss: LossModel = LossModel(
     eta = np.where((power > 0) & (thrust > 0), eta, 0.0)
     pol = rotor.polars
     tip_speed = op.omega * rotor.r_tip[..., 0]
+    re = element_re(rotor, op)
+    mach = element_mach(op.velocity[..., None], op.omega[..., None], rotor.r,
+                        op.speed_of_sound[..., None])
+    trusted = getattr(pol, "trusted_range", None)
+    if trusted is not None:
+        lo, hi = trusted(re if getattr(pol, "reynolds_dependent", False) else None)
+    else:
+        lo, hi = pol.alpha_trusted_min[:, None, :], pol.alpha_trusted_max[:, None, :]
+    re_ok = np.ones(re.shape, dtype=bool)
+    if getattr(pol, "reynolds_dependent", False):
+        re_ok = locate(pol.log_re, re).in_range
     return BEMResult(
         thrust=thrust, torque=torque, power=power, CT=CT, CQ=CQ, CP=CP, J=J, eta=eta,
         tip_mach=np.sqrt(op.velocity**2 + tip_speed**2) / op.speed_of_sound,
         pitch=np.broadcast_to(pitch, thrust.shape), converged=conv.all(axis=-1),
         status=case_status(thrust, power, s.alpha, pol, region, conv),
-        phi=phi, alpha=s.alpha, re=s.W * rotor.chord / op.nu[..., None],
-        mach=s.W / op.speed_of_sound[..., None], cl=s.cl, cd=s.cd, a=s.a, ap=s.ap,
+        phi=phi, alpha=s.alpha, re=re, mach=mach, cl=s.cl, cd=s.cd, a=s.a, ap=s.ap,
         dT_dr=s.dT_dr, dQ_dr=s.dQ_dr,
-        alpha_trusted=alpha_in_range(s.alpha, pol.alpha_trusted_min, pol.alpha_trusted_max),
+        alpha_trusted=(s.alpha >= lo - ALPHA_RANGE_TOL) & (s.alpha <= hi + ALPHA_RANGE_TOL),
+        re_in_range=np.broadcast_to(re_ok, s.alpha.shape).copy(),
+        mach_in_range=np.broadcast_to(mach_in_range(mach), s.alpha.shape).copy(),
     )

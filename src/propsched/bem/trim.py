@@ -21,7 +21,7 @@ import numpy as np
 from propsched.bem.blocks import block_of, join, point_blocks, run_blocks
 from propsched.bem.cases import Cases
 from propsched.bem.equations import LossModel
-from propsched.bem.inflow import analyze, rotor_loads, solve_inflow_near
+from propsched.bem.inflow import analyze, element_re, rotor_loads, solve_inflow_near
 from propsched.bem.numerics import illinois, illinois_update
 from propsched.bem.types import Operating, Rotor, TrimResult
 from propsched.polars import ALPHA_GRID_RAD
@@ -39,9 +39,13 @@ def pitch_guess(rotor: Rotor, op: Operating, thrust):
     twist75 = rotor.twist[rows, 0, i75][:, None]
     pol = rotor.polars
     # cl, cd of the 3/4-radius section at every grid angle (n_alpha, K)
-    cl, cd = pol.rows(rows, i75)(ALPHA_GRID_RAD[:, None] + np.zeros((1, r.shape[0])))
+    re75 = None
     lo = pol.alpha_trusted_min[rows, i75]
     hi = pol.alpha_trusted_max[rows, i75]
+    if getattr(pol, "reynolds_dependent", False):
+        re75 = element_re(rotor, op)[rows, 0, i75]
+        lo, hi = (x[rows, 0, i75] for x in pol.trusted_range(element_re(rotor, op)))
+    cl, cd = pol.rows(rows, i75, re75)(ALPHA_GRID_RAD[:, None] + np.zeros((1, r.shape[0])))
     grid = ALPHA_GRID_RAD[:, None]
     ld = np.where((grid >= lo) & (grid <= hi), cl / np.maximum(cd, 1e-6), -np.inf)
     alpha = ALPHA_GRID_RAD[np.argmax(ld, axis=0)][:, None]

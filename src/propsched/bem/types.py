@@ -139,6 +139,10 @@ class BEMResult:
     dT_dr: np.ndarray
     dQ_dr: np.ndarray
     alpha_trusted: np.ndarray  # (D, P, S) bool: alpha within the polar's trusted range
+    #: (D, P, S) bool: element Re within the polar database's levels (else clamped to them)
+    re_in_range: np.ndarray
+    #: (D, P, S) bool: element Mach within the compressibility model's range
+    mach_in_range: np.ndarray
 
     @property
     def valid(self) -> np.ndarray:

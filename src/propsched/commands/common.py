@@ -76,11 +76,26 @@ def floats(text: str) -> list[float]:
 
 
 def add_compressibility_option(p: argparse.ArgumentParser) -> None:
-    """``--compressibility on|off`` (read by :func:`propsched.commands.main.main`)."""
-    p.add_argument("--compressibility", choices=["on", "off"], default="on",
-                   help="correct the section polars to each element's Mach number "
-                        "(Prandtl-Glauert lift, Korn/Lock drag rise; default on); off = the "
-                        "paper's Mach-0 polars. The tip-Mach limit is separate")
+    """The physics options ``--compressibility``, ``--reynolds``, ``--ncrit`` (read by
+    :func:`propsched.commands.main.main` into the run's :class:`propsched.config.RunConfig`;
+    unset: ``$PROPSCHED_COMPRESSIBILITY``/``_REYNOLDS``/``_NCRIT`` or the defaults)."""
+    p.add_argument("--compressibility",
+                   choices=["on", "off", "karman-tsien", "prandtl-glauert"], default=None,
+                   help="correct the section polars to each element's Mach number (on = "
+                        "karman-tsien: Karman-Tsien lift in the attached range, stall lift "
+                        "reduced with Mach as XROTOR does, Korn/Lock drag rise; valid to "
+                        "element Mach 0.9, beyond it flagged; default on); prandtl-glauert: "
+                        "the former lift rule; off = the paper's Mach-0 polars")
+    p.add_argument("--reynolds", choices=["flight", "station"], default=None,
+                   help="section Reynolds number: flight = each element's chord x relative "
+                        "speed / kinematic viscosity at the flight condition, polars "
+                        "interpolated in ln Re between the database levels (default); "
+                        "station = the paper's fixed 're' of each station in the propeller "
+                        "file")
+    p.add_argument("--ncrit", type=number, default=None,
+                   help="transition setting (e^N Ncrit) of the bundled polar database: 9 "
+                        "(default, low-turbulence tunnel) or a database built with "
+                        "scripts/build_polars.py --ncrit N (docs/theory/polars.md)")
 
 
 def number_list(text: str) -> list[float]:

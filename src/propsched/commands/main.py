@@ -20,6 +20,14 @@ from pathlib import Path
 
 from propsched import __version__, runtime
 from propsched.commands.help import HelpFormatter
+from propsched.config import (
+    ENV_NAMES,
+    RunConfig,
+    from_environment,
+    process_config,
+    set_process_config,
+    to_environment,
+)
 from propsched.errors import UserError
 from propsched.io.folders import DISK_ERRNOS
 
@@ -142,10 +150,9 @@ def _thread_count(text: str) -> int:
 
 
 def check_environment(args: argparse.Namespace) -> None:
-    """The PROPSCHED_* variables of the environment in their form, before any work (the
-    library reads them later, in worker processes too): one line naming the variable."""
+    """The PROPSCHED_THREADS variable in its form, before any work: one line naming it (the
+    physics variables are read and checked by :func:`run_config`)."""
     from propsched.parallel import THREADS_ENV
-    from propsched.polars import COMPRESSIBILITY_ENV, resolve_database_path
 
     threads = os.environ.get(THREADS_ENV, "").strip()
     if threads:
@@ -154,21 +161,46 @@ def check_environment(args: argparse.Namespace) -> None:
         except argparse.ArgumentTypeError:
             raise UserError(f"${THREADS_ENV}={threads[:20]!r}: give a whole number of threads "
                             f"1 .. {MAX_THREADS} (1 = no threading), or unset it") from None
-    value = os.environ.get(COMPRESSIBILITY_ENV)
-    if value is not None and value.strip().lower() not in ("on", "off"):
-        raise UserError(f"${COMPRESSIBILITY_ENV}={value[:20]!r}: give on or off, or unset it "
-                        "(the --compressibility option sets it)")
-    if args.polars is None and os.environ.get(DATABASE_ENV):
-        resolve_database_path()  # a missing file: one line naming the variable
 
 
-def use_polar_database(path: str) -> None:
-    """Point this process and the worker processes it starts (they inherit the environment)
-    at the polar database ``path`` (``--polars FILE``)."""
-    from propsched.polars import resolve_database_path
+def run_config(args) -> RunConfig:
+    """The run's :class:`~propsched.config.RunConfig`: the ``PROPSCHED_*`` environment, then
+    the command-line options ``--polars``, ``--compressibility``, ``--reynolds``, ``--ncrit``."""
+    from propsched.polars import resolve_database_path  # numpy: not for --help
 
-    found = resolve_database_path(path)
-    os.environ[DATABASE_ENV] = str(found.resolve())
+    cfg = from_environment(os.environ)
+    changes = {}
+    model = getattr(args, "compressibility", None)
+    if model is not None:
+        changes["compressibility"] = {"on": "karman-tsien"}.get(model, model)
+    for name in ("reynolds", "ncrit"):
+        if getattr(args, name, None) is not None:
+            changes[name] = getattr(args, name)
+    if getattr(args, "polars", None) is not None:
+        changes["polars"] = str(resolve_database_path(args.polars).resolve())
+    cfg = cfg.replace(**changes)
+    resolve_database_path(None, cfg)  # a missing database fails here, with its message
+    return cfg
+
+
+def use_run_config(cfg: RunConfig) -> None:
+    """Make ``cfg`` this process's configuration and export it to the environment, which the
+    worker processes this run starts inherit."""
+    set_process_config(cfg)
+    for name in ENV_NAMES:
+        os.environ.pop(name, None)
+    os.environ.update(to_environment(cfg))
+
+
+def _restore_run_config(cfg: RunConfig, environ: dict) -> None:
+    """Undo :func:`use_run_config` (an in-process caller of :func:`main`, e.g. a test, keeps
+    its own configuration and environment)."""
+    set_process_config(cfg)
+    for name, value in environ.items():
+        if value is None:
+            os.environ.pop(name, None)
+        else:
+            os.environ[name] = value
 
 
 #: longest error line printed [characters]: a message quoting a huge value is cut here
@@ -202,14 +234,10 @@ def main(argv: list[str] | None = None) -> int:
     argv = sys.argv[1:] if argv is None else list(argv)
     args = build_parser(_chosen(argv)).parse_args(argv)
     runtime.configure()  # the process settings of a run (threads' arena, heap trim, numba cache)
+    saved = (process_config(), {name: os.environ.get(name) for name in ENV_NAMES})
     try:
         check_environment(args)
-        if getattr(args, "compressibility", None) is not None:
-            from propsched.polars import set_compressibility
-
-            set_compressibility(args.compressibility == "on")
-        if args.polars is not None:
-            use_polar_database(args.polars)
+        use_run_config(run_config(args))
         if args.threads is not None:
             from propsched.parallel import THREADS_ENV
 
@@ -244,6 +272,8 @@ def main(argv: list[str] | None = None) -> int:
         return 130
     except Exception as exc:  # noqa: BLE001 - every other exception is a bug: say so, exit 1
         return _internal_error(exc)
+    finally:
+        _restore_run_config(*saved)
 
 
 def _internal_error(exc: BaseException) -> int:

@@ -8,7 +8,7 @@ import argparse
 import math
 import sys
 from contextlib import ExitStack
-from dataclasses import dataclass, replace
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 import numpy as np
@@ -23,6 +23,9 @@ from propsched.commands.common import (
 )
 from propsched.commands.fleet import BATCH_TOTALS, batch_totals
 from propsched.commands.forked import Forked, Ready, SharedQueue
+from propsched.compressibility import check_tip_mach_limit
+from propsched.config import RunConfig, use
+from propsched.config import current as current_config
 from propsched.errors import UserError
 from propsched.geometry import load_propeller
 from propsched.io import (
@@ -34,7 +37,6 @@ from propsched.io import (
 )
 from propsched.io.folders import folder_name
 from propsched.parallel import EngineLost, engine
-from propsched.polars import compressibility_enabled, set_compressibility
 from propsched.schedule import baselines as fixed
 from propsched.schedule import export
 from propsched.schedule.branch import load_bands
@@ -145,20 +147,28 @@ LIMIT_OPTIONS = {"rpm_min": "--rpm-min", "rpm_max": "--rpm-max",
 def limits_from_args(args: argparse.Namespace, prop) -> Limits:
     """The :class:`~propsched.schedule.limits.Limits` of the options given, else of the
     propeller's operating block, else the built-in defaults (:func:`limits_for`, the API's
-    rule too; SI; it checks them, and its errors are restated with the option names)."""
+    rule too; SI; it checks them, and its errors are restated with the option names); a
+    tip-Mach limit beyond the compressibility model's range is refused (Mach-corrected runs)."""
     _reject_renamed(args)
 
     def rad(deg):
         return None if deg is None else math.radians(deg)
 
     try:
-        return limits_for(
+        limits = limits_for(
             prop.operating, rpm_min=args.rpm_min, rpm_max=args.rpm_max,
             beta75_min_rad=rad(args.beta75_min_deg), beta75_max_rad=rad(args.beta75_max_deg),
             tip_mach_max=args.tip_mach_max, max_rpm_step=args.max_rpm_step,
             max_pitch_step_rad=rad(args.max_pitch_step))
     except UserError as exc:
         raise exc.renamed(LIMIT_OPTIONS) from None
+    if current_config().compressible:  # the compressibility model's range bounds the limit
+        try:
+            check_tip_mach_limit(limits.tip_mach_max)
+        except ValueError as exc:
+            raise UserError(f"--tip-mach-max: {exc}; lower it, or run with "
+                            "--compressibility off (Mach-0 polars)") from None
+    return limits
 
 
 @dataclass(frozen=True)
@@ -413,7 +423,7 @@ class ScheduleJob:
     mode: str
     nogo: str
     out_dir: str | None  # None: --summary-only, the mission's folder is not written
-    compressibility: bool = True  # the client's --compressibility (remote workers too)
+    run_config: RunConfig = field(default_factory=RunConfig)  # physics (remote workers too)
     baselines: BaselineOptions = BaselineOptions()
     diagnostics: bool = True
     plots: bool = True
@@ -440,8 +450,12 @@ def _absolute_given(spec: str) -> str:
 def run_schedule_job(job: ScheduleJob) -> dict:
     """Solve one mission and write its folder (staged, so complete or absent); returns its
     headline numbers, or with ``status`` "failed" the one-line reason a user error stopped
-    it (runs in a worker process or on a Dask worker)."""
-    set_compressibility(job.compressibility)
+    it (runs in a worker process or on a Dask worker), under the client's run configuration."""
+    with use(job.run_config):
+        return _schedule_job(job)
+
+
+def _schedule_job(job: ScheduleJob) -> dict:
     row = {"mission": Path(job.mission).stem, "status": "ok", "error": ""}
     try:
         mission = load_mission(job.mission)
@@ -520,7 +534,7 @@ def schedule_batch(paths: list[Path], args) -> int:
     jobs = [ScheduleJob(mission=_absolute(p), propeller=_absolute(args.propeller),
                         limits=limits, mode=mode, nogo=nogo,
                         out_dir=None if d is None else str(d),
-                        compressibility=compressibility_enabled(),
+                        run_config=current_config(),
                         baselines=bopts, diagnostics=not args.no_diagnostics,
                         plots=args.plots != "none" and not args.summary_only,
                         powertrain=(args.powertrain if args.powertrain is None

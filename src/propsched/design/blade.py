@@ -20,12 +20,13 @@ class SectionPolars:
     :class:`propsched.polars.PolarTable` would build a gather layout of the whole batch."""
 
     def __init__(self, cl, cd, alpha_data_min, alpha_data_max, alpha_trusted_min,
-                 alpha_trusted_max, section_mach=None):
+                 alpha_trusted_max, section_mach=None, compressibility="karman-tsien"):
         self.cl = np.ascontiguousarray(cl, dtype=float)
         self.cd = np.ascontiguousarray(cd, dtype=float)
         self.alpha_data_min, self.alpha_data_max = alpha_data_min, alpha_data_max
         self.alpha_trusted_min, self.alpha_trusted_max = alpha_trusted_min, alpha_trusted_max
         self.section_mach = section_mach  # (N, S) SectionMach arrays, None: Mach-0 polars
+        self.compressibility = compressibility  # the Mach-correction model
         self._all = CasePolars.from_table(self)
 
     def __call__(self, alpha, mach=None):

@@ -72,9 +72,10 @@ import numpy as np
 import pymoo
 
 import propsched
+from propsched.config import current as current_config
 from propsched.errors import UserError
 from propsched.io import atomic_path, read_json, write_json_atomic
-from propsched.polars import compressibility_enabled, default_database_path
+from propsched.polars import default_database_path
 
 #: format tag of every checkpoint file (bump when the layout or the meaning changes)
 FORMAT = "propsched-design-checkpoint/2"
@@ -117,7 +118,8 @@ def study_settings(algorithms, seeds: int, pop: int, gen: int, seed: int,
     req = json.dumps(asdict(requirements), sort_keys=True) if requirements is not None else ""
     return {"algorithms": list(algorithms), "seeds": int(seeds), "pop": int(pop),
             "gen": int(gen), "seed": int(seed), "database_sha256": database_sha256(),
-            "compressibility": compressibility_enabled(),
+            "compressibility": current_config().compressible,
+            "physics": [current_config().compressibility, current_config().reynolds],
             "requirements_sha256": hashlib.sha256(req.encode()).hexdigest(),
             "pymoo": pymoo.__version__, "propsched": propsched.__version__}
 

@@ -50,6 +50,7 @@ from propsched.bem.equations import (
     element_state,
     prandtl_loss,
 )
+from propsched.config import current as current_config
 from propsched.geometry import (
     AirfoilStation,
     Propeller,
@@ -58,7 +59,7 @@ from propsched.geometry import (
     paper_station_positions,
     section_positions,
 )
-from propsched.polars import ALPHA_GRID_RAD, PolarTable, compressibility_enabled, load_database
+from propsched.polars import ALPHA_GRID_RAD, PolarTable, load_database
 
 #: minimum design lift coefficient accepted (A&L divide by cl)
 CL_MIN_DESIGN = 1e-3
@@ -327,7 +328,7 @@ def design_propeller(airfoils, diameter_m: float, blades: int, hub_ratio: float,
     consistent = fixed
     for _ in range(max_re_iter):
         polars = [db.polar(i) for i in rows]
-        table = blend_polars(polars, weights, compressibility_enabled())
+        table = blend_polars(polars, weights, current_config().compressibility)
         table = PolarTable.stack([table])
         alpha = design_alpha(polars, weights, alpha_rule)[None]
         edges = np.concatenate(([hub_ratio * R], 0.5 * (sec_r[1:] + sec_r[:-1]) * R, [R]))

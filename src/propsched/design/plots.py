@@ -33,12 +33,13 @@ import pandas as pd
 from matplotlib.patches import Rectangle
 from matplotlib.ticker import MaxNLocator
 
+from propsched.config import current as current_config
+from propsched.config import use
 from propsched.design.outputs import StudyOutputs
 from propsched.design.study import ALGORITHM_LABEL
 from propsched.geometry import load_propeller
 from propsched.io import atomic_path, write_csv_atomic
 from propsched.parallel import engine, shared_value
-from propsched.polars import compressibility_enabled, set_compressibility
 
 COLORS = {"nsga2": "tab:blue", "agemoea": "tab:orange", "smsemoa": "tab:purple"}
 MARKERS = {"nsga2": "o", "agemoea": "s", "smsemoa": "^"}
@@ -286,7 +287,7 @@ def _hatch_failures(ax, t: pd.DataFrame, xs, ys, ycol, dx, dy) -> list:
 
 #: the figure jobs of :func:`all_figures`, costliest first (a sweep's evaluation and maps)
 FIGURE_JOBS = ("explore:blades", "explore:hub", "fig12", "fig10-11", "fig09")
-_STUDY = "design_study_outputs"  # the engine's shared value: (out, StudyOutputs, compressibility)
+_STUDY = "design_study_outputs"  # the engine's shared value: (out, StudyOutputs, RunConfig)
 
 
 def all_figures(out: Path, outputs: StudyOutputs, workers: int = 1) -> None:
@@ -294,7 +295,7 @@ def all_figures(out: Path, outputs: StudyOutputs, workers: int = 1) -> None:
     and the exploration sweep (``exploration.csv``). The figures are independent: with
     ``workers > 1`` they are drawn by that many local processes (the study outputs placed on
     each once, :func:`propsched.parallel.engine`); the files are the same either way."""
-    shared = {_STUDY: (Path(out), outputs, compressibility_enabled())}
+    shared = {_STUDY: (Path(out), outputs, current_config())}
     with engine(None, max(1, min(workers, len(FIGURE_JOBS))), shared=shared) as eng:
         parts = eng.map(_draw, FIGURE_JOBS)
     write_csv_atomic(out / "exploration.csv",
@@ -303,9 +304,13 @@ def all_figures(out: Path, outputs: StudyOutputs, workers: int = 1) -> None:
 
 def _draw(job: str) -> pd.DataFrame | None:
     """One job of :data:`FIGURE_JOBS` (in this process or a worker); an exploration job
-    returns its sweep's rows."""
-    out, outputs, compressibility = shared_value(_STUDY)
-    set_compressibility(compressibility)
+    returns its sweep's rows (under the study's run configuration)."""
+    out, outputs, config = shared_value(_STUDY)
+    with use(config):
+        return _draw_job(job, out, outputs)
+
+
+def _draw_job(job: str, out, outputs) -> pd.DataFrame | None:
     problem = outputs.problem
     objectives = problem.objective_names
     paper_ev = outputs.paper_evaluation

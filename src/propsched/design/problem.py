@@ -77,12 +77,13 @@ from pymoo.core.repair import Repair
 from propsched.atmosphere import isa
 from propsched.bem import LossModel, Rotor, min_power
 from propsched.compressibility import SectionMach
+from propsched.config import current as current_config
 from propsched.design.blade import SectionPolars, chord_peak, reynolds_cells
 from propsched.design.mil import design_mil, max_ld_alpha
 from propsched.design.requirements import Requirements, load_requirements
 from propsched.errors import UserError
 from propsched.geometry import N_SECTIONS, blend_weights
-from propsched.polars import PolarDatabase, compressibility_enabled, load_database
+from propsched.polars import PolarDatabase, load_database
 
 #: blade fractions of the 4 design stations: hub, 1/3, 2/3, tip (paper Fig. 1)
 STATION_T = np.array([0.0, 1.0 / 3.0, 2.0 / 3.0, 1.0])
@@ -337,12 +338,13 @@ class DesignProblem(Problem):
         n, s = cl.shape[:2]
         grid_lo, grid_hi = -np.pi / 3.0, np.pi / 3.0  # the -60..60 deg grid
         mach = None
-        if compressibility_enabled():
+        model = current_config().compressibility
+        if model != "off":
             af = self.db.polar_airfoil[polar_index]  # (N, 4)
             mach = SectionMach(self.db.airfoil_thickness[af] @ w.T,
                                self.db.airfoil_korn_kappa[af] @ w.T, np.zeros((n, s)))
         return SectionPolars(cl, cd, np.full((n, s), grid_lo), np.full((n, s), grid_hi),
-                             sec_min, sec_max, mach)
+                             sec_min, sec_max, mach, compressibility=model)
 
     # ------------------------------------------------------------------ evaluation
     def mil_batch(self, X):
@@ -365,7 +367,9 @@ class DesignProblem(Problem):
         mil_ok = (mil.converged & np.all(np.isfinite(mil.chord), axis=1)
                   & np.all(mil.chord > 0, axis=1) & np.isfinite(mil.power) & (mil.power > 0))
         re_sec = np.where(mil_ok[:, None], mil.re, np.nan)
-        st_re = re_sec @ self.station_interp.T  # (N, 4)
+        # per design, not a BLAS product over the batch (whose rounding may depend on the
+        # batch size): a design's evaluation depends on that design only
+        st_re = np.einsum("ns,ks->nk", re_sec, self.station_interp)  # (N, 4)
         return (idx, D, B, h, rpm), (R, r_over_R, r, dr), table, mil, mil_ok, st_re
 
     def _fly(self, rotor, velocity, altitude, thrust, rpm_bounds, beta75_bounds, cost=None):

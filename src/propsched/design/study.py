@@ -55,7 +55,7 @@ import threading
 import time
 from concurrent.futures import ThreadPoolExecutor
 from contextlib import contextmanager
-from dataclasses import dataclass, fields
+from dataclasses import dataclass, field, fields
 from pathlib import Path
 
 import numpy as np
@@ -70,11 +70,13 @@ from threadpoolctl import threadpool_limits
 from tqdm import tqdm
 
 from propsched import runtime
+from propsched.config import RunConfig, process_config, set_process_config, use
+from propsched.config import current as current_config
 from propsched.design import checkpoint as ckpt
 from propsched.design.problem import DesignProblem, ReynoldsRepair
 from propsched.errors import UserError
 from propsched.parallel import engine, shared_value
-from propsched.polars import compressibility_enabled, default_database_path, set_compressibility
+from propsched.polars import default_database_path
 
 ALGORITHMS = ("nsga2", "agemoea", "smsemoa")
 ALGORITHM_LABEL = {"nsga2": "NSGA-II", "agemoea": "AGE-MOEA",
@@ -168,18 +170,18 @@ class RunJob:
     settings_sha256: str | None = None  # the study's settings hash (checkpoint files)
     database_sha256: str | None = None  # the client's polar database (checked on workers)
     limit_threads: bool = False  # one BLAS thread (worker processes)
-    compressibility: bool = True  # the client's --compressibility (remote workers too)
+    run_config: RunConfig = field(default_factory=RunConfig)  # physics (remote workers too)
     requirements: object = None  # Requirements (None: the paper's)
 
 
-#: The design problem and the --compressibility setting held by every worker of a
+#: The design problem and the run configuration held by every worker of a
 #: population-parallel run (:class:`Population`).
 _PROBLEM = "design_problem"
-_COMPRESSIBILITY = "compressibility"
+_CONFIG = "run_config"
 
 
 def _worker_problem():
-    set_compressibility(shared_value(_COMPRESSIBILITY))
+    set_process_config(shared_value(_CONFIG))
     return shared_value(_PROBLEM)
 
 
@@ -308,8 +310,12 @@ def _checkpoint_of(job: RunJob):
 
 def run_job(job: RunJob, progress=None, on_generation=None, problem=None) -> RunResult:
     """Run one job (in this process or on a worker of any engine; ``problem`` as in
-    :func:`run_one`)."""
-    set_compressibility(job.compressibility)
+    :func:`run_one`) under the client's run configuration."""
+    with use(job.run_config):
+        return _run_job(job, progress, on_generation, problem)
+
+
+def _run_job(job: RunJob, progress, on_generation, problem) -> RunResult:
     if job.database_sha256 is not None:
         here = ckpt.database_sha256()
         if here != job.database_sha256:
@@ -364,7 +370,7 @@ def run_study(algorithms, seeds: int, pop: int, gen: int, seed: int = 0, workers
         raise ValueError("resume needs a checkpoint_dir")
     jobs = [RunJob(a, seed + k, pop, gen, checkpoint_dir, digest,
                    None if in_process else ckpt.database_sha256(), not in_process,
-                   compressibility_enabled(), requirements)
+                   current_config(), requirements)
             for a in algorithms for k in range(seeds)]
     total = len(jobs) * gen
     bar = tqdm(total=total, desc="design study", unit="gen", disable=not show_progress,
@@ -397,9 +403,17 @@ def _population_runs(jobs, scheduler, workers: int, bar, on_generation) -> list[
     and archive, so the results do not depend on how the threads interleave. The first
     failure (or Ctrl-C) stops the other runs after their current generation (each has its
     checkpoint) and is raised."""
-    set_compressibility(jobs[0].compressibility)  # one study: the same for every job
+    previous = process_config()
+    set_process_config(jobs[0].run_config)  # one study, its threads: the same for every job
+    try:
+        return _population_study(jobs, scheduler, workers, bar, on_generation)
+    finally:
+        set_process_config(previous)
+
+
+def _population_study(jobs, scheduler, workers: int, bar, on_generation) -> list[RunResult]:
     shared = {_PROBLEM: DesignProblem(jobs[0].requirements, record=True),
-              _COMPRESSIBILITY: jobs[0].compressibility}
+              _CONFIG: jobs[0].run_config}
     stop = threading.Event()
     running = set(range(len(jobs)))  # the runs not finished (set.discard is atomic)
 

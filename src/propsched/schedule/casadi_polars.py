@@ -22,6 +22,12 @@ of the spline, so the BEM expressions and their exact derivatives come out of Ca
 the spline itself is evaluated in vectorised numpy (:meth:`SmoothPolars.evaluate`). This keeps
 the symbolic per-section function tiny (about 150 instructions) whatever the table size.
 
+Reynolds number: for a Reynolds-dependent table (:mod:`propsched.reynolds`) the local model is
+the second-order Taylor model in ``(alpha, x = ln Re)`` of the Hermite mix of the level splines,
+with ``x`` the element's ``ln(c sqrt(V^2 + (Omega r)^2) / nu)`` inside the CasADi graph (a
+function of the rpm unknown); its derivatives in ``x`` are zero where ``Re`` is clamped to the
+database's range.
+
 Compressibility: the spline holds the table's reference-Mach polar; the Mach correction of
 :mod:`propsched.compressibility` (Prandtl-Glauert lift, Korn/Lock drag rise) is applied on top of
 the local model inside the CasADi graph (:meth:`SmoothPolars.local_model_mach`), so the NLP's
@@ -36,14 +42,20 @@ import math
 import numpy as np
 
 from propsched.compressibility import SectionMach, compressible
-from propsched.polars import ALPHA_GRID_RAD, PolarTable
+from propsched.polars import ALPHA_GRID_RAD, PolarTable, level_trusted, level_values
+from propsched.reynolds import hermite_weights, locate, pchip_slopes
 
 #: Knot spacing of the smoothing splines [rad].
 KNOT_SPACING_RAD = math.radians(1.0)
 #: Curvature penalty of the least-squares fit (relative to the data term).
 RIDGE = 1e-6
-#: Names of the per-instance polar-model inputs, in order.
-MODEL_FIELDS = ("a0", "cl0", "cl1", "cl2", "cd0", "cd1", "cd2")
+#: Names of the per-instance polar-model inputs, in order: the expansion point (alpha, ln Re)
+#: and the value, first and second derivatives of cl and cd there
+MODEL_FIELDS = ("a0", "cl0", "cl1", "cl2", "cd0", "cd1", "cd2",
+                "x0", "clx", "clax", "clxx", "cdx", "cdax", "cdxx")
+#: the trusted alpha range at the expansion point and its slopes in ln Re (Reynolds-dependent
+#: builds: the NLP's per-section unknown is the position in that range)
+TRUSTED_FIELDS = ("tlo", "tlo_x", "thi", "thi_x")
 
 
 def _basis(t: np.ndarray):
@@ -57,44 +69,78 @@ def _basis(t: np.ndarray):
     return b, d1, d2
 
 
-class SmoothPolars:
-    """Per-section C2 cubic B-spline fits of a :class:`PolarTable` (one design, S sections).
+def _mix(parts, k, w):
+    """``sum_q w_q parts_q[k]``: the Hermite mix (:mod:`propsched.reynolds`) of the k-th
+    alpha derivative of the splines of levels j, j+1 and of their ln-Re slopes."""
+    return sum(wq * pq[k] for wq, pq in zip(w, parts, strict=True))
 
-    ``coef_cl``, ``coef_cd`` have shape (S, K + 3) for K knot intervals of width ``h`` starting at
-    ``alpha0``; outside [alpha0, alpha0 + K h] the polar is held at its end values (derivatives
-    zero), like the table.
+
+class SmoothPolars:
+    """Per-section C2 cubic B-spline fits of a :class:`PolarTable` (one design, S sections),
+    for a Reynolds-dependent table one fit per section and Re level of the polar and of its
+    ln-Re slopes (the Hermite data of :mod:`propsched.reynolds`), so the NLP's polar is the
+    same Hermite mix in ln Re of spline polars: C2 in alpha, C1 in ln Re.
+
+    ``coef_*`` have shape (S * L, K + 3) (row ``s L + l``) for K knot intervals of width ``h``
+    starting at ``alpha0``; outside [alpha0, alpha0 + K h] the polar is held at its end values
+    (derivatives zero), like the table.
     """
 
     def __init__(self, table: PolarTable, spacing_rad: float = KNOT_SPACING_RAD,
                  ridge: float = RIDGE):
         cl = np.asarray(table.cl, dtype=float)
         cd = np.asarray(table.cd, dtype=float)
-        if cl.ndim == 3:  # stacked (1, S, n) tables
+        self.log_re = getattr(table, "log_re", None)
+        n_lev = 1 if self.log_re is None else self.log_re.size
+        if cl.ndim == (3 if self.log_re is None else 4):  # stacked (1, S, [L,] n) tables
             if cl.shape[0] != 1:
                 raise ValueError("SmoothPolars takes the polars of one propeller")
             cl, cd = cl[0], cd[0]
         self.n_sections = cl.shape[0]
+        self.n_levels = n_lev
+        self.compressibility = getattr(table, "compressibility", "karman-tsien")
         lo, hi = float(ALPHA_GRID_RAD[0]), float(ALPHA_GRID_RAD[-1])
         self.n_int = round((hi - lo) / spacing_rad)
         self.h = (hi - lo) / self.n_int
         self.alpha0 = lo
-        self.alpha_trusted_min = np.ravel(table.alpha_trusted_min).astype(float)
-        self.alpha_trusted_max = np.ravel(table.alpha_trusted_max).astype(float)
-        self.alpha_data_min = np.ravel(table.alpha_data_min).astype(float)
-        self.alpha_data_max = np.ravel(table.alpha_data_max).astype(float)
+        S = self.n_sections
+        self.alpha_trusted_min = np.ravel(table.alpha_trusted_min).astype(float)[-S:]
+        self.alpha_trusted_max = np.ravel(table.alpha_trusted_max).astype(float)[-S:]
+        self.alpha_data_min = np.broadcast_to(np.ravel(table.alpha_data_min), (S,)).astype(float)
+        self.alpha_data_max = np.broadcast_to(np.ravel(table.alpha_data_max), (S,)).astype(float)
+        self.level_trusted_min = self.level_trusted_max = None
+        if self.log_re is not None:
+            self.level_trusted_min = np.asarray(table.level_trusted_min).reshape(S, n_lev)
+            self.level_trusted_max = np.asarray(table.level_trusted_max).reshape(S, n_lev)
+        #: (4, S[, L]) stall angles and lift extremes of the table (Mach correction)
+        self.stall = np.asarray(table.stall).reshape(4, S, *([n_lev] if self.log_re is not None
+                                                              else []))
         mach = table.section_mach
         #: per-section Mach-correction data (S,) arrays, or None (Mach-0 polars)
         self.section_mach = None if mach is None else SectionMach(
-            *(np.broadcast_to(np.asarray(a, dtype=float), (cl.shape[0],)).copy()
+            *(np.broadcast_to(np.asarray(a, dtype=float), (S,)).copy()
               for a in (mach.thickness, mach.kappa, mach.mach_ref)))
         design = self._design_matrix(ALPHA_GRID_RAD)  # (n_alpha, K + 3)
         n_coef = design.shape[1]
         d2 = np.diff(np.eye(n_coef), 2, axis=0)  # second differences of the coefficients
         lhs = design.T @ design + ridge * design.shape[0] * (d2.T @ d2)
-        rhs = design.T @ np.concatenate([cl, cd]).T  # (n_coef, 2 S)
+        tables = [cl.reshape(S * n_lev, -1), cd.reshape(S * n_lev, -1)]
+        if self.log_re is not None:
+            tables += [pchip_slopes(self.log_re, cl, -2).reshape(S * n_lev, -1),
+                       pchip_slopes(self.log_re, cd, -2).reshape(S * n_lev, -1)]
+        rhs = design.T @ np.concatenate(tables).T  # (n_coef, n_tables * S * L)
         coef = np.linalg.solve(lhs, rhs).T
-        self.coef_cl = np.ascontiguousarray(coef[: self.n_sections])
-        self.coef_cd = np.ascontiguousarray(coef[self.n_sections:])
+        rows = S * n_lev
+        self.coef_cl = np.ascontiguousarray(coef[:rows])
+        self.coef_cd = np.ascontiguousarray(coef[rows:2 * rows])
+        self.coef_mcl = self.coef_mcd = None
+        if self.log_re is not None:
+            self.coef_mcl = np.ascontiguousarray(coef[2 * rows:3 * rows])
+            self.coef_mcd = np.ascontiguousarray(coef[3 * rows:])
+
+    @property
+    def reynolds_dependent(self) -> bool:
+        return self.log_re is not None
 
     def _locate(self, alpha: np.ndarray):
         u = (np.asarray(alpha, dtype=float) - self.alpha0) / self.h
@@ -112,56 +158,150 @@ class SmoothPolars:
             out[rows, j + m] = b[m]
         return out
 
-    def evaluate(self, alpha, derivatives: int = 0):
-        """Spline polars at ``alpha`` [rad], shape (..., S) (last axis = section).
+    def _splines(self, coefs, row, alpha, derivatives: int):
+        """Values (and alpha derivatives) of the spline rows ``row`` of each of ``coefs``."""
+        j, t, inside = self._locate(alpha)
+        b, d1, d2 = _basis(t)
+        out = []
+        for coef in coefs:
+            c = np.stack([coef[row, j + m] for m in range(4)])
+            val = np.sum(c * b, axis=0)
+            if derivatives == 0:
+                out.append((val,))
+                continue
+            g1 = np.where(inside, np.sum(c * d1, axis=0) / self.h, 0.0)
+            g2 = np.where(inside, np.sum(c * d2, axis=0) / self.h**2, 0.0)
+            out.append((val, g1, g2))
+        return out
+
+    def evaluate(self, alpha, derivatives: int = 0, re=None):
+        """Spline polars at ``alpha`` [rad], shape (..., S) (last axis = section), at the
+        element Reynolds numbers ``re`` (same shape) for a Reynolds-dependent table.
 
         Returns ``(cl, cd)`` for ``derivatives = 0``, or
         ``(cl, cl', cl'', cd, cd', cd'')`` (per radian) for ``derivatives = 2``.
         """
+        full = self._evaluate(alpha, re, derivatives)
+        if derivatives == 0:
+            return full[0], full[1]
+        return full[:6]
+
+    def _evaluate(self, alpha, re, derivatives: int):
+        """(cl, [cl_a, cl_aa,] cd, [...]) and with derivatives also the ln-Re ones
+        ``(clx, clax, clxx, cdx, cdax, cdxx)`` (zeros for a Re-less table)."""
         alpha = np.asarray(alpha, dtype=float)
-        j, t, inside = self._locate(alpha)
-        b, d1, d2 = _basis(t)
         sec = np.broadcast_to(np.arange(self.n_sections), alpha.shape)
-        out = []
-        for coef in (self.coef_cl, self.coef_cd):
-            c = np.stack([coef[sec, j + m] for m in range(4)])
-            val = np.sum(c * b, axis=0)
+        if self.log_re is None:
+            (cl, cd) = self._splines((self.coef_cl, self.coef_cd), sec, alpha, derivatives)
             if derivatives == 0:
-                out.append(val)
+                return cl[0], cd[0]
+            zero = np.zeros_like(alpha)
+            return (*cl, *cd, zero, zero, zero, zero, zero, zero)
+        if re is None:
+            raise ValueError("a Reynolds-dependent smooth polar needs the element Re")
+        pos = locate(self.log_re, np.broadcast_to(re, alpha.shape))
+        row = sec * self.n_levels + pos.j
+        out = []
+        for coef, slope in ((self.coef_cl, self.coef_mcl), (self.coef_cd, self.coef_mcd)):
+            parts = [self._splines((c,), r, alpha, derivatives)[0] for c, r in
+                     ((coef, row), (coef, row + 1), (slope, row), (slope, row + 1))]
+            w = hermite_weights(pos)
+            if derivatives == 0:
+                out.append((_mix(parts, 0, w),))
                 continue
-            g1 = np.where(inside, np.sum(c * d1, axis=0) / self.h, 0.0)
-            g2 = np.where(inside, np.sum(c * d2, axis=0) / self.h**2, 0.0)
-            out.extend([val, g1, g2])
+            w1, w2 = hermite_weights(pos, 1), hermite_weights(pos, 2)
+            out.append(tuple(_mix(parts, k, wk) for k, wk in
+                             ((0, w), (1, w), (2, w), (0, w1), (1, w1), (0, w2))))
+        (cl, cd) = out
+        if derivatives == 0:
+            return cl[0], np.maximum(cd[0], 1e-6)
+        return (*cl[:3], *cd[:3], *cl[3:], *cd[3:])
+
+    def model_inputs(self, alpha, re=None) -> np.ndarray:
+        """Rows ``MODEL_FIELDS`` (14, ...) of the local quadratic model about ``alpha`` (and
+        ``ln re``, clamped to the levels, for a Reynolds-dependent table)."""
+        alpha = np.asarray(alpha, dtype=float)
+        d = self._evaluate(alpha, re, 2)
+        if self.log_re is None:
+            x0 = np.zeros_like(alpha)
+        else:
+            x0 = np.clip(np.log(np.broadcast_to(re, alpha.shape)), self.log_re[0],
+                         self.log_re[-1])
+        return np.stack((alpha, *d[:6], x0, *d[6:]))
+
+    def stall_data(self, re=None):
+        """Stall angles and lift extremes (4 arrays (..., S)) at the element Reynolds numbers
+        ``re`` (..., S) (a Re-less table: its (S,) arrays)."""
+        if self.log_re is None:
+            return list(self.stall)
+        return level_values(self.log_re, self.stall, re)
+
+    def trusted_model(self, re):
+        """Trusted range at the element Reynolds numbers ``re`` (..., S) and its slopes in
+        ``ln Re`` (zero where clamped): ``(lo, lo_x, hi, hi_x)``; the range is linear in ln Re
+        between levels, so ``lo + lo_x (x - x0)`` is exact within the interval."""
+        pos = locate(self.log_re, re)
+        shape = np.shape(pos.j)
+        j = pos.j[..., None]
+        out = []
+        for levels in (self.level_trusted_min, self.level_trusted_max):
+            lv = np.broadcast_to(levels, (*shape, levels.shape[-1]))
+            a, b = (np.take_along_axis(lv, k, -1)[..., 0] for k in (j, j + 1))
+            out += [a + pos.t * (b - a), np.where(pos.in_range, (b - a) / pos.h, 0.0)]
         return tuple(out)
 
-    def model_inputs(self, alpha) -> np.ndarray:
-        """Rows ``MODEL_FIELDS`` (7, ...) of the local quadratic model about ``alpha``."""
-        alpha = np.asarray(alpha, dtype=float)
-        return np.stack((alpha, *self.evaluate(alpha, derivatives=2)))
+    def trusted_over(self, re_lo, re_hi):
+        """Trusted alpha range ``(lo, hi)`` (..., S) valid at every Reynolds number between
+        ``re_lo`` and ``re_hi`` (..., S): the intersection of the linear-in-ln-Re range over
+        that interval (its extremes lie at the interval ends or at levels inside it); the
+        section range of a Re-less table."""
+        if self.log_re is None:
+            shape = np.broadcast_shapes(np.shape(re_lo), (self.n_sections,))
+            return (np.broadcast_to(self.alpha_trusted_min, shape).copy(),
+                    np.broadcast_to(self.alpha_trusted_max, shape).copy())
+        lo_end, hi_end = (level_trusted(self.log_re, self.level_trusted_min,
+                                        self.level_trusted_max, r) for r in (re_lo, re_hi))
+        tmin, tmax = np.maximum(lo_end[0], hi_end[0]), np.minimum(lo_end[1], hi_end[1])
+        x_lo, x_hi = np.log(np.minimum(re_lo, re_hi)), np.log(np.maximum(re_lo, re_hi))
+        for k, x in enumerate(self.log_re):
+            inside = (x > x_lo) & (x < x_hi)
+            tmin = np.where(inside, np.maximum(tmin, self.level_trusted_min[:, k]), tmin)
+            tmax = np.where(inside, np.minimum(tmax, self.level_trusted_max[:, k]), tmax)
+        return tmin, tmax
 
     @staticmethod
-    def local_model(a0, cl0, cl1, cl2, cd0, cd1, cd2):
-        """``alpha -> (cl, cd)``: second-order Taylor model of the spline about ``a0`` (works on
-        numbers, numpy arrays and CasADi symbols alike)."""
+    def local_model(a0, cl0, cl1, cl2, cd0, cd1, cd2, x0=0.0, clx=0.0, clax=0.0, clxx=0.0,
+                    cdx=0.0, cdax=0.0, cdxx=0.0, x=None):
+        """``alpha -> (cl, cd)``: second-order Taylor model of the spline about ``a0`` (and
+        about ``x0 = ln Re`` when the element's ``x = ln Re`` is given; works on numbers,
+        numpy arrays and CasADi symbols alike)."""
 
         def polar(alpha):
             da = alpha - a0
-            return cl0 + da * (cl1 + 0.5 * da * cl2), cd0 + da * (cd1 + 0.5 * da * cd2)
+            cl = cl0 + da * (cl1 + 0.5 * da * cl2)
+            cd = cd0 + da * (cd1 + 0.5 * da * cd2)
+            if x is not None:
+                dx = x - x0
+                cl = cl + dx * (clx + da * clax + 0.5 * dx * clxx)
+                cd = cd + dx * (cdx + da * cdax + 0.5 * dx * cdxx)
+            return cl, cd
 
         return polar
 
     @staticmethod
-    def local_model_mach(a0, cl0, cl1, cl2, cd0, cd1, cd2, thickness, kappa, mach_ref, *,
-                         ops, smoothing: float):
+    def local_model_mach(*model, thickness, kappa, mach_ref, stall, ops, smoothing: float,
+                         x=None, compressibility: str = "karman-tsien"):
         """``(alpha, mach) -> (cl, cd)``: :meth:`local_model` corrected to the element Mach
-        number (:func:`propsched.compressibility.compressible`, ``|cl|`` smoothed by
-        ``smoothing``)."""
-        local = SmoothPolars.local_model(a0, cl0, cl1, cl2, cd0, cd1, cd2)
+        number (:func:`propsched.compressibility.compressible`, ``|cl|``, the stall fade and
+        the lift limits smoothed by ``smoothing``; ``stall``: the element's stall angles and
+        lift extremes, data at the expansion point)."""
+        local = SmoothPolars.local_model(*model, x=x)
         section = SectionMach(thickness, kappa, mach_ref)
 
         def polar(alpha, mach):
             cl, cd = local(alpha)
-            return compressible(cl, cd, mach, section, ops, smoothing)
+            return compressible(cl, cd, mach, section, ops, smoothing, model=compressibility,
+                                stall=(alpha, *stall))
 
         return polar
 
@@ -171,19 +311,36 @@ class SmoothPolars:
         return SmoothPolarTable(self)
 
 
-class SmoothPolarTable(PolarTable):
-    """The spline polars behind the :class:`PolarTable` interface (one design, S sections)."""
+class SmoothPolarTable:
+    """The spline polars behind the rotor-polar interface (one design, S sections): a callable
+    ``(alpha, mach=None, re=None) -> (cl, cd)`` with the table's ``alpha_*`` ranges."""
 
     def __init__(self, smooth: SmoothPolars):
         s = smooth
-        n = ALPHA_GRID_RAD.size
-        cl, cd = s.evaluate(np.broadcast_to(ALPHA_GRID_RAD[:, None], (n, s.n_sections)))
-        super().__init__(cl.T[None], cd.T[None], s.alpha_data_min[None], s.alpha_data_max[None],
-                         s.alpha_trusted_min[None], s.alpha_trusted_max[None], s.section_mach)
         self.smooth = smooth
+        self.section_mach = s.section_mach
+        self.compressibility = s.compressibility
+        self.log_re = s.log_re
+        self.alpha_data_min, self.alpha_data_max = s.alpha_data_min[None], s.alpha_data_max[None]
+        self.alpha_trusted_min = s.alpha_trusted_min[None]
+        self.alpha_trusted_max = s.alpha_trusted_max[None]
+        if s.log_re is not None:
+            self.level_trusted_min = s.level_trusted_min[None]
+            self.level_trusted_max = s.level_trusted_max[None]
 
-    def __call__(self, alpha, mach=None):
-        cl, cd = self.smooth.evaluate(alpha)
+    @property
+    def reynolds_dependent(self) -> bool:
+        return self.log_re is not None
+
+    def trusted_range(self, re=None):
+        if self.log_re is None or re is None:
+            return self.alpha_trusted_min[:, None, :], self.alpha_trusted_max[:, None, :]
+        return level_trusted(self.log_re, self.level_trusted_min[:, None],
+                             self.level_trusted_max[:, None], re)
+
+    def __call__(self, alpha, mach=None, re=None):
+        cl, cd = self.smooth.evaluate(alpha, re=re)
         if mach is None or self.smooth.section_mach is None:
             return cl, cd
-        return compressible(cl, cd, mach, self.smooth.section_mach)
+        return compressible(cl, cd, mach, self.smooth.section_mach, model=self.compressibility,
+                            stall=(alpha, *self.smooth.stall_data(re)))

@@ -84,6 +84,7 @@ import numpy as np
 
 from propsched.bem.equations import LossModel
 from propsched.errors import InternalError
+from propsched.reynolds import element_reynolds
 from propsched.schedule.callbacks import CallbackErrors, ctrl_c_recorded, make_callbacks
 from propsched.schedule.casadi_polars import SmoothPolars
 from propsched.schedule.derivative_check import check_derivatives
@@ -104,8 +105,11 @@ from propsched.schedule.layout import (
 from propsched.schedule.sections import (
     CHUNK,
     MODEL_COLUMNS,
+    NU_COLUMN,
     SECTION_FIELDS,
     SMOOTHING,
+    STALL_COLUMNS,
+    TRUSTED_COLUMNS,
     BufferedMap,
     compiled_section_functions,
     set_mach_columns,
@@ -127,6 +131,7 @@ class MissionData:
     dt: np.ndarray  # (N,) [s]
     e_ref: float  # energy scale [J]
     speed_of_sound: np.ndarray | None = None  # (N,) [m/s], needed by Mach-corrected polars
+    nu: np.ndarray | None = None  # (N,) [m^2/s], needed by Reynolds-dependent polars
 
 
 @dataclass
@@ -255,8 +260,10 @@ class MissionNLP:
         self.jac_sp, self.hess_sp = self.layout.jac_sp, self.layout.hess_sp
         # ---- CasADi pieces: per-section functions mapped over all instances, in place
         self.compressible = smooth.section_mach is not None
-        (val, jac, hes), self.backend = compiled_section_functions(loss.tip, loss.hub,
-                                                                   SMOOTHING, self.compressible)
+        self.reynolds = smooth.reynolds_dependent
+        (val, jac, hes), self.backend = compiled_section_functions(
+            loss.tip, loss.hub, SMOOTHING, self.compressible, self.reynolds,
+            smooth.compressibility)
         self._z = np.zeros((M, 3))
         self._q = np.zeros((M, len(SECTION_FIELDS)))
         self._w = np.zeros((M, 3))
@@ -327,10 +334,8 @@ class MissionNLP:
                   section_input=SectionInput(0, OMEGA_PER_U, st)),
             Block("pitch", steps, bounds=lambda pitch_bounds, **_: pitch_bounds,
                   section_input=SectionInput(1, 1.0, st)),
-            Block("alpha", st, section=sec,
-                  bounds=lambda **_: (self.smooth.alpha_trusted_min[sec],
-                                      self.smooth.alpha_trusted_max[sec]),
-                  section_input=SectionInput(2, 1.0, inst)),
+            Block("alpha", st, section=sec, bounds=self._alpha_bounds,
+                  section_input=SectionInput(2, 1.0, inst)),  # Re polars: trusted position
             Block("thrust_excess", steps, bounds=lambda **_: (0.0, np.inf)),
             Block("thrust_shortfall", steps, bounds=lambda **_: (0.0, np.inf)),
         ]
@@ -391,6 +396,34 @@ class MissionNLP:
                 linear=(Linear("shaft_power", steps, steps, 1.0),
                         Linear("rpm", steps, steps, -c))))
 
+    def _alpha_bounds(self, **_):
+        """Bounds of the per-section unknowns: the section's trusted alpha range, or (for
+        Reynolds-dependent polars, whose trusted range moves with the element Re and so with
+        the rpm unknown) [0, 1], the unknown being the position in the range at the element's
+        Re (:meth:`alpha_of`)."""
+        sm, sec = self.smooth, self.sec_of_inst
+        if self.reynolds:
+            return np.zeros(sec.size), np.ones(sec.size)
+        return sm.alpha_trusted_min[sec], sm.alpha_trusted_max[sec]
+
+    def _instance_re(self, omega) -> np.ndarray:
+        """Element Reynolds numbers (N, S) at the per-step rotational speeds ``omega`` (N,)."""
+        g = self.geom
+        return element_reynolds(g["chord"][None, :], self.data.velocity[:, None],
+                                np.asarray(omega, float)[:, None], g["r"][None, :],
+                                self.data.nu[:, None])
+
+    def alpha_of(self, position, omega) -> np.ndarray:
+        """Angles of attack (N, S) of the trusted-range positions ``position`` (N, S) at the
+        per-step rotational speeds ``omega`` (Reynolds-dependent polars)."""
+        lo, _, hi, _ = self.smooth.trusted_model(self._instance_re(omega))
+        return lo + np.asarray(position).reshape(lo.shape) * (hi - lo)
+
+    def position_of(self, alpha, omega) -> np.ndarray:
+        """The inverse of :meth:`alpha_of`."""
+        lo, _, hi, _ = self.smooth.trusted_model(self._instance_re(omega))
+        return (np.asarray(alpha).reshape(lo.shape) - lo) / np.maximum(hi - lo, 1e-9)
+
     # ------------------------------------------------------------------ data and evaluation
     def set_data(self, data: MissionData) -> None:
         """Set the flight conditions of the steps (no rebuild)."""
@@ -411,7 +444,12 @@ class MissionNLP:
         q[:, 7] = g["r_tip"]
         q[:, 8] = g["r_hub"]
         if self.compressible:
-            set_mach_columns(q, data.speed_of_sound, self.smooth.section_mach, st, sec)
+            set_mach_columns(q, data.speed_of_sound, self.smooth.section_mach, st, sec,
+                             None if self.reynolds else self.smooth.stall_data())
+        if self.reynolds:
+            if data.nu is None:
+                raise ValueError("a Reynolds-dependent NLP needs MissionData.nu")
+            q[:, NU_COLUMN] = data.nu[st]
         self._cache_key = None
         self._w_p = (data.dt / data.e_ref)  # objective weight of P_i (or of F_i)
 
@@ -420,15 +458,21 @@ class MissionNLP:
         alpha``)."""
         v = self.layout.unpack(x)
         alpha = v["alpha"].reshape(self.n_steps, self.n_sections)
+        if self.reynolds:
+            alpha = self.alpha_of(alpha, v["rpm"] * OMEGA_PER_U)
         return (v["rpm"], v["pitch"], self.geom["twist"][None, :] + v["pitch"][:, None] - alpha,
                 v["thrust_excess"], v["thrust_shortfall"])
 
     def pack(self, rpm_var, pitch, phi, sp=None, sm=None) -> np.ndarray:
         """``x`` from the rpm variables (n_u,) [rpm], per-step pitch, phi and slacks."""
+        u = np.asarray(rpm_var, dtype=float)[self.var_of_step] / RPM_SCALE
+        alpha = self.alpha(pitch, phi)
+        if self.reynolds:
+            alpha = self.position_of(alpha, u * OMEGA_PER_U)
         return self.layout.pack({
-            "rpm": np.asarray(rpm_var, dtype=float)[self.var_of_step] / RPM_SCALE,
+            "rpm": u,
             "pitch": pitch,
-            "alpha": self.alpha(pitch, phi).ravel(),
+            "alpha": alpha.ravel(),
             "thrust_excess": 0.0 if sp is None else sp,
             "thrust_shortfall": 0.0 if sm is None else sm})
 
@@ -449,9 +493,24 @@ class MissionNLP:
         S = self.n_sections
         alpha = var["alpha"].reshape(self.n_steps, S)
         rows = max(1, CHUNK // S)  # the spline's temporaries (~240 B per instance) in chunks
+        n_model = MODEL_COLUMNS.stop - MODEL_COLUMNS.start
+        re = None
+        if self.reynolds:
+            q = self._q
+            re = element_reynolds(q[:, 3], q[:, 0], self._z[:, 0], q[:, 2], q[:, NU_COLUMN])
+            re = re.reshape(self.n_steps, S)
+            trusted = self.smooth.trusted_model(re)
+            for k, col in enumerate(range(TRUSTED_COLUMNS.start, TRUSTED_COLUMNS.stop)):
+                q[:, col] = trusted[k].ravel()
+            lo, hi = trusted[0], trusted[2]
+            alpha = lo + alpha * (hi - lo)
+            if self.compressible:
+                for k, v in enumerate(self.smooth.stall_data(re)):
+                    q[:, STALL_COLUMNS.start + k] = v.ravel()
         for a in range(0, self.n_steps, rows):
+            part = None if re is None else re[a:a + rows]
             self._q[a * S:(a + rows) * S, MODEL_COLUMNS] = \
-                self.smooth.model_inputs(alpha[a:a + rows]).reshape(7, -1).T
+                self.smooth.model_inputs(alpha[a:a + rows], part).reshape(n_model, -1).T
         self._cache_key = key
         self._cache = Point(x=x, var=var, vals=self._val().T.copy())
         return self._cache

@@ -114,8 +114,10 @@ class ModeProblem:
         self._first_start = self.nlp.pack(rpm0, pitch0, phi0)
         self.data = MissionData(velocity=mission.velocity_mps, rho=self.rho,
                                 thrust=mission.thrust_N, dt=mission.duration_s, e_ref=e_ref,
-                                speed_of_sound=self.speed_of_sound)
+                                speed_of_sound=self.speed_of_sound,
+                                nu=np.asarray(atm.kinematic_viscosity_m2ps, float))
         self.nlp.set_data(self.data)
+        self._first_start = self.nlp.pack(rpm0, pitch0, phi0)  # after set_data: Re polars
         self.lbg, self.ubg = self.nlp.constraint_bounds(limits)
         self.n_solves = 0
         self.solve_log: list[dict] = []

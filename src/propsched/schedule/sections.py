@@ -23,26 +23,38 @@ import numpy as np
 
 from propsched.bem.backend import CasadiOps
 from propsched.bem.equations import LossModel, inflow_residual, section_loads
-from propsched.schedule.casadi_polars import MODEL_FIELDS, SmoothPolars
+from propsched.reynolds import element_reynolds
+from propsched.schedule.casadi_polars import MODEL_FIELDS, TRUSTED_FIELDS, SmoothPolars
 
 SMOOTHING = 1e-3  # smooth |.|, max(.) width used in the NLP equations
 
-#: Inputs ``q`` of the per-section function, in order (SI units); the last four feed the Mach
-#: correction (:mod:`propsched.compressibility`) and are ignored by Mach-0 builds.
+#: Inputs ``q`` of the per-section function, in order (SI units); the four Mach fields feed the
+#: Mach correction (:mod:`propsched.compressibility`) and are ignored by Mach-0 builds, the
+#: kinematic viscosity the element Reynolds number (ignored by Re-less builds).
 MACH_FIELDS = ("speed_of_sound", "thickness", "kappa", "mach_ref")
+REYNOLDS_FIELDS = ("nu",)
+#: the element's stall angles and lift extremes (Mach correction: no lift rise beyond them)
+STALL_FIELDS = ("stall_alpha_min", "stall_alpha_max", "stall_cl_min", "stall_cl_max")
 SECTION_FIELDS = ("velocity", "rho", "r", "chord", "twist", "dr", "blades", "r_tip", "r_hub",
-                  *MODEL_FIELDS, *MACH_FIELDS)
+                  *MODEL_FIELDS, *MACH_FIELDS, *REYNOLDS_FIELDS, *TRUSTED_FIELDS,
+                  *STALL_FIELDS)
 N_GEOM = 9
-#: columns of ``q`` holding the spline's local model and the Mach-correction data
+#: columns of ``q`` holding the spline's local model, the Mach-correction data and nu
 MODEL_COLUMNS = slice(N_GEOM, N_GEOM + len(MODEL_FIELDS))
 MACH_COLUMN = MODEL_COLUMNS.stop
+NU_COLUMN = MACH_COLUMN + len(MACH_FIELDS)
+TRUSTED_COLUMNS = slice(NU_COLUMN + 1, NU_COLUMN + 1 + len(TRUSTED_FIELDS))
+STALL_COLUMNS = slice(TRUSTED_COLUMNS.stop, TRUSTED_COLUMNS.stop + len(STALL_FIELDS))
 
 
 @lru_cache(maxsize=8)
 def section_functions(tip: bool = True, hub: bool = True, smoothing: float = SMOOTHING,
-                      compressible: bool = False):
+                      compressible: bool = False, reynolds: bool = False,
+                      compressibility: str = "karman-tsien"):
     """CasADi SX functions of one blade element of one step (``compressible``: polars
-    corrected to the element Mach number, :meth:`SmoothPolars.local_model_mach`).
+    corrected to the element Mach number by the model ``compressibility``,
+    :meth:`SmoothPolars.local_model_mach`; ``reynolds``: the polar's local model also in the
+    element's ``ln Re = ln(c sqrt(V^2 + (Omega r)^2) / nu)``).
 
     ``val(z, q) -> [R, dT, dP]`` with ``z = (Omega, pitch, alpha)`` (inflow angle
     ``phi = twist + pitch - alpha``) and ``q`` = SECTION_FIELDS:
@@ -56,17 +68,31 @@ def section_functions(tip: bool = True, hub: bool = True, smoothing: float = SMO
     q = ca.SX.sym("q", len(SECTION_FIELDS))
     omega, pitch, alpha = z[0], z[1], z[2]
     v, rho, r, chord, twist, dr, blades, r_tip, r_hub = (q[k] for k in range(N_GEOM))
-    phi = twist + pitch - alpha
     model = [q[k] for k in range(MODEL_COLUMNS.start, MODEL_COLUMNS.stop)]
     ops = CasadiOps()
+    x = None
+    if reynolds:
+        # z[2] is the position in the trusted range at the element's Re (0: its lower edge,
+        # 1: its upper edge); the range is linear in ln Re about the expansion point x0
+        x = ca.log(element_reynolds(chord, v, omega, r, q[NU_COLUMN], ops))
+        tlo, tlo_x, thi, thi_x = (q[k] for k in range(TRUSTED_COLUMNS.start,
+                                                      TRUSTED_COLUMNS.stop))
+        dx = x - model[MODEL_FIELDS.index("x0")]
+        lo = tlo + tlo_x * dx
+        alpha = lo + z[2] * (thi + thi_x * dx - lo)
+    else:
+        model = model[:7]  # the alpha-only model
+    phi = twist + pitch - alpha
     kw = {"theta": twist + pitch, "r": r, "chord": chord, "blades": blades, "r_tip": r_tip,
           "r_hub": r_hub, "velocity": v, "omega": omega,
-          "polar": SmoothPolars.local_model(*model),
+          "polar": SmoothPolars.local_model(*model, x=x),
           "loss": LossModel(tip=tip, hub=hub, smoothing=smoothing), "ops": ops}
     if compressible:
+        thickness, kappa, mach_ref = (q[MACH_COLUMN + k] for k in range(1, len(MACH_FIELDS)))
         kw["polar"] = SmoothPolars.local_model_mach(
-            *model, *(q[MACH_COLUMN + k] for k in range(1, len(MACH_FIELDS))), ops=ops,
-            smoothing=smoothing)
+            *model, thickness=thickness, kappa=kappa, mach_ref=mach_ref,
+            stall=[q[k] for k in range(STALL_COLUMNS.start, STALL_COLUMNS.stop)], ops=ops,
+            smoothing=smoothing, x=x, compressibility=compressibility)
         kw["speed_of_sound"] = q[MACH_COLUMN]
     residual = inflow_residual(phi, **kw)[0]
     loads = section_loads(phi, rho=rho, **kw)
@@ -80,9 +106,14 @@ def section_functions(tip: bool = True, hub: bool = True, smoothing: float = SMO
     return val, jac, hes
 
 
-def set_mach_columns(q, speed_of_sound, section_mach, step, section) -> None:
+def set_mach_columns(q, speed_of_sound, section_mach, step, section, stall=None) -> None:
     """Fill the :data:`MACH_FIELDS` columns of the instance inputs ``q`` (rows = instances of
-    steps ``step`` and sections ``section``) for a Mach-corrected build."""
+    steps ``step`` and sections ``section``) for a Mach-corrected build, and the
+    :data:`STALL_FIELDS` from ``stall`` (4 arrays per section, or per instance)."""
+    if stall is not None:
+        for k, col in enumerate(range(STALL_COLUMNS.start, STALL_COLUMNS.stop)):
+            values = np.asarray(stall[k])
+            q[:, col] = values[section] if values.shape[-1] != q.shape[0] else values
     if speed_of_sound is None:
         raise ValueError("a Mach-corrected NLP needs MissionData.speed_of_sound")
     q[:, MACH_COLUMN] = speed_of_sound[step]
@@ -98,14 +129,15 @@ def _cache_dir() -> Path:
 
 @lru_cache(maxsize=8)
 def compiled_section_functions(tip: bool = True, hub: bool = True,
-                               smoothing: float = SMOOTHING, compressible: bool = False):
+                               smoothing: float = SMOOTHING, compressible: bool = False,
+                               reynolds: bool = False, compressibility: str = "karman-tsien"):
     """:func:`section_functions` compiled to C (CasADi code generation + the system C compiler,
     cached on disk by a hash of the generated source), about 4x faster than CasADi's virtual
     machine. Falls back to the uncompiled functions when no compiler works or when
     ``PROPSCHED_NO_JIT=1``; the second return value says which is used."""
     import casadi as ca
 
-    funs = section_functions(tip, hub, smoothing, compressible)
+    funs = section_functions(tip, hub, smoothing, compressible, reynolds, compressibility)
     if os.environ.get("PROPSCHED_NO_JIT", "") not in ("", "0"):
         return funs, "casadi virtual machine (PROPSCHED_NO_JIT set)"
     cc = os.environ.get("CC") or shutil.which("cc") or shutil.which("gcc")

@@ -1,0 +1,146 @@
+"""The physics choices of a run as one explicit, immutable configuration.
+
+:class:`RunConfig` names the polar database, the transition setting (Ncrit) the database was
+built for, the compressibility model and how the section Reynolds number is chosen. Library
+code reads the active configuration with :func:`current`; it is set for a whole process by
+:func:`set_process_config` (the commands layer, worker initialisers) or for a block of code by
+``with use(config):`` (a :mod:`contextvars` variable, so concurrent callers in one process do
+not see each other's choice). Only the commands layer reads the environment
+(:func:`from_environment` takes the mapping it is given).
+
+Caches that depend on these choices key on :func:`propsched.polars.config_key`.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Iterator, Mapping
+from contextlib import contextmanager
+from contextvars import ContextVar
+from dataclasses import dataclass, replace
+
+from propsched.errors import UserError
+
+#: compressibility models (:mod:`propsched.compressibility`); "off" gives Mach-0 polars
+COMPRESSIBILITY_MODELS = ("karman-tsien", "prandtl-glauert", "off")
+#: how the Reynolds number of a blade element is chosen: "flight" = chord x relative speed /
+#: kinematic viscosity at the flight condition (default); "station" = the paper's fixed
+#: ``re`` of each airfoil station in the propeller file, whatever the flight condition
+REYNOLDS_MODES = ("flight", "station")
+
+#: environment variables the commands layer maps onto a RunConfig (worker processes inherit them)
+DATABASE_ENV = "PROPSCHED_POLARS"
+COMPRESSIBILITY_ENV = "PROPSCHED_COMPRESSIBILITY"
+NCRIT_ENV = "PROPSCHED_NCRIT"
+REYNOLDS_ENV = "PROPSCHED_REYNOLDS"
+
+
+@dataclass(frozen=True)
+class RunConfig:
+    """Physics choices of a run (see the module docstring).
+
+    ``polars``: a polar database file (None: the bundled one for ``ncrit``); ``ncrit``: the
+    e^N transition setting of the bundled database to use (None: the default database, Ncrit
+    9); ``compressibility``: one of :data:`COMPRESSIBILITY_MODELS`; ``reynolds``: one of
+    :data:`REYNOLDS_MODES`."""
+
+    polars: str | None = None
+    ncrit: float | None = None
+    compressibility: str = "karman-tsien"
+    reynolds: str = "flight"
+
+    def __post_init__(self):
+        if self.compressibility not in COMPRESSIBILITY_MODELS:
+            raise UserError(f"compressibility must be one of {', '.join(COMPRESSIBILITY_MODELS)}"
+                            f", got {self.compressibility!r}")
+        if self.reynolds not in REYNOLDS_MODES:
+            raise UserError(f"reynolds must be one of {', '.join(REYNOLDS_MODES)}, got "
+                            f"{self.reynolds!r}")
+        if self.ncrit is not None and not (math.isfinite(self.ncrit) and 0 < self.ncrit <= 14):
+            raise UserError(f"ncrit must lie in (0, 14], got {self.ncrit!r}")
+
+    @property
+    def compressible(self) -> bool:
+        return self.compressibility != "off"
+
+    def replace(self, **changes) -> RunConfig:
+        return replace(self, **changes)
+
+
+#: the paper's physics: Mach-0 polars at each station's fixed Reynolds number
+PAPER = RunConfig(compressibility="off", reynolds="station")
+
+_PROCESS = [RunConfig()]
+_CURRENT: ContextVar[RunConfig | None] = ContextVar("propsched_run_config", default=None)
+
+
+def current() -> RunConfig:
+    """The active configuration: the innermost :func:`use`, else the process one."""
+    found = _CURRENT.get()
+    return found if found is not None else _PROCESS[0]
+
+
+def process_config() -> RunConfig:
+    """The configuration of this process (what :func:`current` gives outside any
+    :func:`use`)."""
+    return _PROCESS[0]
+
+
+#: the environment variables :func:`to_environment` writes
+ENV_NAMES = (DATABASE_ENV, COMPRESSIBILITY_ENV, NCRIT_ENV, REYNOLDS_ENV)
+
+
+def set_process_config(config: RunConfig) -> None:
+    """Make ``config`` the configuration of this process (threads included)."""
+    if not isinstance(config, RunConfig):
+        raise TypeError("set_process_config takes a RunConfig")
+    _PROCESS[0] = config
+
+
+@contextmanager
+def use(config: RunConfig) -> Iterator[RunConfig]:
+    """``with use(config):`` runs the block under ``config`` (this context only)."""
+    token = _CURRENT.set(config)
+    try:
+        yield config
+    finally:
+        _CURRENT.reset(token)
+
+
+def from_environment(environ: Mapping[str, str], base: RunConfig | None = None) -> RunConfig:
+    """``base`` (default :class:`RunConfig`) with the ``PROPSCHED_*`` variables of ``environ``
+    applied; a UserError naming the variable on a bad value."""
+    cfg = base if base is not None else RunConfig()
+    changes: dict = {}
+    if environ.get(DATABASE_ENV):
+        changes["polars"] = environ[DATABASE_ENV]
+    value = environ.get(COMPRESSIBILITY_ENV, "").strip().lower()
+    if value:
+        model = {"on": "karman-tsien"}.get(value, value)
+        if model not in COMPRESSIBILITY_MODELS:
+            raise UserError(f"${COMPRESSIBILITY_ENV} must be on, off or one of "
+                            f"{', '.join(COMPRESSIBILITY_MODELS)}, got {value!r}")
+        changes["compressibility"] = model
+    value = environ.get(NCRIT_ENV, "").strip()
+    if value:
+        try:
+            changes["ncrit"] = float(value)
+        except ValueError:
+            raise UserError(f"${NCRIT_ENV} must be a number, got {value!r}") from None
+    value = environ.get(REYNOLDS_ENV, "").strip().lower()
+    if value:
+        changes["reynolds"] = value
+    try:
+        return cfg.replace(**changes)
+    except UserError as exc:
+        raise UserError(f"environment: {exc}") from None
+
+
+def to_environment(config: RunConfig) -> dict[str, str]:
+    """The ``PROPSCHED_*`` variables that reproduce ``config`` in a child process."""
+    env = {COMPRESSIBILITY_ENV: config.compressibility, REYNOLDS_ENV: config.reynolds}
+    if config.polars is not None:
+        env[DATABASE_ENV] = str(config.polars)
+    if config.ncrit is not None:
+        env[NCRIT_ENV] = repr(config.ncrit)
+    return env
