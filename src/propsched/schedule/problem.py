@@ -111,7 +111,6 @@ class ModeProblem:
                               couple_pitch=limits.max_pitch_step_rad is not None,
                               ipopt_options=ipopt_options, var_names=self.var_names,
                               step_numbers=mission.step, objective=pt_objective)
-        self._first_start = self.nlp.pack(rpm0, pitch0, phi0)
         self.data = MissionData(velocity=mission.velocity_mps, rho=self.rho,
                                 thrust=mission.thrust_N, dt=mission.duration_s, e_ref=e_ref,
                                 speed_of_sound=self.speed_of_sound,
