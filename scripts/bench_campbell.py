@@ -1,10 +1,12 @@
-"""Wall time of a Campbell sweep: 31 rpm values (0..3000 step 100), 25 beam elements, with
-torsion (5 dofs per node), every mode below the highest engine order (2B) tracked.
+"""Wall time of a Campbell sweep: 31 rpm values (0..3000 step 100), with torsion (5 dofs per
+node), every mode below the highest engine order (2B) tracked; by default on the converged
+mesh (``structure.campbell.converged_model``), with ``--elements N`` on N equal elements.
 
-    python scripts/bench_campbell.py [PROP.json | --sections FILE] [--elements 25] [--repeat 5]
+    python scripts/bench_campbell.py [PROP.json | --sections FILE] [--elements N] [--repeat 5]
 
-Times model assembly, the sweep (eigen solutions, MAC tracking) and the crossing + band search
-(direct-solve refinement) separately; target for assembly + sweep < 0.5 s. Without a
+Times the mesh (convergence check and assembly), the sweep (eigen solutions, MAC tracking) and
+the crossing + band search (refinement on the Ritz-reduced model) separately; target for
+mesh + sweep < 0.5 s on 25 elements. Without a
 propeller JSON or --sections it uses the bundled paper propeller (with its shank), else a
 synthetic 0.73 m steel blade of similar size.
 """
@@ -17,7 +19,12 @@ import time
 import numpy as np
 
 from propsched.structure.beam import BeamModel
-from propsched.structure.campbell import blade_stations, campbell_sweep, rpm_grid
+from propsched.structure.campbell import (
+    blade_stations,
+    campbell_sweep,
+    converged_model,
+    rpm_grid,
+)
 from propsched.structure.resonance import find_crossings, find_nogo_bands, parse_orders
 from propsched.structure.stations import BladeStations, read_sections_csv
 
@@ -40,7 +47,7 @@ def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("propeller", nargs="?", default=None)
     ap.add_argument("--sections", default=None)
-    ap.add_argument("--elements", type=int, default=25)
+    ap.add_argument("--elements", type=int, default=None)
     ap.add_argument("--repeat", type=int, default=5)
     args = ap.parse_args(argv)
     if args.sections:
@@ -58,7 +65,10 @@ def main(argv=None) -> int:
     t_build, t_sweep, t_search = [], [], []
     for _ in range(max(1, args.repeat)):
         t0 = time.perf_counter()
-        model = BeamModel(st, args.elements)
+        if args.elements is None:
+            model, conv = converged_model(st, rpm, max(orders), 0.02)
+        else:
+            model = BeamModel(st, args.elements)
         t1 = time.perf_counter()
         res = campbell_sweep(model, rpm, max(orders), 0.02)
         t2 = time.perf_counter()
@@ -68,14 +78,16 @@ def main(argv=None) -> int:
         t_build.append(t1 - t0)
         t_sweep.append(t2 - t1)
         t_search.append(t3 - t2)
-    print(f"blade {st.name!r}: {args.elements} elements ({model.n_dof} dofs, torsion "
+    print(f"blade {st.name!r}: {model.n_elements} elements ({model.n_dof} dofs, torsion "
           f"{model.torsion}), {rpm.size} rpm values, {len(res.mode_names)} tracked modes, "
           f"{len(crossings)} crossings, {len(bands)} bands in 0-3000 rpm")
-    for label, t in (("assembly", t_build), ("sweep   ", t_sweep), ("search  ", t_search)):
+    if args.elements is None:
+        print(conv.headline())
+    for label, t in (("mesh    ", t_build), ("sweep   ", t_sweep), ("search  ", t_search)):
         print(f"{label} : best {1e3 * min(t):7.2f} ms, median {1e3 * np.median(t):7.2f} ms")
     total = min(t_build) + min(t_sweep)
-    print(f"assembly + sweep: {1e3 * total:7.2f} ms  -> {'OK' if total < 0.5 else 'SLOW'} "
-          "(target < 0.5 s)")
+    print(f"mesh + sweep: {1e3 * total:7.2f} ms  -> {'OK' if total < 0.5 else 'SLOW'} "
+          "(target < 0.5 s on 25 elements)")
     return 0
 
 

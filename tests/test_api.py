@@ -16,6 +16,7 @@ from schedule_cases import write_nogo
 
 import propsched
 from propsched.cli import main
+from propsched.structure.nogo import outward
 
 ROOT = Path(__file__).resolve().parents[1]
 PROP = str(ROOT / "tests" / "data" / "schedule" / "test_propeller.json")
@@ -88,8 +89,8 @@ def test_campbell_dataframe_and_files(tmp_path):
     written = run.write(tmp_path)
     pd.testing.assert_frame_equal(run.to_dataframe(),
                                   pd.read_csv(tmp_path / "frequencies.csv"), check_dtype=False)
-    def key(b):  # nogo.json stores rpm to 0.001
-        return (round(b.rpm_min, 3), round(b.rpm_max, 3), b.mode, b.engine_order)
+    def key(b):  # nogo.json stores rpm to 0.001, rounded outward
+        return (*outward(b.rpm_min, b.rpm_max, 3), b.mode, b.engine_order)
 
     assert run.bands and [key(b) for b in propsched.load_nogo(written[1])] == sorted(
         key(b) for b in run.bands)

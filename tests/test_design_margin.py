@@ -1,12 +1,13 @@
 """The structural constraint of the design search (propsched.design.margin) against the full
-Campbell sweep (propsched.structure.campbell.nogo_bands: 25 elements, 100 rpm sweep, mode
-tracking, bands refined by direct solves) on the bundled paper blade with its shank.
+Campbell sweep (propsched.structure.campbell.nogo_bands: converged mesh, 100 rpm sweep, mode
+tracking, bands refined) on the bundled paper blade with its shank.
 
-Ranges chosen from that blade's full-sweep bands (1118-1164 torsion1 x4, 1501-1565
-torsion1 x3, 1865-1992 edge1 x2, 2297-2398 torsion1 x2, 2637-2755 edge2 x16 at 2 %): the
-reduced constraint must bind (g > 0) exactly where the full sweep finds a band in the range,
-including ranges that end 5-15 rpm from a band edge (a few % of a band's width: the reduced
-model's sampling must not miss or invent a band there)."""
+Ranges chosen from that blade's converged bands (1075-1129 edge1 x3, 1085-1131 torsion1 x4,
+1458-1520 torsion1 x3, 1864-1992 edge1 x2, 2027-2156 flap2 x8, 2232-2331 torsion1 x2,
+2612-3000 flap1 x1, 2635-2755 edge2 x16 at 2 %): the reduced constraint must bind (g > 0)
+exactly where the full sweep finds a band in the range, including ranges that end 12-15 rpm
+from a band edge (a few % of a band's width: the reduced model's sampling must not miss or
+invent a band there)."""
 
 import numpy as np
 import pytest
@@ -17,8 +18,8 @@ from propsched.errors import UserError
 from propsched.geometry import load_propeller
 
 PROP = load_propeller(None)
-RANGES = [(1170, 1490), (1570, 1860), (1500, 1700), (2410, 2630), (1100, 1200),
-          (1995, 2290)]
+RANGES = [(1145, 1445), (1535, 1850), (1500, 1700), (2345, 2600), (1100, 1200),
+          (1995, 2220), (2170, 2220)]
 
 
 @pytest.mark.parametrize("rng", RANGES)

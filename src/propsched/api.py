@@ -36,8 +36,7 @@ from propsched.envelope import Envelope, resolve
 from propsched.errors import UserError
 from propsched.geometry import Propeller, load_propeller
 from propsched.io import write_csv_atomic
-from propsched.structure.beam import BeamModel
-from propsched.structure.campbell import CampbellResult, blade_stations, campbell_sweep, rpm_grid
+from propsched.structure.campbell import CampbellResult, blade_stations, rpm_grid, sweep_blade
 from propsched.structure.nogo import NogoBand, load_nogo, save_nogo
 from propsched.structure.resonance import (
     Crossing,
@@ -274,8 +273,9 @@ class CampbellRun:
 
 def campbell(propeller=None, *, rpm_max: float | None = None, rpm_step: float = 100.0,
              orders: str | Sequence[int] = "1,2,3,4,B,2B", margin: float = 0.02,
-             operating_range: Sequence[float] | str | None = None, elements: int = 25,
-             grading: float = 1.0, properties: str = "stations", modes: int | None = None,
+             operating_range: Sequence[float] | str | None = None,
+             elements: int | None = None, grading: float | None = None,
+             properties: str = "stations", modes: int | None = None,
              material: Material | None = None,
              operating: Envelope | None = None) -> CampbellRun:
     """Campbell sweep of a blade and its no-go rpm bands (the CLI's ``campbell``).
@@ -293,7 +293,9 @@ def campbell(propeller=None, *, rpm_max: float | None = None, rpm_step: float = 
     at least its highest rpm), else every band over a sweep to 3000 rpm: the rule of the CLI
     (:func:`propsched.envelope.resolve`; ``limits_source`` says which applied). ``operating``:
     the operating block to use instead of the propeller's (e.g. with BladeStations made from
-    a propeller)."""
+    a propeller). The beam mesh is refined until the tracked frequencies move by less than
+    0.3 % (:func:`propsched.structure.campbell.converged_model`; reported in nogo.json
+    ``mesh_convergence``) unless ``elements`` or ``grading`` fix it."""
     envelope = operating
     if isinstance(propeller, BladeStations):
         st = propeller
@@ -309,12 +311,14 @@ def campbell(propeller=None, *, rpm_max: float | None = None, rpm_step: float = 
     op = check_range(None if operating_range is None else list(operating_range))
     if not (0 < margin < 1):
         raise UserError(f"--margin must be between 0 and 1 (e.g. 0.02 for 2 %), got {margin}")
-    result = campbell_sweep(BeamModel(st, elements, properties, grading),
-                            rpm_grid(rpm_max, rpm_step), max(eos), margin, modes)
+    result = sweep_blade(st, rpm_grid(rpm_max, rpm_step), max(eos), margin, modes,
+                         elements, properties, grading)
+    mesh = result.info["mesh"]
     meta = {"propeller": st.name, "margin": margin, "operating_range_rpm": op,
             "engine_orders": eos, "blades": st.blades,
             "rpm_sweep": [float(result.rpm[0]), float(result.rpm[-1]), float(rpm_step)],
-            "n_elements": elements, "element_grading": grading,
+            "n_elements": mesh["elements"], "element_grading": grading,
+            "mesh_convergence": mesh,
             "property_variation": properties, "modes": result.mode_names,
             "torsion": result.model.torsion, "precone_deg": math.degrees(st.precone_rad),
             "tip_mass": None if st.tip is None else vars(st.tip),

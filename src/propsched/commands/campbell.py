@@ -21,6 +21,7 @@ from propsched.errors import UserError
 from propsched.geometry import load_propeller
 from propsched.io import staged_folder
 from propsched.structure.campbell import blade_stations
+from propsched.structure.nogo import outward
 from propsched.structure.resonance import check_range
 from propsched.structure.stations import (
     STEEL,
@@ -58,11 +59,12 @@ def add_arguments(p) -> None:
                    help="LO,HI [rpm] of the zoomed diagram (default: the operating range, "
                         "from --operating-range or the propeller file; without one 350,750 as "
                         "the paper's Fig 22)")
-    p.add_argument("--elements", type=count_at_most(MAX_ELEMENTS), default=25,
-                   help="beam elements (default 25)")
-    p.add_argument("--grading", type=number, default=1.0,
-                   help="tip/root element length ratio [-] (default 1: equal lengths; > 1 "
-                        "refines the root)")
+    p.add_argument("--elements", type=count_at_most(MAX_ELEMENTS), default=None,
+                   help="beam elements (default: refined from 25 until every tracked "
+                        "frequency moves < 0.3 %% between a mesh and one of half its elements)")
+    p.add_argument("--grading", type=number, default=None,
+                   help="tip/root element length ratio [-] of a graded mesh (1: equal "
+                        "lengths; > 1 refines the root; default: the converged adapted mesh)")
     p.add_argument("--properties", choices=["linear", "stations"], default="stations",
                    help="section properties sampled from the input stations at Gauss points "
                         "(default stations; converged where properties step, e.g. at a shank) "
@@ -159,7 +161,7 @@ def run(args: argparse.Namespace) -> int:
         if args.plots != "none":
             files += write_figures(run_, stage, zoom=zoom)
     written = [out / p.relative_to(stage) for p in files]
-    _print_summary(st, run_.result, args.elements, args.properties, run_.orders, args.margin,
+    _print_summary(st, run_.result, args.properties, run_.orders, args.margin,
                    run_.operating_range, run_.crossings, run_.bands)
     src, rng = run_.limits_source, run_.operating_range
     print("limits: operating range " + (f"{rng[0]:g}-{rng[1]:g} rpm" if rng else "all bands")
@@ -169,7 +171,7 @@ def run(args: argparse.Namespace) -> int:
     return 0
 
 
-def _print_summary(st, result, n_el, variation, orders, margin, op, crossings, bands):
+def _print_summary(st, result, variation, orders, margin, op, crossings, bands):
     frame = result.to_frame()
     cols = ["rpm"] + [f"{n}_Hz" for n in result.mode_names]
     extras = [s for s, on in (("torsion", result.model.torsion),
@@ -180,8 +182,9 @@ def _print_summary(st, result, n_el, variation, orders, margin, op, crossings, b
                                st.tip is not None),
                               ("shank", "shank" in st.meta)) if on]
     print(f"{st.name}: {st.blades or '?'} blades, clamp {st.hub_radius_m:.4f} m, tip "
-          f"{st.tip_radius_m:.4f} m, {n_el} elements, {variation} properties"
+          f"{st.tip_radius_m:.4f} m, {variation} properties"
           + (f", {', '.join(extras)}" if extras else ""))
+    print(result.info["mesh_headline"])
     print(f"{len(result.mode_names)} tracked modes (every mode below EO {max(orders)} "
           f"within the margin, or --modes)")
     print(frame[cols].to_string(index=False, float_format=lambda v: f"{v:.1f}"))
@@ -202,5 +205,6 @@ def _print_summary(st, result, n_el, variation, orders, margin, op, crossings, b
             cr = "crossing outside the sweep"
         else:
             cr = "no crossing (within the margin only)"
-        print(f"  {b.rpm_min:7.0f} - {b.rpm_max:7.0f} rpm  {b.mode:9s} EO {b.engine_order:<3d} "
+        lo, hi = outward(b.rpm_min, b.rpm_max)
+        print(f"  {lo:7.0f} - {hi:7.0f} rpm  {b.mode:9s} EO {b.engine_order:<3d} "
               f"{cr}")

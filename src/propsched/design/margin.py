@@ -6,13 +6,15 @@ and torsion: the :mod:`propsched.structure` model).
 
 Per design of a batch: the solid-section blade of the MIL design
 (:func:`propsched.structure.stations.stations_from_propeller`; clamped at the hub, or at the
-requirements' shank) on ``elements`` beam elements (default 25, as the Campbell sweep: with
-8-16 the higher modes that meet EO 2B are so far off that the constraint disagrees with the
-full sweep on the bundled blade), K(Omega) phi = omega^2 M phi solved at ``rpm_samples``
-speeds spread over the keep-clear range only, for the whole batch at once (Cholesky reduction
-and one batched ``numpy.linalg.eigvalsh``). The sorted eigenfrequencies f_j are continuous in
-rpm, so with rho = EO rpm / (60 f_j) monotone between samples, a band of (j, EO) meets the
-range exactly when ``min rho <= 1 + margin`` and ``max rho >= 1 - margin`` over the samples:
+requirements' shank) on ``elements`` beam elements placed where the section properties change
+(default 40, :func:`propsched.structure.beam.adapted_nodes`: within ~0.5 % of the converged
+Campbell sweep's frequencies on the bundled blade, so band edges agree to ~10 rpm; 25 elements
+missed bands ending 15 rpm inside a range), K(Omega) phi = omega^2 M phi solved at
+``rpm_samples`` speeds spread over the keep-clear range only, for the whole batch at once
+(Cholesky reduction and one batched ``numpy.linalg.eigvalsh``). The sorted eigenfrequencies f_j
+are continuous in rpm, so with rho = EO rpm / (60 f_j) monotone between samples, a band of (j,
+EO) meets the range exactly when ``min rho <= 1 + margin`` and ``max rho >= 1 - margin`` over
+the samples:
 
     g = max over (j, EO) of min(1 + m - min rho, max rho - (1 - m)) / m
 
@@ -34,6 +36,7 @@ from propsched.design.requirements import StructuralMargin
 from propsched.geometry import AirfoilStation, Propeller
 from propsched.structure.beam import BeamModel
 from propsched.structure.campbell import nogo_bands
+from propsched.structure.nogo import outward
 from propsched.structure.resonance import parse_orders
 from propsched.structure.stations import stations_from_propeller
 
@@ -58,8 +61,8 @@ class NogoMargin:
 
     def matrices(self, props):
         """Stacked (N, n, n) K_elastic, K_tension - K_softening and M of the reduced beams."""
-        models = [BeamModel(stations_from_propeller(p, self.spec.material), self.spec.elements)
-                  for p in props]
+        models = [BeamModel(stations_from_propeller(p, self.spec.material), self.spec.elements,
+                            mesh="adapted") for p in props]
         ke = np.stack([m.K_elastic for m in models])
         kw = np.stack([m.K_tension - m.K_softening for m in models])
         mm = np.stack([m.M for m in models])
@@ -94,12 +97,12 @@ class NogoMargin:
         return out
 
     def full_check(self, prop) -> dict:
-        """The full Campbell sweep (25 elements, 0..max(3000, hi) rpm in 100 rpm steps, bands
-        refined by direct solves) of one propeller: the bands meeting the keep-clear range."""
+        """The full Campbell sweep (converged mesh, 0..max(3000, hi) rpm in 100 rpm steps,
+        bands refined) of one propeller: the bands meeting the keep-clear range."""
         lo, hi = self.spec.keep_clear_rpm
         bands = nogo_bands(prop, rpm_max=max(3000.0, hi), orders=self.spec.orders,
                            margin=self.spec.margin, operating_range=(lo, hi),
                            material=self.spec.material)
         return {"clear": not bands,
-                "bands_in_range": [[round(b.rpm_min, 1), round(b.rpm_max, 1), b.mode,
+                "bands_in_range": [[*outward(b.rpm_min, b.rpm_max, 1), b.mode,
                                     b.engine_order] for b in bands]}

@@ -116,7 +116,7 @@ class StructuralMargin:
     margin: float = 0.02
     orders: str = "1,2,3,4,B,2B"
     material: Material = STEEL
-    elements: int = 25
+    elements: int = 40
     rpm_samples: int = 5
     shank: Shank | None = None  # structural root of every design (None: clamped at the hub)
 
@@ -479,7 +479,7 @@ def _structure(top: _Table) -> StructuralMargin | None:
     rho = s.number("density_kgpm3", STEEL.rho_kgpm3, positive=True)
     nu = s.number("poisson", STEEL.poisson, lo=0.0, hi=0.499)
     name = s.text("material", STEEL.name)
-    elements = s.number("elements", 25, lo=2, hi=60, integer=True)
+    elements = s.number("elements", 40, lo=2, hi=100, integer=True)
     samples = s.number("rpm_samples", 5, lo=2, hi=50, integer=True)
     shank = None
     sh = s.table("shank")

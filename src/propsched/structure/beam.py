@@ -47,6 +47,8 @@ import math
 
 import numpy as np
 import scipy.linalg
+import scipy.sparse
+import scipy.sparse.linalg
 
 from propsched.errors import UserError
 from propsched.structure.sections import rotate_second_moments
@@ -109,17 +111,62 @@ def graded_nodes(r0: float, r1: float, n_elements: int, grading: float = 1.0) ->
     return r0 + (r1 - r0) * np.concatenate([[0.0], np.cumsum(lengths) / lengths.sum()])
 
 
+#: models with at least this many dofs solve for a few modes by sparse shift-invert Lanczos
+SPARSE_MIN_DOF = 300
+
+#: weight of the property-change density against the uniform one in :func:`adapted_nodes`
+ADAPT_WEIGHT = 2.0
+
+
+def adapted_nodes(stations: BladeStations, n_elements: int,
+                  weight: float = ADAPT_WEIGHT) -> np.ndarray:
+    """Node radii of ``n_elements`` elements placed where the section properties change.
+
+    Equidistribution of a mesh density (de Boor's principle, e.g. Carey & Dinh, "Grading
+    functions and mesh redistribution", SIAM J. Numer. Anal. 22, 1985): the nodes sit at
+    equal steps of the integral of
+
+        rho(r) = 1/L + weight * d(r) / int d dr,   d = sum_P |d ln P / dr|
+
+    over P = EI_flap, EI_edge, m (and GJ with torsion). One third of the elements (weight 2)
+    are spread evenly, two thirds follow the relative rate of change of the stiffness and
+    mass: a shank blend where GJ and EI fall by two orders of magnitude in a few centimetres
+    (where the curvature of every mode, ~M/EI, and the twist rate, ~T/GJ, change fastest)
+    gets short elements, a smooth taper near-uniform ones. A blade of constant properties
+    gets equal elements.
+    """
+    st = stations
+    r0, r1, n = st.hub_radius_m, st.tip_radius_m, int(n_elements)
+    r = np.union1d(st.r_m[(st.r_m > r0) & (st.r_m < r1)], [r0, r1])
+    prof = st.interpolate(r)
+    keys = ("EI_flap", "EI_edge", "m") + (("GJ",) if st.has_torsion else ())
+    d = sum(np.abs(np.diff(np.log(prof[k]))) for k in keys) / np.diff(r)  # per interval
+    total = float(np.sum(d * np.diff(r)))
+    if n == 1 or total <= 1e-9:
+        return np.linspace(r0, r1, n + 1)
+    dens = 1.0 / (r1 - r0) + weight * d / total
+    cum = np.concatenate([[0.0], np.cumsum(dens * np.diff(r))])
+    nodes = np.interp(np.linspace(0.0, cum[-1], n + 1), cum, r)
+    nodes[0], nodes[-1] = r0, r1
+    return nodes
+
+
 class BeamModel:
     """Assembled rotating-blade FE model; ``solve(omega)`` gives natural frequencies and modes.
 
-    ``n_elements`` elements from the clamp to the tip (25 by default, as the paper), equal or
-    graded (``grading``, see ``graded_nodes``). Free dofs exclude the clamped root node:
-    ``dofs_per_node`` (4, or 5 with torsion) per node, ordered (v, v', w, w'[, phi]).
+    ``n_elements`` elements from the clamp to the tip (25 by default, as the paper):
+    ``mesh="graded"`` equal or in geometric progression (``grading``, see ``graded_nodes``),
+    ``mesh="adapted"`` placed where the section properties change (``adapted_nodes``).
+    Free dofs exclude the clamped root node: ``dofs_per_node`` (4, or 5 with torsion) per
+    node, ordered (v, v', w, w'[, phi]).
     """
 
     def __init__(self, stations: BladeStations, n_elements: int = 25,
                  variation: str = "stations", grading: float = 1.0,
-                 rotary_inertia: bool = True, tension_torsion: bool = True):
+                 rotary_inertia: bool = True, tension_torsion: bool = True,
+                 mesh: str = "graded"):
+        if mesh not in ("graded", "adapted"):
+            raise UserError(f"beam mesh must be 'graded' or 'adapted', got {mesh!r}")
         if int(n_elements) < 1:
             raise UserError(f"number of beam elements must be >= 1, got {n_elements}")
         if variation not in ("linear", "stations"):
@@ -131,7 +178,9 @@ class BeamModel:
         self.torsion = st.has_torsion
         self.rotary_inertia = bool(rotary_inertia) and st.has_rotary_inertia
         nd = self.dofs_per_node = 5 if self.torsion else 4
-        self.nodes_r = graded_nodes(st.hub_radius_m, st.tip_radius_m, ne, grading)
+        self.mesh = mesh
+        self.nodes_r = adapted_nodes(st, ne) if mesh == "adapted" else \
+            graded_nodes(st.hub_radius_m, st.tip_radius_m, ne, grading)
         l_e = self.element_length = np.diff(self.nodes_r)
         wts = _GAUSS_W[None, :] * l_e[:, None]  # (ne, ng) physical weights
         r_g = self.nodes_r[:-1, None] + l_e[:, None] * _GAUSS_X[None, :]
@@ -229,6 +278,7 @@ class BeamModel:
         self.K_softening = assemble(blocks_s, tip_s)  # per unit Omega^2, subtracted
         self.M = assemble(blocks_m, tip_m)
         self.n_dof = self.M.shape[0]
+        self._sparse = None  # (K_elastic, K_tension - K_softening, M) for _eigsh
 
     def _tip_matrices(self, sp: float, rot: float):
         """Tip-node (nd x nd) mass, softening and tension-offset matrices of the tip mass."""
@@ -278,7 +328,7 @@ class BeamModel:
         rotating frame, which is what the Campbell diagram compares with engine orders.
         """
         lam, vec = self._eigh(omega_rad_s, n_modes, shapes=True)
-        vec = vec / np.sqrt(np.einsum("ik,ij,jk->k", vec, self.M, vec))
+        vec = vec / np.sqrt(np.sum(vec * (self.M @ vec), axis=0))
         return np.sqrt(lam) / (2 * math.pi), vec
 
     def frequencies(self, omega_rad_s: float, n_modes: int | None = None) -> np.ndarray:
@@ -294,6 +344,11 @@ class BeamModel:
         their eigenvectors (not normalised)."""
         n = self.n_dof
         k = n if n_modes is None else max(1, min(int(n_modes), n))
+        if n >= SPARSE_MIN_DOF and 4 * k <= n:
+            out = self._eigsh(omega_rad_s, k)
+            if out is not None:
+                lam, vec = out
+                return (lam, vec) if shapes else lam
         kmat = self.stiffness(omega_rad_s)
         vec = None
         try:
@@ -313,6 +368,31 @@ class BeamModel:
             raise UserError(f"blade {self.stations.name!r}: non-positive eigenvalue at "
                             f"{omega_rad_s * 30 / math.pi:.0f} rpm (edgewise instability?)")
         return (lam, vec) if shapes else lam
+
+    def _eigsh(self, omega_rad_s: float, k: int):
+        """The lowest k eigenpairs by shift-invert Lanczos on the banded sparse matrices
+        (ARPACK through ``scipy.sparse.linalg.eigsh``, sigma = 0, one sparse LU of K(Omega),
+        a fixed start vector so that runs repeat bit for bit):
+        ~5x faster than the dense solution at 500 dofs, frequencies within ~1e-7 of it.
+        None when K(Omega) is singular or ARPACK does not converge (the dense path decides)."""
+        if self._sparse is None:
+            self._sparse = tuple(scipy.sparse.csc_matrix(a) for a in (
+                self.K_elastic, self.K_tension - self.K_softening, self.M))
+        ke, kw, mm = self._sparse
+        kmat = (ke + float(omega_rad_s) ** 2 * kw).tocsc()
+        try:
+            lu = scipy.sparse.linalg.splu(kmat)
+            inv = scipy.sparse.linalg.LinearOperator(kmat.shape, matvec=lu.solve, dtype=float)
+            lam, vec = scipy.sparse.linalg.eigsh(kmat, k=k, M=mm, sigma=0.0, which="LM",
+                                                 OPinv=inv, v0=np.ones(kmat.shape[0]))
+        except (RuntimeError, scipy.sparse.linalg.ArpackNoConvergence,
+                scipy.sparse.linalg.ArpackError):
+            return None
+        order = np.argsort(lam)
+        lam, vec = lam[order], vec[:, order]
+        if not np.all(lam > 0):
+            return None
+        return lam, vec
 
     def _element_dofs(self, shapes: np.ndarray) -> np.ndarray:
         shapes = np.asarray(shapes, dtype=float)
@@ -362,8 +442,8 @@ class BeamModel:
             shapes = shapes[:, None]
         nd = self.dofs_per_node
         w_only = shapes * np.isin(np.arange(self.n_dof) % nd, (2, 3))[:, None]
-        ke_w = np.einsum("ik,ij,jk->k", w_only, self.M, w_only)
-        ke = np.einsum("ik,ij,jk->k", shapes, self.M, shapes)
+        ke_w = np.sum(w_only * (self.M @ w_only), axis=0)
+        ke = np.sum(shapes * (self.M @ shapes), axis=0)
         return ke_w / ke
 
     def nodal_displacements(self, shapes: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -374,3 +454,45 @@ class BeamModel:
         nd = self.dofs_per_node
         full = np.vstack([np.zeros((nd, shapes.shape[1])), shapes])
         return full[0::nd], full[2::nd]
+
+
+class RitzReduction:
+    """Rayleigh-Ritz projection of a :class:`BeamModel` on the span of given mode shapes.
+
+    Q is an M-orthonormal basis of the span of ``basis`` (n_dof, m) (from the eigenvectors
+    of its mass Gram matrix B^T M B; directions with Gram eigenvalues below 1e-12 of the
+    largest dropped), K_r(Omega) = Q^T K(Omega) Q and Q^T M Q = I: the eigenvalues of the
+    small problem are upper bounds of the model's, exact for shapes in the span and in error
+    by the square of the shapes' distance to it (Rayleigh-Ritz; e.g. Bathe, "Finite Element
+    Procedures", 1996, section 10.3.2). With the lowest modes at every rpm of a sweep as the
+    basis, the modes at an rpm between two swept ones lie almost in it, so the band-edge
+    root searches (hundreds of eigen-solutions) run on an m x m problem instead of the
+    n_dof x n_dof one (``structure.resonance``).
+    """
+
+    def __init__(self, model: BeamModel, basis: np.ndarray):
+        b = np.asarray(basis, dtype=float)
+        gram = b.T @ model.M @ b
+        s, u = np.linalg.eigh(0.5 * (gram + gram.T))
+        keep = s > 1e-12 * s[-1]
+        self.Q = b @ (u[:, keep] / np.sqrt(s[keep]))
+        self.model = model
+        self.K_elastic = self.Q.T @ model.K_elastic @ self.Q
+        self.K_omega2 = self.Q.T @ (model.K_tension - model.K_softening) @ self.Q
+        self.n_dof = self.Q.shape[1]
+
+    def solve(self, omega_rad_s: float, n_modes: int | None = None):
+        """Natural frequencies [Hz] and mass-normalised full-model shapes (n_dof_full, k) of
+        the reduced problem (the :meth:`BeamModel.solve` contract)."""
+        k = self.n_dof if n_modes is None else max(1, min(int(n_modes), self.n_dof))
+        kmat = self.K_elastic + float(omega_rad_s) ** 2 * self.K_omega2
+        lam, y = scipy.linalg.eigh(0.5 * (kmat + kmat.T), subset_by_index=[0, k - 1],
+                                   check_finite=False)
+        if not np.all(lam > 0):
+            raise UserError(f"blade {self.model.stations.name!r}: non-positive eigenvalue at "
+                            f"{omega_rad_s * 30 / math.pi:.0f} rpm (edgewise instability?)")
+        return np.sqrt(lam) / (2 * math.pi), self.Q @ y
+
+    def frequencies(self, omega_rad_s: float, n_modes: int | None = None) -> np.ndarray:
+        """The natural frequencies [Hz] of :meth:`solve`."""
+        return self.solve(omega_rad_s, n_modes)[0]

@@ -36,7 +36,7 @@ from propsched.errors import UserError
 from propsched.geometry import load_propeller
 from propsched.io import write_csv_atomic
 from propsched.structure._blas import single_blas_thread
-from propsched.structure.beam import BeamModel
+from propsched.structure.beam import BeamModel, RitzReduction
 from propsched.structure.resonance import (
     DEFAULT_ORDERS,
     find_nogo_bands,
@@ -51,6 +51,9 @@ from propsched.structure.stations import (
 
 RPM_TO_RAD_S = math.pi / 30.0
 FAMILIES = ("flap", "edge", "torsion")
+#: MAC above which a shape is the same mode as a tracked one (mass-normalised shapes; the
+#: same mode 100 rpm apart gives > 0.95, two different modes near 0)
+MAC_SAME_MODE = 0.5
 
 
 @dataclass
@@ -63,7 +66,9 @@ class CampbellResult:
     info: blade name, blades, hub radius, length, elements, material.
     With a sweep of a model: ``model``, ``sorted_hz`` (n, c) the lowest c eigenfrequencies at
     every rpm in ascending order (continuous branches for the crossing search), ``shapes``
-    (n, n_dof, k) the tracked mode shapes, ``energy`` (n, k, 3) flap/edge/torsion shares.
+    (n, n_dof, k) the tracked mode shapes, ``energy`` (n, k, 3) flap/edge/torsion shares,
+    ``ritz_basis`` (n_dof, n (c + 2)) the shapes of the c + 2 lowest modes at every rpm (the
+    basis of the band search's reduced model, :class:`~propsched.structure.beam.RitzReduction`).
     """
 
     rpm: np.ndarray
@@ -77,6 +82,17 @@ class CampbellResult:
     sorted_hz: np.ndarray | None = None
     shapes: np.ndarray | None = None
     energy: np.ndarray | None = None
+    ritz_basis: np.ndarray | None = None
+    _reduced: RitzReduction | None = field(default=None, repr=False, compare=False)
+
+    def search_model(self):
+        """The model the band and crossing searches solve: the Ritz reduction of ``model`` on
+        ``ritz_basis`` (built once), or ``model`` itself without a basis."""
+        if self.ritz_basis is None:
+            return self.model
+        if self._reduced is None:
+            self._reduced = RitzReduction(self.model, self.ritz_basis)
+        return self._reduced
 
     def frequency(self, mode: str) -> np.ndarray:
         """Tracked frequency [Hz] of ``mode`` at every rpm of the sweep."""
@@ -96,12 +112,20 @@ class CampbellResult:
             return CubicSpline(self.rpm, f, bc_type="not-a-knot", extrapolate=False)
         return lambda r: np.interp(r, self.rpm, f)
 
-    def label_at(self, rpm: float, shape: np.ndarray) -> str:
-        """Name of the tracked mode whose shape at the nearest swept rpm best matches (MAC)
-        ``shape`` (mass-normalised)."""
+    def label_at(self, rpm: float, shapes: np.ndarray, j: int) -> str:
+        """Name of mode ``j`` of the mass-normalised ``shapes`` (n_dof, >= j + 1; the lowest
+        modes at ``rpm`` in ascending order): the tracked mode it matches (MAC >=
+        :data:`MAC_SAME_MODE` with a tracked shape at the nearest swept rpm), else a name by
+        its own shape -- its family (largest strain-energy share) numbered in frequency order
+        among the modes of that family below it (as the tracked names are at the first rpm),
+        so a mode the tracked set left out (``--modes N`` below the modes in range) is not
+        given the name of another."""
         i = int(np.argmin(np.abs(self.rpm - rpm)))
-        mac = (self.shapes[i].T @ self.model.M @ shape) ** 2
-        return self.mode_names[int(np.argmax(mac))]
+        mac = (self.shapes[i].T @ self.model.M @ shapes[:, j]) ** 2
+        if float(mac.max()) >= MAC_SAME_MODE:
+            return self.mode_names[int(np.argmax(mac))]
+        fam = np.argmax(self.model.strain_energy_split(shapes[:, :j + 1]), axis=1)
+        return f"{FAMILIES[fam[j]]}{int(np.sum(fam == fam[j]))}"
 
     def to_frame(self) -> pd.DataFrame:
         """Table with ``rpm``, ``<mode>_Hz`` and ``<mode>_mac`` columns."""
@@ -200,12 +224,14 @@ def _sweep(model, rpm, max_order, margin, n_modes) -> CampbellResult:
     oop = np.stack([model.out_of_plane_fraction(s) for s in shapes])
     names = _mode_names(np.argmax(energy[0], axis=1))
     n_sorted = n_cand if limit is None else int(min(n_cand, below.max() + 2))
+    n_basis = min(n_cand, n_sorted + 2)
+    basis = np.concatenate([v[:, :n_basis] for v in vecs], axis=1)
     st = model.stations
     info = {"blade": st.name, "blades": st.blades, "hub_radius_m": st.hub_radius_m,
             "tip_radius_m": st.tip_radius_m, "n_elements": model.n_elements,
             "torsion": model.torsion, **st.meta}
     return CampbellResult(rpm, names, freq, mac, flap_frac, info, oop, model,
-                          freqs[:, :n_sorted], shapes, energy)
+                          freqs[:, :n_sorted], shapes, energy, basis)
 
 
 def _track(model, freqs, vecs, k):
@@ -248,32 +274,150 @@ def blade_stations(prop=None, material: Material = STEEL) -> BladeStations:
     return stations_from_propeller(prop, material)
 
 
+#: mesh convergence (issue 20, item 5): a mesh is accepted when no compared frequency moves
+#: by more than this fraction between it and a mesh of half its elements
+MESH_TOLERANCE = 0.003
+#: the coarsest mesh tried (the paper's 25 elements) and the finest
+START_ELEMENTS = 25
+MAX_ELEMENTS = 400
+
+
+@dataclass(frozen=True)
+class MeshConvergence:
+    """How the beam mesh of a sweep was chosen.
+
+    ``elements``: the mesh used; ``compared_with``: the mesh of half as many elements it was
+    compared with (None: a mesh given by the caller, not checked); ``max_change``: the largest
+    relative change of a compared frequency between the two; ``worst``: which (branch and
+    rpm); ``converged``: ``max_change < tolerance``; ``mesh``: "adapted" or "graded"."""
+
+    elements: int
+    mesh: str
+    compared_with: int | None = None
+    max_change: float | None = None
+    tolerance: float | None = None
+    converged: bool | None = None
+    worst: str = ""
+
+    def to_json(self) -> dict:
+        out = {"elements": self.elements, "mesh": self.mesh,
+               "compared_with_elements": self.compared_with,
+               "max_relative_change": None if self.max_change is None
+               else round(self.max_change, 6),
+               "tolerance": self.tolerance, "converged": self.converged}
+        if self.worst:
+            out["worst"] = self.worst
+        return out
+
+    def headline(self) -> str:
+        if self.compared_with is None:
+            return f"mesh {self.elements} elements ({self.mesh}; given, convergence not checked)"
+        state = "converged" if self.converged else "NOT converged"
+        return (f"mesh {self.elements} elements ({self.mesh}) {state}: tracked frequencies "
+                f"move {100 * self.max_change:.2f} % from {self.compared_with} elements "
+                f"(tolerance {100 * self.tolerance:g} %; largest: {self.worst})")
+
+
+def converged_model(st: BladeStations, rpm, max_order: float | None, margin: float = 0.02,
+                    n_modes: int | None = None, variation: str = "stations",
+                    tolerance: float = MESH_TOLERANCE, start: int = START_ELEMENTS,
+                    max_elements: int = MAX_ELEMENTS) -> tuple[BeamModel, MeshConvergence]:
+    """The beam model of a sweep on a converged mesh.
+
+    Meshes of ``start``, 2 ``start``, 4 ``start``, ... elements (``adapted_nodes``: short
+    elements where the section properties change) are compared pairwise by their lowest
+    eigenfrequencies (eigenvalues only) at the first, middle and last rpm of the sweep: the
+    modes below the highest engine-order line at the last rpm (those a sweep tracks), or the
+    lowest ``n_modes``. The first finer mesh of a pair whose frequencies all move by less
+    than ``tolerance`` (relative) is used: with the elements' second-order convergence
+    (linear torsion elements; the shank blend limits the cubic bending elements to about
+    that) its own error is then about a third of the change. Past ``max_elements`` the
+    finest mesh is used and reported as not converged.
+    """
+    if not (0 < tolerance < 0.5):
+        raise UserError(f"mesh tolerance must be between 0 and 0.5, got {tolerance}")
+    rpm = np.asarray(rpm, dtype=float)
+    check = np.unique(rpm[[0, rpm.size // 2, -1]])
+    omegas = check * RPM_TO_RAD_S
+
+    def freqs(model, k):
+        return np.stack([model.frequencies(w, k) for w in omegas])
+
+    with single_blas_thread():
+        coarse = BeamModel(st, start, variation, mesh="adapted")
+        n = start
+        while True:
+            fine = BeamModel(st, 2 * n, variation, mesh="adapted")
+            if n_modes is not None:
+                k = int(n_modes)
+            else:
+                top = fine.frequencies(omegas[-1], min(fine.n_dof, 40))
+                k = int(np.sum(top < frequency_limit_hz(check[-1], max_order, margin)))
+            k = max(1, min(k, coarse.n_dof))
+            f_c, f_f = freqs(coarse, k), freqs(fine, k)
+            change = np.abs(f_c / f_f - 1.0)
+            worst = np.unravel_index(int(np.argmax(change)), change.shape)
+            max_change = float(change[worst])
+            converged = max_change < tolerance
+            if converged or 4 * n > max_elements:
+                where = (f"branch {worst[1] + 1} ({f_f[worst]:.2f} Hz) at "
+                         f"{check[worst[0]]:.0f} rpm")
+                return fine, MeshConvergence(2 * n, "adapted", n, max_change, tolerance,
+                                             converged, where)
+            coarse, n = fine, 2 * n
+
+
+def _model(st, rpm, max_order, margin, n_modes, n_elements, variation, grading, tolerance):
+    """The sweep's beam: converged (``n_elements`` None) or as given."""
+    if n_elements is None and grading is None:
+        return converged_model(st, rpm, max_order, margin, n_modes, variation, tolerance)
+    n = START_ELEMENTS if n_elements is None else int(n_elements)
+    g = 1.0 if grading is None else float(grading)
+    return BeamModel(st, n, variation, g), MeshConvergence(n, "graded")
+
+
+def sweep_blade(st: BladeStations, rpm, max_order: float, margin: float = 0.02,
+                n_modes: int | None = None, n_elements: int | None = None,
+                variation: str = "stations", grading: float | None = None,
+                tolerance: float = MESH_TOLERANCE) -> CampbellResult:
+    """:func:`campbell_sweep` of a blade on a converged mesh (``n_elements`` and ``grading``
+    None: :func:`converged_model`) or on the given one; ``info["mesh"]`` says which."""
+    model, conv = _model(st, rpm, max_order, margin, n_modes, n_elements, variation,
+                         grading, tolerance)
+    result = campbell_sweep(model, rpm, max_order, margin, n_modes)
+    result.info["mesh"] = conv.to_json()
+    result.info["mesh_headline"] = conv.headline()
+    return result
+
+
 def campbell(prop=None, rpm_max: float = 3000.0, rpm_step: float = 100.0,
-             n_elements: int = 25, material: Material = STEEL, orders: str = DEFAULT_ORDERS,
-             margin: float = 0.02, n_modes: int | None = None,
-             variation: str = "stations", grading: float = 1.0) -> CampbellResult:
+             n_elements: int | None = None, material: Material = STEEL,
+             orders: str = DEFAULT_ORDERS, margin: float = 0.02, n_modes: int | None = None,
+             variation: str = "stations", grading: float | None = None) -> CampbellResult:
     """Campbell sweep of a propeller (object, JSON path, None = bundled) or BladeStations:
-    every mode that can meet one of ``orders`` within ``margin`` (or the lowest ``n_modes``).
+    every mode that can meet one of ``orders`` within ``margin`` (or the lowest ``n_modes``),
+    on a converged mesh unless ``n_elements`` / ``grading`` are given (:func:`sweep_blade`).
     """
     st = blade_stations(prop, material)
     eos = parse_orders(orders, st.blades) if isinstance(orders, str) else list(orders)
-    return campbell_sweep(BeamModel(st, n_elements, variation, grading),
-                          rpm_grid(rpm_max, rpm_step), max(eos), margin, n_modes)
+    return sweep_blade(st, rpm_grid(rpm_max, rpm_step), max(eos), margin, n_modes,
+                       n_elements, variation, grading)
 
 
 def nogo_bands(prop=None, rpm_max: float = 3000.0, orders: str = DEFAULT_ORDERS,
                margin: float = 0.02, operating_range=None, rpm_step: float = 100.0,
-               n_elements: int = 25, material: Material = STEEL,
-               variation: str = "stations", grading: float = 1.0):
+               n_elements: int | None = None, material: Material = STEEL,
+               variation: str = "stations", grading: float | None = None):
     """No-go rpm bands of a propeller, for the mission scheduler's ``--nogo auto``.
 
     ``prop``: a ``propsched.geometry.Propeller`` (its shank included), a propeller JSON path,
     None (bundled paper propeller) or BladeStations. ``orders`` as a string ("1,2,3,4,B,2B")
-    or a list of integers. Every mode below the highest engine order is searched.
+    or a list of integers. Every mode below the highest engine order is searched, on a
+    converged mesh unless ``n_elements`` / ``grading`` are given (:func:`sweep_blade`).
     """
     st = blade_stations(prop, material)
     eos = parse_orders(orders, st.blades) if isinstance(orders, str) else \
         sorted({int(o) for o in orders})
-    result = campbell_sweep(BeamModel(st, n_elements, variation, grading),
-                            rpm_grid(rpm_max, rpm_step), max(eos), margin)
+    result = sweep_blade(st, rpm_grid(rpm_max, rpm_step), max(eos), margin,
+                         n_elements=n_elements, variation=variation, grading=grading)
     return find_nogo_bands(result, eos, margin, operating_range)

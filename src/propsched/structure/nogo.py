@@ -71,12 +71,27 @@ class NogoBand:
         return (rpm > self.rpm_min + EDGE_TOL_RPM) & (rpm < self.rpm_max - EDGE_TOL_RPM)
 
     def to_dict(self) -> dict:
+        """The band as nogo.json writes it: edges rounded outward to 0.001 rpm (a rounded
+        band contains the computed one), the crossing to the nearest 0.001 rpm."""
         d = asdict(self)
-        d["rpm_min"] = round(float(self.rpm_min), 3)
-        d["rpm_max"] = round(float(self.rpm_max), 3)
+        d["rpm_min"], d["rpm_max"] = outward(self.rpm_min, self.rpm_max, 3)
         d["crossing_rpm"] = None if self.crossing_rpm is None else round(
             float(self.crossing_rpm), 3)
         return d
+
+
+def outward(lo: float, hi: float, decimals: int = 0) -> tuple[float, float]:
+    """(lo, hi) rounded outward to ``decimals`` decimal places: lo down, hi up, so the
+    rounded interval contains [lo, hi] (a band edge written rounded never falls inside the
+    band it bounds)."""
+    scale = 10.0**decimals
+    down = math.floor(float(lo) * scale) / scale
+    up = math.ceil(float(hi) * scale) / scale
+    if down > lo:  # the product rounded up onto a whole number
+        down -= 1.0 / scale
+    if up < hi:
+        up += 1.0 / scale
+    return (round(down, decimals), round(up, decimals)) if decimals > 0 else (down, up)
 
 
 def save_nogo(path, bands, meta: dict | None = None) -> None:

@@ -11,6 +11,7 @@ import matplotlib.pyplot as plt
 import numpy as np
 
 from propsched.io import atomic_path
+from propsched.structure.nogo import outward
 
 #: colours per mode family (blues flapwise, reds edgewise, greens torsion), distinct within a
 #: family up to its length; further modes get a colour of their own from tab20
@@ -61,7 +62,8 @@ def plot_campbell(result, orders, bands=(), path="campbell.png", rpm_range=None,
             levels.append([])
         levels[level].append(xc)
         ax.text(xc, fmax - (0.02 + 0.30 * (level % 3)) * (fmax - fmin),
-                f"{band.mode} x EO{band.engine_order}\n{band.rpm_min:.0f}-{band.rpm_max:.0f}",
+                f"{band.mode} x EO{band.engine_order}\n"
+                f"{'-'.join(f'{e:.0f}' for e in outward(band.rpm_min, band.rpm_max))}",
                 rotation=90, ha="center", va="top", fontsize=7, color="darkred",
                 bbox={"boxstyle": "round,pad=0.15", "fc": "white", "ec": "none", "alpha": 0.7})
     for eo in orders:

@@ -89,6 +89,7 @@ class _Branches:
         self.lo, self.hi = lo, hi
         self.x = np.linspace(lo, hi, _scan_points(result.rpm))
         if self.exact:
+            self.model = result.search_model()
             curves = result.sorted_hz.T
             self.interp = [PchipInterpolator(result.rpm, c) for c in curves] \
                 if result.rpm.size >= 2 else [lambda r, c=c: np.full_like(r, c[0]) for c in curves]
@@ -104,13 +105,13 @@ class _Branches:
             return float(self.interp[j](rpm))
         key = float(rpm)  # the root search: eigenvalues only (the shapes only for labels)
         if key not in self._freqs:
-            self._freqs[key] = self.result.model.frequencies(key * RPM_TO_RAD_S, len(self))
+            self._freqs[key] = self.model.frequencies(key * RPM_TO_RAD_S, len(self))
         return float(self._freqs[key][j])
 
     def label(self, j: int, rpm: float) -> str:
         if self.exact:
-            shapes = self.result.model.solve(float(rpm) * RPM_TO_RAD_S, len(self))[1]
-            return self.result.label_at(rpm, shapes[:, j])
+            shapes = self.model.solve(float(rpm) * RPM_TO_RAD_S, len(self))[1]
+            return self.result.label_at(rpm, shapes, j)
         return self.result.mode_names[j]
 
     def roots(self, j: int, eo: int, scale: float) -> list[float]:

@@ -227,7 +227,7 @@ class BladeStations:
 SECTION_COLUMNS = ("span_m", "mass_per_length_kgpm", "EI_flap_Nm2", "EI_edge_Nm2", "twist_deg")
 OPTIONAL_COLUMNS = ("GJ_Nm2", "inertia_flap_kgm", "inertia_edge_kgm", "inertia_twist_deg",
                     "cg_offset_m")
-_HEADER = re.compile(r"^\s*#\s*([A-Za-z_]+)\s*[:=]\s*(.+?)\s*$")
+_HEADER = re.compile(r"^\s*#\s*([A-Za-z_][A-Za-z0-9_]*)\s*[:=]\s*(.+?)\s*$")
 _TIP_KEYS = ("tip_mass_kg", "tip_offset_m", "tip_inertia_flap_kgm2", "tip_inertia_edge_kgm2",
              "tip_inertia_torsion_kgm2")
 
