@@ -55,26 +55,53 @@ from propsched.structure.sections import (
 
 @dataclass(frozen=True)
 class Material:
-    """Isotropic blade material: Young's modulus E [Pa], density rho [kg/m^3], Poisson nu."""
+    """Blade material, homogeneous in the section: Young's modulus E [Pa], density rho
+    [kg/m^3], Poisson nu; optional shear modulus ``shear_Pa`` (given for orthotropic or
+    laminated materials; default E / (2 (1 + nu))), design allowable stress
+    ``allowable_Pa`` (for the root-stress check, :mod:`propsched.structure.sizing`) and the
+    ``source`` of the figures (presets: :mod:`propsched.structure.materials`)."""
 
     name: str = "structural steel"
     E_Pa: float = 200e9
     rho_kgpm3: float = 7850.0
     poisson: float = 0.3
+    shear_Pa: float | None = None
+    allowable_Pa: float | None = None
+    source: str = ""
 
     def __post_init__(self):
         if not (self.E_Pa > 0 and self.rho_kgpm3 > 0 and 0 <= self.poisson < 0.5):
             raise UserError(f"material {self.name!r}: E and density must be positive and "
                             "Poisson's ratio in [0, 0.5)")
+        for key in ("shear_Pa", "allowable_Pa"):
+            v = getattr(self, key)
+            if v is not None and not (math.isfinite(v) and v > 0):
+                raise UserError(f"material {self.name!r}: {key} must be positive")
 
     @property
     def G_Pa(self) -> float:
-        """Shear modulus E / (2 (1 + nu))."""
+        """Shear modulus: the given one, else E / (2 (1 + nu)) (isotropic)."""
+        if self.shear_Pa is not None:
+            return self.shear_Pa
         return self.E_Pa / (2.0 * (1.0 + self.poisson))
 
+    def to_json(self) -> dict:
+        """The material as design.json / nogo.json record it (SI)."""
+        out = {"name": self.name, "E_Pa": self.E_Pa, "G_Pa": self.G_Pa,
+               "rho_kgpm3": self.rho_kgpm3, "poisson": self.poisson,
+               "allowable_Pa": self.allowable_Pa}
+        if self.source:
+            out["source"] = self.source
+        return out
 
-#: The paper's blade material (section 6.2): structural steel, E = 200 GPa, rho = 7850 kg/m^3.
-STEEL = Material()
+
+#: The paper's blade material (section 6.2): structural steel, E = 200 GPa, rho = 7850 kg/m^3;
+#: allowable: the 0.2 % proof stress of quenched and tempered AISI 4340 (the bundled blade's
+#: shank note), used with the sizing rule's safety factor.
+STEEL = Material(allowable_Pa=860e6,
+                 source="E, rho: Oliveira et al. 2025 section 6.2 (structural steel); "
+                        "allowable: 0.2 % proof stress of AISI 4340 quenched and tempered, "
+                        "~860 MPa (MMPDS-01 Table 2.3.1.0(b))")
 
 
 @dataclass(frozen=True)
