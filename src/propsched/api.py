@@ -45,7 +45,7 @@ from propsched.structure.resonance import (
     find_nogo_bands,
     parse_orders,
 )
-from propsched.structure.stations import STEEL, BladeStations, Material
+from propsched.structure.stations import BladeStations, Material
 
 if TYPE_CHECKING:
     from propsched.design.outputs import DesignSettings, StudyOutputs
@@ -284,7 +284,8 @@ def campbell(propeller=None, *, rpm_max: float | None = None, rpm_step: float = 
     :class:`~propsched.structure.stations.BladeStations` (e.g. from
     :func:`propsched.structure.stations.read_sections_csv`, or with a tip mass or precone
     from :func:`propsched.structure.stations.with_overrides`); ``material`` is the blade's
-    (default steel) when a propeller is given, or the one the given stations were built with
+    when a propeller is given (default: its own, the JSON ``structure.material`` every
+    designed propeller carries, else steel), or the one the given stations were built with
     (recorded in nogo.json). ``orders`` as the CLI's text ("1,2,3,4,B,2B", B = blade count)
     or integers; ``margin`` relative (0.02 = 2 %); ``operating_range`` [rpm] keeps the bands
     intersecting it ("all": every band); ``modes`` tracks the lowest N modes instead of every
@@ -299,8 +300,7 @@ def campbell(propeller=None, *, rpm_max: float | None = None, rpm_step: float = 
     envelope = operating
     if isinstance(propeller, BladeStations):
         st = propeller
-    else:
-        material = material if material is not None else STEEL
+    else:  # default: the propeller's own material (design.json structure), else steel
         prop = _propeller(propeller)
         envelope = operating if operating is not None else prop.operating
         st = blade_stations(prop, material)
@@ -329,6 +329,8 @@ def campbell(propeller=None, *, rpm_max: float | None = None, rpm_step: float = 
     if material is not None:
         meta["material"] = {"name": material.name, "E_Pa": material.E_Pa,
                             "rho_kgpm3": material.rho_kgpm3}
+    elif "material" in st.meta:  # the stations' own (a propeller's structure block)
+        meta["material"] = {k: st.meta[k] for k in ("material", "E_Pa", "rho_kgpm3")}
     return CampbellRun(st, result, eos, margin, op, find_nogo_bands(result, eos, margin, op),
                        find_crossings(result, eos), meta,
                        {k: lim.source[k] for k in ("campbell_range", "campbell_rpm_max")})

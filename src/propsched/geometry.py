@@ -133,6 +133,9 @@ class Propeller:
     base_dir: str = "."  # folder that relative polar_csv paths are resolved against
     shank: Shank | None = None  # structural root (structure model only)
     operating: Envelope | None = None  # the aircraft's envelope (defaults of later stages)
+    #: the rest of the JSON ``structure`` block (material, construction, sizing: read by
+    #: propsched.structure; kept as JSON here)
+    structure_info: dict = field(default_factory=dict)
 
     @property
     def radius_m(self) -> float:
@@ -234,7 +237,9 @@ class Propeller:
                 "chord_m": [round(float(v), 8) for v in self.chord_m],
                 "twist_deg": [round(math.degrees(v), 6) for v in self.twist_rad],
             },
-            **({"structure": {"shank": self.shank.to_json()}} if self.shank else {}),
+            **({"structure": {**({"shank": self.shank.to_json()} if self.shank else {}),
+                              **self.structure_info}}
+               if self.shank or self.structure_info else {}),
             **({"operating": self.operating.to_json()} if self.operating else {}),
             "design": self.design,
         }
@@ -411,24 +416,33 @@ def propeller_from_json(data, where: str = "propeller JSON", base_dir: str = "."
         raise UserError(f"{where}: sections.twist_deg must lie within -90..90 deg")
     shank = _shank_from_json(data.get("structure"), hub_ratio, where)
     operating = envelope_from_json(data.get("operating"), where)
+    info = {k: v for k, v in (data.get("structure") or {}).items() if k != "shank"}
     design = data.get("design", {})
     return Propeller(name=name, diameter_m=diameter, hub_ratio=hub_ratio, blades=blades,
                      stations=tuple(stations), r_over_R=r, chord_m=arrays["chord_m"],
                      twist_rad=np.radians(arrays["twist_deg"]),
                      design=design if isinstance(design, dict) else {}, base_dir=base_dir,
-                     shank=shank, operating=operating)
+                     shank=shank, operating=operating, structure_info=info)
+
+
+#: the fields of a propeller JSON's ``structure`` block
+STRUCTURE_KEYS = ("shank", "material", "construction", "sizing", "shank_rule", "checks",
+                  "flap_1p_margin", "source")
 
 
 def _shank_from_json(structure, hub_ratio: float, where: str) -> Shank | None:
-    """Validate the optional ``structure`` block (only ``shank`` is defined)."""
+    """Validate the optional ``structure`` block: ``shank`` here; ``material`` (an object),
+    ``construction``, ``sizing``, ``rule`` (informative) are kept for propsched.structure."""
     if structure is None:
         return None
     if not isinstance(structure, dict):
         raise UserError(f"{where}: 'structure' must be an object, e.g. {{\"shank\": {{...}}}}")
-    unknown = sorted(set(structure) - {"shank"})
+    unknown = sorted(set(structure) - set(STRUCTURE_KEYS))
     if unknown:
         raise UserError(f"{where}: structure: unknown field(s) {', '.join(unknown)} "
-                        "(only 'shank')")
+                        f"(allowed: {', '.join(STRUCTURE_KEYS)})")
+    if "material" in structure and not isinstance(structure["material"], dict):
+        raise UserError(f"{where}: structure.material must be an object (E_Pa, rho_kgpm3, ...)")
     raw = structure.get("shank")
     if raw is None:
         return None

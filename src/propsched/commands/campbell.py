@@ -84,9 +84,11 @@ def add_arguments(p) -> None:
                    help="FLAP,EDGE,TORSION mass moments of inertia of the tip mass [kg m^2] "
                         "(default 0,0,0; needs --tip-mass-kg)")
     p.add_argument("--E-GPa", dest="E_GPa", type=number, default=None,
-                   help="Young's modulus [GPa] (default 200, steel; propeller JSON only)")
+                   help="Young's modulus [GPa] (default: the propeller JSON's structure "
+                        "material, else 200, steel; propeller JSON only)")
     p.add_argument("--density", type=number, default=None,
-                   help="material density [kg/m^3] (default 7850, steel; propeller JSON only)")
+                   help="material density [kg/m^3] (default: the propeller JSON's "
+                        "structure material, else 7850, steel; propeller JSON only)")
     p.add_argument("--hub-radius", type=number, default=None,
                    help="clamp radius [m] for --sections (default: header or first span_m)")
     p.add_argument("--blades", type=positive_int, default=None,
@@ -101,7 +103,7 @@ def _range_or_all(text: str):
     return "all" if text.strip().lower() == "all" else floats(text)
 
 
-def _stations(args: argparse.Namespace, material: Material, custom: bool
+def _stations(args: argparse.Namespace, material: Material | None, custom: bool
               ) -> tuple[BladeStations, Envelope | None]:
     """The blade: --sections table or propeller JSON, with the precone / tip-mass options,
     and the propeller file's operating block (None for --sections)."""
@@ -137,10 +139,10 @@ def run(args: argparse.Namespace) -> int:
     table, crossings and bands."""
     e_gpa, rho = args.E_GPa, args.density
     custom = e_gpa is not None or rho is not None
-    material = Material(
-        name="custom" if custom else STEEL.name,
-        E_Pa=STEEL.E_Pa if e_gpa is None else e_gpa * 1e9,
-        rho_kgpm3=STEEL.rho_kgpm3 if rho is None else rho)
+    material = None  # the propeller's own (design.json structure.material), else steel
+    if custom:
+        material = Material(name="custom", E_Pa=STEEL.E_Pa if e_gpa is None else e_gpa * 1e9,
+                            rho_kgpm3=STEEL.rho_kgpm3 if rho is None else rho)
     st, envelope = _stations(args, material, custom)
     # the zoom shows the operating range when there is one (a fixed window shows nothing
     # for most blades), else the paper's Fig. 22 window

@@ -25,6 +25,7 @@ from propsched.design.front import (
 from propsched.design.operating import envelope_from_requirements
 from propsched.design.problem import DesignProblem, Evaluation, candidate_rows
 from propsched.design.requirements import Requirements
+from propsched.design.structural import StructuralChecks, with_structure
 from propsched.design.study import ALGORITHM_LABEL, ALGORITHMS, RunResult, run_study
 from propsched.errors import UserError
 from propsched.geometry import Propeller
@@ -167,6 +168,7 @@ def write_outputs(runs: list[RunResult], out: Path, *, pick: str | None = None,
     feasibility = feasibility_report(evals, problem.constraints)
     if not len(front):
         raise UserError(f"no feasible design found: {feasibility['warning']}")
+    front = with_structure_columns(problem, front)
     row, rule = select(front, pick, objectives)  # before writing: no partial output
     out.mkdir(parents=True, exist_ok=True)
     fmt = "%.10g"
@@ -181,6 +183,7 @@ def write_outputs(runs: list[RunResult], out: Path, *, pick: str | None = None,
                                  {"selection": rule, "pareto_row": row})
     # the aircraft's envelope travels with the propeller (campbell and schedule defaults)
     prop = replace(prop, operating=envelope_from_requirements(problem.req))
+    prop = with_structure(problem.req, prop)  # every design.json carries its structure
     prop.save(out / "design.json")
     summary = {
         "requirements": problem.req.source,
@@ -225,6 +228,25 @@ def write_outputs(runs: list[RunResult], out: Path, *, pick: str | None = None,
         summary["options"] = settings.options()
     write_json_atomic(out / "summary.json", summary)
     return StudyOutputs(summary, problem, runs, finals, front, row, prop, paper_ev)
+
+
+#: pareto.csv columns of each front design's structure (:mod:`propsched.design.structural`)
+STRUCTURE_COLUMNS = ("flap1_per_rev", "edge1_per_rev", "torsion1_per_rev",
+                     "root_stress_margin", "shank_diameter_mm")
+
+
+def with_structure_columns(problem: DesignProblem, front: pd.DataFrame) -> pd.DataFrame:
+    """``front`` with :data:`STRUCTURE_COLUMNS`: each design's first flap, edge and torsion
+    frequency per rev at its design-point rpm, root stress margin and shank diameter."""
+    checks = StructuralChecks(problem.req)
+    props = [propeller_from_row(problem, front.iloc[k], "front design", {})[0]
+             for k in range(len(front))]
+    rpm = front[f"rpm_{problem.dp.name}"].to_numpy(dtype=float)
+    cols = checks.evaluate(props, rpm)
+    out = front.copy()
+    for c in STRUCTURE_COLUMNS:
+        out[c] = cols[c]
+    return out
 
 
 def structural_agreement(problem: DesignProblem, front: pd.DataFrame) -> dict:

@@ -60,6 +60,9 @@ violation), each normalised to be O(1) at a clear violation
 ``mission_<m>`` (mission objective) the largest thrust shortfall over the mission's steps.
 ``alpha_<m>``   (mission search "points") the alpha constraint over the mission's steps
                 (largest over the stations); ``alpha_1..4`` then cover the points only.
+``stress``, ``flap_1p`` (requirements ``[structure]`` ``checks``, on by default) root stress
+                margin >= 1 and no first-flap 1/rev crossing in the operating rpm range
+                (:mod:`propsched.design.structural`).
 ``mil``         a MIL blade with the design thrust exists: ``Tc/Tc_max - 1`` (A&L's
                 ``Tc <= I1^2/(4 I2)``), 0 when it does.
 """
@@ -221,6 +224,11 @@ class DesignProblem(Problem):
             from propsched.design.margin import NogoMargin  # beam model: only when asked
 
             self.margin = NogoMargin(req.structure)
+        self.structural = None
+        if req.blade.checks:
+            from propsched.design.structural import StructuralChecks  # beam model
+
+            self.structural = StructuralChecks(req)
         if req.mission is not None and not req.mission.loaded:
             raise ValueError("the mission's arrays are not loaded (with_mission_arrays)")
         db = self.db
@@ -295,6 +303,8 @@ class DesignProblem(Problem):
                 names.append(f"alpha_{req.mission.name}")
         if req.structure is not None:
             names.append("nogo")
+        if req.blade.checks:
+            names += ["stress", "flap_1p"]
         return (*names, "mil")
 
     # ------------------------------------------------------------------ decoding
@@ -457,6 +467,8 @@ class DesignProblem(Problem):
                 g_alpha = self._alpha_constraint(idx, table, [alpha_m], mil_ok).max(axis=1)
                 G[:, col[f"mission_{req.mission.name}"]] = np.where(flown, g_m, 0.0)
                 G[:, col[f"alpha_{req.mission.name}"]] = np.where(flown, g_alpha, 0.0)
+        if self.structural is not None:
+            self._structural(G, idx, D, B, h, rpm, r_over_R, chord, twist, col)
         by_label = {dp.label: p_design, **{p.label: pw[:, k] for k, p in enumerate(self.off)}}
         objectives = [by_label[p.label] for p in req.points if p.objective]
         if req.mission is not None:
@@ -484,6 +496,21 @@ class DesignProblem(Problem):
                      for j, i in enumerate(k)]
             g[k] = self.margin.values(props)
         return g
+
+    def _structural(self, G, idx, D, B, h, rpm, r_over_R, chord, twist, col):
+        """Constraints ``stress`` and ``flap_1p`` (:mod:`propsched.design.structural`) of the
+        designs that meet every other constraint (elsewhere 0, as ``nogo``)."""
+        own = [col["stress"], col["flap_1p"]]
+        k = np.flatnonzero(np.all(np.delete(G, own, axis=1) <= 0.0, axis=1))
+        if k.size:
+            from propsched.design.margin import design_propeller_of
+
+            names = self.db.airfoil_names[self.db.polar_airfoil[idx[k]]]
+            props = [design_propeller_of(r_over_R[i], chord[i], twist[i], D[i], B[i], h[i],
+                                         STATION_T, names[j]) for j, i in enumerate(k)]
+            out = self.structural.evaluate(props, rpm[k])
+            G[k, col["stress"]] = out["g_stress"]
+            G[k, col["flap_1p"]] = out["g_flap_1p"]
 
     def _mission(self, rotor, ok_i, energy, n, S):
         """Mission energy (into ``energy``), its constraint and the steps' alphas (N, P, S)

@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import math
 import tomllib
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from importlib import resources
 from pathlib import Path
 
@@ -22,7 +22,9 @@ from propsched.errors import UserError
 from propsched.geometry import Shank
 from propsched.io import read_toml
 from propsched.io.validate import excerpt
+from propsched.structure.materials import PRESETS
 from propsched.structure.resonance import parse_orders
+from propsched.structure.sizing import CONSTRUCTIONS, BladeStructure, ShankRule
 from propsched.structure.stations import STEEL, Material
 
 #: the paper's requirements, used when ``design`` gets no ``--requirements``
@@ -155,7 +157,8 @@ class Requirements:
     reynolds: str = "nearest"
     loss: str = "tip"
     mission: MissionObjective | None = None
-    structure: StructuralMargin | None = None
+    structure: StructuralMargin | None = None  # the no-go-band constraint (keep_clear_rpm)
+    blade: BladeStructure = field(default_factory=BladeStructure)  # [structure]: the blade
     operating: Envelope | None = None  # the [operating] table (propsched.design.operating)
     study: dict = field(default_factory=dict)
     conventional: ConventionalLevels | None = None
@@ -164,6 +167,20 @@ class Requirements:
     @property
     def design_point(self) -> OperatingPoint:
         return next(p for p in self.points if p.design)
+
+    @property
+    def rpm_range(self) -> tuple[float, float]:
+        """The rpm range the requirements allow: the lowest and highest rpm bound of every
+        point and the mission (the operating range of the structural checks)."""
+        bounds = [p.rpm_bounds for p in self.points] + \
+            ([self.mission.rpm_bounds] if self.mission else [])
+        return min(b[0] for b in bounds), max(b[1] for b in bounds)
+
+    @property
+    def max_thrust(self) -> float:
+        """The largest point thrust per propeller [N] (normally takeoff): the bending load of
+        the root-stress check."""
+        return max(p.thrust for p in self.points)
 
     @property
     def off_design(self) -> tuple[OperatingPoint, ...]:
@@ -308,7 +325,7 @@ def parse_requirements(data: dict, where: str, folder: Path | None) -> Requireme
         con.used.add("tip_mach")
         con.done()
     mission = _mission(top, folder, n_prop, any(p.objective for p in points))
-    structure = _structure(top)
+    structure, blade = _structure(top)
     operating = _operating(top)
     study = _study(top)
     conventional = _conventional(top)
@@ -321,9 +338,8 @@ def parse_requirements(data: dict, where: str, folder: Path | None) -> Requireme
         diameter_step_mm=d_step, blades=blades, hub_permille=hub_pm,
         hub_step_permille=round(hub_step * 1000), airfoils=airfoils, tip_mach=tip_mach,
         c_over_R=c_r, alpha_mode=alpha[0], alpha_scale_deg=alpha[1], alpha_cap_deg=alpha[2],
-        reynolds=re_rule, loss=loss, mission=mission, structure=structure,
-        operating=operating, study=study,
-        source=where, conventional=conventional)
+        reynolds=re_rule, loss=loss, mission=mission, structure=structure, blade=blade,
+        operating=operating, study=study, source=where, conventional=conventional)
 
 
 def _constraints_and_points(top: _Table, n_prop: int):
@@ -458,13 +474,12 @@ def _mission(top: _Table, folder: Path | None, n_prop: int,
                             powertrain=powertrain, powertrain_kind=kind, search=search)
 
 
-def _structure(top: _Table) -> StructuralMargin | None:
+def _structure(top: _Table) -> tuple[StructuralMargin | None, BladeStructure]:
+    """The ``[structure]`` table: the blade structure (material, construction, shank rule,
+    design-stage checks) and, with ``keep_clear_rpm``, the no-go-band constraint."""
     s = top.table("structure")
     if s is None:
-        return None
-    lo, hi = s.pair("keep_clear_rpm", required=True, lo=1.0, hi=100000.0)
-    if not lo < hi:
-        s.fail("keep_clear_rpm", f"[{lo:g}, {hi:g}]: give LOW < HIGH")
+        return None, BladeStructure()
     margin = s.number("margin", 0.02, lo=1e-4, hi=0.5)
     orders = s.get("orders", "1,2,3,4,B,2B")
     if isinstance(orders, list):
@@ -475,25 +490,66 @@ def _structure(top: _Table) -> StructuralMargin | None:
         parse_orders(orders, 1)
     except UserError as exc:
         s.fail("orders", str(exc))
-    e_gpa = s.number("E_GPa", STEEL.E_Pa / 1e9, positive=True)
-    rho = s.number("density_kgpm3", STEEL.rho_kgpm3, positive=True)
-    nu = s.number("poisson", STEEL.poisson, lo=0.0, hi=0.499)
-    name = s.text("material", STEEL.name)
+    material = _material(s)
+    construction = s.text("construction", "solid", choices=CONSTRUCTIONS)
+    sf = s.number("safety_factor", 2.0, lo=1.0, hi=10.0)
+    checks = s.get("checks", True)
+    if not isinstance(checks, bool):
+        s.fail("checks", f"{checks!r} must be true or false")
     elements = s.number("elements", 40, lo=2, hi=100, integer=True)
     samples = s.number("rpm_samples", 5, lo=2, hi=50, integer=True)
-    shank = None
+    source = s.text("source", "")
+    shank, rule = None, ShankRule(safety_factor=sf)
     sh = s.table("shank")
     if sh is not None:
-        clamp = sh.number("clamp_r_over_R", required=True, lo=0.0, hi=0.9)
-        end = sh.number("end_r_over_R", required=True, lo=clamp, hi=0.95)
-        blend = sh.number("blend_end_r_over_R", required=True, lo=end, hi=0.99)
-        diameter = sh.number("diameter_mm", required=True, positive=True)
+        clamp = sh.number("clamp_r_over_R", lo=0.0, hi=0.9)
+        end = sh.number("end_r_over_R", lo=0.0 if clamp is None else clamp, hi=0.95)
+        blend = sh.number("blend_end_r_over_R", lo=0.0 if end is None else end, hi=0.99)
+        diameter = sh.number("diameter_mm", positive=True)
         sh.done()
-        shank = Shank(clamp, end, blend, diameter / 1e3, diameter / 1e3)
+        rule = ShankRule(sf, clamp, end, blend, None if diameter is None else diameter / 1e3)
+        if None not in (clamp, end, blend, diameter):
+            shank = Shank(clamp, end, blend, diameter / 1e3, diameter / 1e3)
+    keep = s.get("keep_clear_rpm")
+    nogo = None
+    if keep is not None:
+        lo, hi = s.pair("keep_clear_rpm", required=True, lo=1.0, hi=100000.0)
+        if not lo < hi:
+            s.fail("keep_clear_rpm", f"[{lo:g}, {hi:g}]: give LOW < HIGH")
+        nogo = StructuralMargin(keep_clear_rpm=(lo, hi), margin=margin, orders=orders,
+                                material=material, elements=elements, rpm_samples=samples,
+                                shank=shank)
     s.done()
-    return StructuralMargin(keep_clear_rpm=(lo, hi), margin=margin, orders=orders,
-                            material=Material(name, e_gpa * 1e9, rho, nu), elements=elements,
-                            rpm_samples=samples, shank=shank)
+    return nogo, BladeStructure(material, construction, rule, checks, margin, elements,
+                                samples, source)
+
+
+def _material(s: _Table) -> Material:
+    """``material`` (a preset of :mod:`propsched.structure.materials`, or a name) with
+    ``E_GPa``, ``G_GPa``, ``density_kgpm3``, ``poisson``, ``allowable_MPa`` overriding the
+    preset's values (all of E_GPa, density_kgpm3 and allowable_MPa for a non-preset name)."""
+    name = s.text("material", "steel")
+    e = s.number("E_GPa", positive=True)
+    g = s.number("G_GPa", positive=True)
+    rho = s.number("density_kgpm3", positive=True)
+    nu = s.number("poisson", lo=0.0, hi=0.499)
+    allow = s.number("allowable_MPa", positive=True)
+    if name in PRESETS:
+        base = PRESETS[name]
+    elif None in (e, rho, allow):
+        s.fail("material", f"{name!r} is not a preset ({', '.join(PRESETS)}); for your own "
+                           "material give E_GPa, density_kgpm3 and allowable_MPa (and G_GPa)")
+    else:
+        base = Material(name, e * 1e9, rho, 0.3 if nu is None else nu, source="requirements")
+    if (e, g, rho, nu, allow) == (None,) * 5:
+        return base
+    return replace(base, E_Pa=base.E_Pa if e is None else e * 1e9,
+                   rho_kgpm3=base.rho_kgpm3 if rho is None else rho,
+                   poisson=base.poisson if nu is None else nu,
+                   shear_Pa=base.shear_Pa if g is None else g * 1e9,
+                   allowable_Pa=base.allowable_Pa if allow is None else allow * 1e6,
+                   source=base.source + ("; " if base.source else "")
+                   + "values overridden in the requirements")
 
 
 def _operating(top: _Table) -> Envelope | None:

@@ -37,6 +37,7 @@ from propsched.geometry import load_propeller
 from propsched.io import write_csv_atomic
 from propsched.structure._blas import single_blas_thread
 from propsched.structure.beam import BeamModel, RitzReduction
+from propsched.structure.materials import material_from_json
 from propsched.structure.resonance import (
     DEFAULT_ORDERS,
     find_nogo_bands,
@@ -265,13 +266,21 @@ def _covers(sel_idx, freqs, limit) -> bool:
 # --------------------------------------------------------------------------------------------
 
 
-def blade_stations(prop=None, material: Material = STEEL) -> BladeStations:
-    """Beam properties of a Propeller object, a propeller JSON path, or None (bundled)."""
+def blade_stations(prop=None, material: Material | None = None) -> BladeStations:
+    """Beam properties of a Propeller object, a propeller JSON path, or None (bundled), of
+    ``material``, by default the propeller's own (its JSON ``structure.material``, as every
+    designed propeller carries, else the paper's steel)."""
     if isinstance(prop, BladeStations):
         return prop
     if prop is None or isinstance(prop, (str, Path)):
         prop = load_propeller(None if prop is None else str(prop))
-    return stations_from_propeller(prop, material)
+    return stations_from_propeller(prop, material or propeller_material(prop))
+
+
+def propeller_material(prop) -> Material:
+    """The material of a propeller's ``structure`` block, else steel (the paper's)."""
+    raw = getattr(prop, "structure_info", {}).get("material")
+    return STEEL if raw is None else material_from_json(raw, str(prop.name))
 
 
 #: mesh convergence (issue 20, item 5): a mesh is accepted when no compared frequency moves
@@ -391,7 +400,7 @@ def sweep_blade(st: BladeStations, rpm, max_order: float, margin: float = 0.02,
 
 
 def campbell(prop=None, rpm_max: float = 3000.0, rpm_step: float = 100.0,
-             n_elements: int | None = None, material: Material = STEEL,
+             n_elements: int | None = None, material: Material | None = None,
              orders: str = DEFAULT_ORDERS, margin: float = 0.02, n_modes: int | None = None,
              variation: str = "stations", grading: float | None = None) -> CampbellResult:
     """Campbell sweep of a propeller (object, JSON path, None = bundled) or BladeStations:
@@ -406,7 +415,7 @@ def campbell(prop=None, rpm_max: float = 3000.0, rpm_step: float = 100.0,
 
 def nogo_bands(prop=None, rpm_max: float = 3000.0, orders: str = DEFAULT_ORDERS,
                margin: float = 0.02, operating_range=None, rpm_step: float = 100.0,
-               n_elements: int | None = None, material: Material = STEEL,
+               n_elements: int | None = None, material: Material | None = None,
                variation: str = "stations", grading: float | None = None):
     """No-go rpm bands of a propeller, for the mission scheduler's ``--nogo auto``.
 

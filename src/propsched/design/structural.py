@@ -1,0 +1,94 @@
+"""Structural checks of the design stage (issue 20, item 2): every design gets the blade
+structure of the requirements' ``[structure]`` table (:class:`~propsched.structure.sizing.
+BladeStructure`: material, shank sized by :func:`propsched.structure.sizing.sized_structure`)
+and two constraints, on by default (``checks = false`` switches them off):
+
+``stress``   ``safety_factor sigma_max / allowable - 1`` (<= 0: root stress margin >= 1) with
+             sigma_max the largest F/A + M/W along the blade at the highest rpm the
+             requirements allow (their top rpm bound capped at the static tip-Mach rpm) and
+             the largest point thrust.
+``flap_1p``  no 1/rev crossing of the lowest mode (the first flap mode; any other mode lies
+             above it) with the band margin m inside the operating rpm range (the
+             requirements' lowest rpm bound to the highest rpm above): with
+             rho = (rpm/60) / f_1 at ``rpm_samples`` speeds over the range (f_1 continuous,
+             rho monotone between samples as in :mod:`propsched.design.margin`),
+             ``g = min(1 + m - min rho, max rho - (1 - m)) / m`` (<= 0: clear).
+
+The beam: ``elements`` (default 40) adapted elements (:func:`propsched.structure.beam.
+adapted_nodes`) with torsion; frequencies per rev of the first flap, edge and torsion mode (by
+their strain energy) at the design-point rpm are reported. Computed for the designs that meet
+every other constraint only (elsewhere 0: infeasible already), one design at a time (a stations
+build, a shank sizing and a 200-dof beam: measured in ``docs/theory/structure.md``).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import replace
+
+import numpy as np
+
+from propsched.design.requirements import Requirements
+from propsched.structure._blas import single_blas_thread
+from propsched.structure.beam import BeamModel
+from propsched.structure.sizing import highest_rpm, sized_structure
+from propsched.structure.stations import stations_from_propeller
+
+NAMES = ("stress", "flap_1p")
+FAMILIES = ("flap", "edge", "torsion")
+
+
+class StructuralChecks:
+    """The ``stress`` and ``flap_1p`` constraints and the per-rev frequencies of a batch."""
+
+    def __init__(self, req: Requirements):
+        self.req = req
+        self.spec = req.blade
+        self.rpm_lo, self.rpm_hi = req.rpm_range
+
+    def design(self, prop):
+        """(sized propeller, sizing dict, highest rpm) of one design."""
+        rpm_max = highest_rpm(self.rpm_hi, prop.diameter_m, self.req.tip_mach)
+        sized, info = sized_structure(prop, self.spec, rpm_max,
+                                      self.req.max_thrust / prop.blades)
+        return sized, info, rpm_max
+
+    def evaluate(self, props, rpm_design) -> dict[str, np.ndarray]:
+        """Per design: ``g_stress``, ``g_flap_1p``, ``root_stress_margin``,
+        ``shank_diameter_mm``, ``flap1_per_rev``, ``edge1_per_rev``, ``torsion1_per_rev``
+        (at ``rpm_design``)."""
+        n = len(props)
+        out = {k: np.full(n, np.nan) for k in (
+            "g_stress", "g_flap_1p", "root_stress_margin", "shank_diameter_mm",
+            "flap1_per_rev", "edge1_per_rev", "torsion1_per_rev")}
+        with single_blas_thread():  # small dense eigenproblems: threads only contend
+            self._evaluate(props, rpm_design, out)
+        return out
+
+    def _evaluate(self, props, rpm_design, out) -> None:
+        m = self.spec.margin
+        for i, prop in enumerate(props):  # one beam per design (module docstring)
+            sized, info, rpm_max = self.design(prop)
+            st = stations_from_propeller(sized, self.spec.material)
+            model = BeamModel(st, self.spec.elements, mesh="adapted")
+            rpm = np.linspace(self.rpm_lo, max(rpm_max, self.rpm_lo + 1.0),
+                              self.spec.rpm_samples)
+            f1 = np.array([model.frequencies(r * math.pi / 30.0, 1)[0] for r in rpm])
+            rho = rpm / 60.0 / f1
+            out["g_flap_1p"][i] = min(1 + m - rho.min(), rho.max() - (1 - m)) / m
+            out["root_stress_margin"][i] = info["root_stress_margin"]
+            out["g_stress"][i] = 1.0 / info["root_stress_margin"] - 1.0
+            out["shank_diameter_mm"][i] = info["shank_diameter_mm"]
+            f, shapes = model.solve(float(rpm_design[i]) * math.pi / 30.0, 8)
+            fam = np.argmax(model.strain_energy_split(shapes), axis=1)
+            for k, name in enumerate(FAMILIES):
+                hit = np.flatnonzero(fam == k)
+                if hit.size:
+                    out[f"{name}1_per_rev"][i] = f[hit[0]] / (float(rpm_design[i]) / 60.0)
+
+
+def with_structure(req: Requirements, prop):
+    """The propeller with the requirements' blade structure: its sized shank and the JSON
+    ``structure`` block (material, construction, shank rule, the sizing numbers)."""
+    sized, info, _ = StructuralChecks(req).design(prop)
+    return replace(sized, structure_info={**req.blade.to_json(), "sizing": info})

@@ -1,0 +1,125 @@
+"""Blade structure of designed propellers (issue 20, items 1, 2, 4): material presets, the
+quasi-isotropic laminate, the shank sizing rule and root stress, the requirements'
+``[structure]`` table, the design-stage checks and the structure block of a propeller JSON."""
+
+import math
+from dataclasses import replace
+
+import numpy as np
+import pytest
+
+from propsched.design.requirements import load_requirements, parse_requirements
+from propsched.errors import UserError
+from propsched.geometry import load_propeller
+from propsched.structure.campbell import blade_stations
+from propsched.structure.materials import PRESETS, quasi_isotropic
+from propsched.structure.sizing import BladeStructure, ShankRule, sized_structure
+
+PAPER = load_propeller(None)
+BARE = replace(PAPER, shank=None)
+T_BLADE = 11135.0 / 8  # the paper's takeoff thrust per blade
+
+
+def test_quasi_isotropic_laminate_of_an_isotropic_ply_is_that_material():
+    # exact check of the invariants: an isotropic "ply" makes the same material back
+    e, nu = 70e9, 0.33
+    assert quasi_isotropic(e, e, e / (2 * (1 + nu)), nu) == pytest.approx(
+        (e, e / (2 * (1 + nu)), nu), rel=1e-12)
+    # T300/5208: Tsai & Hahn (1980) quote E = 69.7 GPa, G = 26.9 GPa, nu = 0.30 for the
+    # quasi-isotropic laminate of this ply
+    qi = PRESETS["carbon_epoxy_qi"]
+    assert qi.E_Pa == pytest.approx(69.7e9, rel=0.005)
+    assert qi.G_Pa == pytest.approx(26.9e9, rel=0.005)
+    assert qi.allowable_Pa == pytest.approx(0.004 * qi.E_Pa)
+    assert all(m.source and m.allowable_Pa for m in PRESETS.values())
+
+
+def test_shank_rule_reproduces_the_bundled_blade_hand_sizing():
+    # the bundled blade's note: 1.07 MN at 3000 rpm needs 56 mm at 430 MPa (860 / 2),
+    # thrust bending adds ~30 MPa, "rounded up to 60 mm"; same stations as that shank
+    rule = ShankRule(2.0, 0.19, 0.26, 0.40)
+    sized, info = sized_structure(BARE, BladeStructure(shank=rule), 3000.0, T_BLADE)
+    d = sized.shank.minor_axis_m
+    assert 0.056 <= d <= 0.062
+    f, m = info["centrifugal_force_kN"] * 1e3, info["bending_moment_Nm"]
+    sigma = 4 * f / (math.pi * d**2) + 32 * m / (math.pi * d**3)
+    assert 2.0 * sigma <= 860e6 < 2.0 * (4 * f / (math.pi * (d - 1e-3) ** 2)
+                                         + 32 * m / (math.pi * (d - 1e-3) ** 3))
+    # with the blend end fixed at 0.40 R the narrow MIL airfoil there is the weak section
+    assert info["stress_max_r_over_R"] > 0.3 and info["root_stress_margin"] < 1
+
+
+def test_sized_blade_has_a_root_stress_margin_of_at_least_one():
+    sized, info = sized_structure(BARE, BladeStructure(), 2765.0, T_BLADE)
+    assert info["blend_end_by_strength"] and info["root_stress_margin"] >= 1.0
+    assert sized.shank.blend_end_r_over_R > 0.4  # the fairing runs out past the weak root
+    # an explicit, too thin shank is reported, not resized
+    _, thin = sized_structure(BARE, BladeStructure(shank=ShankRule(diameter_m=0.03)),
+                              2765.0, T_BLADE)
+    assert thin["shank_given"] and thin["root_stress_margin"] < 1
+
+
+def _base(structure):
+    return {"aircraft": {"propellers": 2},
+            "point": [{"name": "toc", "design": True, "altitude_m": 3048.0,
+                       "velocity_mps": 114.15, "thrust_N": 3530.0}],
+            "variables": {"diameter_mm": [1200, 2000], "blades": [4, 13],
+                          "hub_ratio": [0.15, 0.25]},
+            **({"structure": structure} if structure is not None else {})}
+
+
+def test_structure_table_presets_overrides_and_errors(tmp_path):
+    def blade(structure):
+        return parse_requirements(_base(structure), "a.toml", tmp_path).blade
+
+    assert blade(None).material.name == "structural steel" and blade(None).checks
+    b = blade({"material": "aluminium_7075_t6", "safety_factor": 3.0, "checks": False,
+               "shank": {"diameter_mm": 80}})
+    assert b.material.E_Pa == 71.7e9 and b.shank.safety_factor == 3.0 and not b.checks
+    assert b.shank.diameter_m == pytest.approx(0.08) and b.shank.clamp_r_over_R is None
+    own = blade({"material": "oak", "E_GPa": 12.0, "density_kgpm3": 700.0,
+                 "allowable_MPa": 40.0, "G_GPa": 0.8})
+    assert (own.material.E_Pa, own.material.G_Pa, own.material.allowable_Pa) == \
+        (12e9, 0.8e9, 40e6)
+    with pytest.raises(UserError, match=r"structure\.material.*not a preset"):
+        blade({"material": "oak"})
+    with pytest.raises(UserError, match="construction"):
+        blade({"construction": "foam"})
+
+
+def test_bundled_files_give_composite_blades_to_the_aircraft_and_steel_to_the_paper():
+    assert load_requirements(None).blade.material is PRESETS["steel"]
+    for f in ("aircraft/atr72_class.toml", "aircraft/velis_class.toml"):
+        req = load_requirements(f)
+        assert req.blade.material is PRESETS["carbon_epoxy_qi"] and req.blade.source
+
+
+def test_design_checks_are_constraints_on_by_default_and_switchable(tmp_path):
+    from propsched.design.front import paper_design_variables
+    from propsched.design.problem import DesignProblem
+
+    req = replace(load_requirements(None), c_over_R=(0.02, 0.4), reynolds="off")
+    problem = DesignProblem(req)
+    assert {"stress", "flap_1p"} <= set(problem.constraints)
+    ev = problem.evaluate_batch(paper_design_variables(problem))
+    g = dict(zip(problem.constraints, ev.G[0], strict=True))
+    # the paper blade, sized: margin ~1.01 at its 2765 rpm tip-Mach cap; flap1 (11 Hz at
+    # rest) far above 1/rev at 1000 rpm, crossing it at ~2935 rpm only (beyond the cap)
+    assert -0.05 < g["stress"] <= 0.0 and g["flap_1p"] < 0
+    off = DesignProblem(replace(req, blade=replace(req.blade, checks=False)))
+    assert not {"stress", "flap_1p"} & set(off.constraints)
+
+
+def test_propeller_json_structure_block_round_trips_and_sets_the_campbell_material(tmp_path):
+    from propsched.design.structural import with_structure
+
+    req = load_requirements("aircraft/velis_class.toml")
+    prop = with_structure(req, replace(BARE, name="velis-like"))
+    prop.save(tmp_path / "design.json")
+    back = load_propeller(str(tmp_path / "design.json"))
+    block = back.structure_info
+    assert block["material"]["rho_kgpm3"] == 1600.0 and block["construction"] == "solid"
+    assert block["sizing"]["shank_diameter_mm"] == back.shank.minor_axis_m * 1e3
+    st = blade_stations(str(tmp_path / "design.json"))
+    assert st.meta["rho_kgpm3"] == 1600.0 and st.meta["E_Pa"] == pytest.approx(69.7e9, 0.005)
+    assert np.isclose(st.hub_radius_m, back.shank.clamp_r_over_R * back.radius_m)
