@@ -69,7 +69,7 @@ class StructuralChecks:
         m = self.spec.margin
         for i, prop in enumerate(props):  # one beam per design (module docstring)
             sized, info, rpm_max = self.design(prop)
-            st = stations_from_propeller(sized, self.spec.material)
+            st = stations_from_propeller(sized, self.spec.material, n_stations=101)
             model = BeamModel(st, self.spec.elements, mesh="adapted")
             rpm = np.linspace(self.rpm_lo, max(rpm_max, self.rpm_lo + 1.0),
                               self.spec.rpm_samples)

@@ -224,7 +224,7 @@ class BeamModel:
         self._p1 = p1
 
         def ein(c, a, b):  # sum_g c[e,g] a[e,g,i] b[e,g,j] -> (ne, i, j)
-            return np.einsum("eg,egi,egj->eij", c, a, b, optimize=True)
+            return np.einsum("eg,egi,egj->eij", c, a, b)
 
         rot = 1.0 if self.rotary_inertia else 0.0
         blocks_e = {("v", "v"): ein(wts * eiy, h2, h2), ("w", "w"): ein(wts * eix, h2, h2),

@@ -155,7 +155,7 @@ def blend_end_for_strength(prop, material, omega, thrust_per_blade, r_thrust, sf
     """Smallest r/R >= ``lowest`` outboard of which every airfoil section meets
     sf sigma <= allowable (None if none inside 0.95 R): where the root fairing may end."""
     bare = replace(prop, shank=None)
-    st = stations_from_propeller(bare, material, n_stations=201, torsion=False)
+    st = stations_from_propeller(bare, material, n_stations=101, torsion=False)
     sig = stress_profile(st, bare, omega, thrust_per_blade, r_thrust)
     inner = st.r_m < 0.95 * prop.radius_m
     bad = np.flatnonzero((sf * sig > material.allowable_Pa) & inner)
@@ -213,7 +213,7 @@ def sized_structure(prop, structure: BladeStructure, rpm_max: float,
             d = d_new
         d = math.ceil(d * 1e3 - 1e-9) / 1e3  # the next whole millimetre
     sized = with_d(d)
-    st = stations_from_propeller(sized, mat, n_stations=201, torsion=False)
+    st = stations_from_propeller(sized, mat, n_stations=101, torsion=False)
     f_c, m_c = _loads(st, st.hub_radius_m, omega, thrust_per_blade, r_t)
     sig = stress_profile(st, prop, omega, thrust_per_blade, r_t, sized.shank)
     worst = int(np.argmax(sig))
