@@ -72,7 +72,7 @@ def test_design_problem_nogo_column_is_the_margin_of_the_mil_blade():
     # its Re cell) then meets every other constraint, so its nogo value is computed
     problem = DesignProblem(replace(load_requirements(None), structure=spec,
                                     c_over_R=(0.02, 0.4), reynolds="off"))
-    assert problem.constraints[-2] == "nogo"
+    assert "nogo" in problem.constraints
     X = paper_design_variables(problem)
     small = X.copy()
     small[0, 4] = problem.xl[4]  # 1.2 m: cannot make the takeoff thrust

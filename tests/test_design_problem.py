@@ -38,7 +38,7 @@ PAPER = load_requirements(None)
 TAKEOFF = PAPER.points[1]
 #: the paper problem's constraints, in G order
 CONSTRAINTS = ("cr_max", "cr_min", "alpha_1", "alpha_2", "alpha_3", "alpha_4", "re_1", "re_2",
-               "re_3", "re_4", "peak", "mach_toc", "takeoff", "mil")
+               "re_3", "re_4", "peak", "mach_toc", "takeoff", "stress", "flap_1p", "mil")
 
 
 @pytest.fixture(autouse=True)
