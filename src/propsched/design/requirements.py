@@ -169,14 +169,6 @@ class Requirements:
         return next(p for p in self.points if p.design)
 
     @property
-    def rpm_range(self) -> tuple[float, float]:
-        """The rpm range the requirements allow: the lowest and highest rpm bound of every
-        point and the mission (the operating range of the structural checks)."""
-        bounds = [p.rpm_bounds for p in self.points] + \
-            ([self.mission.rpm_bounds] if self.mission else [])
-        return min(b[0] for b in bounds), max(b[1] for b in bounds)
-
-    @property
     def max_thrust(self) -> float:
         """The largest point thrust per propeller [N] (normally takeoff): the bending load of
         the root-stress check."""

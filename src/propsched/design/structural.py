@@ -5,11 +5,12 @@ and two constraints, on by default (``checks = false`` switches them off):
 
 ``stress``   ``safety_factor sigma_max / allowable - 1`` (<= 0: root stress margin >= 1) with
              sigma_max the largest F/A + M/W along the blade at the highest rpm the
-             requirements allow (their top rpm bound capped at the static tip-Mach rpm) and
+             requirements allow (the envelope's top rpm capped at the static tip-Mach rpm) and
              the largest point thrust.
 ``flap_1p``  no 1/rev crossing of the lowest mode (the first flap mode; any other mode lies
              above it) with the band margin m inside the operating rpm range (the
-             requirements' lowest rpm bound to the highest rpm above): with
+             envelope's rpm range, :mod:`propsched.design.operating`, to the highest rpm
+             above): with
              rho = (rpm/60) / f_1 at ``rpm_samples`` speeds over the range (f_1 continuous,
              rho monotone between samples as in :mod:`propsched.design.margin`),
              ``g = min(1 + m - min rho, max rho - (1 - m)) / m`` (<= 0: clear).
@@ -28,6 +29,7 @@ from dataclasses import replace
 
 import numpy as np
 
+from propsched.design.operating import envelope_from_requirements
 from propsched.design.requirements import Requirements
 from propsched.structure._blas import single_blas_thread
 from propsched.structure.beam import BeamModel
@@ -44,7 +46,8 @@ class StructuralChecks:
     def __init__(self, req: Requirements):
         self.req = req
         self.spec = req.blade
-        self.rpm_lo, self.rpm_hi = req.rpm_range
+        # the operating range: the envelope the design carries (design.operating)
+        self.rpm_lo, self.rpm_hi = envelope_from_requirements(req).rpm_range
 
     def design(self, prop):
         """(sized propeller, sizing dict, highest rpm) of one design."""
