@@ -114,7 +114,8 @@ def test_custom_requirements_define_the_problem(tmp_path):
     pr = DesignProblem(req)
     assert pr.objective_names == ("P_cruise_kW", "P_takeoff_kW")
     assert pr.constraints == ("cr_max", "cr_min", "alpha_1", "alpha_2", "alpha_3", "alpha_4",
-                              "peak", "mach_cruise", "takeoff", "power_takeoff", "mil")
+                              "peak", "mach_cruise", "takeoff", "power_takeoff", "stress",
+                              "flap_1p", "mil")
     assert list(pr.xl[4:]) == [1500, 2, 150, 1500] and list(pr.xu[4:]) == [1800, 4, 200, 2500]
     rng = np.random.default_rng(0)
     X = pr.on_grid(rng.uniform(pr.xl, pr.xu, size=(40, 8)))
