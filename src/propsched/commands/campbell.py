@@ -182,7 +182,8 @@ def _print_summary(st, result, variation, orders, margin, op, crossings, bands):
                                st.precone_rad != 0),
                               (f"tip mass {st.tip.mass_kg if st.tip else 0:g} kg",
                                st.tip is not None),
-                              ("shank", "shank" in st.meta)) if on]
+                              ("shank", "shank" in st.meta),
+                              (str(st.meta.get("material")), "material" in st.meta)) if on]
     print(f"{st.name}: {st.blades or '?'} blades, clamp {st.hub_radius_m:.4f} m, tip "
           f"{st.tip_radius_m:.4f} m, {variation} properties"
           + (f", {', '.join(extras)}" if extras else ""))
