@@ -21,6 +21,7 @@ from propsched.errors import UserError
 from propsched.geometry import load_propeller
 from propsched.io import staged_folder
 from propsched.structure.campbell import blade_stations
+from propsched.structure.nogo import outward
 from propsched.structure.resonance import check_range
 from propsched.structure.stations import (
     STEEL,
@@ -58,11 +59,12 @@ def add_arguments(p) -> None:
                    help="LO,HI [rpm] of the zoomed diagram (default: the operating range, "
                         "from --operating-range or the propeller file; without one 350,750 as "
                         "the paper's Fig 22)")
-    p.add_argument("--elements", type=count_at_most(MAX_ELEMENTS), default=25,
-                   help="beam elements (default 25)")
-    p.add_argument("--grading", type=number, default=1.0,
-                   help="tip/root element length ratio [-] (default 1: equal lengths; > 1 "
-                        "refines the root)")
+    p.add_argument("--elements", type=count_at_most(MAX_ELEMENTS), default=None,
+                   help="beam elements (default: refined from 25 until every tracked "
+                        "frequency moves < 0.3 %% between a mesh and one of half its elements)")
+    p.add_argument("--grading", type=number, default=None,
+                   help="tip/root element length ratio [-] of a graded mesh (1: equal "
+                        "lengths; > 1 refines the root; default: the converged adapted mesh)")
     p.add_argument("--properties", choices=["linear", "stations"], default="stations",
                    help="section properties sampled from the input stations at Gauss points "
                         "(default stations; converged where properties step, e.g. at a shank) "
@@ -82,9 +84,11 @@ def add_arguments(p) -> None:
                    help="FLAP,EDGE,TORSION mass moments of inertia of the tip mass [kg m^2] "
                         "(default 0,0,0; needs --tip-mass-kg)")
     p.add_argument("--E-GPa", dest="E_GPa", type=number, default=None,
-                   help="Young's modulus [GPa] (default 200, steel; propeller JSON only)")
+                   help="Young's modulus [GPa] (default: the propeller JSON's structure "
+                        "material, else 200, steel; propeller JSON only)")
     p.add_argument("--density", type=number, default=None,
-                   help="material density [kg/m^3] (default 7850, steel; propeller JSON only)")
+                   help="material density [kg/m^3] (default: the propeller JSON's "
+                        "structure material, else 7850, steel; propeller JSON only)")
     p.add_argument("--hub-radius", type=number, default=None,
                    help="clamp radius [m] for --sections (default: header or first span_m)")
     p.add_argument("--blades", type=positive_int, default=None,
@@ -99,7 +103,7 @@ def _range_or_all(text: str):
     return "all" if text.strip().lower() == "all" else floats(text)
 
 
-def _stations(args: argparse.Namespace, material: Material, custom: bool
+def _stations(args: argparse.Namespace, material: Material | None, custom: bool
               ) -> tuple[BladeStations, Envelope | None]:
     """The blade: --sections table or propeller JSON, with the precone / tip-mass options,
     and the propeller file's operating block (None for --sections)."""
@@ -135,10 +139,10 @@ def run(args: argparse.Namespace) -> int:
     table, crossings and bands."""
     e_gpa, rho = args.E_GPa, args.density
     custom = e_gpa is not None or rho is not None
-    material = Material(
-        name="custom" if custom else STEEL.name,
-        E_Pa=STEEL.E_Pa if e_gpa is None else e_gpa * 1e9,
-        rho_kgpm3=STEEL.rho_kgpm3 if rho is None else rho)
+    material = None  # the propeller's own (design.json structure.material), else steel
+    if custom:
+        material = Material(name="custom", E_Pa=STEEL.E_Pa if e_gpa is None else e_gpa * 1e9,
+                            rho_kgpm3=STEEL.rho_kgpm3 if rho is None else rho)
     st, envelope = _stations(args, material, custom)
     # the zoom shows the operating range when there is one (a fixed window shows nothing
     # for most blades), else the paper's Fig. 22 window
@@ -159,7 +163,7 @@ def run(args: argparse.Namespace) -> int:
         if args.plots != "none":
             files += write_figures(run_, stage, zoom=zoom)
     written = [out / p.relative_to(stage) for p in files]
-    _print_summary(st, run_.result, args.elements, args.properties, run_.orders, args.margin,
+    _print_summary(st, run_.result, args.properties, run_.orders, args.margin,
                    run_.operating_range, run_.crossings, run_.bands)
     src, rng = run_.limits_source, run_.operating_range
     print("limits: operating range " + (f"{rng[0]:g}-{rng[1]:g} rpm" if rng else "all bands")
@@ -169,7 +173,7 @@ def run(args: argparse.Namespace) -> int:
     return 0
 
 
-def _print_summary(st, result, n_el, variation, orders, margin, op, crossings, bands):
+def _print_summary(st, result, variation, orders, margin, op, crossings, bands):
     frame = result.to_frame()
     cols = ["rpm"] + [f"{n}_Hz" for n in result.mode_names]
     extras = [s for s, on in (("torsion", result.model.torsion),
@@ -178,10 +182,12 @@ def _print_summary(st, result, n_el, variation, orders, margin, op, crossings, b
                                st.precone_rad != 0),
                               (f"tip mass {st.tip.mass_kg if st.tip else 0:g} kg",
                                st.tip is not None),
-                              ("shank", "shank" in st.meta)) if on]
+                              ("shank", "shank" in st.meta),
+                              (str(st.meta.get("material")), "material" in st.meta)) if on]
     print(f"{st.name}: {st.blades or '?'} blades, clamp {st.hub_radius_m:.4f} m, tip "
-          f"{st.tip_radius_m:.4f} m, {n_el} elements, {variation} properties"
+          f"{st.tip_radius_m:.4f} m, {variation} properties"
           + (f", {', '.join(extras)}" if extras else ""))
+    print(result.info["mesh_headline"])
     print(f"{len(result.mode_names)} tracked modes (every mode below EO {max(orders)} "
           f"within the margin, or --modes)")
     print(frame[cols].to_string(index=False, float_format=lambda v: f"{v:.1f}"))
@@ -202,5 +208,6 @@ def _print_summary(st, result, n_el, variation, orders, margin, op, crossings, b
             cr = "crossing outside the sweep"
         else:
             cr = "no crossing (within the margin only)"
-        print(f"  {b.rpm_min:7.0f} - {b.rpm_max:7.0f} rpm  {b.mode:9s} EO {b.engine_order:<3d} "
+        lo, hi = outward(b.rpm_min, b.rpm_max)
+        print(f"  {lo:7.0f} - {hi:7.0f} rpm  {b.mode:9s} EO {b.engine_order:<3d} "
               f"{cr}")
