@@ -209,7 +209,8 @@ def test_bad_pick_is_rejected_before_the_study(tmp_path, capsys, pick):
 
 
 def test_no_feasible_design_writes_no_result_file(tmp_path, capsys, monkeypatch):
-    """An empty merged front stops before pareto.csv/evaluations.csv/hypervolume.csv."""
+    """An empty merged front stops before pareto.csv/evaluations.csv/hypervolume.csv, and
+    the --out folder the run created is removed with its checkpoints."""
     import propsched.design.outputs as outputs
 
     monkeypatch.setattr(outputs, "merged_front", lambda evals, *a, **k: evals.iloc[:0])
@@ -218,4 +219,5 @@ def test_no_feasible_design_writes_no_result_file(tmp_path, capsys, monkeypatch)
                  "--out", str(out)])
     err = capsys.readouterr().err.strip().splitlines()[-1]  # after the progress bar
     assert code == 2 and err.startswith("propsched: error: no feasible design")
-    assert sorted(p.name for p in out.iterdir()) == ["checkpoints"]
+    # a user error leaves nothing behind, not even the checkpoints (issue 25, item 9)
+    assert not out.exists()
