@@ -160,3 +160,24 @@ def test_three_speed_levels_obey_the_bands_and_stay_independent():
     assert final.energy_var[2] > relaxed.energy_var[2]
     # the shared level drives every step of its group
     assert np.allclose(final.rpm[4:], final.rpm_var[2])
+
+
+def test_integer_limits_keep_fractional_bounds_and_the_enumeration_ends():
+    """Limits given as Python ints (``Limits(rpm_min=800, rpm_max=2500)``, as the API
+    example does) once made the rpm-variable bounds integer arrays: the tip-Mach rpm was
+    truncated, and a band edge at 1619.5 rpm written into a child node became 1619, inside the
+    band, so the enumeration branched on the same band for ever. The bounds stay floats and a
+    band with fractional edges around the relaxed optimum is left on one side."""
+    v, h, t = DESCENT
+    m = mission_from_arrays([h], [v], [t], phase=["descent"])
+    limits = Limits(rpm_min=800, rpm_max=2500)
+    problem = ModeProblem("multi", m, schedule_propeller(), limits)
+    assert problem.rpm_lb0.dtype == float and problem.rpm_ub0.dtype == float
+    assert problem.rpm_ub0[0] == pytest.approx(min(2500.0, float(problem.tip_rpm[0])), abs=1e-9)
+    relaxed = problem.solve()
+    r = float(relaxed.rpm_var[0])
+    band = Band(r - 30.25, r + 0.5, "fractional edges")  # the optimum near the upper edge
+    result = enumerate_bands(problem, relaxed, [band], progress=False)
+    final = float(result.solution.rpm_var[0])
+    assert final <= band.rpm_min + 1e-6 or final >= band.rpm_max - 1e-6
+    assert result.nodes <= 4  # two sides, nothing re-branched

@@ -74,9 +74,9 @@ class ModeProblem:
         self.tip_rpm = tip_mach_rpm(prop.radius_m, mission.velocity_mps, self.speed_of_sound,
                                     limits.tip_mach_max)
         # rpm-variable bounds from the limits and the tip Mach of every step using the variable
-        ub = np.full(self.n_var, limits.rpm_max)
+        ub = np.full(self.n_var, float(limits.rpm_max))  # float: integer limits would truncate
         np.minimum.at(ub, self.var_of_step, self.tip_rpm)
-        self.rpm_lb0 = np.full(self.n_var, limits.rpm_min)
+        self.rpm_lb0 = np.full(self.n_var, float(limits.rpm_min))
         if powertrain is not None:  # the motor's or engine's speed range, at the propeller
             lo, hi = powertrain.propeller_rpm_range()
             if hi is not None:
