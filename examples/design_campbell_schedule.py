@@ -11,7 +11,7 @@ study uses the defaults: 3 algorithms x 5 seeds x 100 x 100).
 import sys
 from pathlib import Path
 
-from propsched import Limits, campbell, design_propeller, load_mission, schedule_mission
+from propsched import campbell, design_propeller, load_mission, schedule_mission
 
 mission = load_mission(sys.argv[1])
 out = Path(sys.argv[2]) if len(sys.argv) > 2 else None
@@ -22,17 +22,14 @@ print(f"design: {len(front)} designs on the front; selected row "
       f"{study.summary['selected_row']}: D = {study.propeller.diameter_m:.2f} m, "
       f"{study.propeller.blades} blades")
 
-# rpm limits of the schedule, also the range of the Campbell sweep (this tiny-budget design's
-# blade, unlike the bundled one with its shank, loses edgewise stability near 3000 rpm in the
-# beam model, so the example keeps to 2500 rpm)
-limits = Limits(rpm_min=800, rpm_max=2500)
-blade = campbell(study.propeller, rpm_max=limits.rpm_max,
-                 operating_range=[limits.rpm_min, limits.rpm_max])
+# the design carries its aircraft's operating envelope (design.json "operating": rpm range,
+# tip-Mach limit, blade-angle range, Campbell range); campbell and schedule_mission take their
+# limits from it unless given explicitly (Limits(...), operating_range=...)
+blade = campbell(study.propeller)
 print(f"campbell: {len(blade.bands)} no-go band(s): "
       + ", ".join(f"{b.rpm_min:.0f}-{b.rpm_max:.0f} rpm" for b in blade.bands))
 
-result = schedule_mission(mission, study.propeller, bands=blade.bands, mode="both",
-                          limits=limits)
+result = schedule_mission(mission, study.propeller, bands=blade.bands, mode="both")
 steps = result.to_dataframe("multi")  # schedule_multi.csv
 energy = {mode: oc.energy() / 3.6e6 for mode, oc in result.modes.items()}  # J -> kWh
 print(f"schedule: {len(steps)} steps, multi-rpm {energy['multi']:.2f} kWh, three-speed "

@@ -16,7 +16,6 @@ from schedule_cases import write_nogo
 
 import propsched
 from propsched.cli import main
-from propsched.config import RunConfig, use
 from propsched.structure.nogo import outward
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -117,16 +116,13 @@ def test_example_analyze_propeller(tmp_path, capsys):
 
 def test_example_design_campbell_schedule(tmp_path):
     """The design -> campbell -> schedule example on an 11-step mission (every 10th step of
-    the reference mission); every result's DataFrame equals the CSV its write() made. Run with
-    the former polar physics (station Re, Prandtl-Glauert on the whole table): with the
-    default ones the example's 12 x 3 design cannot lift the takeoff thrust within the
-    example's 2500 rpm cap (10.1 of 11.1 kN: cl_max no longer grows with Mach)."""
+    the reference mission); every result's DataFrame equals the CSV its write() made; the limits
+    come from the design's operating block (design.json), as for the CLI."""
     full = pd.read_csv(ROOT / "missions" / "reference_103.csv", comment="#")
     short = full.iloc[::10].assign(step=range(1, 12))
     mission = tmp_path / "short.csv"
     short.to_csv(mission, index=False)
-    with use(RunConfig(reynolds="station", compressibility="prandtl-glauert")):
-        env = _run_example("design_campbell_schedule.py", str(mission), str(tmp_path / "out"))
+    env = _run_example("design_campbell_schedule.py", str(mission), str(tmp_path / "out"))
     out = tmp_path / "out"
     pd.testing.assert_frame_equal(env["study"].to_dataframe(),
                                   pd.read_csv(out / "design" / "pareto.csv"), check_dtype=False)
