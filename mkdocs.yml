@@ -76,8 +76,8 @@ nav:
       - BEM: theory/bem.md
       - Design: theory/design.md
       - Schedule: theory/schedule.md
-      # pages of other branches, added by the lead as each lands:
-      #   theory/structure.md, theory/polars.md
+      - Blade structure: theory/structure.md
+      - Polars, Reynolds number, transition and Mach: theory/polars.md
   - Validation:
       - Against the paper: validation/paper.md
       - Against peer codes and analytical solutions: validation/peers.md
