@@ -85,6 +85,7 @@ def _exact(prop, rotor, limits, mission, i, rpm):
     return r.power[0], ok
 
 
+@pytest.mark.usefixtures("former_polars")  # the designed propeller's case (see below)
 def test_intervals_hold_their_optimum_and_end_at_the_binding_limit():
     """Issue 21 item 5, on a designed propeller whose takeoff, climb and cruise optima ride
     the tip-Mach limit, with --rpm-min above the descent's flat region and a band across the
@@ -94,7 +95,9 @@ def test_intervals_hold_their_optimum_and_end_at_the_binding_limit():
     0.5 rpm inside and beyond it (or infeasible) 0.5 rpm outside (bisection tolerance
     0.25 rpm); an end named after the trusted alpha range is feasible 0.5 rpm inside and not
     0.5 rpm outside (on the edge itself feasibility turns on the last 1e-6 rad of the trimmed
-    pitch)."""
+    pitch). Run under the former polar physics, on which the designed propeller
+    (tests/data/schedule/designed_nsga2_p20g5s1.json) and its takeoff case were built: with
+    the per-element Re polars its takeoff thrust is out of reach."""
     from propsched.bem import Rotor
     from propsched.geometry import load_propeller
     from propsched.schedule.run import schedule_mission

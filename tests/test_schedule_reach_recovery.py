@@ -46,6 +46,12 @@ from propsched.schedule.verify import (
 
 ROOT = Path(__file__).resolve().parents[1]
 DESIGNED = str(ROOT / "tests" / "data" / "schedule" / "designed_nsga2_p20g5s1.json")
+
+#: the designed propeller and the issue's reproduction (step 1 reachable, yet refused) date
+#: from the former polar physics (station Re, Prandtl-Glauert on the whole table); with the
+#: per-element Re and Karman-Tsien polars its takeoff is out of reach (10 997 of 11 137 N),
+#: so these tests of the recovery logic run under the physics the case was built on
+pytestmark = pytest.mark.usefixtures("former_polars")
 #: the first three steps of missions/reference_103.csv (takeoff and the first climb steps)
 MISSION = """step,phase,altitude_m,velocity_mps,thrust_N
 1,takeoff,0.0,47.30,11137.3

@@ -3,10 +3,11 @@ item 4): the 'no structural constraint' figures relaxed multi against relaxed 3-
 'bands enforced' ones band-enforced against band-enforced; a fixed-rpm baseline with a level
 inside a band has no band-enforced saving.
 
-The bands are placed on the 3-speed levels of the test mission (cruise 2325 rpm, descent
-1703 rpm without bands), so the relaxed and band-enforced 3-speed schedules differ and a
-mixed comparison would show; every figure is recomputed from the written schedule CSVs
-(equal steps: energy ratios are power sums)."""
+The bands are placed on the cruise and descent levels of the test mission's own relaxed
+3-speed schedule (a first run without bands), so the relaxed and band-enforced 3-speed
+schedules differ and a mixed comparison would show, whatever the polar physics puts the
+levels at; every figure is recomputed from the written schedule CSVs (equal steps: energy
+ratios are power sums)."""
 
 import contextlib
 import io
@@ -33,7 +34,8 @@ MISSION = """step,phase,altitude_m,velocity_mps,thrust_N
 7,descent,370,74.53,1445.9
 8,hold,300,75,2790
 """
-BANDS = ((2290.0, 2360.0), (1680.0, 1730.0))
+#: half-width of the bands put on the relaxed 3-speed levels [rpm]
+HALF_WIDTH = 30.0
 #: CSV power has 4 decimals in kW (0.1 W): savings recomputed from it agree to ~1e-5 %
 PCT_TOL = 1e-4
 
@@ -43,12 +45,21 @@ def run(tmp_path_factory):
     tmp = tmp_path_factory.mktemp("savings")
     mission = tmp / "mission.csv"
     mission.write_text(MISSION)
-    nogo = write_nogo(tmp / "nogo.json", BANDS)
+    free = tmp / "free"
+    with contextlib.redirect_stdout(io.StringIO()):
+        assert main(["schedule", str(mission), "--propeller", PROP, "--nogo", "none",
+                     "--mode", "three", "--plots", "none", "--no-diagnostics",
+                     "--out", str(free)]) == 0
+    three = pd.read_csv(free / "schedule_three.csv")
+    levels = [float(three.rpm[three.phase == ph].iloc[0]) for ph in ("cruise", "descent")]
+    bands = [(r - HALF_WIDTH, r + HALF_WIDTH) for r in levels]  # the named cruise level
+    # of the fixed-rpm baseline below sits inside the first band
+    nogo = write_nogo(tmp / "nogo.json", bands)
     out = tmp / "out"
     text = io.StringIO()
     with contextlib.redirect_stdout(text):
         code = main(["schedule", str(mission), "--propeller", PROP, "--nogo", str(nogo),
-                     "--mode", "both", "--levels", "climb=2532,cruise=2325,descent=1500",
+                     "--mode", "both", "--levels", f"climb=2532,cruise={levels[0]:.0f},descent=1500",
                      "--plots", "none", "--no-diagnostics", "--out", str(out)])
     assert code == 0
     power = {name: pd.read_csv(out / f"schedule_{name}.csv").power_kW.to_numpy()
