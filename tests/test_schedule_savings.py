@@ -59,7 +59,8 @@ def run(tmp_path_factory):
     text = io.StringIO()
     with contextlib.redirect_stdout(text):
         code = main(["schedule", str(mission), "--propeller", PROP, "--nogo", str(nogo),
-                     "--mode", "both", "--levels", f"climb=2532,cruise={levels[0]:.0f},descent=1500",
+                     "--mode", "both",
+                     "--levels", f"climb=2532,cruise={levels[0]:.0f},descent=1500",
                      "--plots", "none", "--no-diagnostics", "--out", str(out)])
     assert code == 0
     power = {name: pd.read_csv(out / f"schedule_{name}.csv").power_kW.to_numpy()
