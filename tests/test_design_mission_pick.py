@@ -69,7 +69,12 @@ def test_objective_search_makes_the_energy_a_search_objective():
     assert pr.n_ieq_constr == len(pr.constraints)
     _, req = _paper_with_mission("points")
     pr = DesignProblem(req)
-    assert pr.constraints[-3:-1] == ("mission_ref", "alpha_ref")
+    # the points search flies the mission for the pick only: its two columns are evaluated
+    # but pymoo sees every other constraint (by name: the [structure]/blade-check columns
+    # may follow them)
+    assert {"mission_ref", "alpha_ref"} <= set(pr.constraints)
+    seen = [pr.constraints[k] for k in pr.search_constraints]
+    assert seen == [c for c in pr.constraints if c not in ("mission_ref", "alpha_ref")]
     assert pr.n_ieq_constr == len(pr.constraints) - 2
 
 
