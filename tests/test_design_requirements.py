@@ -55,7 +55,10 @@ reynolds = "off"
 #: by main's hard-wired study with the dependency releases of that day). Another numpy, SciPy
 #: or libm rounds differently, which moves every iterative solver of the chain inside its own
 #: stopping tolerance, so a fresh machine can only match the stored numbers that closely
-#: (measured: rpm_takeoff 2646.398222 against 2646.398148, 2.8e-8 relative):
+#: (measured: rpm_takeoff 2646.398222 against 2646.398148, 2.8e-8 relative). The modal
+#: columns of the blade checks (issue 20) are as sensitive: the former-physics path of issue 22
+#: gives chords 1 ulp (3e-16) off main's old ones, which moved flap1_per_rev by 3.6e-9 and
+#: edge1_per_rev by 1e-9 relative on this front (tests/data/design_p20g5s3/README.md):
 #: (column prefix, relative, absolute, why)
 FRONT_TOLERANCES = (
     ("P_", 1e-5, 0.0, "thrust trimmed to 1e-6 relative; the minimum over rpm is flat"),
@@ -64,6 +67,9 @@ FRONT_TOLERANCES = (
     ("beta75_takeoff_deg", 0.0, 0.02, "follows the rpm along the trimmed thrust"),
     ("re_station_", 1e-4, 0.0, "the MIL design's Re iteration stops at a 1e-4 change"),
     ("g_", 0.0, 1e-3, "constraint values computed from the columns above"),
+    *((f"{family}1_per_rev", 1e-7, 0.0, "beam eigenproblem M phi = mu K phi with cond(K) ~3e10:"
+       " a 1e-15 change of the blade's section properties moves f_1 by 5e-9 relative")
+      for family in ("flap", "edge", "torsion")),
 )
 
 
