@@ -16,9 +16,18 @@ longer exists is reported by ``test_e2e_table_names_existing_tests`` (tests/test
 
 from __future__ import annotations
 
+import os
+
 import pytest
 
-from propsched.config import RunConfig, to_environment, use
+from propsched.config import (
+    ENV_NAMES,
+    RunConfig,
+    process_config,
+    set_process_config,
+    to_environment,
+    use,
+)
 
 #: test module (without ``.py``) -> its test functions (every parametrisation) in the e2e tier
 E2E: dict[str, tuple[str, ...]] = {
@@ -188,6 +197,32 @@ def pytest_collection_modifyitems(config, items):
         name = getattr(item, "originalname", None) or item.name.split("[")[0]
         if name in E2E.get(module, ()):
             item.add_marker(mark)
+
+
+#: the variables a run configuration travels in (commands/main.py exports them to workers)
+RUN_ENV_NAMES = (*ENV_NAMES, "PROPSCHED_THREADS")
+
+
+@pytest.fixture(autouse=True)
+def no_leaked_run_configuration():
+    """Every test gives back the process RunConfig and the PROPSCHED_* variables it found:
+    a test that leaves them changed fails at its teardown, naming what it changed (and they
+    are put back, so that the tests after it are not run under its physics)."""
+    config = process_config()
+    environ = {name: os.environ.get(name) for name in RUN_ENV_NAMES}
+    yield
+    leaked = []
+    if process_config() != config:
+        leaked.append(f"process config {process_config()} (was {config})")
+        set_process_config(config)
+    for name, value in environ.items():
+        if os.environ.get(name) != value:
+            leaked.append(f"${name}={os.environ.get(name)!r} (was {value!r})")
+            if value is None:
+                os.environ.pop(name, None)
+            else:
+                os.environ[name] = value
+    assert not leaked, "the test leaked run state: " + "; ".join(leaked)
 
 
 #: the polar physics before issue 22 (the paper's station Re, Prandtl-Glauert on the whole

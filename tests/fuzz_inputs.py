@@ -522,11 +522,15 @@ def corrupt_database(valid: dict, rng: random.Random) -> bytes:
     return data
 
 
-#: (variable, value) pairs every run must refuse with one line (a value in bad form)
+#: (variable, value) pairs every run must refuse with one line (a value in bad form); an
+#: empty variable is unset for every PROPSCHED_* variable (config.from_environment,
+#: commands.main.check_environment), so "" is no bad value
 BAD_ENVIRONMENT = (
     [("PROPSCHED_THREADS", v) for v in ("abc", "0", "-1", "1.5", "1e3", "nan", " 2x",
                                         "1000000000")]
-    + [("PROPSCHED_COMPRESSIBILITY", v) for v in ("maybe", "", "1", "yes", "of f", "onn")]
+    + [("PROPSCHED_COMPRESSIBILITY", v) for v in ("maybe", "1", "yes", "of f", "onn")]
+    + [("PROPSCHED_REYNOLDS", v) for v in ("re", "statio", "1e6")]
+    + [("PROPSCHED_NCRIT", v) for v in ("nine", "0", "-1", "15", "nan", "inf")]
     + [("PROPSCHED_POLARS", v) for v in ("/no/such/polars.npz", "/", "/proc/self/status",
                                          "/dev/null")]
 )

@@ -9,9 +9,9 @@ import pytest
 
 from propsched import api
 from propsched.analysis import clear_prepared, performance_table, prepared_rotor
+from propsched.config import RunConfig, current, use
 from propsched.errors import UserError
 from propsched.geometry import load_propeller
-from propsched.polars import set_compressibility
 
 NUMBERS = ["thrust_N", "torque_Nm", "power_kW", "CT", "CP", "J", "eta", "tip_mach",
            "beta75_deg", "pitch_offset_deg"]
@@ -65,15 +65,19 @@ def test_prepared_rotor_is_keyed_by_value_not_by_object(prop):
     assert api.analyze_point(longer, **args) == wide
 
 
-def test_compressibility_setting_is_part_of_the_key(prop, monkeypatch):
+def test_compressibility_setting_is_part_of_the_key(prop):
+    """The run configuration in force keys the rotor (set for a block with config.use, so
+    the process configuration of later tests is untouched)."""
     args = {"rpm": 2200.0, "velocity_mps": 130.0, "beta75_deg": 40.0}  # tip Mach ~0.8
-    monkeypatch.setenv("PROPSCHED_COMPRESSIBILITY", "on")
     on = api.analyze_point(prop, **args)
-    set_compressibility(False)
-    off = api.analyze_point(prop, **args)
-    clear_prepared()
-    assert api.analyze_point(prop, **args) == off  # what a fresh rotor gives
+    assert current().compressible
+    with use(current().replace(compressibility="off")):
+        off = api.analyze_point(prop, **args)
+        clear_prepared()
+        assert api.analyze_point(prop, **args) == off  # what a fresh rotor gives
     assert off["power_kW"] != pytest.approx(on["power_kW"], rel=1e-6)
+    assert api.analyze_point(prop, **args) == on  # the default again (rebuilt, not "off")
+    assert current() == RunConfig()
 
 
 def test_analyze_point_takes_one_point(prop):

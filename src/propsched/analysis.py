@@ -31,6 +31,8 @@ import numpy as np
 import pandas as pd
 
 from propsched.bem import OK, STATUS_TEXT, LossModel, Operating, Rotor, analyze, trim_pitch
+from propsched.config import RunConfig
+from propsched.config import current as current_config
 from propsched.envelope import BETA75_RANGE_DEG
 from propsched.errors import UserError
 from propsched.geometry import Propeller
@@ -86,7 +88,8 @@ def rotor_key(prop: Propeller) -> tuple:
     Two equal propellers loaded twice share a key; an edited one (or an edited database) gets
     a new one."""
     try:
-        db = _database_file(None)  # the run configuration's database
+        cfg = current_config()
+        db = _database_file(cfg.polars, cfg.ncrit)  # the run configuration's database
         st = db.stat()
         database = (str(db), st.st_size, st.st_mtime_ns)
     except (UserError, OSError):  # propellers of polar CSVs only need no database
@@ -98,11 +101,11 @@ def rotor_key(prop: Propeller) -> tuple:
 
 
 @lru_cache(maxsize=8)
-def _database_file(env_value: str | None):
-    """The resolved polar-database path for a value of ``$PROPSCHED_POLARS`` (None: the
-    bundled file); its size and modification time are read on every call of
-    :func:`rotor_key`."""
-    return resolve_database_path(env_value).resolve()
+def _database_file(polars: str | None, ncrit: float | None):
+    """The resolved polar-database path of a run configuration's ``polars`` and ``ncrit``
+    (both None: the bundled file), cached on exactly what it depends on; its size and
+    modification time are read on every call of :func:`rotor_key`."""
+    return resolve_database_path(None, RunConfig(polars=polars, ncrit=ncrit)).resolve()
 
 
 def prepared_rotor(prop: Propeller) -> PreparedRotor:

@@ -109,7 +109,8 @@ def use(config: RunConfig) -> Iterator[RunConfig]:
 
 def from_environment(environ: Mapping[str, str], base: RunConfig | None = None) -> RunConfig:
     """``base`` (default :class:`RunConfig`) with the ``PROPSCHED_*`` variables of ``environ``
-    applied; a UserError naming the variable on a bad value."""
+    applied; a UserError naming the variable on a bad value. An empty (or blank) variable
+    counts as unset, as ``$PROPSCHED_THREADS`` does (``PROPSCHED_X= propsched ...``)."""
     cfg = base if base is not None else RunConfig()
     changes: dict = {}
     if environ.get(DATABASE_ENV):

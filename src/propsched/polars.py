@@ -27,7 +27,7 @@ from propsched.compressibility import (
     compressible,
 )
 from propsched.config import DATABASE_ENV as DATABASE_ENV  # re-exported: the variable name
-from propsched.config import RunConfig, process_config, set_process_config
+from propsched.config import RunConfig
 from propsched.config import current as current_config
 from propsched.errors import UserError
 from propsched.io import check_size, csv_data_line_numbers, found_columns_text
@@ -101,13 +101,6 @@ def resolve_database_path(path: str | os.PathLike | None = None,
 def compressibility_enabled() -> bool:
     """Whether the active run configuration corrects polars to the element Mach number."""
     return current_config().compressible
-
-
-def set_compressibility(on: bool) -> None:
-    """Switch this process's compressibility model (on: Karman-Tsien, off: Mach 0); prefer
-    ``propsched.config.use(RunConfig(compressibility=...))`` for a block of code."""
-    set_process_config(process_config().replace(
-        compressibility="karman-tsien" if on else "off"))
 
 
 def config_key(config: RunConfig | None = None) -> tuple:

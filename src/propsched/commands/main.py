@@ -36,6 +36,10 @@ from propsched.io.folders import DISK_ERRNOS
 #: propsched.polars; tests/test_cli_startup.py checks that the two agree)
 DATABASE_ENV = "PROPSCHED_POLARS"
 
+#: the BEM thread count (``propsched.parallel.THREADS_ENV``, spelled out here for the same
+#: reason; tests/test_cli_startup.py checks that the two agree)
+THREADS_ENV = "PROPSCHED_THREADS"
+
 #: set to 1 to print the full traceback of an internal error
 DEBUG_ENV = "PROPSCHED_DEBUG"
 
@@ -152,8 +156,6 @@ def _thread_count(text: str) -> int:
 def check_environment(args: argparse.Namespace) -> None:
     """The PROPSCHED_THREADS variable in its form, before any work: one line naming it (the
     physics variables are read and checked by :func:`run_config`)."""
-    from propsched.parallel import THREADS_ENV
-
     threads = os.environ.get(THREADS_ENV, "").strip()
     if threads:
         try:
@@ -193,8 +195,8 @@ def use_run_config(cfg: RunConfig) -> None:
 
 
 def _restore_run_config(cfg: RunConfig, environ: dict) -> None:
-    """Undo :func:`use_run_config` (an in-process caller of :func:`main`, e.g. a test, keeps
-    its own configuration and environment)."""
+    """Undo :func:`use_run_config` and ``--threads`` (an in-process caller of :func:`main`,
+    e.g. a test, keeps its own configuration and environment)."""
     set_process_config(cfg)
     for name, value in environ.items():
         if value is None:
@@ -234,13 +236,12 @@ def main(argv: list[str] | None = None) -> int:
     argv = sys.argv[1:] if argv is None else list(argv)
     args = build_parser(_chosen(argv)).parse_args(argv)
     runtime.configure()  # the process settings of a run (threads' arena, heap trim, numba cache)
-    saved = (process_config(), {name: os.environ.get(name) for name in ENV_NAMES})
+    saved = (process_config(),
+             {name: os.environ.get(name) for name in (*ENV_NAMES, THREADS_ENV)})
     try:
         check_environment(args)
         use_run_config(run_config(args))
         if args.threads is not None:
-            from propsched.parallel import THREADS_ENV
-
             os.environ[THREADS_ENV] = str(args.threads)
         code = int(args.func(args) or 0)
         sys.stdout.flush()  # inside the try: a closed pipe is reported here, not at exit
