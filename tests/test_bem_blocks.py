@@ -6,6 +6,7 @@ analysis and for the pitch trim with and without warm starts; the thread count c
 ``PROPSCHED_THREADS`` and a bad value is a one-line user error.
 """
 
+import os
 from dataclasses import fields, is_dataclass
 
 import numpy as np
@@ -95,12 +96,19 @@ def test_a_bad_thread_count_is_a_user_error(monkeypatch, text):
 
 
 def test_threads_option_sets_the_thread_count_and_refuses_bad_values(monkeypatch, capsys):
+    """``--threads 3`` is the BEM thread count during the run (and of its workers, through
+    the environment); main() gives the caller's environment back when it returns."""
+    from propsched.commands import polars
     from propsched.commands.main import main
 
     monkeypatch.delenv(blocks.ENV, raising=False)
+    seen = []
+    run_list = polars.run_list
+    monkeypatch.setattr(polars, "run_list",
+                        lambda args: seen.append(blocks.thread_count()) or run_list(args))
     assert main(["--threads", "3", "polars", "list", "--match", "naca0012"]) == 0
-    assert blocks.thread_count() == 3
-    monkeypatch.delenv(blocks.ENV)
+    assert seen == [3]
+    assert blocks.ENV not in os.environ
     with pytest.raises(SystemExit) as exc:
         main(["--threads", "0", "polars", "list"])
     assert exc.value.code == 2
