@@ -34,7 +34,9 @@ def test_a_scaled_power_cost_finds_the_same_minimum(rotor):
     # Brent's parabolic steps round differently on a scaled function: the same minimum to
     # 1e-6 (measured 7e-8 relative in rpm)
     assert scaled.rpm[0, 0] == pytest.approx(plain.rpm[0, 0], rel=1e-6)
-    assert scaled.power[0, 0] == pytest.approx(plain.power[0, 0], rel=1e-9)
+    # power: flat at the minimum, but each trim meets the thrust only to min_power's rtol
+    # 1e-6, which moves the power by as much (measured 2.6e-9 with the per-element Re polars)
+    assert scaled.power[0, 0] == pytest.approx(plain.power[0, 0], rel=1e-6)
 
 
 def test_the_search_minimises_the_cost_against_a_fine_grid(rotor):
