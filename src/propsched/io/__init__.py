@@ -91,13 +91,18 @@ def read_json(path: str | os.PathLike, kind: str = "json"):
     """Read a user JSON file: size (:data:`MAX_BYTES`) and depth (:data:`MAX_JSON_DEPTH`)
     checked before parsing, UTF-8 with or without BOM; every failure a one-line UserError."""
     path = check_size(path, kind)
+    return load_json_text(_user_text(path, f"{kind} JSON", "utf-8-sig"), str(path))
+
+
+def _user_text(path: Path, what: str, encoding: str = "utf-8") -> str:
+    """The text of a size-checked user file; not UTF-8 or unreadable: a one-line UserError
+    naming ``what`` the file should be."""
     try:
-        text = path.read_text(encoding="utf-8-sig")
+        return path.read_text(encoding=encoding)
     except UnicodeDecodeError:
-        raise UserError(f"{path}: not UTF-8 text; save the {kind} JSON as UTF-8") from None
+        raise UserError(f"{path}: not UTF-8 text; save the {what} as UTF-8") from None
     except OSError as exc:
         raise UserError(f"{path}: cannot read ({exc.strerror})") from None
-    return load_json_text(text, str(path))
 
 
 def read_toml(path: str | os.PathLike, kind: str = "requirements") -> dict:
@@ -109,12 +114,7 @@ def read_toml(path: str | os.PathLike, kind: str = "requirements") -> dict:
     from propsched.io import validate
 
     path = check_size(path, kind)
-    try:
-        text = path.read_text(encoding="utf-8")
-    except UnicodeDecodeError:
-        raise UserError(f"{path}: not UTF-8 text; save the {kind} TOML as UTF-8") from None
-    except OSError as exc:
-        raise UserError(f"{path}: cannot read ({exc.strerror})") from None
+    text = _user_text(path, f"{kind} TOML")
     if validate.toml_depth(text) > validate.MAX_TOML_DEPTH:
         raise UserError(f"{path}: TOML nested deeper than {validate.MAX_TOML_DEPTH} levels; "
                         f"not a {kind} file")
