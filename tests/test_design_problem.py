@@ -132,7 +132,7 @@ def _reference_min_power(rotor, n_rpm=16, n_golden=12):
 
     def power(rpm):
         op = base.with_omega(rpm * math.pi / 30)
-        p, reach, _ = trim_scan(rotor, op, TAKEOFF.thrust, bounds, 10, PAPER_LOSS, 1e-7)
+        p, reach, _, _ = trim_scan(rotor, op, TAKEOFF.thrust, bounds, 10, PAPER_LOSS, 1e-7)
         res = analyze(rotor, op, p, PAPER_LOSS)
         return np.where(reach & (res.status == OK), res.power, np.inf)
 

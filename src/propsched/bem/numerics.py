@@ -13,6 +13,7 @@ argument for the BEM residual).
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -210,3 +211,99 @@ class Brent:
                 self.tell(act, u, *out)
             else:
                 self.tell(act, u, out)
+
+
+@dataclass
+class Root:
+    """Outcome of :func:`secant_root` per problem (flat arrays): the last iterate ``x``, its
+    value ``fx``, its payloads, and exactly one of ``converged`` (``|fx| <= ftol`` with a
+    valid state, or a sign-changing bracket narrower than ``xtol``), ``failed`` (no root
+    reachable: pushed against a bound short of it, or two steps without the function rising;
+    or on the root but in an invalid state) or neither (``maxiter`` reached)."""
+
+    x: np.ndarray
+    fx: np.ndarray
+    valid: np.ndarray  # the state at x is valid (e.g. the BEM status is OK)
+    converged: np.ndarray
+    failed: np.ndarray
+    payload: dict
+    slope: np.ndarray  # secant slope of the last two evaluations
+    evaluations: int  # calls of f
+
+
+def secant_root(f, a, fa, b, fb, lo, hi, *, ftol, maxiter: int, max_step: float,
+                min_push: float, valid_b=None, payload=None, xtol: float = 0.0) -> Root:
+    """Roots of ``n`` increasing functions inside the bounds ``[lo, hi]`` (flat arrays), from
+    two points each (``b`` the newer): secant steps (at most ``max_step`` long) until the root
+    is bracketed, then regula falsi with the Illinois modification (:func:`illinois_update`),
+    which keeps the bracket. A problem stops when ``|f(b)| <= ftol`` (``converged`` if its
+    state is valid, ``failed`` otherwise), when its bracket is narrower than ``xtol``
+    (``converged``), or as ``failed`` when a step towards the root is cut by a bound or the
+    function did not rise with ``x`` on two unbracketed steps (past a maximum, short of the
+    root; each such step pushes on towards the root by at least ``min_push`` and twice the
+    last step). Given a bracket (``fa`` and ``fb`` of opposite signs) the first step is
+    already a safeguarded regula-falsi step: this is the refinement of a bracket scan.
+
+    ``f(idx, c, ends) -> (fc, valid_c, payload_c)`` evaluates the problems ``idx`` (an index
+    array) at ``c``; ``ends`` is ``(a, b, payload_a, payload_b)`` of those problems, from
+    which a warm start can be predicted. ``payload``: ``{name: (at_a, at_b)}`` arrays of
+    shape (n, ...) that move with the two points (e.g. the BEM inflow angles)."""
+    a, b = np.array(a, dtype=float), np.array(b, dtype=float)
+    fa, fb = np.array(fa, dtype=float), np.array(fb, dtype=float)
+    n = b.size
+    lo, hi = np.broadcast_to(lo, (n,)), np.broadcast_to(hi, (n,))
+    ftol = np.broadcast_to(np.asarray(ftol, dtype=float), (n,))
+    okb = np.ones(n, dtype=bool) if valid_b is None else np.array(valid_b, dtype=bool)
+    pay = {k: [np.array(pa), np.array(pb)] for k, (pa, pb) in (payload or {}).items()}
+    with np.errstate(divide="ignore", invalid="ignore"):
+        last_slope = (fb - fa) / (b - a)
+    done = (np.abs(fb) <= ftol) & okb
+    failed = np.zeros(n, dtype=bool)
+    n_stall = np.zeros(n, dtype=np.int8)
+    n_eval = 0
+    for _ in range(maxiter):
+        act = np.flatnonzero(~(done | failed))
+        if act.size == 0:
+            break
+        aa, fa_, bb, fb_ = a[act], fa[act], b[act], fb[act]
+        bracketed = np.sign(fa_) * np.sign(fb_) < 0
+        with np.errstate(divide="ignore", invalid="ignore"):
+            slope = (fb_ - fa_) / (bb - aa)
+            c = bb - fb_ / slope
+        # not bracketed and not rising: past the maximum, or a local wiggle (e.g. the BEM
+        # inflow root switching branch near stall); push on towards the root
+        stalled = ~bracketed & ~(slope > 0)
+        n_stall[act] += stalled
+        push = np.where(fb_ < 0, 1.0, -1.0) * np.maximum(2.0 * np.abs(bb - aa), min_push)
+        c = np.where(stalled, bb + push, c)
+        c = np.where(bracketed, c, bb + np.clip(c - bb, -max_step, max_step))
+        c = np.where(np.isfinite(c), c, 0.5 * (aa + bb))
+        c_clipped = np.clip(c, lo[act], hi[act])
+        # pushed against a bound while short of the root (unbracketed): unreachable
+        out = (~bracketed & (c_clipped != c) & (c_clipped == bb)) | (n_stall[act] >= 2)
+        failed[act[out]] = True
+        keep = ~out
+        act, c = act[keep], c_clipped[keep]
+        if act.size == 0:
+            break
+        bracketed, fb_ = bracketed[keep], fb_[keep]
+        ends = (a[act], b[act], {k: s[0][act] for k, s in pay.items()},
+                {k: s[1][act] for k, s in pay.items()})
+        fc, okc, pay_c = f(act, c, ends)
+        n_eval += 1
+        with np.errstate(divide="ignore", invalid="ignore"):
+            last_slope[act] = (fc - fb_) / (c - b[act])
+        # Illinois on a bracket, plain secant (a <- b) otherwise
+        a[act], fa[act], keep_a = illinois_update(a[act], fa[act], b[act], fb_, fc, bracketed)
+        for k, (pa, pb) in pay.items():
+            ext = (slice(None),) + (None,) * (pa.ndim - 1)
+            pa[act] = np.where(keep_a[ext], pa[act], pb[act])
+            pb[act] = pay_c[k]
+        b[act], fb[act], okb[act] = c, fc, okc
+        hit = np.abs(fc) <= ftol[act]
+        narrow = (np.sign(fa[act]) * np.sign(fc) < 0) & (np.abs(c - a[act]) < xtol)
+        done[act] |= (hit | narrow) & okc
+        failed[act] |= (hit | narrow) & ~okc  # on the root but not a valid state
+    return Root(x=b, fx=fb, valid=okb, converged=done, failed=failed,
+                payload={k: s[1] for k, s in pay.items()}, slope=last_slope,
+                evaluations=n_eval)

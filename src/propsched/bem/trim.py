@@ -22,7 +22,7 @@ from propsched.bem.blocks import block_of, join, point_blocks, run_blocks
 from propsched.bem.cases import Cases
 from propsched.bem.equations import LossModel
 from propsched.bem.inflow import analyze, element_re, rotor_loads, solve_inflow_near
-from propsched.bem.numerics import illinois, illinois_update
+from propsched.bem.numerics import secant_root
 from propsched.bem.types import Operating, Rotor, TrimResult
 from propsched.polars import ALPHA_GRID_RAD
 
@@ -117,74 +117,38 @@ def trim_cases(cases: Cases, target, p_lo, p_hi, loss: LossModel, *, pitch0=None
     phi_a, ta, qa, oka = evaluate(every, a, phi_b + 0.5 * (a - b)[:, None], 0.5 * step + 1e-5,
                                   1.5 * step + 2e-3)
     fa = ta - target
-    n_eval = 2
     max_thrust = np.maximum(max_thrust, np.where(oka, ta, -np.inf))
-    # order so that b is the newer point
-    a, fa, b, fb = b, fb, a, fa
-    qb, okb = qa, oka
-    phi_old, phi = phi_b, phi_a
-    with np.errstate(divide="ignore", invalid="ignore"):
-        last_slope = (fb - fa) / (b - a)  # of the last two evaluations (Illinois scales fa)
-    done = (np.abs(fb) <= tol) & okb
-    failed = np.zeros(n, dtype=bool)
-    n_stall = np.zeros(n, dtype=np.int8)
-    for _ in range(maxiter):
-        act = np.flatnonzero(~(done | failed))
-        if act.size == 0:
-            break
-        aa, fa_, bb, fb_ = a[act], fa[act], b[act], fb[act]
-        bracketed = np.sign(fa_) * np.sign(fb_) < 0
+
+    # b the newer point; each element's inflow angle extrapolated linearly in pitch from the
+    # last two points (the payloads at a and b)
+    def next_point(idx, c, ends):
+        a_, b_, pa, pb = ends
+        dp = (c - b_)[:, None]
         with np.errstate(divide="ignore", invalid="ignore"):
-            slope = (fb_ - fa_) / (bb - aa)
-            c = bb - fb_ / slope
-        # not bracketed and thrust not rising with pitch: past the thrust maximum, or a local
-        # wiggle (the inflow root switching branch near stall); step on towards the target
-        # (up if short of it) and give up after two such steps
-        stalled = ~bracketed & ~(slope > 0)
-        n_stall[act] += stalled
-        push = np.where(fb_ < 0, 1.0, -1.0) * np.maximum(2.0 * np.abs(bb - aa), first_step)
-        c = np.where(stalled, bb + push, c)
-        c = np.where(bracketed, c, bb + np.clip(c - bb, -max_step, max_step))
-        c = np.where(np.isfinite(c), c, 0.5 * (aa + bb))
-        c_clipped = np.clip(c, p_lo[act], p_hi[act])
-        # pushed against a bound while short of the target (unbracketed): unreachable
-        out = (~bracketed & (c_clipped != c) & (c_clipped == bb)) | (n_stall[act] >= 2)
-        failed[act[out]] = True
-        keep = ~out
-        act, c = act[keep], c_clipped[keep]
-        if act.size == 0:
-            break
-        bracketed, fb_ = bracketed[keep], fb_[keep]
-        # each element's inflow angle extrapolated linearly in pitch from the last two points
-        dp = (c - b[act])[:, None]
-        with np.errstate(divide="ignore", invalid="ignore"):
-            dphi = np.clip((phi[act] - phi_old[act]) / (b[act] - a[act])[:, None], -1.0, 1.5)
+            dphi = np.clip((pb["phi"] - pa["phi"]) / (b_ - a_)[:, None], -1.0, 1.5)
         dphi = np.where(np.isfinite(dphi), dphi, 0.5)
-        phi_c, tc, qc, okc = evaluate(act, c, phi[act] + dphi * dp, 0.2 * np.abs(dp) + 2e-6,
+        phi_c, tc, qc, okc = evaluate(idx, c, pb["phi"] + dphi * dp, 0.2 * np.abs(dp) + 2e-6,
                                       1.5 * np.abs(dp) + 2e-3)
-        n_eval += 1
-        fc = tc - target[act]
-        with np.errstate(divide="ignore", invalid="ignore"):
-            last_slope[act] = (fc - fb_) / (c - b[act])
-        max_thrust[act] = np.maximum(max_thrust[act], np.where(okc, tc, -np.inf))
-        # Illinois on a bracket, plain secant (a <- b) otherwise
-        a[act], fa[act], keep_a = illinois_update(a[act], fa[act], b[act], fb_, fc, bracketed)
-        b[act], fb[act], qb[act], okb[act] = c, fc, qc, okc
-        phi_old[act] = np.where(keep_a[:, None], phi_old[act], phi[act])
-        phi[act] = phi_c
-        hit = np.abs(fc) <= tol[act]
-        done[act] |= hit & okc
-        failed[act] |= hit & ~okc  # on target but not a valid propeller state (status not OK)
-    return FastTrim(pitch=b, thrust=fb + target, torque=qb, converged=done,
-                     max_thrust=max_thrust, phi=phi, slope=last_slope,
-                     evaluations=n_eval)
+        max_thrust[idx] = np.maximum(max_thrust[idx], np.where(okc, tc, -np.inf))
+        return tc - target[idx], okc, {"phi": phi_c, "torque": qc}
+
+    root = secant_root(next_point, b, fb, a, fa, p_lo, p_hi, ftol=tol, maxiter=maxiter,
+                       max_step=max_step, min_push=first_step, valid_b=oka,
+                       payload={"phi": (phi_b, phi_a), "torque": (qb, qa)})
+    return FastTrim(pitch=root.x, thrust=root.fx + target, torque=root.payload["torque"],
+                    converged=root.converged, max_thrust=max_thrust, phi=root.payload["phi"],
+                    slope=root.slope, evaluations=2 + root.evaluations)
 
 
 def trim_scan(rotor: Rotor, op: Operating, target, pitch_bounds, n_scan: int, loss: LossModel,
-               xtol: float):
-    """The robust reference trim: scan ``n_scan`` pitches over the bounds for the first
-    interval where thrust crosses the target (the lowest-pitch root), refine with Illinois.
-    Returns (pitch, reachable, max_thrust)."""
+              xtol: float, rtol: float = 0.0):
+    """The robust reference trim: a scan of ``n_scan`` pitches over the bounds only finds
+    the bracket, the first interval where thrust crosses the target upwards (the lowest-pitch
+    root); :func:`~propsched.bem.numerics.secant_root` (Illinois on that bracket, every
+    evaluation a full :func:`analyze`) refines it until the thrust is within ``rtol`` or
+    the bracket narrower than ``xtol``. Returns ``(pitch, reachable, max_thrust,
+    converged)``: where no interval crosses the target (``reachable`` False) the pitch is
+    the scan's best and ``converged`` is False."""
     shape = np.broadcast_shapes(op.velocity.shape, (*rotor.r.shape[:1], 1))
     target = np.broadcast_to(np.asarray(target, dtype=float), shape)
     lo_b = np.broadcast_to(pitch_bounds[0], shape)
@@ -199,30 +163,33 @@ def trim_scan(rotor: Rotor, op: Operating, target, pitch_bounds, n_scan: int, lo
     j1 = np.minimum(j + 1, n_scan - 1)
 
     def take(arr, k):
-        return np.take_along_axis(arr, k[None], 0)[0]
+        return np.take_along_axis(arr, k[None], 0)[0].reshape(-1)
 
-    a, b = take(scan, j), take(scan, j1)
-    fa, fb = take(excess, j), take(excess, j1)
-    best = take(scan, np.argmax(thrust_scan, axis=0))
-    a = np.where(reachable, a, best)
-    b = np.where(reachable, b, a)
-    fa = np.where(reachable, fa, -1.0)
-    fb = np.where(reachable, fb, 1.0)
-
+    pitch = take(scan, np.argmax(thrust_scan, axis=0))  # unreachable: the best of the scan
+    converged = np.zeros(pitch.size, dtype=bool)
+    idx = np.flatnonzero(reachable.reshape(-1))
     cases = Cases.build(rotor, op)
     flat_target = target.reshape(-1)
 
-    def f(p, idx):
+    def thrust_excess(sel, p, _ends):
+        k = idx[sel]
         if cases is not None:
-            sub = cases.take(idx)
-            return analyze(sub.rotor, sub.op, p[:, None], loss).thrust[:, 0] - flat_target[idx]
-        full = np.array(b, dtype=float).reshape(-1)
-        full[idx] = p
-        return (analyze(rotor, op, full.reshape(shape), loss).thrust - target).reshape(-1)[idx]
+            sub = cases.take(k)
+            f = analyze(sub.rotor, sub.op, p[:, None], loss).thrust[:, 0] - flat_target[k]
+        else:  # the whole batch (a non-tabulated polar), the other cases at their pitch
+            full = pitch.copy()
+            full[k] = p
+            f = (analyze(rotor, op, full.reshape(shape), loss).thrust - target).reshape(-1)[k]
+        return f, np.ones(k.size, dtype=bool), {}
 
-    pitch, _ = illinois(f, a.reshape(-1), b.reshape(-1), fa.reshape(-1), fb.reshape(-1),
-                        xtol=xtol, maxiter=40)
-    return pitch.reshape(shape), reachable, thrust_scan.max(axis=0)
+    if idx.size:
+        a, b = take(scan, j)[idx], take(scan, j1)[idx]
+        root = secant_root(thrust_excess, a, take(excess, j)[idx], b, take(excess, j1)[idx],
+                           a, b, ftol=rtol * np.abs(flat_target[idx]), maxiter=40,
+                           max_step=math.inf, min_push=0.0, xtol=xtol)
+        pitch[idx], converged[idx] = root.x, root.converged
+    return (pitch.reshape(shape), reachable, thrust_scan.max(axis=0),
+            converged.reshape(shape))
 
 
 def trim_pitch(rotor: Rotor, op: Operating, thrust_required, *,
@@ -239,8 +206,12 @@ def trim_pitch(rotor: Rotor, op: Operating, thrust_required, *,
     different inflow root) — and all cases of a non-tabulated polar — go to the reference
     search: a scan of ``n_scan`` pitches over ``pitch_bounds`` (scalars or arrays
     broadcasting to (D, P)) for the first interval where thrust crosses the requirement (the
-    lowest-pitch root, attached flow), refined by Illinois to ``xtol``. In attached flow
-    thrust rises monotonically with pitch and both find the same root. ``phi_guess``
+    lowest-pitch root, attached flow), refined by Illinois until the thrust is within
+    ``rtol`` or the pitch bracket narrower than ``xtol`` (:func:`trim_scan`). Both paths
+    are the one bracketed root solver :func:`~propsched.bem.numerics.secant_root`; in
+    attached flow thrust rises monotonically with pitch and both find the same root.
+    ``converged`` flags every case whose returned pitch meets the thrust (never silently
+    otherwise). ``phi_guess``
     (D, P, S): predicted inflow angles (e.g. of a trim at a nearby rpm), ``first_step``: the
     first secant step from the guess (small when the guess is good), ``slope_guess`` (D, P):
     d thrust / d pitch there (e.g. the ``slope`` of such a trim) for a Newton first step.
@@ -264,10 +235,10 @@ def trim_pitch(rotor: Rotor, op: Operating, thrust_required, *,
         return join(run_blocks(block, blocks))
     cases = Cases.build(rotor, op)
     if cases is None:
-        pitch, reachable, max_thrust = trim_scan(rotor, op, target, (lo_b, hi_b), n_scan,
-                                                  loss, xtol)
+        pitch, reachable, max_thrust, converged = trim_scan(rotor, op, target, (lo_b, hi_b),
+                                                             n_scan, loss, xtol, rtol)
         return TrimResult(pitch=pitch, result=analyze(rotor, op, pitch, loss),
-                          reachable=reachable, max_thrust=max_thrust,
+                          reachable=reachable, converged=converged, max_thrust=max_thrust,
                           slope=np.full(shape, np.nan))
     guess = None if pitch_guess is None else np.broadcast_to(pitch_guess, shape).ravel()
     phi0 = (None if phi_guess is None else
@@ -279,22 +250,24 @@ def trim_pitch(rotor: Rotor, op: Operating, thrust_required, *,
     result = analyze(rotor, op, pitch, loss)
     good = fast.converged.reshape(shape) & (np.abs(result.thrust - target)
                                             <= 10 * rtol * np.abs(target))
-    reachable = good.copy()
+    reachable, converged = good.copy(), good.copy()
     max_thrust = np.maximum(fast.max_thrust.reshape(shape),
                             np.where(good, result.thrust, -np.inf))
     redo = np.flatnonzero(~good.ravel())
     if redo.size:
         sub = cases.take(redo)
-        p_s, r_s, mt_s = trim_scan(sub.rotor, sub.op, target.ravel()[redo][:, None],
-                                    (lo_b.ravel()[redo][:, None], hi_b.ravel()[redo][:, None]),
-                                    n_scan, loss, xtol)
+        p_s, r_s, mt_s, c_s = trim_scan(sub.rotor, sub.op, target.ravel()[redo][:, None],
+                                         (lo_b.ravel()[redo][:, None],
+                                          hi_b.ravel()[redo][:, None]), n_scan, loss, xtol,
+                                         rtol)
         pitch.reshape(-1)[redo] = p_s[:, 0]
         reachable.reshape(-1)[redo] = r_s[:, 0]
+        converged.reshape(-1)[redo] = c_s[:, 0]
         max_thrust.reshape(-1)[redo] = np.maximum(max_thrust.reshape(-1)[redo], mt_s[:, 0])
         result = analyze(rotor, op, pitch, loss)
     slope = fast.slope.reshape(shape).copy()
     slope.reshape(-1)[redo] = np.nan
-    return TrimResult(pitch=pitch, result=result, reachable=reachable,
+    return TrimResult(pitch=pitch, result=result, reachable=reachable, converged=converged,
                       max_thrust=np.where(np.isfinite(max_thrust), max_thrust, 0.0),
                       slope=slope)
 

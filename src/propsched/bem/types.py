@@ -186,11 +186,14 @@ def case_status(thrust, power, alpha, polars, region, converged) -> np.ndarray:
 @dataclass
 class TrimResult:
     """Pitch trimmed to a required thrust; ``reachable`` False where no pitch gives it
-    (``max_thrust`` then says how much thrust the scan found)."""
+    (``max_thrust`` then says how much thrust the scan found); ``converged`` False where the
+    returned pitch does not give it to the tolerance (unreachable, or the solver stopped
+    short: the caller decides what such a case means)."""
 
     pitch: np.ndarray  # (D, P) [rad]
     result: BEMResult
     reachable: np.ndarray  # (D, P) bool
+    converged: np.ndarray  # (D, P) bool: thrust within rtol (or the pitch bracketed to xtol)
     max_thrust: np.ndarray  # (D, P) [N], largest thrust seen in the pitch scan
     slope: np.ndarray  # (D, P) [N/rad], d thrust / d pitch near the trim (NaN: not known)
 

@@ -18,11 +18,18 @@ from dataclasses import dataclass, fields
 
 import numpy as np
 
-from propsched.bem import STATUS_TEXT, Operating, analyze
+from propsched.bem import STATUS_TEXT, Operating, analyze, trim_pitch
 from propsched.io import write_csv_atomic
 
 #: Version of the schedule output formats (CSV columns, summary.json); 2: ``beta75_deg``.
 FORMAT_VERSION = 2
+#: The re-trim's bracket: the guess (the NLP's pitch, or a trim to 1e-6) +- this [rad] (the
+#: reach of the secant it replaces: 10 steps of at most 0.02 rad).
+RETRIM_SPAN_RAD = 0.2
+#: Its first secant step [rad] (the guess misses the thrust by < 0.2 % of power), and the
+#: pitch bracket width at which its bracket-scan fallback stops [rad].
+RETRIM_FIRST_STEP_RAD = 1e-3
+RETRIM_XTOL_RAD = 1e-10
 #: relative tolerance of the powertrain limit check of the reported schedules (trim noise)
 LIMIT_RTOL = 1e-9
 COLUMNS = ("step", "phase", "altitude_m", "velocity_mps", "thrust_N", "rpm", "beta75_deg",
@@ -52,6 +59,9 @@ class StepTable:
     nlp_pitch: np.ndarray  # NLP pitch [rad]
     power_at_nlp_pitch: np.ndarray  # exact BEM power at the NLP's rpm AND pitch [W]
     nlp_rpm: np.ndarray  # NLP rpm (``rpm`` differs where the exact-BEM polish moved it)
+    #: bool per step: the re-trim met the thrust (:func:`retrim`); where False the thrust
+    #: check of the run (``result.py``, THRUST_RTOL) reports the step
+    trim_converged: np.ndarray
 
     def energy(self, dt) -> float:
         """Mission energy sum P_i dt_i [J] (Eq. 21)."""
@@ -71,39 +81,32 @@ def take_rows(table: StepTable, other: StepTable, take) -> StepTable:
     return StepTable(**out)
 
 
-def retrim(rotor, mission, rpm, pitch0, iterations: int = 10, rtol: float = 1e-9, first=None):
-    """Numpy BEM result with the pitch adjusted from ``pitch0`` (secant steps) so that the
-    thrust equals the mission's; returns ``(pitch, BEMResult)``. ``first``: the BEM result at
-    ``(rpm, pitch0)`` if already known. Each secant step analyses only the steps whose thrust
-    is still off (the BEM of a step does not depend on the other steps of the batch)."""
+def retrim(rotor, mission, rpm, pitch0, rtol: float = 1e-9, first=None):
+    """Numpy BEM result with the pitch re-trimmed from the guess ``pitch0`` so that the
+    thrust equals the mission's: :func:`propsched.bem.trim_pitch` (the one bracketed trim)
+    inside ``pitch0 +- RETRIM_SPAN_RAD``, on the steps whose thrust is off by more than
+    ``rtol`` only. Returns ``(pitch, BEMResult, converged)``; ``converged`` is False where no
+    pitch in the bracket meets the thrust to ``rtol`` (the pitch and result there are the
+    trim's best effort: the caller decides). ``first``: the BEM result at ``(rpm, pitch0)``
+    if already known."""
     v, alt = mission.velocity_mps, mission.altitude_m
     target = np.asarray(mission.thrust_N, dtype=float)
-    p1 = np.array(pitch0, dtype=float)
+    pitch = np.array(pitch0, dtype=float)
     res = first if first is not None else analyze(rotor, Operating.flight(v, rpm, alt),
-                                                  p1[None, :])
-    todo = np.flatnonzero(~(np.abs(res.thrust[0] - target) <= rtol * target))
+                                                  pitch[None, :])
+    converged = np.abs(res.thrust[0] - target) <= rtol * target
+    todo = np.flatnonzero(~converged)
     if todo.size == 0:
-        return p1, res
+        return pitch, res, converged
     res = res.take(([0],))  # a copy (fancy index): ``first`` stays as it was
-    op = Operating.flight(v[todo], rpm[todo], alt[todo])
-    p0 = p1[todo] - 1e-3
-    t0 = analyze(rotor, op, p0[None, :]).thrust[0]
-    pk, tk = p1[todo], res.thrust[0, todo]
-    for _ in range(iterations):
-        f1 = tk - target[todo]
-        slope = (tk - t0) / (pk - p0)
-        step = np.where(np.isfinite(slope) & (np.abs(slope) > 0), -f1 / slope, 0.0)
-        step = np.clip(step, -0.02, 0.02)
-        p0, t0, pk = pk, tk, pk + step
-        sub = analyze(rotor, op, pk[None, :])
-        res.put((0, todo), sub.take(0))
-        p1[todo], tk = pk, sub.thrust[0]
-        off = ~(np.abs(tk - target[todo]) <= rtol * target[todo])
-        todo, p0, t0, pk, tk = todo[off], p0[off], t0[off], pk[off], tk[off]
-        if todo.size == 0:
-            break
-        op = Operating.flight(v[todo], rpm[todo], alt[todo])
-    return p1, res
+    guess = pitch[todo]
+    tr = trim_pitch(rotor, Operating.flight(v[todo], rpm[todo], alt[todo]), target[todo],
+                    pitch_bounds=(guess - RETRIM_SPAN_RAD, guess + RETRIM_SPAN_RAD),
+                    rtol=rtol, xtol=RETRIM_XTOL_RAD, pitch_guess=guess[None, :],
+                    first_step=RETRIM_FIRST_STEP_RAD)
+    res.put((0, todo), tr.result.take(0))
+    pitch[todo], converged[todo] = tr.pitch[0], tr.converged[0]
+    return pitch, res, converged
 
 
 def evaluate(problem, sol, sides=None, rpm=None, pitch0=None,
@@ -121,7 +124,7 @@ def evaluate(problem, sol, sides=None, rpm=None, pitch0=None,
     own = rpm is None and pitch0 is None  # the NLP's schedule: the retrim starts from at_sol
     rpm = sol.rpm if rpm is None else np.asarray(rpm, dtype=float)
     pitch0 = sol.pitch if pitch0 is None else np.asarray(pitch0, dtype=float)
-    pitch, res = retrim(problem.rotor, m, rpm, pitch0, first=at_sol if own else None)
+    pitch, res, trimmed = retrim(problem.rotor, m, rpm, pitch0, first=at_sol if own else None)
     side_var = sides if sides is not None else ["free"] * problem.n_var
     return StepTable(
         rpm=np.array(rpm, dtype=float), pitch=pitch, beta75=pitch + problem.twist75,
@@ -130,7 +133,7 @@ def evaluate(problem, sol, sides=None, rpm=None, pitch0=None,
         status=res.status[0], alpha_trusted=res.alpha_trusted[0].all(axis=-1),
         nogo_side=[side_var[k] for k in problem.var_of_step], nlp_power=sol.power.copy(),
         nlp_pitch=sol.pitch.copy(), power_at_nlp_pitch=same_power.copy(),
-        nlp_rpm=sol.rpm.copy())
+        nlp_rpm=sol.rpm.copy(), trim_converged=trimmed)
 
 
 def fixed_table(rotor, mission, rpm, pitch0, twist75_rad: float, reachable) -> StepTable:
@@ -138,7 +141,7 @@ def fixed_table(rotor, mission, rpm, pitch0, twist75_rad: float, reachable) -> S
     thrust where ``reachable`` (elsewhere the BEM at ``pitch0``); the ``nlp_*`` fields repeat
     the exact values (no NLP decided this schedule)."""
     rpm = np.asarray(rpm, dtype=float)
-    pitch, res = retrim(rotor, mission, rpm, pitch0)
+    pitch, res, trimmed = retrim(rotor, mission, rpm, pitch0)
     if not np.all(reachable):
         at0 = analyze(rotor, Operating.flight(mission.velocity_mps, rpm, mission.altitude_m),
                       np.asarray(pitch0, dtype=float)[None, :])
@@ -154,7 +157,8 @@ def fixed_table(rotor, mission, rpm, pitch0, twist75_rad: float, reachable) -> S
         eta=res.eta[0], tip_mach=res.tip_mach[0], status=res.status[0],
         alpha_trusted=res.alpha_trusted[0].all(axis=-1), nogo_side=["fixed"] * rpm.size,
         nlp_power=res.power[0].copy(), nlp_pitch=pitch.copy(),
-        power_at_nlp_pitch=res.power[0].copy(), nlp_rpm=rpm.copy())
+        power_at_nlp_pitch=res.power[0].copy(), nlp_rpm=rpm.copy(),
+        trim_converged=trimmed & np.asarray(reachable, dtype=bool))
 
 
 def table_frame(mission, table: StepTable, rpm_level=None, powertrain=None):
