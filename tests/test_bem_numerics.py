@@ -10,7 +10,13 @@ from scipy.optimize import minimize_scalar
 
 from propsched.bem import OK, LossModel, Operating, analyze
 from propsched.bem.inflow import rotor_loads, solve_inflow
-from propsched.bem.numerics import Brent, first_bracket, illinois
+from propsched.bem.numerics import (
+    Brent,
+    bracketed_minimum,
+    first_bracket,
+    illinois,
+    secant_root,
+)
 from propsched.geometry import twist75
 
 
@@ -113,6 +119,95 @@ def test_brent_matches_scipy_bounded_minimum_and_carries_payloads():
     np.testing.assert_allclose(brent.x, ref, atol=1e-6)
     np.testing.assert_array_equal(brent.payload["sq"][0], brent.x**2)
     np.testing.assert_array_equal(brent.fx, g(brent.x, idx))
+
+
+def _exp_roots():
+    """Increasing f(x) = exp(k x) - c on [0, 2], root log(c)/k; the last four have no root
+    inside the bounds (c below f(0) or above f(2)) and must come back flagged."""
+    k = np.concatenate([np.linspace(0.5, 3.0, 16), [1.0, 2.0, 1.0, 2.0]])
+    root = np.concatenate([np.linspace(0.05, 1.95, 16), [-0.5, -0.2, 2.5, 3.0]])
+    return k, np.exp(k * root), root
+
+
+def test_secant_root_meets_analytical_roots_and_flags_rootless_cases():
+    """From a guess (two points, no bracket) inside the bounds [0, 2]: every root inside is
+    found with |f| <= ftol (so |x - root| <= ftol / f'(root) = 1e-12 / (k c)), and every
+    case whose root lies outside the bounds comes back failed, never converged."""
+    k, c, root = _exp_roots()
+    n = k.size
+    lo, hi = np.zeros(n), np.full(n, 2.0)
+
+    def f(idx, x, _ends):
+        return np.exp(k[idx] * x) - c[idx], np.ones(idx.size, dtype=bool), {}
+
+    a, b = np.full(n, 1.0), np.full(n, 1.1)
+    fa, fb = f(np.arange(n), a, None)[0], f(np.arange(n), b, None)[0]
+    out = secant_root(f, a, fa, b, fb, lo, hi, ftol=1e-12, maxiter=60, max_step=0.5,
+                      min_push=0.05)
+    inside = np.arange(16)
+    assert out.converged[inside].all() and not out.failed[inside].any()
+    np.testing.assert_allclose(out.x[inside], root[inside], rtol=0, atol=1e-11)
+    assert out.failed[16:].all() and not out.converged[16:].any()
+    # the pitch of a rootless case is where the search stopped: on the bound nearest its root
+    np.testing.assert_array_equal(out.x[16:], [0.0, 0.0, 2.0, 2.0])
+
+
+def test_secant_root_on_a_given_bracket_stops_at_xtol_and_flags_maxiter():
+    """Given a sign-changing bracket (a scan's), Illinois keeps it: a step function (no
+    |f| <= ftol anywhere) converges by bracket width, to within xtol of the jump; with too
+    few iterations the cases are neither converged nor failed (the caller must look)."""
+    jump = np.linspace(0.1, 0.9, 9)
+
+    def f(idx, x, _ends):
+        return np.where(x >= jump[idx], 1.0, -1.0) + 0.01 * x, np.ones(idx.size, bool), {}
+
+    n = jump.size
+    a, b = np.zeros(n), np.ones(n)
+    fa, fb = f(np.arange(n), a, None)[0], f(np.arange(n), b, None)[0]
+    out = secant_root(f, a, fa, b, fb, a, b, ftol=1e-12, maxiter=200, max_step=np.inf,
+                      min_push=0.0, xtol=1e-9)
+    assert out.converged.all()
+    np.testing.assert_allclose(out.x, jump, atol=1e-9)
+    short = secant_root(f, a, fa, b, fb, a, b, ftol=1e-12, maxiter=3, max_step=np.inf,
+                        min_push=0.0, xtol=1e-9)
+    assert not short.converged.any() and not short.failed.any()
+
+
+def test_bracketed_minimum_finds_interior_and_limit_minima():
+    """g(x) = (x - m)^2 + 0.1 (x - m)^4 on [0, 1]: interior minima to the tolerance (1e-7:
+    Brent's stop is at most ~3 tol from the minimiser); minima beyond the upper end are the
+    end itself, found by the edge probe (``at_limit``); a budget of 2 iterations leaves the
+    interior ones flagged unconverged; payloads (here 3 x) stay with x."""
+    m = np.array([0.13, 0.37, 0.52, 0.71, 0.94, 1.3, 2.0])
+
+    def g(x, i):
+        return (x - m[i]) ** 2 + 0.1 * (x - m[i]) ** 4
+
+    n = m.size
+    idx = np.arange(n)
+    grid = np.linspace(0.0, 1.0, 5)
+    vals = np.stack([g(np.full(n, t), idx) for t in grid])
+    j = np.argmin(vals, axis=0)
+    x = grid[j]
+    a, b = grid[np.maximum(j - 1, 0)], grid[np.minimum(j + 1, 4)]
+    a, b = np.where(j == 0, x, a), np.where(j == 4, x, b)
+
+    def f(act, u, near):
+        assert near[0].shape == act.shape  # the best point of each evaluated problem
+        return g(u, act), {"y": 3 * u}
+
+    out = bracketed_minimum(f, a, x, b, g(a, idx), g(x, idx), g(b, idx), xtol=1e-7,
+                            maxiter=100, edge_probe=1e-3,
+                            payload={"y": (3 * a, 3 * x, 3 * b)})
+    assert out.converged.all()
+    np.testing.assert_allclose(out.x[:5], m[:5], atol=3e-7)
+    np.testing.assert_array_equal(out.at_limit, m > 1.0)
+    np.testing.assert_array_equal(out.x[5:], [1.0, 1.0])
+    np.testing.assert_array_equal(out.payload["y"], 3 * out.x)
+    short = bracketed_minimum(f, a, x, b, g(a, idx), g(x, idx), g(b, idx), xtol=1e-7,
+                              maxiter=2, edge_probe=1e-3,
+                              payload={"y": (3 * a, 3 * x, 3 * b)})
+    assert not short.converged[:5].any() and short.converged[5:].all()
 
 
 def test_twist75_is_numpy_interpolation_row_by_row():

@@ -11,7 +11,7 @@ import numpy as np
 from propsched.bem.cases import Cases
 from propsched.bem.equations import LossModel
 from propsched.bem.inflow import analyze
-from propsched.bem.numerics import Brent
+from propsched.bem.numerics import bracketed_minimum
 from propsched.bem.trim import pitch_guess, trim_cases, trim_pitch
 from propsched.bem.types import (
     OK,
@@ -35,9 +35,11 @@ def min_power(rotor: Rotor, velocity, altitude, thrust_required, *, rpm_bounds=(
     ``n_rpm`` speeds over the bounds: each level is trimmed (:func:`trim_cases`, warm-started
     from the level above) for the cases still descending; a case stops when the thrust is
     no longer reachable (thrust capability falls with speed) or its power has risen on two
-    successive levels. ``n_refine`` Brent steps (parabolic interpolation where possible,
-    golden section otherwise; unreachable speeds count as infinite power) then refine the
-    minimum inside the grid interval around the best level. This finds the minimum nearest
+    successive levels. ``n_refine`` Brent steps (the shared bracketed minimiser
+    :func:`~propsched.bem.numerics.bracketed_minimum`: parabolic interpolation where
+    possible, golden section otherwise; unreachable speeds count as infinite power) then
+    refine the minimum inside the grid interval around the best level (``rpm_converged``
+    says where they reached the rpm tolerance 2.5e-4 relative). This finds the minimum nearest
     the upper bound — the global one when power is unimodal in rpm, as found for every
     takeoff case tested against a full grid search (tests/test_design_problem.py). The winner
     is re-analysed with :func:`analyze` (its pitch corrected by up to two secant steps on
@@ -127,40 +129,24 @@ def min_power(rotor: Rotor, velocity, altitude, thrust_required, *, rpm_bounds=(
         return np.where(tr.converged, rate(u, tr.torque * sub.op.omega[:, 0], act),
                         np.inf), tr
 
-    # best at the upper bound: probe just below it first; if that is worse, the minimum is at
-    # the bound (power falling towards it) and the case is finished; else the bound becomes
-    # the bracket end and the probe the best point
-    k = np.flatnonzero(live & (hi == x) & (x > lo))
-    if k.size:
-        u = x[k] - 0.02 * (x[k] - lo[k])
-        fu, tr = trim_at(k, u, _towards(qx[k], qlo[k], flo[k], x[k], lo[k], u), phx[k])
-        better = fu < fx[k]
-        live[k[~better]] = False
-        kb = k[better]
-        hi[kb], fhi[kb], qhi[kb], phhi[kb] = x[kb], fx[kb], qx[kb], phx[kb]
-        x[kb], fx[kb], qx[kb], phx[kb] = u[better], fu[better], tr.pitch[better], tr.phi[better]
-    w_lo = flo <= fhi
-    sel = w_lo[:, None]
-    brent = Brent(lo, hi, x, fx, np.where(w_lo, lo, hi), np.where(w_lo, flo, fhi),
-                  np.where(w_lo, hi, lo), np.where(w_lo, fhi, flo),
-                  xtol=2.5e-4 * np.maximum(x, 1.0), live=live,
-                  payload={"pitch": (qx, np.where(w_lo, qlo, qhi), np.where(w_lo, qhi, qlo)),
-                           "phi": (phx, np.where(sel, phlo, phhi), np.where(sel, phhi, phlo))})
-
-    def refine(act, u):
-        (q_x, q_w, _), (ph_x, _, _) = brent.payload["pitch"], brent.payload["phi"]
-        guess = _towards(q_x[act], q_w[act], brent.fw[act], brent.x[act], brent.w[act], u)
-        fu, tr = trim_at(act, u, guess, ph_x[act])
+    def refine(act, u, near):
+        x_n, w_n, fw_n, pay_x, pay_w = near
+        guess = _towards(pay_x["pitch"], pay_w["pitch"], fw_n, x_n, w_n, u)
+        fu, tr = trim_at(act, u, guess, pay_x["phi"])
         return fu, {"pitch": tr.pitch, "phi": tr.phi}
 
-    brent.run(refine, n_refine)
-    x, fx = brent.x, brent.fx
-    qx = brent.payload["pitch"][0]
+    # Brent in the grid interval around the best level; best at the upper bound: a probe just
+    # below it first (if that is worse, the minimum is at the bound: power falling towards it)
+    found = bracketed_minimum(refine, lo, x, hi, flo, fx, fhi, xtol=2.5e-4, xrtol=2.5e-4,
+                              maxiter=n_refine, live=live,
+                              edge_probe=np.where(hi == x, 0.02 * (x - lo), 0.0),
+                              payload={"pitch": (qlo, qx, qhi), "phi": (phlo, phx, phhi)})
+    x, fx, qx = found.x, found.fx, found.payload["pitch"]
     rpm = x.reshape(shape)
     pitch = np.where(np.isfinite(qx), qx, 0.0).reshape(shape)
     feasible = np.isfinite(fx).reshape(shape)
     return _polish(rotor, base, rpm, pitch, feasible, target, max_thrust.reshape(shape), loss,
-                   rtol)
+                   rtol, found.converged.reshape(shape))
 
 
 def _towards(q_x, q_n, f_n, x, x_n, u):
@@ -185,7 +171,7 @@ def _scatter_result(res: BEMResult, sub: BEMResult, flat_cases) -> BEMResult:
     return BEMResult(**out)
 
 
-def _polish(rotor, base, rpm, pitch, feasible, target, max_thrust, loss, rtol):
+def _polish(rotor, base, rpm, pitch, feasible, target, max_thrust, loss, rtol, rpm_converged):
     """Re-analyse the chosen (rpm, pitch) with :func:`analyze`, correct the pitch of the cases
     whose thrust misses the target by up to two secant steps on that analysis (on those cases
     only), and package the :class:`MinPowerResult`."""
@@ -217,7 +203,8 @@ def _polish(rotor, base, rpm, pitch, feasible, target, max_thrust, loss, rtol):
                                             <= 10 * rtol * np.abs(target))
     power = np.where(good, res.power, np.inf)
     return MinPowerResult(rpm=rpm, pitch=pitch, power=power, feasible=good, result=res,
-                          max_thrust=np.where(np.isfinite(max_thrust), max_thrust, 0.0))
+                          max_thrust=np.where(np.isfinite(max_thrust), max_thrust, 0.0),
+                          rpm_converged=rpm_converged & good)
 
 
 def _min_power_grid(rotor, base, target, rpm_lo, rpm_hi, pitch_bounds, n_rpm, loss,
@@ -243,4 +230,4 @@ def _min_power_grid(rotor, base, target, rpm_lo, rpm_hi, pitch_bounds, n_rpm, lo
         best_pitch = np.where(better, tr.pitch, best_pitch)
         max_thrust = np.maximum(max_thrust, tr.max_thrust)
     return _polish(rotor, base, best_rpm, best_pitch, np.isfinite(best_p), target, max_thrust,
-                   loss, 1e-6)
+                   loss, 1e-6, np.zeros(target.shape, dtype=bool))

@@ -199,6 +199,12 @@ class Brent:
         sw[act] = np.where(b_, xa, np.where(w_, new, wa))
         sx[act] = np.where(b_, new, xa)
 
+    def converged(self) -> np.ndarray:
+        """Where the bracket around ``x`` is within the tolerance (Brent's stopping test)."""
+        xm = 0.5 * (self.a + self.b)
+        tol2 = 2.0 * (self.xtol + 1e-12 * np.abs(self.x))
+        return np.abs(self.x - xm) <= tol2 - 0.5 * (self.b - self.a)
+
     def run(self, f, maxiter: int) -> None:
         """Iterate ``f(act, u) -> fu`` (or ``(fu, payload_u)`` with payloads) ``maxiter``
         times or until every problem has converged."""
@@ -307,3 +313,85 @@ def secant_root(f, a, fa, b, fb, lo, hi, *, ftol, maxiter: int, max_step: float,
     return Root(x=b, fx=fb, valid=okb, converged=done, failed=failed,
                 payload={k: s[1] for k, s in pay.items()}, slope=last_slope,
                 evaluations=n_eval)
+
+
+@dataclass
+class Minimum:
+    """Outcome of :func:`bracketed_minimum` per problem: the best point ``x``, its value and
+    payloads; ``converged`` where the bracket around ``x`` shrank to the tolerance or ``x``
+    is a limit optimum (``at_limit``), False where ``maxiter`` ran out first and where the
+    problem was not live."""
+
+    x: np.ndarray
+    fx: np.ndarray
+    payload: dict
+    converged: np.ndarray
+    at_limit: np.ndarray
+
+
+def bracketed_minimum(f, a, x, b, fa, fx, fb, *, xtol, maxiter: int, xrtol: float = 0.0,
+                      live=None, edge_probe=None, payload=None) -> Minimum:
+    """Minima of ``n`` 1-D functions on their brackets ``a <= x <= b`` (flat arrays; ``fx``
+    not above ``fa``, ``fb``): Brent's method (:class:`Brent`) from ``x``, the bracket ends as
+    its first ``w`` (the lower one) and ``v``, to the tolerance ``max(xtol, xrtol |x|)``.
+
+    ``edge_probe`` (n,): where ``x`` is an end of its bracket (a limit of the search: the
+    function fell towards it) and the distance is positive, one probe that far inside first;
+    if it is not lower the optimum is the limit (``at_limit``, converged), else the limit
+    becomes the bracket end and the probe ``x``. ``f(act, u, near) -> fu`` (or ``(fu,
+    payload_u)`` with payloads) evaluates the problems ``act`` at ``u``; ``near`` is ``(x,
+    w, fw, payload_x, payload_w)`` of those problems (the best point and its best neighbour,
+    for a warm start). ``payload``: ``{name: (at_a, at_x, at_b)}`` of shape (n, ...)."""
+    a, x, b = (np.array(v, dtype=float) for v in (a, x, b))
+    fa, fx, fb = (np.array(v, dtype=float) for v in (fa, fx, fb))
+    n = x.size
+    live = np.ones(n, dtype=bool) if live is None else np.array(live, dtype=bool)
+    pay = {k: [np.array(v, dtype=float) for v in vals] for k, vals in (payload or {}).items()}
+    at_limit = np.zeros(n, dtype=bool)
+    probe = (np.zeros(n) if edge_probe is None
+             else np.broadcast_to(np.asarray(edge_probe, dtype=float), (n,)))
+    top, bottom = live & (x == b) & (x > a), live & (x == a) & (x < b)
+    k = np.flatnonzero((top | bottom) & (probe > 0))
+    if k.size:
+        on_top = top[k]
+        u = np.clip(np.where(on_top, x[k] - probe[k], x[k] + probe[k]), a[k], b[k])
+        other = np.where(on_top, a[k], b[k])
+        f_other = np.where(on_top, fa[k], fb[k])
+        near = (x[k], other, f_other, {n_: p[1][k] for n_, p in pay.items()},
+                {n_: np.where(_ext(on_top, p[0]), p[0][k], p[2][k]) for n_, p in pay.items()})
+        out = f(k, u, near)
+        fu, pu = out if pay else (out, {})
+        better = fu < fx[k]
+        at_limit[k[~better]] = True
+        live[k[~better]] = False
+        kb, tb = k[better], on_top[better]
+        # the limit becomes the bracket end on its side, the probe the new x
+        for slots, vals in [((a, x, b), u), ((fa, fx, fb), fu)] + [
+                (p, pu[n_]) for n_, p in pay.items()]:
+            s_a, s_x, s_b = slots
+            old_x = s_x[kb]
+            s_b[kb] = np.where(_ext(tb, old_x), old_x, s_b[kb])
+            s_a[kb] = np.where(_ext(tb, old_x), s_a[kb], old_x)
+            s_x[kb] = vals[better]
+    low_a = fa <= fb
+    brent = Brent(a, b, x, fx, np.where(low_a, a, b), np.minimum(fa, fb),
+                  np.where(low_a, b, a), np.maximum(fa, fb),
+                  xtol=np.maximum(xtol, xrtol * np.abs(x)), live=live,
+                  payload={n_: (p[1], np.where(_ext(low_a, p[0]), p[0], p[2]),
+                                np.where(_ext(low_a, p[0]), p[2], p[0]))
+                           for n_, p in pay.items()})
+
+    def step(act, u):
+        near = (brent.x[act], brent.w[act], brent.fw[act],
+                {n_: v[0][act] for n_, v in brent.payload.items()},
+                {n_: v[1][act] for n_, v in brent.payload.items()})
+        return f(act, u, near)
+
+    brent.run(step, maxiter)
+    return Minimum(x=brent.x, fx=brent.fx, payload={n_: v[0] for n_, v in brent.payload.items()},
+                   converged=at_limit | (live & brent.converged()), at_limit=at_limit)
+
+
+def _ext(mask, like):
+    """``mask`` (n,) broadcastable against ``like`` (n, ...)."""
+    return mask.reshape(mask.shape + (1,) * (np.ndim(like) - 1))

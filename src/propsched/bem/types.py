@@ -208,6 +208,9 @@ class MinPowerResult:
     feasible: np.ndarray  # (D, P) bool
     result: BEMResult
     max_thrust: np.ndarray | None = None  # (D, P) [N] largest valid thrust met in the search
+    #: (D, P) bool: the rpm search converged to its tolerance (or to a limit optimum) within
+    #: its ``n_refine`` budget; False where the budget ran out (or a grid search, infeasible)
+    rpm_converged: np.ndarray | None = None
 
 
 def tip_mach_rpm(radius_m, velocity, speed_of_sound, tip_mach_max: float) -> np.ndarray:

@@ -28,7 +28,8 @@ search round over every step of every still-active variable):
   from the step's last two trims: pitch extrapolated in rpm, inflow angles and the first
   (Newton) pitch step from the slope d thrust / d pitch of the last): probes
   ``PROBE_FRACTION`` either side of the NLP rpm; parabolic steps downhill until the optimum is
-  bracketed (or found on an rpm limit), then Brent's method from that bracket (parabolic
+  bracketed (or found on an rpm limit), then Brent's method from that bracket (the shared
+  :func:`propsched.bem.numerics.bracketed_minimum`, as in the takeoff search; parabolic
   interpolation, golden-section fallback: the exact energy has kinks where a section crosses a
   polar-table node, so a parabola through a wide bracket is no proof of the minimum) to
   ``XTOL_RPM``. Variables the parabolic steps
@@ -55,7 +56,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from propsched.bem import OK, Operating, trim_pitch
-from propsched.bem.numerics import Brent
+from propsched.bem.numerics import bracketed_minimum
 
 #: Search interval: the NLP rpm +- this fraction (measured offsets up to 2 %).
 WINDOW_FRACTION = 0.05
@@ -110,6 +111,9 @@ class PolishResult:
     lo: np.ndarray | None = None  # (n_var,) the search interval of each variable
     hi: np.ndarray | None = None
     reused: int = 0  # variables taken from an earlier polish (``polish(reuse=...)``)
+    #: (n_var,) bool: the search reached ``XTOL_RPM`` or a limit optimum (True also where
+    #: nothing was searched); False where ``MAX_BRENT_ROUNDS`` ran out first
+    converged: np.ndarray | None = None
 
     @property
     def applied(self) -> bool:
@@ -124,6 +128,8 @@ class PolishResult:
                 "band_sides_changed": int(np.sum(self.side_changed))
                 if self.side_changed is not None else 0,
                 "variables_reused": self.reused,
+                "variables_unconverged": int(np.sum(~self.converged))
+                if self.converged is not None else 0,
                 "trim_evaluations": self.evaluations, "search_rounds": self.rounds,
                 "wall_s": round(self.wall_s, 4)}
 
@@ -420,28 +426,13 @@ def polish(problem, sol, lo=None, hi=None, start=None, pitch=None,
             fu = take(k, u)
             r_k = right[k]
             fb[k[r_k]], fa[k[~r_k]] = fu[r_k], fu[~r_k]
-    # ---- best point on an interval end (an rpm limit or band edge): one probe just inside;
-    # if it is not better the optimum is on the limit (power convex there) and x is final
-    at_lo, at_hi = live & (x == lo), live & (x == hi)
-    k = np.flatnonzero(at_lo | at_hi)
-    if k.size:
-        u = np.where(at_hi[k], x[k] - EDGE_PROBE_RPM, x[k] + EDGE_PROBE_RPM)
-        u = np.clip(u, lo[k], hi[k])
-        fu = take(k, u)
-        better = fu < fx[k]
-        live[k[~better]] = False
-        kb, ub, fub = k[better], u[better], fu[better]
-        hi_b = at_hi[kb]
-        # the limit becomes the bracket end on its side, the probe the new x
-        b[kb] = np.where(hi_b, x[kb], b[kb])
-        fb[kb] = np.where(hi_b, fx[kb], fb[kb])
-        a[kb] = np.where(hi_b, a[kb], x[kb])
-        fa[kb] = np.where(hi_b, fa[kb], fx[kb])
-        x[kb], fx[kb] = ub, fub
-    # ---- Brent on [a, b] from x (w, v: the bracket ends, the better one as w)
-    brent = Brent(a, b, x, fx, np.where(fa <= fb, a, b), np.minimum(fa, fb),
-                  np.where(fa <= fb, b, a), np.maximum(fa, fb), xtol=XTOL_RPM, live=live)
-    brent.run(take, MAX_BRENT_ROUNDS)
+    # ---- Brent on [a, b] from x; best point on an interval end (an rpm limit or band
+    # edge): one probe just inside first; if it is not better the optimum is on the limit
+    # (power convex there) and x is final
+    found = bracketed_minimum(lambda k, u, _near: take(k, u), a, x, b, fa, fx, fb,
+                              xtol=XTOL_RPM, maxiter=MAX_BRENT_ROUNDS, live=live,
+                              edge_probe=EDGE_PROBE_RPM)
+    converged = found.converged | ~searched
     accepted = (searched & np.isfinite(best_f) & (best_f < f0 * (1.0 - ACCEPT_RTOL))
                 & (best_x != x0))
     rpm_var = np.where(accepted, best_x, x_nlp)
@@ -452,6 +443,8 @@ def polish(problem, sol, lo=None, hi=None, start=None, pitch=None,
         rpm_var[reused], accepted[reused] = reuse.rpm_var[reused], reuse.accepted[reused]
         f0[reused], after[reused] = reuse.energy_var_before[reused], reuse.energy_var_after[reused]
         admissible[reused] = reuse.admissible[reused]
+        if reuse.converged is not None:
+            converged[reused] = reuse.converged[reused]
         from_prev = reused[problem.var_of_step]
         pitch_out[from_prev] = reuse.pitch[from_prev]
     return PolishResult(rpm_var=rpm_var, rpm=rpm_var[problem.var_of_step], pitch=pitch_out,
@@ -459,7 +452,7 @@ def polish(problem, sol, lo=None, hi=None, start=None, pitch=None,
                         evaluations=obj.evaluations, rounds=obj.rounds,
                         wall_s=time.perf_counter() - t0, rpm_var_nlp=x_nlp,
                         admissible=admissible, side_changed=np.zeros(n, dtype=bool),
-                        lo=lo, hi=hi, reused=int(np.sum(reused)))
+                        lo=lo, hi=hi, reused=int(np.sum(reused)), converged=converged)
 
 
 def side_check(problem, sol, pol: PolishResult, bands, band_of_var) -> PolishResult:
@@ -507,5 +500,7 @@ def side_check(problem, sol, pol: PolishResult, bands, band_of_var) -> PolishRes
         evaluations=pol.evaluations + alt.evaluations, rounds=pol.rounds + alt.rounds,
         wall_s=pol.wall_s + alt.wall_s, status=pol.status, rpm_var_nlp=pol.rpm_var_nlp,
         lo=pol.lo, hi=pol.hi, reused=pol.reused,
+        converged=None if pol.converged is None or alt.converged is None
+        else np.where(take, alt.converged, pol.converged),
         admissible=np.where(take, True, cur_ok), side_changed=take,
         side_band=np.where(take, band_of_var, -1))
