@@ -1,0 +1,65 @@
+"""The one pitch trim (propsched.bem.trim on bem.numerics.secant_root) flags every case it
+does not trim: ``TrimResult.converged`` on both its paths, and the schedule tables' re-trim
+(``schedule.export.retrim``), which used to return unconverged pitches silently."""
+
+import math
+from types import SimpleNamespace
+
+import numpy as np
+from schedule_cases import schedule_rotor
+
+from propsched.bem import LossModel, Operating, analyze, trim_pitch
+from propsched.bem.trim import trim_scan
+from propsched.schedule.export import retrim
+
+BOUNDS = (math.radians(-60.0), math.radians(20.0))
+V = np.array([30.0, 55.0, 80.0, 110.0, 60.0, 60.0])
+RPM = np.array([2200.0, 2000.0, 2300.0, 2500.0, 2000.0, 2000.0])
+ALT = np.array([0.0, 1500.0, 3000.0, 6000.0, 500.0, 500.0])
+# the last two thrusts are far beyond the propeller (its scan finds ~1.03e4 N at most there)
+THRUST = np.array([9000.0, 5000.0, 3000.0, 1500.0, 3e5, 1e6])
+
+
+def test_trim_pitch_flags_exactly_the_cases_it_cannot_trim():
+    """Converged cases meet the thrust of the returned result to 10 rtol (the fast path's
+    acceptance after its re-analysis); the unreachable ones are flagged on both counts."""
+    op = Operating.flight(V, RPM, ALT)
+    tr = trim_pitch(schedule_rotor(), op, THRUST, pitch_bounds=BOUNDS, rtol=1e-9)
+    np.testing.assert_array_equal(tr.converged[0], [True] * 4 + [False] * 2)
+    np.testing.assert_array_equal(tr.reachable[0], tr.converged[0])
+    ok = tr.converged[0]
+    np.testing.assert_allclose(tr.result.thrust[0, ok], THRUST[ok], rtol=1e-8)
+
+
+def test_scan_path_refines_the_bracket_to_the_thrust_tolerance():
+    """The reference path (a scan that only finds the bracket, then secant_root on it with
+    full analyses) meets the thrust to rtol 1e-9 where a root lies in the bounds, and finds
+    the same root as the fast path (thrust monotone in pitch here: one root)."""
+    rotor = schedule_rotor()
+    op = Operating.flight(V, RPM, ALT)
+    pitch, reachable, max_thrust, converged = trim_scan(rotor, op, THRUST, BOUNDS, 10,
+                                                        LossModel(), 1e-12, 1e-9)
+    np.testing.assert_array_equal(converged[0], [True] * 4 + [False] * 2)
+    np.testing.assert_array_equal(reachable[0], converged[0])
+    assert np.all(max_thrust[0, 4:] < THRUST[4:])
+    res = analyze(rotor, op, pitch)
+    np.testing.assert_allclose(res.thrust[0, :4], THRUST[:4], rtol=1e-9)
+    fast = trim_pitch(rotor, op, THRUST, pitch_bounds=BOUNDS, rtol=1e-9)
+    np.testing.assert_allclose(pitch[0, :4], fast.pitch[0, :4], atol=1e-8)
+
+
+def test_retrim_flags_steps_it_cannot_trim_and_meets_the_others():
+    """From pitches 0.5 deg off the trim, the re-trim meets the thrust to its rtol 1e-9 on
+    the reachable steps (the result being exactly analyze's at the returned pitch) and
+    flags the two unreachable ones instead of returning them as trimmed."""
+    rotor = schedule_rotor()
+    op = Operating.flight(V, RPM, ALT)
+    tr = trim_pitch(rotor, op, THRUST, pitch_bounds=BOUNDS)
+    pitch0 = tr.pitch[0] + math.radians(0.5)
+    mission = SimpleNamespace(velocity_mps=V, altitude_m=ALT, thrust_N=THRUST)
+    pitch, res, converged = retrim(rotor, mission, RPM, pitch0)
+    np.testing.assert_array_equal(converged, [True] * 4 + [False] * 2)
+    np.testing.assert_allclose(res.thrust[0, :4], THRUST[:4], rtol=1e-9)
+    exact = analyze(rotor, op, pitch[None, :])
+    np.testing.assert_array_equal(res.thrust, exact.thrust)
+    np.testing.assert_array_equal(res.power, exact.power)
