@@ -9,7 +9,8 @@ import numpy as np
 from schedule_cases import schedule_rotor
 
 from propsched.bem import LossModel, Operating, analyze, trim_pitch
-from propsched.bem.trim import trim_scan
+from propsched.bem.cases import Cases
+from propsched.bem.trim import refine_on_analysis, trim_scan
 from propsched.schedule.export import retrim
 
 BOUNDS = (math.radians(-60.0), math.radians(20.0))
@@ -63,3 +64,24 @@ def test_retrim_flags_steps_it_cannot_trim_and_meets_the_others():
     exact = analyze(rotor, op, pitch[None, :])
     np.testing.assert_array_equal(res.thrust, exact.thrust)
     np.testing.assert_array_equal(res.power, exact.power)
+
+
+def test_refine_on_analysis_corrects_a_pitch_in_two_secant_steps():
+    """min_power's last correction (a pitch that analyze finds off the target, plus a point
+    1e-4 rad above it, two secant steps on full analyses): from 0.05 deg off the trim the
+    thrust meets rtol 1e-6 (secant convergence from 1e-3 relative error: ~1e-3 * 1e-3)."""
+    rotor = schedule_rotor()
+    op = Operating.flight(V[:4], RPM[:4], ALT[:4])
+    tr = trim_pitch(rotor, op, THRUST[:4], pitch_bounds=BOUNDS, rtol=1e-10)
+    p = tr.pitch[0] + math.radians(0.05)
+    up = p + 1e-4
+    cases = Cases.build(rotor, op)
+    t_p = analyze(rotor, op, p[None, :]).thrust[0]
+    t_up = analyze(rotor, op, up[None, :]).thrust[0]
+    assert np.all(np.abs(t_p / THRUST[:4] - 1.0) > 1e-4)  # a real correction
+    root = refine_on_analysis(cases, THRUST[:4], LossModel(), up, t_up - THRUST[:4], p,
+                              t_p - THRUST[:4], *BOUNDS, rtol=1e-6, maxiter=2)
+    assert root.converged.all()
+    thrust = analyze(rotor, op, root.x[None, :]).thrust[0]
+    np.testing.assert_allclose(thrust, THRUST[:4], rtol=1e-6)
+    np.testing.assert_allclose(root.x, tr.pitch[0], atol=1e-6)

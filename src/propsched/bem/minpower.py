@@ -12,7 +12,7 @@ from propsched.bem.cases import Cases
 from propsched.bem.equations import LossModel
 from propsched.bem.inflow import analyze
 from propsched.bem.numerics import bracketed_minimum
-from propsched.bem.trim import pitch_guess, trim_cases, trim_pitch
+from propsched.bem.trim import pitch_guess, refine_on_analysis, trim_cases, trim_pitch
 from propsched.bem.types import (
     OK,
     BEMResult,
@@ -146,7 +146,7 @@ def min_power(rotor: Rotor, velocity, altitude, thrust_required, *, rpm_bounds=(
     pitch = np.where(np.isfinite(qx), qx, 0.0).reshape(shape)
     feasible = np.isfinite(fx).reshape(shape)
     return _polish(rotor, base, rpm, pitch, feasible, target, max_thrust.reshape(shape), loss,
-                   rtol, found.converged.reshape(shape))
+                   rtol, found.converged.reshape(shape), (p_lo, p_hi))
 
 
 def _towards(q_x, q_n, f_n, x, x_n, u):
@@ -171,10 +171,12 @@ def _scatter_result(res: BEMResult, sub: BEMResult, flat_cases) -> BEMResult:
     return BEMResult(**out)
 
 
-def _polish(rotor, base, rpm, pitch, feasible, target, max_thrust, loss, rtol, rpm_converged):
+def _polish(rotor, base, rpm, pitch, feasible, target, max_thrust, loss, rtol, rpm_converged,
+            pitch_bounds):
     """Re-analyse the chosen (rpm, pitch) with :func:`analyze`, correct the pitch of the cases
-    whose thrust misses the target by up to two secant steps on that analysis (on those cases
-    only), and package the :class:`MinPowerResult`."""
+    whose thrust misses the target by up to two secant steps on that analysis (the one trim's
+    root solver, :func:`~propsched.bem.trim.refine_on_analysis`, from the pitch and a point
+    1e-4 rad above it; on those cases only), and package the :class:`MinPowerResult`."""
     op = base.with_omega(rpm * (math.pi / 30.0))
     res = analyze(rotor, op, pitch, loss)
     pitch = np.array(pitch, dtype=float)
@@ -183,22 +185,16 @@ def _polish(rotor, base, rpm, pitch, feasible, target, max_thrust, loss, rtol, r
     cases = Cases.build(rotor, op) if off.size else None
     if cases is not None:
         sub = cases.take(off)
-        p = pitch.ravel()[off][:, None]
-        tgt = target.ravel()[off][:, None]
-        r_sub = analyze(sub.rotor, sub.op, p, loss)
-        for _ in range(2):
-            err = r_sub.thrust - tgt
-            if not np.any(np.abs(err) > rtol * np.abs(tgt)):
-                break
-            dp = 1e-4
-            slope = (analyze(sub.rotor, sub.op, p + dp, loss).thrust - r_sub.thrust) / dp
-            with np.errstate(divide="ignore", invalid="ignore"):
-                new = p - err / slope
-            p = np.where((np.abs(err) > rtol * np.abs(tgt)) & np.isfinite(new) & (slope > 0),
-                         new, p)
-            r_sub = analyze(sub.rotor, sub.op, p, loss)
-        pitch.reshape(-1)[off] = p[:, 0]
-        res = _scatter_result(res, r_sub, off)
+        p = pitch.ravel()[off]
+        tgt = target.ravel()[off]
+        lo, hi = (np.broadcast_to(b, target.shape).ravel()[off] for b in pitch_bounds)
+        up = p + 1e-4
+        t_up = analyze(sub.rotor, sub.op, up[:, None], loss).thrust[:, 0]
+        root = refine_on_analysis(sub, tgt, loss, up, t_up - tgt, p,
+                                  res.thrust.ravel()[off] - tgt, lo, hi, rtol=rtol,
+                                  maxiter=2)
+        pitch.reshape(-1)[off] = root.x
+        res = _scatter_result(res, analyze(sub.rotor, sub.op, root.x[:, None], loss), off)
     good = feasible & (res.status == OK) & (np.abs(res.thrust - target)
                                             <= 10 * rtol * np.abs(target))
     power = np.where(good, res.power, np.inf)
@@ -230,4 +226,4 @@ def _min_power_grid(rotor, base, target, rpm_lo, rpm_hi, pitch_bounds, n_rpm, lo
         best_pitch = np.where(better, tr.pitch, best_pitch)
         max_thrust = np.maximum(max_thrust, tr.max_thrust)
     return _polish(rotor, base, best_rpm, best_pitch, np.isfinite(best_p), target, max_thrust,
-                   loss, 1e-6, np.zeros(target.shape, dtype=bool))
+                   loss, 1e-6, np.zeros(target.shape, dtype=bool), pitch_bounds)

@@ -171,25 +171,43 @@ def trim_scan(rotor: Rotor, op: Operating, target, pitch_bounds, n_scan: int, lo
     cases = Cases.build(rotor, op)
     flat_target = target.reshape(-1)
 
-    def thrust_excess(sel, p, _ends):
-        k = idx[sel]
-        if cases is not None:
-            sub = cases.take(k)
-            f = analyze(sub.rotor, sub.op, p[:, None], loss).thrust[:, 0] - flat_target[k]
-        else:  # the whole batch (a non-tabulated polar), the other cases at their pitch
-            full = pitch.copy()
-            full[k] = p
-            f = (analyze(rotor, op, full.reshape(shape), loss).thrust - target).reshape(-1)[k]
-        return f, np.ones(k.size, dtype=bool), {}
-
     if idx.size:
         a, b = take(scan, j)[idx], take(scan, j1)[idx]
-        root = secant_root(thrust_excess, a, take(excess, j)[idx], b, take(excess, j1)[idx],
-                           a, b, ftol=rtol * np.abs(flat_target[idx]), maxiter=40,
-                           max_step=math.inf, min_push=0.0, xtol=xtol)
+        root = refine_on_analysis(None if cases is None else cases.take(idx),
+                                  flat_target[idx], loss, a, take(excess, j)[idx], b,
+                                  take(excess, j1)[idx], a, b, rtol=rtol, xtol=xtol,
+                                  maxiter=40, batch=(rotor, op, idx, pitch))
         pitch[idx], converged[idx] = root.x, root.converged
     return (pitch.reshape(shape), reachable, thrust_scan.max(axis=0),
             converged.reshape(shape))
+
+
+def refine_on_analysis(cases: Cases | None, target, loss: LossModel, a, fa, b, fb, lo, hi, *,
+                       rtol: float, maxiter: int, xtol: float = 0.0, batch=None):
+    """:func:`~propsched.bem.numerics.secant_root` on thrust - ``target`` of the flat
+    ``cases`` with every evaluation a full :func:`analyze` (no warm start): the refinement of
+    a scan's bracket, or a few steps correcting a pitch that :func:`analyze` finds off the
+    target. ``(a, fa)``, ``(b, fb)``: two points (``b`` the newer), ``[lo, hi]`` the bounds.
+    ``batch``: ``(rotor, op, idx, pitch)`` where ``cases`` is None (a non-tabulated polar):
+    each evaluation is then one analysis of the whole (D, P) batch, the cases ``idx`` (flat)
+    at the trial pitch and the others at ``pitch`` (flat)."""
+    target = np.asarray(target, dtype=float)
+
+    def thrust_excess(sel, p, _ends):
+        if cases is not None:
+            sub = cases.take(sel)
+            f = analyze(sub.rotor, sub.op, p[:, None], loss).thrust[:, 0] - target[sel]
+        else:
+            rotor, op, idx, at = batch
+            full = np.array(at, dtype=float)
+            full[idx[sel]] = p
+            shape = np.broadcast_shapes(op.velocity.shape, (*rotor.r.shape[:1], 1))
+            f = analyze(rotor, op, full.reshape(shape), loss).thrust.reshape(-1)[idx[sel]]
+            f = f - target[sel]
+        return f, np.ones(sel.size, dtype=bool), {}
+
+    return secant_root(thrust_excess, a, fa, b, fb, lo, hi, ftol=rtol * np.abs(target),
+                       maxiter=maxiter, max_step=math.inf, min_push=0.0, xtol=xtol)
 
 
 def trim_pitch(rotor: Rotor, op: Operating, thrust_required, *,
