@@ -73,7 +73,8 @@ def trim_cases(cases: Cases, target, p_lo, p_hi, loss: LossModel, *, pitch0=None
                 first_step: float = math.radians(2.0),
                 max_step: float = math.radians(12.0), first_slope=None) -> FastTrim:
     """Pitch of each case (arrays (K,)) giving ``target`` thrust: secant steps on
-    thrust(pitch), Illinois once the target is bracketed, each BEM evaluation warm-started from
+    thrust(pitch), Illinois once the target is bracketed
+    (:func:`~propsched.bem.numerics.secant_root`), each BEM evaluation warm-started from
     the inflow angles of the previous ones and run on the still-active cases only. Cases that
     stall short of the target (thrust not rising with pitch on two steps), hit a pitch
     bound or do not converge in ``maxiter`` steps come back with ``converged`` False.
