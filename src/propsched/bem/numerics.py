@@ -13,6 +13,7 @@ argument for the BEM residual).
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -198,6 +199,12 @@ class Brent:
         sw[act] = np.where(b_, xa, np.where(w_, new, wa))
         sx[act] = np.where(b_, new, xa)
 
+    def converged(self) -> np.ndarray:
+        """Where the bracket around ``x`` is within the tolerance (Brent's stopping test)."""
+        xm = 0.5 * (self.a + self.b)
+        tol2 = 2.0 * (self.xtol + 1e-12 * np.abs(self.x))
+        return np.abs(self.x - xm) <= tol2 - 0.5 * (self.b - self.a)
+
     def run(self, f, maxiter: int) -> None:
         """Iterate ``f(act, u) -> fu`` (or ``(fu, payload_u)`` with payloads) ``maxiter``
         times or until every problem has converged."""
@@ -210,3 +217,181 @@ class Brent:
                 self.tell(act, u, *out)
             else:
                 self.tell(act, u, out)
+
+
+@dataclass
+class Root:
+    """Outcome of :func:`secant_root` per problem (flat arrays): the last iterate ``x``, its
+    value ``fx``, its payloads, and exactly one of ``converged`` (``|fx| <= ftol`` with a
+    valid state, or a sign-changing bracket narrower than ``xtol``), ``failed`` (no root
+    reachable: pushed against a bound short of it, or two steps without the function rising;
+    or on the root but in an invalid state) or neither (``maxiter`` reached)."""
+
+    x: np.ndarray
+    fx: np.ndarray
+    valid: np.ndarray  # the state at x is valid (e.g. the BEM status is OK)
+    converged: np.ndarray
+    failed: np.ndarray
+    payload: dict
+    slope: np.ndarray  # secant slope of the last two evaluations
+    evaluations: int  # calls of f
+
+
+def secant_root(f, a, fa, b, fb, lo, hi, *, ftol, maxiter: int, max_step: float,
+                min_push: float, valid_b=None, payload=None, xtol: float = 0.0) -> Root:
+    """Roots of ``n`` increasing functions inside the bounds ``[lo, hi]`` (flat arrays), from
+    two points each (``b`` the newer): secant steps (at most ``max_step`` long) until the root
+    is bracketed, then regula falsi with the Illinois modification (:func:`illinois_update`),
+    which keeps the bracket. A problem stops when ``|f(b)| <= ftol`` (``converged`` if its
+    state is valid, ``failed`` otherwise), when its bracket is narrower than ``xtol``
+    (``converged``), or as ``failed`` when a step towards the root is cut by a bound or the
+    function did not rise with ``x`` on two unbracketed steps (past a maximum, short of the
+    root; each such step pushes on towards the root by at least ``min_push`` and twice the
+    last step). Given a bracket (``fa`` and ``fb`` of opposite signs) the first step is
+    already a safeguarded regula-falsi step: this is the refinement of a bracket scan.
+
+    ``f(idx, c, ends) -> (fc, valid_c, payload_c)`` evaluates the problems ``idx`` (an index
+    array) at ``c``; ``ends`` is ``(a, b, payload_a, payload_b)`` of those problems, from
+    which a warm start can be predicted. ``payload``: ``{name: (at_a, at_b)}`` arrays of
+    shape (n, ...) that move with the two points (e.g. the BEM inflow angles)."""
+    a, b = np.array(a, dtype=float), np.array(b, dtype=float)
+    fa, fb = np.array(fa, dtype=float), np.array(fb, dtype=float)
+    n = b.size
+    lo, hi = np.broadcast_to(lo, (n,)), np.broadcast_to(hi, (n,))
+    ftol = np.broadcast_to(np.asarray(ftol, dtype=float), (n,))
+    okb = np.ones(n, dtype=bool) if valid_b is None else np.array(valid_b, dtype=bool)
+    pay = {k: [np.array(pa), np.array(pb)] for k, (pa, pb) in (payload or {}).items()}
+    with np.errstate(divide="ignore", invalid="ignore"):
+        last_slope = (fb - fa) / (b - a)
+    done = (np.abs(fb) <= ftol) & okb
+    failed = np.zeros(n, dtype=bool)
+    n_stall = np.zeros(n, dtype=np.int8)
+    n_eval = 0
+    for _ in range(maxiter):
+        act = np.flatnonzero(~(done | failed))
+        if act.size == 0:
+            break
+        aa, fa_, bb, fb_ = a[act], fa[act], b[act], fb[act]
+        bracketed = np.sign(fa_) * np.sign(fb_) < 0
+        with np.errstate(divide="ignore", invalid="ignore"):
+            slope = (fb_ - fa_) / (bb - aa)
+            c = bb - fb_ / slope
+        # not bracketed and not rising: past the maximum, or a local wiggle (e.g. the BEM
+        # inflow root switching branch near stall); push on towards the root
+        stalled = ~bracketed & ~(slope > 0)
+        n_stall[act] += stalled
+        push = np.where(fb_ < 0, 1.0, -1.0) * np.maximum(2.0 * np.abs(bb - aa), min_push)
+        c = np.where(stalled, bb + push, c)
+        c = np.where(bracketed, c, bb + np.clip(c - bb, -max_step, max_step))
+        c = np.where(np.isfinite(c), c, 0.5 * (aa + bb))
+        c_clipped = np.clip(c, lo[act], hi[act])
+        # pushed against a bound while short of the root (unbracketed): unreachable
+        out = (~bracketed & (c_clipped != c) & (c_clipped == bb)) | (n_stall[act] >= 2)
+        failed[act[out]] = True
+        keep = ~out
+        act, c = act[keep], c_clipped[keep]
+        if act.size == 0:
+            break
+        bracketed, fb_ = bracketed[keep], fb_[keep]
+        ends = (a[act], b[act], {k: s[0][act] for k, s in pay.items()},
+                {k: s[1][act] for k, s in pay.items()})
+        fc, okc, pay_c = f(act, c, ends)
+        n_eval += 1
+        with np.errstate(divide="ignore", invalid="ignore"):
+            last_slope[act] = (fc - fb_) / (c - b[act])
+        # Illinois on a bracket, plain secant (a <- b) otherwise
+        a[act], fa[act], keep_a = illinois_update(a[act], fa[act], b[act], fb_, fc, bracketed)
+        for k, (pa, pb) in pay.items():
+            ext = (slice(None),) + (None,) * (pa.ndim - 1)
+            pa[act] = np.where(keep_a[ext], pa[act], pb[act])
+            pb[act] = pay_c[k]
+        b[act], fb[act], okb[act] = c, fc, okc
+        hit = np.abs(fc) <= ftol[act]
+        narrow = (np.sign(fa[act]) * np.sign(fc) < 0) & (np.abs(c - a[act]) < xtol)
+        done[act] |= (hit | narrow) & okc
+        failed[act] |= (hit | narrow) & ~okc  # on the root but not a valid state
+    return Root(x=b, fx=fb, valid=okb, converged=done, failed=failed,
+                payload={k: s[1] for k, s in pay.items()}, slope=last_slope,
+                evaluations=n_eval)
+
+
+@dataclass
+class Minimum:
+    """Outcome of :func:`bracketed_minimum` per problem: the best point ``x``, its value and
+    payloads; ``converged`` where the bracket around ``x`` shrank to the tolerance or ``x``
+    is a limit optimum (``at_limit``), False where ``maxiter`` ran out first and where the
+    problem was not live."""
+
+    x: np.ndarray
+    fx: np.ndarray
+    payload: dict
+    converged: np.ndarray
+    at_limit: np.ndarray
+
+
+def bracketed_minimum(f, a, x, b, fa, fx, fb, *, xtol, maxiter: int, xrtol: float = 0.0,
+                      live=None, edge_probe=None, payload=None) -> Minimum:
+    """Minima of ``n`` 1-D functions on their brackets ``a <= x <= b`` (flat arrays; ``fx``
+    not above ``fa``, ``fb``): Brent's method (:class:`Brent`) from ``x``, the bracket ends as
+    its first ``w`` (the lower one) and ``v``, to the tolerance ``max(xtol, xrtol |x|)``.
+
+    ``edge_probe`` (n,): where ``x`` is an end of its bracket (a limit of the search: the
+    function fell towards it) and the distance is positive, one probe that far inside first;
+    if it is not lower the optimum is the limit (``at_limit``, converged), else the limit
+    becomes the bracket end and the probe ``x``. ``f(act, u, near) -> fu`` (or ``(fu,
+    payload_u)`` with payloads) evaluates the problems ``act`` at ``u``; ``near`` is ``(x,
+    w, fw, payload_x, payload_w)`` of those problems (the best point and its best neighbour,
+    for a warm start). ``payload``: ``{name: (at_a, at_x, at_b)}`` of shape (n, ...)."""
+    a, x, b = (np.array(v, dtype=float) for v in (a, x, b))
+    fa, fx, fb = (np.array(v, dtype=float) for v in (fa, fx, fb))
+    n = x.size
+    live = np.ones(n, dtype=bool) if live is None else np.array(live, dtype=bool)
+    pay = {k: [np.array(v, dtype=float) for v in vals] for k, vals in (payload or {}).items()}
+    at_limit = np.zeros(n, dtype=bool)
+    probe = (np.zeros(n) if edge_probe is None
+             else np.broadcast_to(np.asarray(edge_probe, dtype=float), (n,)))
+    top, bottom = live & (x == b) & (x > a), live & (x == a) & (x < b)
+    k = np.flatnonzero((top | bottom) & (probe > 0))
+    if k.size:
+        on_top = top[k]
+        u = np.clip(np.where(on_top, x[k] - probe[k], x[k] + probe[k]), a[k], b[k])
+        other = np.where(on_top, a[k], b[k])
+        f_other = np.where(on_top, fa[k], fb[k])
+        near = (x[k], other, f_other, {n_: p[1][k] for n_, p in pay.items()},
+                {n_: np.where(_ext(on_top, p[0]), p[0][k], p[2][k]) for n_, p in pay.items()})
+        out = f(k, u, near)
+        fu, pu = out if pay else (out, {})
+        better = fu < fx[k]
+        at_limit[k[~better]] = True
+        live[k[~better]] = False
+        kb, tb = k[better], on_top[better]
+        # the limit becomes the bracket end on its side, the probe the new x
+        for slots, vals in [((a, x, b), u), ((fa, fx, fb), fu)] + [
+                (p, pu[n_]) for n_, p in pay.items()]:
+            s_a, s_x, s_b = slots
+            old_x = s_x[kb]
+            s_b[kb] = np.where(_ext(tb, old_x), old_x, s_b[kb])
+            s_a[kb] = np.where(_ext(tb, old_x), s_a[kb], old_x)
+            s_x[kb] = vals[better]
+    low_a = fa <= fb
+    brent = Brent(a, b, x, fx, np.where(low_a, a, b), np.minimum(fa, fb),
+                  np.where(low_a, b, a), np.maximum(fa, fb),
+                  xtol=np.maximum(xtol, xrtol * np.abs(x)), live=live,
+                  payload={n_: (p[1], np.where(_ext(low_a, p[0]), p[0], p[2]),
+                                np.where(_ext(low_a, p[0]), p[2], p[0]))
+                           for n_, p in pay.items()})
+
+    def step(act, u):
+        near = (brent.x[act], brent.w[act], brent.fw[act],
+                {n_: v[0][act] for n_, v in brent.payload.items()},
+                {n_: v[1][act] for n_, v in brent.payload.items()})
+        return f(act, u, near)
+
+    brent.run(step, maxiter)
+    return Minimum(x=brent.x, fx=brent.fx, payload={n_: v[0] for n_, v in brent.payload.items()},
+                   converged=at_limit | (live & brent.converged()), at_limit=at_limit)
+
+
+def _ext(mask, like):
+    """``mask`` (n,) broadcastable against ``like`` (n, ...)."""
+    return mask.reshape(mask.shape + (1,) * (np.ndim(like) - 1))
