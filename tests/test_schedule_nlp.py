@@ -11,6 +11,7 @@
 
 import math
 from functools import lru_cache
+from pathlib import Path
 
 import casadi as ca
 import numpy as np
@@ -118,7 +119,7 @@ def test_casadi_section_function_is_the_shared_numpy_equations(compressible, rey
     loads = section_loads(phi, rho=rho, **kw)
     ref = np.array([res, loads.dT_dr * sec.dr_m[s], loads.dQ_dr * sec.dr_m[s] * omega])
     q = [v, rho, sec.r_m[s], sec.chord_m[s], sec.twist_rad[s], sec.dr_m[s], prop.blades,
-         prop.radius_m, prop.hub_radius_m, *model, *mach_q, nu, *trusted, *stall]
+         prop.radius_m, prop.hub_radius_m, *model, *mach_q, nu, *trusted, *stall, *[0.0] * 4]
     funs_of = (section_functions(compressible=compressible, reynolds=reynolds),
                compiled_section_functions(compressible=compressible, reynolds=reynolds)[0])
     for funs in funs_of:
@@ -305,3 +306,42 @@ def test_three_mode_kkt_has_no_dense_column():
     jac = large.jacobian(large.pack([2000.0, 1800.0, 1500.0], np.zeros(30),
                                     np.full((30, large.n_sections), 0.5)))
     assert np.all(np.count_nonzero(jac[ties], axis=1) == 2)
+
+
+def test_tip_rpm_derivatives_under_default_physics(tmp_path, monkeypatch):
+    """Default physics (element Re from the flight, Karman-Tsien with stall limits): the
+    assembled d(BEM residual, thrust)/d rpm of every step matches central differences at the
+    tip sections too, where the compressible stall data move with the element Re (and so with
+    the rpm). Before the stall data carried their ln-Re slopes into the NLP this was 3.8e-5
+    relative off at section 29 of the Velis-class blade; the check's 1e-5 (round-off and
+    truncation of h = 1e-7 are ~1e-7) separates the two. The same check with the slopes
+    dropped must fail: the case exercises the Re-dependence of the stall data."""
+    from propsched.schedule.limits import Limits
+    from propsched.schedule.mission import load_mission
+
+    root = Path(__file__).resolve().parents[1]
+    lines = (root / "missions" / "velis_class.csv").read_text().splitlines()
+    header = next(k for k, s in enumerate(lines) if s.startswith("step,"))
+    (tmp_path / "m.csv").write_text("\n".join(lines[header:header + 6]) + "\n")
+    prop = load_propeller(root / "tests" / "data" / "powertrain" / "velis_p16g3.json")
+    problem = ModeProblem("multi", load_mission(tmp_path / "m.csv"), prop, Limits())
+    nlp = problem.nlp
+    assert nlp.reynolds and nlp.compressible  # the default physics
+    x = problem.start()
+    S = nlp.n_sections
+    cols = nlp.layout.x["rpm"]
+    tip_rows = nlp.layout.g["bem_residual"].reshape(-1, S)[:, -3:]
+    assert check_derivatives(nlp, x, cols=cols) == []
+    jac = nlp.jacobian(x)[np.ix_(tip_rows.ravel(), cols)]
+    assert np.abs(jac).max() > 1e-3  # the tip residuals do depend on the rpm
+    full = nlp.smooth.stall_model
+
+    def without_slopes(re):
+        model = list(full(re))
+        model[1::2] = [np.zeros_like(v) for v in model[1::2]]
+        return tuple(model)
+
+    monkeypatch.setattr(nlp.smooth, "stall_model", without_slopes)
+    nlp._cache_key = None
+    bad = check_derivatives(nlp, x, cols=cols)
+    assert any(b.row.block == "bem_residual" and b.row.section >= S - 3 for b in bad)

@@ -131,16 +131,6 @@ def test_cli_fuel_objective_reports_shaft_and_fuel_savings_vs_each_baseline(tmp_
     assert {"fuel_flow_kgps", "sfc_kg_per_kWh", "engine_rpm"} <= set(frame.columns)
 
 
-#: Known defect (found at the issue 20-26 merge, open): with the default physics (element
-#: Re from the flight AND Karman-Tsien; either alone passes) the assembled Jacobian of the BEM
-#: residual in rpm at the tip sections is 4e-5 relative off its finite difference, without
-#: any powertrain too (tests/data/powertrain/velis_p16g3.json, sections 29). Likely cause:
-#: the compressible-stall data (stall angles, lift extremes) enter the NLP's section model as
-#: data at the expansion point's Re (schedule/nlp.py, stall_data(re)), so their change with
-#: the rpm (through the element Re) is in the finite difference but not in the Jacobian.
-#: Strict, so the fix turns this red until the mark is removed
-@pytest.mark.xfail(strict=True, reason="rpm derivative of the BEM residual at the tip, "
-                   "flight Re + Karman-Tsien: 4e-5 relative (open defect)")
 @pytest.mark.parametrize("name, objective", [("e811_class", "electric"),
                                              ("paper_turboshaft", "fuel")])
 def test_powertrain_nlp_derivatives_match_finite_differences(tmp_path, name, objective):

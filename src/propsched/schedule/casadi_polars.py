@@ -32,7 +32,11 @@ Compressibility: the spline holds the table's reference-Mach polar; the Mach cor
 :mod:`propsched.compressibility` (Prandtl-Glauert lift, Korn/Lock drag rise) is applied on top of
 the local model inside the CasADi graph (:meth:`SmoothPolars.local_model_mach`), so the NLP's
 polar is a smooth function of alpha and of the element Mach number, and its exact derivatives in
-both come from AD.
+both come from AD. The stall angles and lift extremes that bound that correction depend on the
+element Re (linear in ln Re between levels, :func:`propsched.polars.level_values`); they enter
+the graph with their ln-Re slopes (:meth:`SmoothPolars.stall_model`) like the trusted range, so
+the derivatives in the rpm include their change (without the slopes the tip sections' residual
+was 3.8e-5 relative off its finite difference in the rpm).
 """
 
 from __future__ import annotations
@@ -236,19 +240,33 @@ class SmoothPolars:
             return list(self.stall)
         return level_values(self.log_re, self.stall, re)
 
-    def trusted_model(self, re):
-        """Trusted range at the element Reynolds numbers ``re`` (..., S) and its slopes in
-        ``ln Re`` (zero where clamped): ``(lo, lo_x, hi, hi_x)``; the range is linear in ln Re
-        between levels, so ``lo + lo_x (x - x0)`` is exact within the interval."""
+    def _linear_model(self, per_level, re):
+        """Values at the element Reynolds numbers ``re`` (..., S) of per-level data (each
+        (S, L), linear in ``ln Re`` between levels, :func:`propsched.polars.level_values`) and
+        their slopes in ``ln Re`` (zero where clamped): ``(v_0, v_0x, v_1, v_1x, ...)``; within
+        a level interval ``v + v_x (x - x0)`` is exact."""
         pos = locate(self.log_re, re)
         shape = np.shape(pos.j)
         j = pos.j[..., None]
         out = []
-        for levels in (self.level_trusted_min, self.level_trusted_max):
+        for levels in per_level:
             lv = np.broadcast_to(levels, (*shape, levels.shape[-1]))
             a, b = (np.take_along_axis(lv, k, -1)[..., 0] for k in (j, j + 1))
             out += [a + pos.t * (b - a), np.where(pos.in_range, (b - a) / pos.h, 0.0)]
         return tuple(out)
+
+    def stall_model(self, re):
+        """:meth:`stall_data` at the element Reynolds numbers ``re`` (..., S) of a
+        Reynolds-dependent table with the slopes in ``ln Re``, interleaved as
+        :meth:`_linear_model` returns them (``STALL_FIELDS`` order, each followed by its
+        slope): the NLP's stall data follow the element Re through the rpm unknown."""
+        return self._linear_model(self.stall, re)
+
+    def trusted_model(self, re):
+        """Trusted range at the element Reynolds numbers ``re`` (..., S) and its slopes in
+        ``ln Re`` (zero where clamped): ``(lo, lo_x, hi, hi_x)``; the range is linear in ln Re
+        between levels, so ``lo + lo_x (x - x0)`` is exact within the interval."""
+        return self._linear_model((self.level_trusted_min, self.level_trusted_max), re)
 
     def trusted_over(self, re_lo, re_hi):
         """Trusted alpha range ``(lo, hi)`` (..., S) valid at every Reynolds number between
@@ -294,7 +312,9 @@ class SmoothPolars:
         """``(alpha, mach) -> (cl, cd)``: :meth:`local_model` corrected to the element Mach
         number (:func:`propsched.compressibility.compressible`, ``|cl|``, the stall fade and
         the lift limits smoothed by ``smoothing``; ``stall``: the element's stall angles and
-        lift extremes, data at the expansion point)."""
+        lift extremes, numbers or, for a Reynolds-dependent build, expressions in the element's
+        ``ln Re`` (:meth:`stall_model`: linear about the expansion point, exact within a level
+        interval), so that their change with the rpm is in the derivatives)."""
         local = SmoothPolars.local_model(*model, x=x)
         section = SectionMach(thickness, kappa, mach_ref)
 

@@ -109,6 +109,7 @@ from propsched.schedule.sections import (
     SECTION_FIELDS,
     SMOOTHING,
     STALL_COLUMNS,
+    STALL_SLOPE_COLUMNS,
     TRUSTED_COLUMNS,
     BufferedMap,
     compiled_section_functions,
@@ -505,8 +506,10 @@ class MissionNLP:
             lo, hi = trusted[0], trusted[2]
             alpha = lo + alpha * (hi - lo)
             if self.compressible:
-                for k, v in enumerate(self.smooth.stall_data(re)):
-                    q[:, STALL_COLUMNS.start + k] = v.ravel()
+                model = self.smooth.stall_model(re)
+                for k in range(len(model) // 2):
+                    q[:, STALL_COLUMNS.start + k] = model[2 * k].ravel()
+                    q[:, STALL_SLOPE_COLUMNS.start + k] = model[2 * k + 1].ravel()
         for a in range(0, self.n_steps, rows):
             part = None if re is None else re[a:a + rows]
             self._q[a * S:(a + rows) * S, MODEL_COLUMNS] = \

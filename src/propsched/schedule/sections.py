@@ -35,9 +35,11 @@ MACH_FIELDS = ("speed_of_sound", "thickness", "kappa", "mach_ref")
 REYNOLDS_FIELDS = ("nu",)
 #: the element's stall angles and lift extremes (Mach correction: no lift rise beyond them)
 STALL_FIELDS = ("stall_alpha_min", "stall_alpha_max", "stall_cl_min", "stall_cl_max")
+#: their slopes in ln Re at the expansion point (Reynolds-dependent builds)
+STALL_SLOPE_FIELDS = tuple(f"{name}_x" for name in STALL_FIELDS)
 SECTION_FIELDS = ("velocity", "rho", "r", "chord", "twist", "dr", "blades", "r_tip", "r_hub",
                   *MODEL_FIELDS, *MACH_FIELDS, *REYNOLDS_FIELDS, *TRUSTED_FIELDS,
-                  *STALL_FIELDS)
+                  *STALL_FIELDS, *STALL_SLOPE_FIELDS)
 N_GEOM = 9
 #: columns of ``q`` holding the spline's local model, the Mach-correction data and nu
 MODEL_COLUMNS = slice(N_GEOM, N_GEOM + len(MODEL_FIELDS))
@@ -45,6 +47,7 @@ MACH_COLUMN = MODEL_COLUMNS.stop
 NU_COLUMN = MACH_COLUMN + len(MACH_FIELDS)
 TRUSTED_COLUMNS = slice(NU_COLUMN + 1, NU_COLUMN + 1 + len(TRUSTED_FIELDS))
 STALL_COLUMNS = slice(TRUSTED_COLUMNS.stop, TRUSTED_COLUMNS.stop + len(STALL_FIELDS))
+STALL_SLOPE_COLUMNS = slice(STALL_COLUMNS.stop, STALL_COLUMNS.stop + len(STALL_FIELDS))
 
 
 @lru_cache(maxsize=8)
@@ -70,7 +73,7 @@ def section_functions(tip: bool = True, hub: bool = True, smoothing: float = SMO
     v, rho, r, chord, twist, dr, blades, r_tip, r_hub = (q[k] for k in range(N_GEOM))
     model = [q[k] for k in range(MODEL_COLUMNS.start, MODEL_COLUMNS.stop)]
     ops = CasadiOps()
-    x = None
+    x = dx = None
     if reynolds:
         # z[2] is the position in the trusted range at the element's Re (0: its lower edge,
         # 1: its upper edge); the range is linear in ln Re about the expansion point x0
@@ -89,9 +92,12 @@ def section_functions(tip: bool = True, hub: bool = True, smoothing: float = SMO
           "loss": LossModel(tip=tip, hub=hub, smoothing=smoothing), "ops": ops}
     if compressible:
         thickness, kappa, mach_ref = (q[MACH_COLUMN + k] for k in range(1, len(MACH_FIELDS)))
+        stall = [q[k] for k in range(STALL_COLUMNS.start, STALL_COLUMNS.stop)]
+        if reynolds:  # linear in ln Re about x0, like the trusted range
+            stall = [s + q[k] * dx for s, k in zip(
+                stall, range(STALL_SLOPE_COLUMNS.start, STALL_SLOPE_COLUMNS.stop), strict=True)]
         kw["polar"] = SmoothPolars.local_model_mach(
-            *model, thickness=thickness, kappa=kappa, mach_ref=mach_ref,
-            stall=[q[k] for k in range(STALL_COLUMNS.start, STALL_COLUMNS.stop)], ops=ops,
+            *model, thickness=thickness, kappa=kappa, mach_ref=mach_ref, stall=stall, ops=ops,
             smoothing=smoothing, x=x, compressibility=compressibility)
         kw["speed_of_sound"] = q[MACH_COLUMN]
     residual = inflow_residual(phi, **kw)[0]
