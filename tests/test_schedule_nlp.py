@@ -21,16 +21,23 @@ from schedule_cases import LIMITS, schedule_propeller, schedule_rotor
 from propsched.bem import OK, Operating, analyze, trim_pitch
 from propsched.bem.backend import NUMPY
 from propsched.bem.equations import LossModel, inflow_residual, section_loads
-from propsched.config import RunConfig
+from propsched.config import RunConfig, current, use
 from propsched.errors import UserError
 from propsched.geometry import load_propeller
-from propsched.schedule.casadi_polars import SmoothPolars
+from propsched.schedule.casadi_polars import MODEL_FIELDS, TRUSTED_FIELDS, SmoothPolars
 from propsched.schedule.derivative_check import check_derivatives
 from propsched.schedule.mission import mission_from_arrays
 from propsched.schedule.nlp import twist75
 from propsched.schedule.problem import ModeProblem
 from propsched.schedule.run import schedule_mission
-from propsched.schedule.sections import SMOOTHING, compiled_section_functions, section_functions
+from propsched.schedule.sections import (
+    MACH_FIELDS,
+    SECTION,
+    SMOOTHING,
+    STALL_FIELDS,
+    compiled_section_functions,
+    section_functions,
+)
 
 
 def brute_force(velocity, altitude, thrust, limits=LIMITS, rpm_lo=None, rpm_hi=None):
@@ -118,8 +125,13 @@ def test_casadi_section_function_is_the_shared_numpy_equations(compressible, rey
     res = inflow_residual(phi, **kw)[0]
     loads = section_loads(phi, rho=rho, **kw)
     ref = np.array([res, loads.dT_dr * sec.dr_m[s], loads.dQ_dr * sec.dr_m[s] * omega])
-    q = [v, rho, sec.r_m[s], sec.chord_m[s], sec.twist_rad[s], sec.dr_m[s], prop.blades,
-         prop.radius_m, prop.hub_radius_m, *model, *mach_q, nu, *trusted, *stall, *[0.0] * 4]
+    q = SECTION.vector(
+        velocity=v, rho=rho, r=sec.r_m[s], chord=sec.chord_m[s], twist=sec.twist_rad[s],
+        dr=sec.dr_m[s], blades=prop.blades, r_tip=prop.radius_m, r_hub=prop.hub_radius_m, nu=nu,
+        **dict(zip(MODEL_FIELDS, model, strict=True)),
+        **dict(zip(MACH_FIELDS, mach_q, strict=True)),
+        **dict(zip(TRUSTED_FIELDS, trusted, strict=True)),
+        **dict(zip(STALL_FIELDS, stall, strict=True)))
     funs_of = (section_functions(compressible=compressible, reynolds=reynolds),
                compiled_section_functions(compressible=compressible, reynolds=reynolds)[0])
     for funs in funs_of:
@@ -265,20 +277,19 @@ def test_ipopt_failure_is_retried_then_reported():
                                                        "trim start 2"]
 
 
-def test_uncompiled_fallback_gives_the_same_schedule(monkeypatch):
-    """Without a C compiler (PROPSCHED_NO_JIT=1) CasADi's virtual machine evaluates the same
-    functions: same solution to solver precision."""
+def test_uncompiled_fallback_gives_the_same_schedule():
+    """Without JIT compilation (``RunConfig(jit=False)``, ``PROPSCHED_NO_JIT=1`` on the
+    command line) CasADi's virtual machine evaluates the same functions: same solution to
+    solver precision."""
     _, sol = _three_step_solution()
-    monkeypatch.setenv("PROPSCHED_NO_JIT", "1")
-    compiled_section_functions.cache_clear()
-    try:
-        _, backend = compiled_section_functions()
-        assert "virtual machine" in backend
-        m = mission_from_arrays(STEPS["altitude_m"], STEPS["velocity_mps"], STEPS["thrust_N"],
-                                phase=["climb", "cruise", "descent"])
-        vm = ModeProblem("multi", m, schedule_propeller(), LIMITS).solve()
-    finally:
-        compiled_section_functions.cache_clear()
+    _, backend = compiled_section_functions(jit=False)
+    assert "virtual machine" in backend
+    m = mission_from_arrays(STEPS["altitude_m"], STEPS["velocity_mps"], STEPS["thrust_N"],
+                            phase=["climb", "cruise", "descent"])
+    with use(current().replace(jit=False)):
+        problem = ModeProblem("multi", m, schedule_propeller(), LIMITS)
+        vm = problem.solve()
+    assert "virtual machine" in problem.nlp.backend
     assert np.allclose(vm.rpm, sol.rpm, atol=1e-3)
     assert vm.energy == pytest.approx(sol.energy, rel=1e-9)
 

@@ -33,6 +33,14 @@ DATABASE_ENV = "PROPSCHED_POLARS"
 COMPRESSIBILITY_ENV = "PROPSCHED_COMPRESSIBILITY"
 NCRIT_ENV = "PROPSCHED_NCRIT"
 REYNOLDS_ENV = "PROPSCHED_REYNOLDS"
+#: set (not "0"): the NLP's section functions run on CasADi's virtual machine, not compiled C
+NO_JIT_ENV = "PROPSCHED_NO_JIT"
+#: set (not "0"): every NLP solve first checks its derivatives against finite differences
+CHECK_DERIVATIVES_ENV = "PROPSCHED_CHECK_DERIVATIVES"
+#: the C compiler and the cache base directory (the usual variables, read by the commands
+#: layer like the PROPSCHED_* ones)
+COMPILER_ENV = "CC"
+CACHE_HOME_ENV = "XDG_CACHE_HOME"
 
 
 @dataclass(frozen=True)
@@ -42,12 +50,22 @@ class RunConfig:
     ``polars``: a polar database file (None: the bundled one for ``ncrit``); ``ncrit``: the
     e^N transition setting of the bundled database to use (None: the default database, Ncrit
     9); ``compressibility``: one of :data:`COMPRESSIBILITY_MODELS`; ``reynolds``: one of
-    :data:`REYNOLDS_MODES`."""
+    :data:`REYNOLDS_MODES`.
+
+    Numerics and resources of the mission NLP (results do not depend on them): ``jit``
+    compiles its section functions to C (:mod:`propsched.schedule.sections`) with
+    ``c_compiler`` (None: ``cc``/``gcc`` on the PATH), cached under ``cache_home`` (None:
+    ``~/.cache``); ``check_derivatives`` compares its derivatives with finite differences
+    before every solve (a debug aid, slow)."""
 
     polars: str | None = None
     ncrit: float | None = None
     compressibility: str = "karman-tsien"
     reynolds: str = "flight"
+    jit: bool = True
+    check_derivatives: bool = False
+    c_compiler: str | None = None
+    cache_home: str | None = None
 
     def __post_init__(self):
         if self.compressibility not in COMPRESSIBILITY_MODELS:
@@ -87,7 +105,8 @@ def process_config() -> RunConfig:
 
 
 #: the environment variables :func:`to_environment` writes
-ENV_NAMES = (DATABASE_ENV, COMPRESSIBILITY_ENV, NCRIT_ENV, REYNOLDS_ENV)
+ENV_NAMES = (DATABASE_ENV, COMPRESSIBILITY_ENV, NCRIT_ENV, REYNOLDS_ENV, NO_JIT_ENV,
+             CHECK_DERIVATIVES_ENV)
 
 
 def set_process_config(config: RunConfig) -> None:
@@ -131,6 +150,13 @@ def from_environment(environ: Mapping[str, str], base: RunConfig | None = None) 
     value = environ.get(REYNOLDS_ENV, "").strip().lower()
     if value:
         changes["reynolds"] = value
+    for name, field, when_set in ((NO_JIT_ENV, "jit", False),
+                                  (CHECK_DERIVATIVES_ENV, "check_derivatives", True)):
+        if environ.get(name, "").strip() not in ("", "0"):
+            changes[field] = when_set
+    for name, field in ((COMPILER_ENV, "c_compiler"), (CACHE_HOME_ENV, "cache_home")):
+        if environ.get(name, "").strip():
+            changes[field] = environ[name]
     try:
         return cfg.replace(**changes)
     except UserError as exc:
@@ -144,4 +170,11 @@ def to_environment(config: RunConfig) -> dict[str, str]:
         env[DATABASE_ENV] = str(config.polars)
     if config.ncrit is not None:
         env[NCRIT_ENV] = repr(config.ncrit)
+    if not config.jit:
+        env[NO_JIT_ENV] = "1"
+    if config.check_derivatives:
+        env[CHECK_DERIVATIVES_ENV] = "1"
+    for name, value in ((COMPILER_ENV, config.c_compiler), (CACHE_HOME_ENV, config.cache_home)):
+        if value is not None:
+            env[name] = value
     return env

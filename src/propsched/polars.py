@@ -18,6 +18,7 @@ from dataclasses import dataclass
 from functools import lru_cache
 from importlib import resources
 from pathlib import Path
+from typing import Protocol
 
 import numpy as np
 
@@ -556,20 +557,46 @@ def stall_stats(cl: np.ndarray, trusted_min, trusted_max) -> np.ndarray:
                      np.take_along_axis(cl, i_max[..., None], -1)[..., 0]])
 
 
-def lookup(rows: np.ndarray, offsets, alpha, weights=None, n_levels: int = 1):
+@dataclass(frozen=True)
+class TableRows:
+    """The storage the one tabulated kernel (:func:`lookup`) reads: ``packed`` rows of
+    :func:`_pack_rows` (value and step to the next angle side by side: one gather per
+    element and level), or for Re-less tables that are evaluated too few times to repay the
+    packing (a design batch's blends) the ``plain`` flat ``(cl, cd)`` arrays (two gathers
+    per element). ``n_levels``: Reynolds levels per (design, section) row (packed only)."""
+
+    packed: np.ndarray | None = None
+    plain: tuple[np.ndarray, np.ndarray] | None = None
+    n_levels: int = 1
+
+    @classmethod
+    def pack(cls, cl: np.ndarray, cd: np.ndarray, log_re: np.ndarray | None) -> TableRows:
+        return cls(packed=_pack_rows(cl, cd, log_re),
+                   n_levels=1 if log_re is None else int(np.size(log_re)))
+
+
+def lookup(table: TableRows, offsets, alpha, weights=None):
     """The one tabulated-polar kernel: ``(cl, cd)`` at ``alpha`` of the table rows
     ``offsets + i`` (linear in alpha on the common grid, clamped at its ends), and with the
-    Hermite ``weights`` (4, ...) of a Reynolds-dependent table (``rows`` of :func:`_pack_rows`,
-    ``offsets`` at the element's lower level, ``n_levels`` levels) the mix of the element's two
-    bracketing Re levels."""
+    Hermite ``weights`` (4, ...) of a Reynolds-dependent table (packed ``table``, ``offsets``
+    at the element's lower level) the mix of the element's two bracketing Re levels
+    (:mod:`propsched.reynolds`). Its smooth counterpart for the mission NLP, the same data
+    and the same Re rule with cubic B-splines in alpha, is
+    :class:`propsched.schedule.casadi_polars.SmoothPolars`."""
     x = (np.asarray(alpha) - ALPHA_GRID_RAD[0]) * (1.0 / (ALPHA_GRID_RAD[1] - ALPHA_GRID_RAD[0]))
     x = np.clip(x, 0.0, ALPHA_GRID_RAD.size - 1.000001)
     i = x.astype(np.intp)
     frac = x - i
+    if table.plain is not None:
+        cl, cd = table.plain
+        k = offsets + i
+        cl0, cd0 = cl[k], cd[k]
+        return cl0 + frac * (cl[k + 1] - cl0), cd0 + frac * (cd[k + 1] - cd0)
+    rows = table.packed
     if weights is None:
         g = np.take(rows, offsets + i, axis=0)
         return g[..., 0] + frac * g[..., 1], g[..., 2] + frac * g[..., 3]
-    k = offsets + i * n_levels
+    k = offsets + i * table.n_levels
     v0 = np.take(rows, k, axis=0)  # level j
     v1 = np.take(rows, k + 1, axis=0)  # level j + 1: the next row
     v0 = v0[..., 0::2] + frac[..., None] * v0[..., 1::2]  # (cl, cd, m_cl, m_cd)
@@ -580,60 +607,67 @@ def lookup(rows: np.ndarray, offsets, alpha, weights=None, n_levels: int = 1):
     return cl, np.maximum(cd, 1e-6)
 
 
-class PolarTable:
-    """Stacked tabulated polars ``cl, cd`` of shape ``(..., n_sections, n_alpha)`` on the common
-    grid, or with ``log_re`` (L,) the ``ln Re`` of L Reynolds levels, ``(..., n_sections, L,
-    n_alpha)`` (each section at each level); evaluated by linear interpolation in alpha (and
-    :mod:`propsched.reynolds` in Re) with one vectorised gather per level.
+class RotorPolar(Protocol):
+    """What the BEM (:mod:`propsched.bem`) asks of a rotor's section polars: called as
+    ``polar(alpha, mach=None, re=None) -> (cl, cd)`` with ``alpha`` (..., P, S) (``mach``:
+    element Mach numbers, used when ``section_mach`` is not None; ``re``: element Reynolds
+    numbers, needed when ``reynolds_dependent``), with the data and trusted alpha ranges
+    (..., S) and :meth:`trusted_range` at the element Re. Implemented by the tabulated
+    polars (:class:`TabulatedPolars`) and by the NLP's spline polars
+    (:class:`propsched.schedule.casadi_polars.SmoothPolarTable`)."""
 
-    Calling it with ``alpha`` of shape ``(..., n_points, n_sections)`` (the BEM layout: designs x
-    operating points x sections, the design axis broadcasting with the table's leading axes)
-    returns ``(cl, cd)`` of the same shape; a Reynolds-dependent table also needs the element
-    Reynolds numbers ``re`` (same shape; clamped to the levels). Angles beyond the grid are
-    clamped to its ends (the BEM flags them through ``alpha_data_*``). With ``section_mach``
-    (per-section :class:`~propsched.compressibility.SectionMach` arrays of shape
-    (..., n_sections)), ``table(alpha, mach)`` returns the polars corrected to the element Mach
-    numbers ``mach`` (same shape as ``alpha``); without it ``mach`` is ignored.
+    section_mach: SectionMach | None
+    compressibility: str
+    alpha_data_min: np.ndarray
+    alpha_data_max: np.ndarray
+    alpha_trusted_min: np.ndarray
+    alpha_trusted_max: np.ndarray
 
-    ``alpha_trusted_min/max`` (..., n_sections) hold the trusted range of a Re-less table, and
-    of a Reynolds-dependent one its range at the levels' intersection (conservative);
-    :meth:`trusted_range` gives the range at the element Reynolds numbers (``level_trusted_*``
-    (..., n_sections, L) interpolated linearly in ``ln Re``).
-    """
+    @property
+    def reynolds_dependent(self) -> bool: ...
 
-    def __init__(self, cl: np.ndarray, cd: np.ndarray, alpha_data_min, alpha_data_max,
-                 alpha_trusted_min, alpha_trusted_max, section_mach: SectionMach | None = None,
-                 log_re: np.ndarray | None = None, compressibility: str = "karman-tsien"):
-        self.cl = np.ascontiguousarray(cl, dtype=float)
-        self.cd = np.ascontiguousarray(cd, dtype=float)
-        self.log_re = None if log_re is None else np.asarray(log_re, dtype=float)
-        self.compressibility = compressibility
-        self.alpha_data_min = np.asarray(alpha_data_min, dtype=float)
-        self.alpha_data_max = np.asarray(alpha_data_max, dtype=float)
-        tmin = np.asarray(alpha_trusted_min, dtype=float)
-        tmax = np.asarray(alpha_trusted_max, dtype=float)
-        #: (4, ..., n_sections[, L]) stall angles and lift extremes (:func:`stall_stats`)
-        self.stall = stall_stats(self.cl, tmin, tmax)
-        if self.log_re is not None:
-            self.level_trusted_min, self.level_trusted_max = tmin, tmax
-            tmin, tmax = tmin.max(axis=-1), tmax.min(axis=-1)
-        self.alpha_trusted_min, self.alpha_trusted_max = tmin, tmax
-        self._n = ALPHA_GRID_RAD.size
-        n_lev = 1 if self.log_re is None else self.log_re.size
-        lead = self.cl.shape[:-2] if self.log_re is None else self.cl.shape[:-3]
-        n_sec = self.cl.shape[len(lead)]
-        # row offset of each (design, section) table in the flattened array, laid out so it
-        # broadcasts against alpha of shape (*lead, n_points, n_sections)
-        rows = np.arange(int(np.prod(lead, dtype=int)) * n_sec).reshape(*lead, 1, n_sec)
-        self._offset = rows * (self._n * n_lev)
-        self._rows = _pack_rows(self.cl, self.cd, self.log_re)
-        self.section_mach = section_mach
-        self._mach = None
-        if section_mach is not None:  # (*lead, 1, S): broadcasts like the row offsets
-            self._mach = SectionMach(*(np.broadcast_to(np.asarray(a, dtype=float),
-                                                       (*lead, n_sec))[..., None, :]
-                                       for a in (section_mach.thickness, section_mach.kappa,
-                                                 section_mach.mach_ref)))
+    def trusted_range(self, re=None) -> tuple[np.ndarray, np.ndarray]: ...
+
+    def __call__(self, alpha, mach=None, re=None) -> tuple[np.ndarray, np.ndarray]: ...
+
+
+class PolarArrays(Protocol):
+    """Re-less section polars given as plain arrays on the common grid (``cl, cd``
+    (D, S, n_alpha), ranges (D or 1, S), optional Mach data): the input of
+    :meth:`propsched.bem.CasePolars.from_table` besides a :class:`PolarTable` (e.g. the
+    design loop's blends, :class:`propsched.design.blade.SectionPolars`)."""
+
+    cl: np.ndarray
+    cd: np.ndarray
+    alpha_data_min: np.ndarray
+    alpha_data_max: np.ndarray
+    alpha_trusted_min: np.ndarray
+    alpha_trusted_max: np.ndarray
+    section_mach: SectionMach | None
+    compressibility: str
+
+
+class TabulatedPolars:
+    """The one tabulated polar model (a :class:`RotorPolar`): linear interpolation in alpha on
+    the common grid, for Reynolds-dependent tables the Hermite rule in ln Re between levels
+    (:mod:`propsched.reynolds`) with the trusted range and stall data linear in ln Re, and
+    the Mach correction of :func:`propsched.compressibility.compressible` on top, all through
+    :func:`lookup`. The BEM's fast paths use the per-element views (:meth:`element_offsets`,
+    :meth:`element_reynolds`, :meth:`element_mach_data`, :meth:`at`).
+
+    Subclasses (:class:`PolarTable`, :class:`propsched.bem.CasePolars`) set ``_table``
+    (:class:`TableRows`), ``_offset`` (row offsets (..., 1, S) broadcasting against alpha
+    (..., P, S)), ``_mach`` (:class:`SectionMach` arrays laid out like ``_offset``, or None),
+    ``stall`` ((4, ..., S[, L]) :func:`stall_stats`, or None: no stall limits), ``log_re``,
+    ``compressibility``, the ``alpha_*`` ranges (..., S) and, for a Reynolds-dependent
+    table, ``level_trusted_min/max`` (..., S, L)."""
+
+    _table: TableRows
+    _offset: np.ndarray
+    _mach: SectionMach | None
+    stall: np.ndarray | None
+    log_re: np.ndarray | None
+    compressibility: str
 
     @property
     def reynolds_dependent(self) -> bool:
@@ -641,18 +675,18 @@ class PolarTable:
 
     def __call__(self, alpha, mach=None, re=None):
         if self.log_re is None:
-            cl, cd = lookup(self._rows, self._offset, alpha)
+            cl, cd = lookup(self._table, self._offset, alpha)
         else:
             if re is None:
                 raise ValueError("a Reynolds-dependent polar table needs the element Re")
             shape = np.broadcast_shapes(np.shape(alpha), np.shape(re), self._offset.shape)
             el = self.element_reynolds(shape, np.broadcast_to(re, shape).reshape(-1))
-            cl, cd = lookup(self._rows, el.offsets.reshape(shape), alpha,
-                            el.weights.reshape(4, *shape), self.log_re.size)
+            cl, cd = lookup(self._table, el.offsets.reshape(shape), alpha,
+                            el.weights.reshape(4, *shape))
         if mach is None or self._mach is None:
             return cl, cd
-        return compressible(cl, cd, mach, self._mach, model=self.compressibility,
-                            stall=(alpha, *self.stall_data(re)))
+        stall = None if self.stall is None else (alpha, *self.stall_data(re))
+        return compressible(cl, cd, mach, self._mach, model=self.compressibility, stall=stall)
 
     def stall_data(self, re=None):
         """:func:`stall_stats` at the element Reynolds numbers ``re`` (..., n_points,
@@ -692,11 +726,66 @@ class PolarTable:
     def at(self, offsets, reynolds: ElementReynolds | None = None):
         """``alpha -> (cl, cd)`` of the flat elements with table ``offsets`` (Mach 0; for a
         Reynolds-dependent table ``reynolds`` of those elements, whose offsets are used)."""
+        table = self._table
         if reynolds is None:
-            return lambda alpha: lookup(self._rows, offsets, alpha)
-        n_lev = self.log_re.size
-        return lambda alpha: lookup(self._rows, reynolds.offsets, alpha, reynolds.weights,
-                                    n_lev)
+            return lambda alpha: lookup(table, offsets, alpha)
+        return lambda alpha: lookup(table, reynolds.offsets, alpha, reynolds.weights)
+
+
+class PolarTable(TabulatedPolars):
+    """Stacked tabulated polars ``cl, cd`` of shape ``(..., n_sections, n_alpha)`` on the common
+    grid, or with ``log_re`` (L,) the ``ln Re`` of L Reynolds levels, ``(..., n_sections, L,
+    n_alpha)`` (each section at each level); evaluated by the one kernel :func:`lookup`
+    (:class:`TabulatedPolars`) with one vectorised gather per level.
+
+    Calling it with ``alpha`` of shape ``(..., n_points, n_sections)`` (the BEM layout: designs x
+    operating points x sections, the design axis broadcasting with the table's leading axes)
+    returns ``(cl, cd)`` of the same shape; a Reynolds-dependent table also needs the element
+    Reynolds numbers ``re`` (same shape; clamped to the levels). Angles beyond the grid are
+    clamped to its ends (the BEM flags them through ``alpha_data_*``). With ``section_mach``
+    (per-section :class:`~propsched.compressibility.SectionMach` arrays of shape
+    (..., n_sections)), ``table(alpha, mach)`` returns the polars corrected to the element Mach
+    numbers ``mach`` (same shape as ``alpha``); without it ``mach`` is ignored.
+
+    ``alpha_trusted_min/max`` (..., n_sections) hold the trusted range of a Re-less table, and
+    of a Reynolds-dependent one its range at the levels' intersection (conservative);
+    :meth:`trusted_range` gives the range at the element Reynolds numbers (``level_trusted_*``
+    (..., n_sections, L) interpolated linearly in ``ln Re``).
+    """
+
+    def __init__(self, cl: np.ndarray, cd: np.ndarray, alpha_data_min, alpha_data_max,
+                 alpha_trusted_min, alpha_trusted_max, section_mach: SectionMach | None = None,
+                 log_re: np.ndarray | None = None, compressibility: str = "karman-tsien"):
+        self.cl = np.ascontiguousarray(cl, dtype=float)
+        self.cd = np.ascontiguousarray(cd, dtype=float)
+        self.log_re = None if log_re is None else np.asarray(log_re, dtype=float)
+        self.compressibility = compressibility
+        self.alpha_data_min = np.asarray(alpha_data_min, dtype=float)
+        self.alpha_data_max = np.asarray(alpha_data_max, dtype=float)
+        tmin = np.asarray(alpha_trusted_min, dtype=float)
+        tmax = np.asarray(alpha_trusted_max, dtype=float)
+        #: (4, ..., n_sections[, L]) stall angles and lift extremes (:func:`stall_stats`)
+        self.stall = stall_stats(self.cl, tmin, tmax)
+        if self.log_re is not None:
+            self.level_trusted_min, self.level_trusted_max = tmin, tmax
+            tmin, tmax = tmin.max(axis=-1), tmax.min(axis=-1)
+        self.alpha_trusted_min, self.alpha_trusted_max = tmin, tmax
+        n_alpha = ALPHA_GRID_RAD.size
+        n_lev = 1 if self.log_re is None else self.log_re.size
+        lead = self.cl.shape[:-2] if self.log_re is None else self.cl.shape[:-3]
+        n_sec = self.cl.shape[len(lead)]
+        # row offset of each (design, section) table in the flattened array, laid out so it
+        # broadcasts against alpha of shape (*lead, n_points, n_sections)
+        rows = np.arange(int(np.prod(lead, dtype=int)) * n_sec).reshape(*lead, 1, n_sec)
+        self._offset = rows * (n_alpha * n_lev)
+        self._table = TableRows.pack(self.cl, self.cd, self.log_re)
+        self.section_mach = section_mach
+        self._mach = None
+        if section_mach is not None:  # (*lead, 1, S): broadcasts like the row offsets
+            self._mach = SectionMach(*(np.broadcast_to(np.asarray(a, dtype=float),
+                                                       (*lead, n_sec))[..., None, :]
+                                       for a in (section_mach.thickness, section_mach.kappa,
+                                                 section_mach.mach_ref)))
 
     @classmethod
     def stack(cls, tables: list[PolarTable]) -> PolarTable:

@@ -14,7 +14,7 @@ import math
 import numpy as np
 
 from propsched.bem.blocks import join, point_blocks, run_blocks
-from propsched.bem.cases import CasePolars, tabulated
+from propsched.bem.cases import tabulated
 from propsched.bem.equations import (
     ElementGeometry,
     LossModel,
@@ -95,10 +95,8 @@ class ElementResidual:
         self._packed = np.stack([flat(x) for x in (theta, g.r, g.r_hub, g.sigma, g.tip, g.hub,
                                                    v, w)])
         pol = rotor.polars
-        if hasattr(pol, "element_offsets"):  # PolarTable or CasePolars: per-element views
+        if tabulated(pol):  # PolarTable or CasePolars: per-element views
             self._table = pol
-        elif tabulated(pol):
-            self._table = CasePolars.from_table(pol)
         else:
             self._table, self._polar = None, pol
         # Reynolds-dependent polars: the (phi-independent) element Reynolds numbers and their

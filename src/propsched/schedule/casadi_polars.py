@@ -80,7 +80,14 @@ def _mix(parts, k, w):
 
 
 class SmoothPolars:
-    """Per-section C2 cubic B-spline fits of a :class:`PolarTable` (one design, S sections),
+    """The NLP's counterpart of the one tabulated polar model
+    (:class:`propsched.polars.TabulatedPolars`, kernel :func:`propsched.polars.lookup`): the
+    same table data, the same Hermite rule in ln Re with the same PCHIP level slopes, the same
+    trusted range and stall data (linear in ln Re) and the same Mach correction
+    (:func:`propsched.compressibility.compressible`), with the linear interpolation in alpha
+    replaced by a C2 spline fit (module docstring).
+
+    Per-section C2 cubic B-spline fits of a :class:`PolarTable` (one design, S sections),
     for a Reynolds-dependent table one fit per section and Re level of the polar and of its
     ln-Re slopes (the Hermite data of :mod:`propsched.reynolds`), so the NLP's polar is the
     same Hermite mix in ln Re of spline polars: C2 in alpha, C1 in ln Re.
@@ -94,7 +101,7 @@ class SmoothPolars:
                  ridge: float = RIDGE):
         cl = np.asarray(table.cl, dtype=float)
         cd = np.asarray(table.cd, dtype=float)
-        self.log_re = getattr(table, "log_re", None)
+        self.log_re = table.log_re
         n_lev = 1 if self.log_re is None else self.log_re.size
         if cl.ndim == (3 if self.log_re is None else 4):  # stacked (1, S, [L,] n) tables
             if cl.shape[0] != 1:
@@ -102,7 +109,7 @@ class SmoothPolars:
             cl, cd = cl[0], cd[0]
         self.n_sections = cl.shape[0]
         self.n_levels = n_lev
-        self.compressibility = getattr(table, "compressibility", "karman-tsien")
+        self.compressibility = table.compressibility
         lo, hi = float(ALPHA_GRID_RAD[0]), float(ALPHA_GRID_RAD[-1])
         self.n_int = round((hi - lo) / spacing_rad)
         self.h = (hi - lo) / self.n_int
@@ -332,8 +339,9 @@ class SmoothPolars:
 
 
 class SmoothPolarTable:
-    """The spline polars behind the rotor-polar interface (one design, S sections): a callable
-    ``(alpha, mach=None, re=None) -> (cl, cd)`` with the table's ``alpha_*`` ranges."""
+    """The spline polars as a :class:`propsched.polars.RotorPolar` (one design, S sections):
+    a callable ``(alpha, mach=None, re=None) -> (cl, cd)`` with the table's ``alpha_*``
+    ranges, so the numpy BEM runs on exactly the NLP's polars."""
 
     def __init__(self, smooth: SmoothPolars):
         s = smooth

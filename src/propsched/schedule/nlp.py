@@ -76,17 +76,18 @@ bounds and starting point are set per solve, so branch re-solves cost no rebuild
 from __future__ import annotations
 
 import math
-import os
 import time
 from dataclasses import dataclass, field
 
 import numpy as np
 
 from propsched.bem.equations import LossModel
+from propsched.config import RunConfig
+from propsched.config import current as current_config
 from propsched.errors import InternalError
 from propsched.reynolds import element_reynolds
 from propsched.schedule.callbacks import CallbackErrors, ctrl_c_recorded, make_callbacks
-from propsched.schedule.casadi_polars import SmoothPolars
+from propsched.schedule.casadi_polars import MODEL_FIELDS, TRUSTED_FIELDS, SmoothPolars
 from propsched.schedule.derivative_check import check_derivatives
 from propsched.schedule.layout import (
     OMEGA_PER_U,
@@ -104,22 +105,17 @@ from propsched.schedule.layout import (
 )
 from propsched.schedule.sections import (
     CHUNK,
-    MODEL_COLUMNS,
-    NU_COLUMN,
-    SECTION_FIELDS,
     SMOOTHING,
-    STALL_COLUMNS,
-    STALL_SLOPE_COLUMNS,
-    TRUSTED_COLUMNS,
+    STALL_FIELDS,
+    STALL_SLOPE_FIELDS,
     BufferedMap,
+    SectionData,
     compiled_section_functions,
     set_mach_columns,
 )
 
 ELASTIC_PENALTY = 10.0  # rho_el, per unit relative thrust shortfall (objective is O(1))
 SUCCESS = ("Solve_Succeeded", "Solved_To_Acceptable_Level")
-#: Set to 1 to compare the assembled derivatives with finite differences before every solve.
-DEBUG_ENV = "PROPSCHED_CHECK_DERIVATIVES"
 
 
 @dataclass
@@ -218,15 +214,21 @@ class MissionNLP:
 
     ``var_of_step[i]`` is the rpm variable of step i (``arange(N)`` for "multi", the level index
     for "three"), ``var_names`` their names for messages. ``couple_rpm`` / ``couple_pitch`` add
-    the consecutive-step coupling rows.
+    the consecutive-step coupling rows. ``config`` (default: the active
+    :class:`~propsched.config.RunConfig`) says whether the section functions are compiled
+    (``jit``, ``c_compiler``, ``cache_home``) and whether every solve first checks the
+    derivatives (``check_derivatives``).
     """
 
     def __init__(self, rotor_geometry: dict, smooth: SmoothPolars, var_of_step,
                  couple_rpm: bool = False, couple_pitch: bool = False,
                  loss: LossModel = LossModel(), ipopt_options: dict | None = None,
                  var_names=None, step_numbers=None,
-                 objective: PowertrainObjective | None = None):
+                 objective: PowertrainObjective | None = None,
+                 config: RunConfig | None = None):
         import casadi as ca
+
+        self.config = cfg = config if config is not None else current_config()
 
         self.objective = objective
         self.geom = rotor_geometry
@@ -264,9 +266,11 @@ class MissionNLP:
         self.reynolds = smooth.reynolds_dependent
         (val, jac, hes), self.backend = compiled_section_functions(
             loss.tip, loss.hub, SMOOTHING, self.compressible, self.reynolds,
-            smooth.compressibility)
+            smooth.compressibility, jit=cfg.jit, compiler=cfg.c_compiler,
+            cache_home=cfg.cache_home)
         self._z = np.zeros((M, 3))
-        self._q = np.zeros((M, len(SECTION_FIELDS)))
+        self._data = SectionData(M)  # the named section inputs q of every instance
+        self._q = self._data.array
         self._w = np.zeros((M, 3))
         self._val = BufferedMap(val, M, [self._z, self._q], 3)
         self._jac = BufferedMap(jac, M, [self._z, self._q], 9)
@@ -434,23 +438,20 @@ class MissionNLP:
         self.data = data
         g = self.geom
         st, sec = self.step_of_inst, self.sec_of_inst
-        q = self._q
-        q[:, 0] = data.velocity[st]
-        q[:, 1] = data.rho[st]
-        q[:, 2] = g["r"][sec]
-        q[:, 3] = g["chord"][sec]
-        q[:, 4] = g["twist"][sec]
-        q[:, 5] = g["dr"][sec]
-        q[:, 6] = g["blades"]
-        q[:, 7] = g["r_tip"]
-        q[:, 8] = g["r_hub"]
+        q = self._data
+        q["velocity"] = data.velocity[st]
+        q["rho"] = data.rho[st]
+        for name in ("r", "chord", "twist", "dr"):
+            q[name] = g[name][sec]
+        for name in ("blades", "r_tip", "r_hub"):
+            q[name] = g[name]
         if self.compressible:
             set_mach_columns(q, data.speed_of_sound, self.smooth.section_mach, st, sec,
                              None if self.reynolds else self.smooth.stall_data())
         if self.reynolds:
             if data.nu is None:
                 raise ValueError("a Reynolds-dependent NLP needs MissionData.nu")
-            q[:, NU_COLUMN] = data.nu[st]
+            q["nu"] = data.nu[st]
         self._cache_key = None
         self._w_p = (data.dt / data.e_ref)  # objective weight of P_i (or of F_i)
 
@@ -494,26 +495,23 @@ class MissionNLP:
         S = self.n_sections
         alpha = var["alpha"].reshape(self.n_steps, S)
         rows = max(1, CHUNK // S)  # the spline's temporaries (~240 B per instance) in chunks
-        n_model = MODEL_COLUMNS.stop - MODEL_COLUMNS.start
+        q = self._data
         re = None
         if self.reynolds:
-            q = self._q
-            re = element_reynolds(q[:, 3], q[:, 0], self._z[:, 0], q[:, 2], q[:, NU_COLUMN])
+            re = element_reynolds(q["chord"], q["velocity"], self._z[:, 0], q["r"], q["nu"])
             re = re.reshape(self.n_steps, S)
             trusted = self.smooth.trusted_model(re)
-            for k, col in enumerate(range(TRUSTED_COLUMNS.start, TRUSTED_COLUMNS.stop)):
-                q[:, col] = trusted[k].ravel()
+            q.set_group(TRUSTED_FIELDS, np.stack(trusted))
             lo, hi = trusted[0], trusted[2]
             alpha = lo + alpha * (hi - lo)
             if self.compressible:
                 model = self.smooth.stall_model(re)
-                for k in range(len(model) // 2):
-                    q[:, STALL_COLUMNS.start + k] = model[2 * k].ravel()
-                    q[:, STALL_SLOPE_COLUMNS.start + k] = model[2 * k + 1].ravel()
+                q.set_group(STALL_FIELDS, np.stack(model[0::2]))
+                q.set_group(STALL_SLOPE_FIELDS, np.stack(model[1::2]))
         for a in range(0, self.n_steps, rows):
             part = None if re is None else re[a:a + rows]
-            self._q[a * S:(a + rows) * S, MODEL_COLUMNS] = \
-                self.smooth.model_inputs(alpha[a:a + rows], part).reshape(n_model, -1).T
+            q.set_group(MODEL_FIELDS, self.smooth.model_inputs(alpha[a:a + rows], part),
+                        slice(a * S, (a + rows) * S))
         self._cache_key = key
         self._cache = Point(x=x, var=var, vals=self._val().T.copy())
         return self._cache
@@ -625,7 +623,7 @@ class MissionNLP:
         an :class:`InternalError` (build a new NLP instead)."""
         self.solver = self._callbacks = None
         self._val = self._jac = self._hes = None
-        self._z = self._q = self._w = None
+        self._z = self._q = self._data = self._w = None
         self._cache = self._cache_key = None
         self.layout.release_derivatives()
         self.jac_sp = self.hess_sp = None
@@ -650,8 +648,9 @@ class MissionNLP:
 
         An exception inside a callback is re-raised after the solve
         (:class:`propsched.errors.InternalError`, or ``KeyboardInterrupt`` as itself); with
-        ``PROPSCHED_CHECK_DERIVATIVES=1`` the derivatives at ``x0`` are first checked against
-        finite differences and an :class:`InternalError` names the wrong entries."""
+        the configuration's ``check_derivatives`` (``PROPSCHED_CHECK_DERIVATIVES=1`` on the
+        command line) the derivatives at ``x0`` are first checked against finite differences
+        and an :class:`InternalError` names the wrong entries."""
         if self.released:
             raise InternalError(self._released_message("solved"))
         x0 = np.asarray(x0, dtype=float)
@@ -662,7 +661,7 @@ class MissionNLP:
             x0[self.layout.x["shaft_power"]] = (pt.vals[POWER].reshape(
                 self.n_steps, self.n_sections).sum(axis=1) / self.objective.power_scale)
         x0 = np.clip(x0, lbx, ubx)
-        if os.environ.get(DEBUG_ENV, "") not in ("", "0"):
+        if self.config.check_derivatives:
             bad = check_derivatives(self, x0)
             if bad:
                 raise InternalError(f"{len(bad)} wrong derivative entries, e.g. "

@@ -1,7 +1,8 @@
 """The per-section CasADi functions of the mission NLP: one blade element of one step.
 
 ``z = (Omega, pitch, alpha)`` are the element's unknowns (the angle of attack; the inflow
-angle is ``phi = twist + pitch - alpha``), ``q`` (:data:`SECTION_FIELDS`) its data; the value
+angle is ``phi = twist + pitch - alpha``), ``q`` its data, laid out by name
+(:class:`SectionLayout`, :data:`SECTION`; written by :class:`SectionData`); the value
 is ``[R, dT, dP]`` (Ning's residual, element thrust and power) from the shared BEM equations
 :func:`propsched.bem.equations.inflow_residual` and :func:`propsched.bem.equations.section_loads`,
 with exact AD Jacobian and weighted Hessian.
@@ -28,26 +29,84 @@ from propsched.schedule.casadi_polars import MODEL_FIELDS, TRUSTED_FIELDS, Smoot
 
 SMOOTHING = 1e-3  # smooth |.|, max(.) width used in the NLP equations
 
-#: Inputs ``q`` of the per-section function, in order (SI units); the four Mach fields feed the
-#: Mach correction (:mod:`propsched.compressibility`) and are ignored by Mach-0 builds, the
-#: kinematic viscosity the element Reynolds number (ignored by Re-less builds).
+#: The named fields of the per-instance input ``q`` of the section functions (SI units), in
+#: groups: the element's flight condition and geometry; the polar's local model
+#: (:data:`propsched.schedule.casadi_polars.MODEL_FIELDS`); the Mach-correction data
+#: (ignored by Mach-0 builds); the kinematic viscosity of the element Reynolds number and the
+#: trusted range at it (ignored by Re-less builds); the element's stall angles and lift
+#: extremes (Mach correction: no lift rise beyond them) and their slopes in ln Re (Re builds).
+GEOMETRY_FIELDS = ("velocity", "rho", "r", "chord", "twist", "dr", "blades", "r_tip", "r_hub")
 MACH_FIELDS = ("speed_of_sound", "thickness", "kappa", "mach_ref")
 REYNOLDS_FIELDS = ("nu",)
-#: the element's stall angles and lift extremes (Mach correction: no lift rise beyond them)
 STALL_FIELDS = ("stall_alpha_min", "stall_alpha_max", "stall_cl_min", "stall_cl_max")
-#: their slopes in ln Re at the expansion point (Reynolds-dependent builds)
 STALL_SLOPE_FIELDS = tuple(f"{name}_x" for name in STALL_FIELDS)
-SECTION_FIELDS = ("velocity", "rho", "r", "chord", "twist", "dr", "blades", "r_tip", "r_hub",
-                  *MODEL_FIELDS, *MACH_FIELDS, *REYNOLDS_FIELDS, *TRUSTED_FIELDS,
-                  *STALL_FIELDS, *STALL_SLOPE_FIELDS)
-N_GEOM = 9
-#: columns of ``q`` holding the spline's local model, the Mach-correction data and nu
-MODEL_COLUMNS = slice(N_GEOM, N_GEOM + len(MODEL_FIELDS))
-MACH_COLUMN = MODEL_COLUMNS.stop
-NU_COLUMN = MACH_COLUMN + len(MACH_FIELDS)
-TRUSTED_COLUMNS = slice(NU_COLUMN + 1, NU_COLUMN + 1 + len(TRUSTED_FIELDS))
-STALL_COLUMNS = slice(TRUSTED_COLUMNS.stop, TRUSTED_COLUMNS.stop + len(STALL_FIELDS))
-STALL_SLOPE_COLUMNS = slice(STALL_COLUMNS.stop, STALL_COLUMNS.stop + len(STALL_FIELDS))
+SECTION_FIELDS = (*GEOMETRY_FIELDS, *MODEL_FIELDS, *MACH_FIELDS, *REYNOLDS_FIELDS,
+                  *TRUSTED_FIELDS, *STALL_FIELDS, *STALL_SLOPE_FIELDS)
+
+
+class SectionLayout:
+    """The named column layout of the section input ``q``: one place that says which
+    column holds which field, used by the CasADi functions (:func:`section_functions`, on the
+    symbol ``q`` of one instance) and by the NLP's data (:class:`SectionData`, on the (M, k)
+    array of all instances)."""
+
+    def __init__(self, fields: tuple[str, ...] = SECTION_FIELDS):
+        self.fields = fields
+        self._column = {name: k for k, name in enumerate(fields)}
+        if len(self._column) != len(fields):
+            raise ValueError("section input fields must be unique")
+
+    @property
+    def width(self) -> int:
+        return len(self.fields)
+
+    def column(self, name: str) -> int:
+        return self._column[name]
+
+    def columns(self, names) -> slice:
+        """The contiguous columns of the group ``names`` (in that order)."""
+        start = self._column[names[0]]
+        if [self._column[n] for n in names] != list(range(start, start + len(names))):
+            raise ValueError(f"fields {names} are not contiguous in the section input")
+        return slice(start, start + len(names))
+
+    def take(self, q, names) -> list:
+        """``[q[column(n)] for n in names]``: the fields of one instance's input (a CasADi
+        symbol or a numpy vector)."""
+        return [q[self._column[n]] for n in names]
+
+    def vector(self, **values) -> np.ndarray:
+        """One instance's ``q`` from field values by name (unnamed fields 0)."""
+        q = np.zeros(self.width)
+        for name, value in values.items():
+            q[self._column[name]] = value
+        return q
+
+
+#: the layout of the NLP's section input
+SECTION = SectionLayout()
+
+
+class SectionData:
+    """The section inputs ``q`` (M, :attr:`SectionLayout.width`) of M instances, written and
+    read by field name (columns are views into ``array``, which the mapped CasADi functions
+    read in place)."""
+
+    def __init__(self, n: int, layout: SectionLayout = SECTION):
+        self.layout = layout
+        self.array = np.zeros((n, layout.width))
+
+    def __getitem__(self, name: str) -> np.ndarray:
+        return self.array[:, self.layout.column(name)]
+
+    def __setitem__(self, name: str, values) -> None:
+        self.array[:, self.layout.column(name)] = values
+
+    def set_group(self, names, values, rows=slice(None)) -> None:
+        """Fields ``names`` of instances ``rows`` from ``values`` (k, n_rows) (one row per
+        field)."""
+        self.array[rows, self.layout.columns(names)] = np.asarray(values).reshape(
+            len(names), -1).T
 
 
 @lru_cache(maxsize=8)
@@ -60,7 +119,7 @@ def section_functions(tip: bool = True, hub: bool = True, smoothing: float = SMO
     element's ``ln Re = ln(c sqrt(V^2 + (Omega r)^2) / nu)``).
 
     ``val(z, q) -> [R, dT, dP]`` with ``z = (Omega, pitch, alpha)`` (inflow angle
-    ``phi = twist + pitch - alpha``) and ``q`` = SECTION_FIELDS:
+    ``phi = twist + pitch - alpha``) and ``q`` laid out as :data:`SECTION`:
     Ning's residual, the element thrust ``dT/dr dr`` [N] and power ``Omega dQ/dr dr`` [W];
     ``jac(z, q) -> vec(d[R, dT, dP]/dz)`` (column-major 3x3); ``hess(z, q, w) -> upper triangle
     (00, 01, 02, 11, 12, 22)`` of ``d2(w . [R, dT, dP])/dz2``.
@@ -68,18 +127,18 @@ def section_functions(tip: bool = True, hub: bool = True, smoothing: float = SMO
     import casadi as ca
 
     z = ca.SX.sym("z", 3)
-    q = ca.SX.sym("q", len(SECTION_FIELDS))
+    q = ca.SX.sym("q", SECTION.width)
     omega, pitch, alpha = z[0], z[1], z[2]
-    v, rho, r, chord, twist, dr, blades, r_tip, r_hub = (q[k] for k in range(N_GEOM))
-    model = [q[k] for k in range(MODEL_COLUMNS.start, MODEL_COLUMNS.stop)]
+    v, rho, r, chord, twist, dr, blades, r_tip, r_hub = SECTION.take(q, GEOMETRY_FIELDS)
+    model = SECTION.take(q, MODEL_FIELDS)
     ops = CasadiOps()
     x = dx = None
     if reynolds:
         # z[2] is the position in the trusted range at the element's Re (0: its lower edge,
         # 1: its upper edge); the range is linear in ln Re about the expansion point x0
-        x = ca.log(element_reynolds(chord, v, omega, r, q[NU_COLUMN], ops))
-        tlo, tlo_x, thi, thi_x = (q[k] for k in range(TRUSTED_COLUMNS.start,
-                                                      TRUSTED_COLUMNS.stop))
+        (nu,) = SECTION.take(q, REYNOLDS_FIELDS)
+        x = ca.log(element_reynolds(chord, v, omega, r, nu, ops))
+        tlo, tlo_x, thi, thi_x = SECTION.take(q, TRUSTED_FIELDS)
         dx = x - model[MODEL_FIELDS.index("x0")]
         lo = tlo + tlo_x * dx
         alpha = lo + z[2] * (thi + thi_x * dx - lo)
@@ -91,15 +150,15 @@ def section_functions(tip: bool = True, hub: bool = True, smoothing: float = SMO
           "polar": SmoothPolars.local_model(*model, x=x),
           "loss": LossModel(tip=tip, hub=hub, smoothing=smoothing), "ops": ops}
     if compressible:
-        thickness, kappa, mach_ref = (q[MACH_COLUMN + k] for k in range(1, len(MACH_FIELDS)))
-        stall = [q[k] for k in range(STALL_COLUMNS.start, STALL_COLUMNS.stop)]
+        speed_of_sound, thickness, kappa, mach_ref = SECTION.take(q, MACH_FIELDS)
+        stall = SECTION.take(q, STALL_FIELDS)
         if reynolds:  # linear in ln Re about x0, like the trusted range
-            stall = [s + q[k] * dx for s, k in zip(
-                stall, range(STALL_SLOPE_COLUMNS.start, STALL_SLOPE_COLUMNS.stop), strict=True)]
+            stall = [s + s_x * dx for s, s_x in zip(
+                stall, SECTION.take(q, STALL_SLOPE_FIELDS), strict=True)]
         kw["polar"] = SmoothPolars.local_model_mach(
             *model, thickness=thickness, kappa=kappa, mach_ref=mach_ref, stall=stall, ops=ops,
             smoothing=smoothing, x=x, compressibility=compressibility)
-        kw["speed_of_sound"] = q[MACH_COLUMN]
+        kw["speed_of_sound"] = speed_of_sound
     residual = inflow_residual(phi, **kw)[0]
     loads = section_loads(phi, rho=rho, **kw)
     out = ca.vertcat(residual, loads.dT_dr * dr, loads.dQ_dr * dr * omega)
@@ -112,41 +171,45 @@ def section_functions(tip: bool = True, hub: bool = True, smoothing: float = SMO
     return val, jac, hes
 
 
-def set_mach_columns(q, speed_of_sound, section_mach, step, section, stall=None) -> None:
-    """Fill the :data:`MACH_FIELDS` columns of the instance inputs ``q`` (rows = instances of
+def set_mach_columns(data: SectionData, speed_of_sound, section_mach, step, section,
+                     stall=None) -> None:
+    """Fill the :data:`MACH_FIELDS` of the instance inputs ``data`` (rows = instances of
     steps ``step`` and sections ``section``) for a Mach-corrected build, and the
-    :data:`STALL_FIELDS` from ``stall`` (4 arrays per section, or per instance)."""
+    :data:`STALL_FIELDS` from ``stall`` (4 arrays per section)."""
     if stall is not None:
-        for k, col in enumerate(range(STALL_COLUMNS.start, STALL_COLUMNS.stop)):
-            values = np.asarray(stall[k])
-            q[:, col] = values[section] if values.shape[-1] != q.shape[0] else values
+        for name, values in zip(STALL_FIELDS, stall, strict=True):
+            data[name] = np.asarray(values)[section]
     if speed_of_sound is None:
         raise ValueError("a Mach-corrected NLP needs MissionData.speed_of_sound")
-    q[:, MACH_COLUMN] = speed_of_sound[step]
-    q[:, MACH_COLUMN + 1] = section_mach.thickness[section]
-    q[:, MACH_COLUMN + 2] = section_mach.kappa[section]
-    q[:, MACH_COLUMN + 3] = section_mach.mach_ref[section]
+    data["speed_of_sound"] = speed_of_sound[step]
+    data["thickness"] = section_mach.thickness[section]
+    data["kappa"] = section_mach.kappa[section]
+    data["mach_ref"] = section_mach.mach_ref[section]
 
 
-def _cache_dir() -> Path:
-    base = os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"), ".cache")
+def _cache_dir(cache_home: str | None) -> Path:
+    base = cache_home or os.path.join(os.path.expanduser("~"), ".cache")
     return Path(base) / "propsched" / "casadi"
 
 
 @lru_cache(maxsize=8)
 def compiled_section_functions(tip: bool = True, hub: bool = True,
                                smoothing: float = SMOOTHING, compressible: bool = False,
-                               reynolds: bool = False, compressibility: str = "karman-tsien"):
-    """:func:`section_functions` compiled to C (CasADi code generation + the system C compiler,
-    cached on disk by a hash of the generated source), about 4x faster than CasADi's virtual
-    machine. Falls back to the uncompiled functions when no compiler works or when
-    ``PROPSCHED_NO_JIT=1``; the second return value says which is used."""
+                               reynolds: bool = False, compressibility: str = "karman-tsien",
+                               *, jit: bool = True, compiler: str | None = None,
+                               cache_home: str | None = None):
+    """:func:`section_functions` compiled to C (CasADi code generation + the C compiler
+    ``compiler``, default ``cc`` or ``gcc`` on the PATH; cached on disk under
+    ``cache_home``/propsched/casadi, default ``~/.cache``, by a hash of the generated source),
+    about 4x faster than CasADi's virtual machine. Falls back to the uncompiled functions when
+    no compiler works or when ``jit`` is False (the run configuration's
+    :attr:`~propsched.config.RunConfig.jit`); the second return value says which is used."""
     import casadi as ca
 
     funs = section_functions(tip, hub, smoothing, compressible, reynolds, compressibility)
-    if os.environ.get("PROPSCHED_NO_JIT", "") not in ("", "0"):
-        return funs, "casadi virtual machine (PROPSCHED_NO_JIT set)"
-    cc = os.environ.get("CC") or shutil.which("cc") or shutil.which("gcc")
+    if not jit:
+        return funs, "casadi virtual machine (JIT compilation off)"
+    cc = compiler or shutil.which("cc") or shutil.which("gcc")
     if cc is None:
         return funs, "casadi virtual machine (no C compiler found)"
     try:
@@ -155,7 +218,7 @@ def compiled_section_functions(tip: bool = True, hub: bool = True,
             cg.add(f)
         src = cg.dump()
         key = hashlib.sha1((src + ca.__version__).encode()).hexdigest()[:16]
-        folder = _cache_dir()
+        folder = _cache_dir(cache_home)
         lib = folder / f"sections_{key}.so"
         if not lib.exists():
             folder.mkdir(parents=True, exist_ok=True)
