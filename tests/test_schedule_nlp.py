@@ -321,12 +321,13 @@ def test_three_mode_kkt_has_no_dense_column():
 
 def test_tip_rpm_derivatives_under_default_physics(tmp_path, monkeypatch):
     """Default physics (element Re from the flight, Karman-Tsien with stall limits): the
-    assembled d(BEM residual, thrust)/d rpm of every step matches central differences at the
-    tip sections too, where the compressible stall data move with the element Re (and so with
-    the rpm). Before the stall data carried their ln-Re slopes into the NLP this was 3.8e-5
-    relative off at section 29 of the Velis-class blade; the check's 1e-5 (round-off and
-    truncation of h = 1e-7 are ~1e-7) separates the two. The same check with the slopes
-    dropped must fail: the case exercises the Re-dependence of the stall data."""
+    assembled derivatives of the BEM residuals and thrust in the rpm and pitch of every step
+    and in the tip sections' unknowns match central differences, at the tip sections too,
+    where the compressible stall data move with the element Re (and so with the rpm).
+    Before the stall data carried their ln-Re slopes into the NLP this was 3.8e-5 relative
+    off at section 29 of the Velis-class blade; the check's 1e-5 (round-off and truncation
+    of h = 1e-7 are ~1e-7) separates the two. The same check with the slopes dropped must
+    fail: the case exercises the Re-dependence of the stall data."""
     from propsched.schedule.limits import Limits
     from propsched.schedule.mission import load_mission
 
@@ -342,7 +343,8 @@ def test_tip_rpm_derivatives_under_default_physics(tmp_path, monkeypatch):
     S = nlp.n_sections
     cols = nlp.layout.x["rpm"]
     tip_rows = nlp.layout.g["bem_residual"].reshape(-1, S)[:, -3:]
-    assert check_derivatives(nlp, x, cols=cols) == []
+    tip_alpha = nlp.layout.x["alpha"].reshape(-1, S)[:, -3:].ravel()
+    assert check_derivatives(nlp, x, cols=np.r_[cols, nlp.layout.x["pitch"], tip_alpha]) == []
     jac = nlp.jacobian(x)[np.ix_(tip_rows.ravel(), cols)]
     assert np.abs(jac).max() > 1e-3  # the tip residuals do depend on the rpm
     full = nlp.smooth.stall_model
