@@ -15,7 +15,7 @@ from propsched.errors import InternalError
 from propsched.schedule.layout import index_dtype
 from propsched.schedule.mission import mission_from_arrays
 from propsched.schedule.problem import ModeProblem
-from propsched.schedule.sections import SECTION_FIELDS, BufferedMap, compiled_section_functions
+from propsched.schedule.sections import SECTION, BufferedMap, compiled_section_functions
 
 MISSION = {"altitude_m": [1000.0, 3048.0, 700.0, 300.0],
            "velocity_mps": [80.0, 114.15, 100.21, 72.0],
@@ -59,8 +59,9 @@ def test_chunked_section_map_equals_one_map_exactly():
     n = 50
     z = np.column_stack([rng.uniform(100, 250, n), rng.uniform(-0.2, 0.2, n),
                          rng.uniform(0.1, 1.2, n)])
-    q = rng.uniform(0.05, 1.0, (n, len(SECTION_FIELDS)))
-    q[:, 7], q[:, 8] = 1.5, 0.2  # tip and hub radius around the section radii
+    q = rng.uniform(0.05, 1.0, (n, SECTION.width))
+    # tip and hub radius around the section radii
+    q[:, SECTION.column("r_tip")], q[:, SECTION.column("r_hub")] = 1.5, 0.2
     w = rng.normal(size=(n, 3))
     for fun, inputs, width in zip(compiled_section_functions()[0], ([z, q], [z, q], [z, q, w]),
                                   (3, 9, 6), strict=True):
