@@ -11,6 +11,7 @@
 
 import math
 from functools import lru_cache
+from pathlib import Path
 
 import casadi as ca
 import numpy as np
@@ -20,16 +21,23 @@ from schedule_cases import LIMITS, schedule_propeller, schedule_rotor
 from propsched.bem import OK, Operating, analyze, trim_pitch
 from propsched.bem.backend import NUMPY
 from propsched.bem.equations import LossModel, inflow_residual, section_loads
-from propsched.config import RunConfig
+from propsched.config import RunConfig, current, use
 from propsched.errors import UserError
 from propsched.geometry import load_propeller
-from propsched.schedule.casadi_polars import SmoothPolars
+from propsched.schedule.casadi_polars import MODEL_FIELDS, TRUSTED_FIELDS, SmoothPolars
 from propsched.schedule.derivative_check import check_derivatives
 from propsched.schedule.mission import mission_from_arrays
 from propsched.schedule.nlp import twist75
 from propsched.schedule.problem import ModeProblem
 from propsched.schedule.run import schedule_mission
-from propsched.schedule.sections import SMOOTHING, compiled_section_functions, section_functions
+from propsched.schedule.sections import (
+    MACH_FIELDS,
+    SECTION,
+    SMOOTHING,
+    STALL_FIELDS,
+    compiled_section_functions,
+    section_functions,
+)
 
 
 def brute_force(velocity, altitude, thrust, limits=LIMITS, rpm_lo=None, rpm_hi=None):
@@ -117,8 +125,13 @@ def test_casadi_section_function_is_the_shared_numpy_equations(compressible, rey
     res = inflow_residual(phi, **kw)[0]
     loads = section_loads(phi, rho=rho, **kw)
     ref = np.array([res, loads.dT_dr * sec.dr_m[s], loads.dQ_dr * sec.dr_m[s] * omega])
-    q = [v, rho, sec.r_m[s], sec.chord_m[s], sec.twist_rad[s], sec.dr_m[s], prop.blades,
-         prop.radius_m, prop.hub_radius_m, *model, *mach_q, nu, *trusted, *stall]
+    q = SECTION.vector(
+        velocity=v, rho=rho, r=sec.r_m[s], chord=sec.chord_m[s], twist=sec.twist_rad[s],
+        dr=sec.dr_m[s], blades=prop.blades, r_tip=prop.radius_m, r_hub=prop.hub_radius_m, nu=nu,
+        **dict(zip(MODEL_FIELDS, model, strict=True)),
+        **dict(zip(MACH_FIELDS, mach_q, strict=True)),
+        **dict(zip(TRUSTED_FIELDS, trusted, strict=True)),
+        **dict(zip(STALL_FIELDS, stall, strict=True)))
     funs_of = (section_functions(compressible=compressible, reynolds=reynolds),
                compiled_section_functions(compressible=compressible, reynolds=reynolds)[0])
     for funs in funs_of:
@@ -264,20 +277,19 @@ def test_ipopt_failure_is_retried_then_reported():
                                                        "trim start 2"]
 
 
-def test_uncompiled_fallback_gives_the_same_schedule(monkeypatch):
-    """Without a C compiler (PROPSCHED_NO_JIT=1) CasADi's virtual machine evaluates the same
-    functions: same solution to solver precision."""
+def test_uncompiled_fallback_gives_the_same_schedule():
+    """Without JIT compilation (``RunConfig(jit=False)``, ``PROPSCHED_NO_JIT=1`` on the
+    command line) CasADi's virtual machine evaluates the same functions: same solution to
+    solver precision."""
     _, sol = _three_step_solution()
-    monkeypatch.setenv("PROPSCHED_NO_JIT", "1")
-    compiled_section_functions.cache_clear()
-    try:
-        _, backend = compiled_section_functions()
-        assert "virtual machine" in backend
-        m = mission_from_arrays(STEPS["altitude_m"], STEPS["velocity_mps"], STEPS["thrust_N"],
-                                phase=["climb", "cruise", "descent"])
-        vm = ModeProblem("multi", m, schedule_propeller(), LIMITS).solve()
-    finally:
-        compiled_section_functions.cache_clear()
+    _, backend = compiled_section_functions(jit=False)
+    assert "virtual machine" in backend
+    m = mission_from_arrays(STEPS["altitude_m"], STEPS["velocity_mps"], STEPS["thrust_N"],
+                            phase=["climb", "cruise", "descent"])
+    with use(current().replace(jit=False)):
+        problem = ModeProblem("multi", m, schedule_propeller(), LIMITS)
+        vm = problem.solve()
+    assert "virtual machine" in problem.nlp.backend
     assert np.allclose(vm.rpm, sol.rpm, atol=1e-3)
     assert vm.energy == pytest.approx(sol.energy, rel=1e-9)
 
@@ -305,3 +317,44 @@ def test_three_mode_kkt_has_no_dense_column():
     jac = large.jacobian(large.pack([2000.0, 1800.0, 1500.0], np.zeros(30),
                                     np.full((30, large.n_sections), 0.5)))
     assert np.all(np.count_nonzero(jac[ties], axis=1) == 2)
+
+
+def test_tip_rpm_derivatives_under_default_physics(tmp_path, monkeypatch):
+    """Default physics (element Re from the flight, Karman-Tsien with stall limits): the
+    assembled derivatives of the BEM residuals and thrust in the rpm and pitch of every step
+    and in the tip sections' unknowns match central differences, at the tip sections too,
+    where the compressible stall data move with the element Re (and so with the rpm).
+    Before the stall data carried their ln-Re slopes into the NLP this was 3.8e-5 relative
+    off at section 29 of the Velis-class blade; the check's 1e-5 (round-off and truncation
+    of h = 1e-7 are ~1e-7) separates the two. The same check with the slopes dropped must
+    fail: the case exercises the Re-dependence of the stall data."""
+    from propsched.schedule.limits import Limits
+    from propsched.schedule.mission import load_mission
+
+    root = Path(__file__).resolve().parents[1]
+    lines = (root / "missions" / "velis_class.csv").read_text().splitlines()
+    header = next(k for k, s in enumerate(lines) if s.startswith("step,"))
+    (tmp_path / "m.csv").write_text("\n".join(lines[header:header + 6]) + "\n")
+    prop = load_propeller(root / "tests" / "data" / "powertrain" / "velis_p16g3.json")
+    problem = ModeProblem("multi", load_mission(tmp_path / "m.csv"), prop, Limits())
+    nlp = problem.nlp
+    assert nlp.reynolds and nlp.compressible  # the default physics
+    x = problem.start()
+    S = nlp.n_sections
+    cols = nlp.layout.x["rpm"]
+    tip_rows = nlp.layout.g["bem_residual"].reshape(-1, S)[:, -3:]
+    tip_alpha = nlp.layout.x["alpha"].reshape(-1, S)[:, -3:].ravel()
+    assert check_derivatives(nlp, x, cols=np.r_[cols, nlp.layout.x["pitch"], tip_alpha]) == []
+    jac = nlp.jacobian(x)[np.ix_(tip_rows.ravel(), cols)]
+    assert np.abs(jac).max() > 1e-3  # the tip residuals do depend on the rpm
+    full = nlp.smooth.stall_model
+
+    def without_slopes(re):
+        model = list(full(re))
+        model[1::2] = [np.zeros_like(v) for v in model[1::2]]
+        return tuple(model)
+
+    monkeypatch.setattr(nlp.smooth, "stall_model", without_slopes)
+    nlp._cache_key = None
+    bad = check_derivatives(nlp, x, cols=cols)
+    assert any(b.row.block == "bem_residual" and b.row.section >= S - 3 for b in bad)

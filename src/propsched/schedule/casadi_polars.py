@@ -32,7 +32,11 @@ Compressibility: the spline holds the table's reference-Mach polar; the Mach cor
 :mod:`propsched.compressibility` (Prandtl-Glauert lift, Korn/Lock drag rise) is applied on top of
 the local model inside the CasADi graph (:meth:`SmoothPolars.local_model_mach`), so the NLP's
 polar is a smooth function of alpha and of the element Mach number, and its exact derivatives in
-both come from AD.
+both come from AD. The stall angles and lift extremes that bound that correction depend on the
+element Re (linear in ln Re between levels, :func:`propsched.polars.level_values`); they enter
+the graph with their ln-Re slopes (:meth:`SmoothPolars.stall_model`) like the trusted range, so
+the derivatives in the rpm include their change (without the slopes the tip sections' residual
+was 3.8e-5 relative off its finite difference in the rpm).
 """
 
 from __future__ import annotations
@@ -76,7 +80,14 @@ def _mix(parts, k, w):
 
 
 class SmoothPolars:
-    """Per-section C2 cubic B-spline fits of a :class:`PolarTable` (one design, S sections),
+    """The NLP's counterpart of the one tabulated polar model
+    (:class:`propsched.polars.TabulatedPolars`, kernel :func:`propsched.polars.lookup`): the
+    same table data, the same Hermite rule in ln Re with the same PCHIP level slopes, the same
+    trusted range and stall data (linear in ln Re) and the same Mach correction
+    (:func:`propsched.compressibility.compressible`), with the linear interpolation in alpha
+    replaced by a C2 spline fit (module docstring).
+
+    Per-section C2 cubic B-spline fits of a :class:`PolarTable` (one design, S sections),
     for a Reynolds-dependent table one fit per section and Re level of the polar and of its
     ln-Re slopes (the Hermite data of :mod:`propsched.reynolds`), so the NLP's polar is the
     same Hermite mix in ln Re of spline polars: C2 in alpha, C1 in ln Re.
@@ -90,7 +101,7 @@ class SmoothPolars:
                  ridge: float = RIDGE):
         cl = np.asarray(table.cl, dtype=float)
         cd = np.asarray(table.cd, dtype=float)
-        self.log_re = getattr(table, "log_re", None)
+        self.log_re = table.log_re
         n_lev = 1 if self.log_re is None else self.log_re.size
         if cl.ndim == (3 if self.log_re is None else 4):  # stacked (1, S, [L,] n) tables
             if cl.shape[0] != 1:
@@ -98,7 +109,7 @@ class SmoothPolars:
             cl, cd = cl[0], cd[0]
         self.n_sections = cl.shape[0]
         self.n_levels = n_lev
-        self.compressibility = getattr(table, "compressibility", "karman-tsien")
+        self.compressibility = table.compressibility
         lo, hi = float(ALPHA_GRID_RAD[0]), float(ALPHA_GRID_RAD[-1])
         self.n_int = round((hi - lo) / spacing_rad)
         self.h = (hi - lo) / self.n_int
@@ -236,19 +247,33 @@ class SmoothPolars:
             return list(self.stall)
         return level_values(self.log_re, self.stall, re)
 
-    def trusted_model(self, re):
-        """Trusted range at the element Reynolds numbers ``re`` (..., S) and its slopes in
-        ``ln Re`` (zero where clamped): ``(lo, lo_x, hi, hi_x)``; the range is linear in ln Re
-        between levels, so ``lo + lo_x (x - x0)`` is exact within the interval."""
+    def _linear_model(self, per_level, re):
+        """Values at the element Reynolds numbers ``re`` (..., S) of per-level data (each
+        (S, L), linear in ``ln Re`` between levels, :func:`propsched.polars.level_values`) and
+        their slopes in ``ln Re`` (zero where clamped): ``(v_0, v_0x, v_1, v_1x, ...)``; within
+        a level interval ``v + v_x (x - x0)`` is exact."""
         pos = locate(self.log_re, re)
         shape = np.shape(pos.j)
         j = pos.j[..., None]
         out = []
-        for levels in (self.level_trusted_min, self.level_trusted_max):
+        for levels in per_level:
             lv = np.broadcast_to(levels, (*shape, levels.shape[-1]))
             a, b = (np.take_along_axis(lv, k, -1)[..., 0] for k in (j, j + 1))
             out += [a + pos.t * (b - a), np.where(pos.in_range, (b - a) / pos.h, 0.0)]
         return tuple(out)
+
+    def stall_model(self, re):
+        """:meth:`stall_data` at the element Reynolds numbers ``re`` (..., S) of a
+        Reynolds-dependent table with the slopes in ``ln Re``, interleaved as
+        :meth:`_linear_model` returns them (``STALL_FIELDS`` order, each followed by its
+        slope): the NLP's stall data follow the element Re through the rpm unknown."""
+        return self._linear_model(self.stall, re)
+
+    def trusted_model(self, re):
+        """Trusted range at the element Reynolds numbers ``re`` (..., S) and its slopes in
+        ``ln Re`` (zero where clamped): ``(lo, lo_x, hi, hi_x)``; the range is linear in ln Re
+        between levels, so ``lo + lo_x (x - x0)`` is exact within the interval."""
+        return self._linear_model((self.level_trusted_min, self.level_trusted_max), re)
 
     def trusted_over(self, re_lo, re_hi):
         """Trusted alpha range ``(lo, hi)`` (..., S) valid at every Reynolds number between
@@ -294,7 +319,9 @@ class SmoothPolars:
         """``(alpha, mach) -> (cl, cd)``: :meth:`local_model` corrected to the element Mach
         number (:func:`propsched.compressibility.compressible`, ``|cl|``, the stall fade and
         the lift limits smoothed by ``smoothing``; ``stall``: the element's stall angles and
-        lift extremes, data at the expansion point)."""
+        lift extremes, numbers or, for a Reynolds-dependent build, expressions in the element's
+        ``ln Re`` (:meth:`stall_model`: linear about the expansion point, exact within a level
+        interval), so that their change with the rpm is in the derivatives)."""
         local = SmoothPolars.local_model(*model, x=x)
         section = SectionMach(thickness, kappa, mach_ref)
 
@@ -312,8 +339,9 @@ class SmoothPolars:
 
 
 class SmoothPolarTable:
-    """The spline polars behind the rotor-polar interface (one design, S sections): a callable
-    ``(alpha, mach=None, re=None) -> (cl, cd)`` with the table's ``alpha_*`` ranges."""
+    """The spline polars as a :class:`propsched.polars.RotorPolar` (one design, S sections):
+    a callable ``(alpha, mach=None, re=None) -> (cl, cd)`` with the table's ``alpha_*``
+    ranges, so the numpy BEM runs on exactly the NLP's polars."""
 
     def __init__(self, smooth: SmoothPolars):
         s = smooth
