@@ -46,11 +46,15 @@ __all__ = ["BETA75_RANGE_DEG", "COLUMNS", "PreparedRotor", "performance_columns"
 
 
 def _positive(values, name: str, allow_zero: bool = False) -> np.ndarray:
-    v = np.atleast_1d(np.asarray(values, dtype=float))
+    what = ">= 0" if allow_zero else "positive"
+    try:
+        v = np.atleast_1d(np.asarray(values, dtype=float))
+    except (TypeError, ValueError):
+        v = np.array([np.nan])
     bad = ~np.isfinite(v) | ((v < 0) if allow_zero else (v <= 0))
     if v.size == 0 or np.any(bad):
-        what = ">= 0" if allow_zero else "positive"
-        raise UserError(f"{name} values must be finite and {what}, got {values}")
+        raise UserError(f"{name} values must be finite and {what}, got {values}",
+                        parameters=(name,), value=values)
     return v
 
 
@@ -149,13 +153,15 @@ def performance_columns(prop: Propeller, rpm, *, velocity_mps=None, J=None,
                         loss: LossModel | None = None) -> tuple[dict[str, np.ndarray], int]:
     """The :data:`COLUMNS` of :func:`performance_table` as arrays (no pandas: the per-point
     path of the API), and the number of blade settings per rpm."""
-    rpm = _positive(rpm, "--rpm")
+    rpm = _positive(rpm, "rpm")
     if (velocity_mps is None) == (J is None):
-        raise UserError("give the flight speeds (--velocity) or the advance ratios (--J)")
-    speeds = _positive(velocity_mps if J is None else J, "--velocity" if J is None else "--J",
+        raise UserError("give the flight speeds (velocity_mps) or the advance ratios (J)",
+                        parameters=("velocity_mps", "J"))
+    speeds = _positive(velocity_mps if J is None else J, "velocity_mps" if J is None else "J",
                        allow_zero=True)
     if sum(x is not None for x in (beta75_deg, pitch_offset_deg, thrust_N)) > 1:
-        raise UserError("give one of --beta75-deg, --pitch-offset-deg and --thrust-N")
+        raise UserError("give one of beta75_deg, pitch_offset_deg and thrust_N",
+                        parameters=("beta75_deg", "pitch_offset_deg", "thrust_N"))
     loss = loss or LossModel()
     prepared = prepared_rotor(prop)
     rotor, t75 = prepared.rotor, prepared.twist75_rad
@@ -166,10 +172,14 @@ def performance_columns(prop: Propeller, rpm, *, velocity_mps=None, J=None,
     else:
         settings = np.zeros(1)
     if not np.all(np.isfinite(settings)):
-        raise UserError("blade angles must be finite numbers [deg]")
-    for name, given in (("--beta75-deg", beta75_deg), ("--pitch-offset-deg", pitch_offset_deg)):
+        name = "beta75_deg" if beta75_deg is not None else "pitch_offset_deg"
+        raise UserError(f"blade angles ({name}) must be finite numbers [deg]",
+                        parameters=(name,), value=beta75_deg if beta75_deg is not None
+                        else pitch_offset_deg)
+    for name, given in (("beta75_deg", beta75_deg), ("pitch_offset_deg", pitch_offset_deg)):
         if given is not None and not np.all(np.abs(np.asarray(given, float)) < 90.0):
-            raise UserError(f"{name} values must lie between -90 and 90 deg, got {given}")
+            raise UserError(f"{name} values must lie between -90 and 90 deg, got {given}",
+                            parameters=(name,), value=given)
     # every combination, speed fastest: (rpm, setting, speed)
     r, p, s = (a.ravel() for a in np.meshgrid(rpm, settings, speeds, indexing="ij"))
     v = s * (r / 60.0) * prop.diameter_m if J is not None else s
@@ -223,10 +233,13 @@ def _trimmed(rotor, velocity, rpm, altitude_m, t75, thrust_N, beta75_range_deg, 
     """BEM result with the pitch trimmed to ``thrust_N``; a :class:`UserError` naming the
     binding bound where the thrust is out of reach (``t75``: the twist at 75 % radius)."""
     if not (math.isfinite(thrust_N) and thrust_N > 0):
-        raise UserError(f"--thrust-N must be a positive number, got {thrust_N}")
+        raise UserError(f"thrust_N must be a positive number, got {thrust_N}",
+                        parameters=("thrust_N",), value=thrust_N)
     lo_deg, hi_deg = beta75_range_deg
     if not (math.isfinite(lo_deg) and math.isfinite(hi_deg) and lo_deg < hi_deg):
-        raise UserError(f"blade-angle range {lo_deg}..{hi_deg} deg must be increasing")
+        raise UserError(f"blade-angle range beta75_range_deg {lo_deg}..{hi_deg} deg must be "
+                        "finite and increasing", parameters=("beta75_range_deg",),
+                        value=beta75_range_deg)
     bounds = (math.radians(lo_deg) - t75, math.radians(hi_deg) - t75)
     op = Operating.flight(velocity, rpm, np.full(velocity.size, altitude_m))
     trim = trim_pitch(rotor, op, thrust_N, pitch_bounds=bounds, loss=loss)
@@ -249,16 +262,17 @@ def _trimmed(rotor, velocity, rpm, altitude_m, t75, thrust_N, beta75_range_deg, 
     if thrust_N < t_lo and int(at[0].status[0, 0]) == OK:  # a valid BEM state at the bound
         raise UserError(f"thrust {thrust_N:.1f} N is not reachable {where}: the lower "
                         f"blade-angle bound binds (beta75 {lo_deg:g} deg already gives "
-                        f"{t_lo:.1f} N); lower --beta75-min-deg or the rpm")
+                        f"{t_lo:.1f} N); lower beta75_range_deg[0] or the rpm",
+                        parameters=("beta75_range_deg[0]",))
     if k == scan.size - 1:
         why = f"the upper blade-angle bound binds (beta75 {hi_deg:g} deg gives {t_hi:.1f} N)"
-        fix = "raise --beta75-max-deg or the rpm"
+        fix = "raise beta75_range_deg[1] or the rpm"
     else:
         why = (f"the blade stalls below the upper bound (at most {top:.1f} N near beta75 "
                f"{np.degrees(scan[k] + t75):.1f} deg within {lo_deg:g}..{hi_deg:g})")
         fix = "raise the rpm"
     raise UserError(f"thrust {thrust_N:.1f} N is not reachable {where}: {why}; {fix} or lower "
-                    "the thrust")
+                    "the thrust", parameters=("beta75_range_deg[1]", "thrust_N"), fix=fix)
 
 
 def performance_groups(table: pd.DataFrame):

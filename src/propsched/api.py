@@ -40,6 +40,8 @@ from propsched.structure.campbell import CampbellResult, blade_stations, rpm_gri
 from propsched.structure.nogo import NogoBand, load_nogo, save_nogo
 from propsched.structure.resonance import (
     Crossing,
+    check_margin,
+    check_orders,
     check_range,
     find_crossings,
     find_nogo_bands,
@@ -307,10 +309,9 @@ def campbell(propeller=None, *, rpm_max: float | None = None, rpm_step: float = 
     lim = resolve(envelope, campbell_range=operating_range, campbell_rpm_max=rpm_max)
     operating_range, rpm_max = lim.campbell_range, lim.campbell_rpm_max
     eos = (parse_orders(orders, st.blades) if isinstance(orders, str)
-           else sorted({int(o) for o in orders}))
+           else check_orders(orders))
     op = check_range(None if operating_range is None else list(operating_range))
-    if not (0 < margin < 1):
-        raise UserError(f"--margin must be between 0 and 1 (e.g. 0.02 for 2 %), got {margin}")
+    check_margin(margin)
     result = sweep_blade(st, rpm_grid(rpm_max, rpm_step), max(eos), margin, modes,
                          elements, properties, grading)
     mesh = result.info["mesh"]
@@ -346,13 +347,13 @@ def _bands(bands, prop: Propeller, limits: Limits) -> tuple[list[Band], str]:
         return load_bands(spec, prop, None, rpm_range=(limits.rpm_min, limits.rpm_max))
     if isinstance(bands, CampbellRun):
         return bands_from_nogo(bands.bands), f"campbell of {bands.stations.name}"
-    items = list(bands)
+    items = list(bands) if hasattr(bands, "__iter__") else [bands]
     if all(isinstance(b, Band) for b in items):
         return items, "given"
     if all(isinstance(b, NogoBand) for b in items):
         return bands_from_nogo(items), "given (load_nogo)"
     raise UserError("bands must be 'auto', 'none', a nogo.json path, the list load_nogo "
-                    "returns, or a CampbellRun")
+                    "returns, or a CampbellRun", parameters=("bands",), value=bands)
 
 
 def schedule_mission(mission, propeller=None, *, bands="auto", mode: str = "both",
@@ -387,7 +388,8 @@ def schedule_mission(mission, propeller=None, *, bands="auto", mode: str = "both
     from propsched.schedule.mission import Mission, load_mission
 
     if mode not in ("multi", "three", "both"):
-        raise UserError(f"mode must be multi, three or both, got {mode!r}")
+        raise UserError(f"mode must be multi, three or both, got {mode!r}",
+                        parameters=("mode",), value=mode)
     mission = mission if isinstance(mission, Mission) else load_mission(mission)
     prop = _propeller(propeller)
     limits = _limits(prop, limits, rpm_range, beta75_range_deg, tip_mach_max)

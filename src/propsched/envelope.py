@@ -161,12 +161,6 @@ def _pick(name: str, given, from_file, default, source: dict):
     return default
 
 
-#: the option that sets each limit (for error messages)
-OPTIONS = {"rpm_min": "--rpm-min", "rpm_max": "--rpm-max", "beta75_min": "--beta75-min-deg",
-           "beta75_max": "--beta75-max-deg", "tip_mach_max": "--tip-mach-max",
-           "campbell_range": "--operating-range", "campbell_rpm_max": "--rpm-max"}
-
-
 def resolve(envelope: Envelope | None, *, rpm_min: float | None = None,
             rpm_max: float | None = None, beta75_min_rad: float | None = None,
             beta75_max_rad: float | None = None, tip_mach_max: float | None = None,
@@ -195,14 +189,16 @@ def resolve(envelope: Envelope | None, *, rpm_min: float | None = None,
                                 ("beta75_min", "beta75_max", "deg", 180.0 / math.pi)):
         a, b = out[_FIELD.get(lo, lo)], out[_FIELD.get(hi, hi)]
         if a >= b and src[lo] != src[hi]:
-            raise UserError(f"{OPTIONS[lo]} {a * scale:g} {unit} ({_origin(src[lo], env)}) is "
-                            f"not below {OPTIONS[hi]} {b * scale:g} {unit} "
-                            f"({_origin(src[hi], env)}); give both ends of the range")
+            raise UserError(f"{lo} {a * scale:g} {unit} ({_origin(src[lo], env)}) is "
+                            f"not below {hi} {b * scale:g} {unit} "
+                            f"({_origin(src[hi], env)}); give both ends of the range",
+                            parameters=(lo, hi))
     file_campbell = env.campbell_rpm_range or env.rpm_range
     if isinstance(campbell_range, str):
         if campbell_range.strip().lower() != "all":
-            raise UserError(f"--operating-range must be LO,HI rpm or 'all', got "
-                            f"{campbell_range!r}")
+            raise UserError(f"operating_range must be LO,HI rpm or 'all', got "
+                            f"{campbell_range!r}", parameters=("operating_range",),
+                            value=campbell_range)
         src["campbell_range"] = OPTION
         crange = None
     else:

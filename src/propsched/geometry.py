@@ -240,7 +240,7 @@ class Propeller:
             if s.airfoil is None:
                 raise UserError(f"station at r/R={s.r_over_R} uses a polar CSV and has no "
                                 "airfoil shape; the structure model needs database airfoils "
-                                "(or give a --sections table)")
+                                "(or give a sections table)", parameters=("sections",))
             coords.append(db.coordinates(s.airfoil))
         return np.einsum("sk,kpd->spd", self.station_weights(), np.stack(coords))
 
@@ -317,7 +317,8 @@ def _section_mach(polars, weights, model: str) -> SectionMach | None:
     if missing:
         raise UserError(f"polar CSV {missing[0]!r} has no section thickness: add "
                         "\"thickness\": t/c to its station in the propeller JSON (the Mach "
-                        "drag-rise model needs it) or run with --compressibility off")
+                        "drag-rise model needs it) or run with compressibility off",
+                        parameters=("compressibility",))
     return SectionMach(*(weights @ np.array([getattr(p, f) for p in polars])
                          for f in ("thickness", "korn_kappa", "mach_ref")))
 

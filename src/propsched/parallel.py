@@ -137,7 +137,7 @@ def engine(scheduler: str | None = None, workers: int = 1, shared: dict | None =
     """Context manager yielding an object with ``map(fn, items) -> list`` (order kept);
     ``shared`` values are set on every worker first (:func:`shared_value`)."""
     if workers < 1:
-        raise UserError(f"--workers must be >= 1, got {workers}")
+        raise UserError(f"workers must be >= 1, got {workers}", parameters=("workers",))
     shared = dict(shared or {})
     if scheduler in (None, "", "none"):
         if workers == 1:
@@ -162,7 +162,8 @@ def engine(scheduler: str | None = None, workers: int = 1, shared: dict | None =
     try:
         from distributed import Client, LocalCluster
     except ImportError:
-        raise UserError("--scheduler needs Dask: pip install 'propsched[dask]'") from None
+        raise UserError("scheduler needs Dask: pip install 'propsched[dask]'",
+                        parameters=("scheduler",)) from None
     if scheduler == "local":
         with LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
                           host="127.0.0.1", dashboard_address=":0") as cluster, \
@@ -173,16 +174,16 @@ def engine(scheduler: str | None = None, workers: int = 1, shared: dict | None =
     try:
         client = Client(scheduler, timeout=f"{CONNECT_TIMEOUT_S}s")
     except (OSError, TimeoutError, ValueError) as exc:
-        raise UserError(f"--scheduler {scheduler}: cannot connect to a Dask scheduler "
-                        f"({exc}); start one with `dask scheduler` or use --scheduler local"
-                        ) from None
+        raise UserError(f"scheduler {scheduler}: cannot connect to a Dask scheduler "
+                        f"({exc}); start one with `dask scheduler` or use scheduler local",
+                        parameters=("scheduler",)) from None
     with _quiet("distributed"), client:  # a lost scheduler is reported by EngineLost
         try:
             client.wait_for_workers(1, timeout=WORKER_TIMEOUT_S)
         except (TimeoutError, OSError):
-            raise UserError(f"--scheduler {scheduler}: no Dask worker joined within "
+            raise UserError(f"scheduler {scheduler}: no Dask worker joined within "
                             f"{WORKER_TIMEOUT_S:g} s; start one with `dask worker "
-                            f"{scheduler}`") from None
+                            f"{scheduler}`", parameters=("scheduler",)) from None
         if shared:
             client.run(_set_shared, shared)
         if runtime.settings() is not None:  # the client's process settings on its workers

@@ -66,7 +66,8 @@ def bundled_database_path(ncrit: float | None = None) -> Path:
     found = resources.files("propsched") / "data" / bundled_database_name(ncrit)
     if not isinstance(found, Path):  # e.g. imported from a zip archive
         raise UserError("propsched is not installed as plain files, so its bundled polar "
-                        "database cannot be opened; give a polars.npz with --polars FILE")
+                        "database cannot be opened; give a polars.npz as polars=FILE",
+                        parameters=("polars",))
     return found
 
 
@@ -91,12 +92,15 @@ def resolve_database_path(path: str | os.PathLike | None = None,
     if not given and cfg.ncrit not in (None, BUNDLED_NCRIT):
         raise UserError(f"no bundled polar database for Ncrit {cfg.ncrit:g} ({found.name}); "
                         f"build it with `python scripts/build_polars.py --ncrit {cfg.ncrit:g} "
-                        f"--out {found}` or give a database with --polars FILE")
+                        f"--out {found}` or give a database as polars=FILE",
+                        parameters=("polars",))
     if not given:
         raise UserError(f"the polar database shipped with propsched is missing ({found}); "
-                        "reinstall propsched, or give a database with --polars FILE "
-                        "(rebuild one with `python scripts/build_polars.py`)")
-    raise UserError(f"polar database not found: {found}; give an existing polars.npz")
+                        "reinstall propsched, or give a database as polars=FILE "
+                        "(rebuild one with `python scripts/build_polars.py`)",
+                        parameters=("polars",))
+    raise UserError(f"polar database not found: {found}; give an existing polars.npz",
+                    parameters=("polars",), file=found)
 
 
 def compressibility_enabled() -> bool:

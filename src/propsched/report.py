@@ -233,7 +233,8 @@ def build_report(run_dir: str | Path) -> str:
     pngs.sort(key=lambda p: (first[p.parent], str(p.parent), _figure_order(p), p.name))
     if not (jsons or csvs or pngs):
         raise UserError(f"{root}: no results (JSON, CSV or PNG files) to report; run design, "
-                        "campbell or schedule with --out first")
+                        "campbell or schedule with an out folder first", parameters=("out",),
+                        file=root)
     # headline files first: summaries, then the rest
     jsons.sort(key=lambda p: (p.name != "summary.json", str(p)))
     parts = [f"<h1>propsched report: {html.escape(str(root))}</h1>"]

@@ -19,6 +19,7 @@ import traceback
 from pathlib import Path
 
 from propsched import __version__, runtime
+from propsched.commands.flags import in_cli_terms
 from propsched.commands.help import HelpFormatter
 from propsched.config import (
     ENV_NAMES,
@@ -251,8 +252,8 @@ def main(argv: list[str] | None = None) -> int:
         # stdout goes to devnull so that the interpreter's final flush cannot fail again
         os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
         return 0
-    except UserError as exc:
-        print(f"propsched: error: {_one_line(exc)}", file=sys.stderr)
+    except UserError as exc:  # the library names its parameters, the CLI its flags
+        print(f"propsched: error: {_one_line(in_cli_terms(exc))}", file=sys.stderr)
         return 2
     except FileNotFoundError as exc:
         print(f"propsched: error: file not found: {exc.filename}", file=sys.stderr)

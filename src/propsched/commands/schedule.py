@@ -21,6 +21,7 @@ from propsched.commands.common import (
     positive_int,
     print_table,
 )
+from propsched.commands.flags import restate
 from propsched.commands.fleet import BATCH_TOTALS, batch_totals
 from propsched.commands.forked import Forked, Ready, SharedQueue
 from propsched.compressibility import check_tip_mach_limit
@@ -330,7 +331,7 @@ def headline(result: ScheduleResult) -> str:
         if fo.level_of_step is not None:
             lines.append("  levels [rpm]: " + ", ".join(
                 f"{k} {v:.0f}" for k, v in fo.baseline.levels.rpm.items()))
-        lines += [f"  {note}" for note in fo.notes]
+        lines += [f"  {restate(note)}" for note in fo.notes]
     for mode, info in result.infeasible_baselines.items():
         if mode in result.baselines:
             continue  # a fixed baseline's notes above say it
@@ -338,8 +339,8 @@ def headline(result: ScheduleResult) -> str:
         lines.append(f"{name} baseline: NOT FEASIBLE at step(s) "
                      f"{', '.join(map(str, info['steps'][:10])) or '?'}"
                      + (f" ({', '.join(info['variables'])})" if info["variables"] else "")
-                     + f": {info['reason']}")
-        lines.append(f"  fix: {info['fix']}; no comparison with it (summary.json "
+                     + f": {restate(info['reason'])}")
+        lines.append(f"  fix: {restate(info['fix'])}; no comparison with it (summary.json "
                      "'infeasible_baselines')")
     for r in result.restarts:
         lines.append(f"  multi re-solved from the {', '.join(r['from'])} solution(s) (worse at "

@@ -153,19 +153,21 @@ def read_study(folder: str | os.PathLike) -> dict:
     folder = Path(folder)
     path = folder / STUDY_FILE
     if not path.is_file():
-        raise UserError(f"--resume: no checkpoints in {folder} (no {STUDY_FILE}); run "
-                        "without --resume to start the study")
+        raise UserError(f"resume: no checkpoints in {folder} (no {STUDY_FILE}); run "
+                        "without resume to start the study", parameters=("resume",))
     try:
         data = read_json(path)
     except UserError as exc:
-        raise UserError(f"--resume: {exc}; run without --resume to start over") from None
+        raise UserError(f"resume: {exc}; run without resume to start over",
+                        parameters=("resume",)) from None
     if not isinstance(data, dict) or data.get("format") != FORMAT or not isinstance(
             data.get("settings"), dict):
-        raise UserError(f"--resume: {path} is not a {FORMAT} file (another program or "
-                        "version wrote it); run without --resume to start over")
+        raise UserError(f"resume: {path} is not a {FORMAT} file (another program or "
+                        "version wrote it); run without resume to start over",
+                        parameters=("resume",))
     if data.get("settings_sha256") != settings_hash(data["settings"]):
-        raise UserError(f"--resume: {path} is inconsistent (settings hash); run without "
-                        "--resume to start over")
+        raise UserError(f"resume: {path} is inconsistent (settings hash); run without "
+                        "resume to start over", parameters=("resume",))
     return data
 
 
@@ -183,10 +185,10 @@ def prepare(folder: str | os.PathLike, settings: dict, resume: bool) -> str:
             keys = [k for k in (*OPTION_KEYS, "database_sha256", "requirements_sha256",
                                 "pymoo", "propsched")
                     if saved.get(k) != settings.get(k)]
-            raise UserError(f"--resume: the checkpoints in {folder} belong to a study with "
+            raise UserError(f"resume: the checkpoints in {folder} belong to a study with "
                             f"{_describe(saved, keys)}, not {_describe(settings, keys)}; "
                             "repeat the original settings (or leave them out), or run "
-                            "without --resume to start over")
+                            "without resume to start over", parameters=("resume",))
         return digest
     if folder.exists():
         ours = False
@@ -201,7 +203,7 @@ def prepare(folder: str | os.PathLike, settings: dict, resume: bool) -> str:
             pass
         else:
             raise UserError(f"{folder} exists and is not a propsched checkpoint folder; "
-                            "remove it or choose another --out")
+                            "remove it or choose another out", parameters=("out",))
     write_json_atomic(folder / STUDY_FILE, {"format": FORMAT, "settings": settings,
                                             "settings_sha256": digest})
     return digest
@@ -276,13 +278,15 @@ class RunCheckpoint:
             with np.load(path, allow_pickle=False) as data:
                 arrays = {k: data[k] for k in data.files}
         except (OSError, ValueError, EOFError, zipfile.BadZipFile) as exc:
-            raise UserError(f"--resume: cannot read checkpoint {path} ({exc}); delete "
-                            f"{self.study} or run without --resume") from None
+            raise UserError(f"resume: cannot read checkpoint {path} ({exc}); delete "
+                            f"{self.study} or run without resume",
+                            parameters=("resume",)) from None
         for key, want in (("format", FORMAT), ("run", self.name),
                           ("settings_sha256", self.digest)):
             if key not in arrays or str(arrays[key]) != want:
-                raise UserError(f"--resume: {path} was not written by this study ({key} "
-                                f"differs); delete {self.study} or run without --resume")
+                raise UserError(f"resume: {path} was not written by this study ({key} "
+                                f"differs); delete {self.study} or run without resume",
+                                parameters=("resume",))
         return arrays
 
     def _archive_path(self, i: int) -> Path:
@@ -312,8 +316,9 @@ class RunCheckpoint:
 
         a = state.arrays
         if int(a["pop_size"]) != algorithm.pop_size:
-            raise UserError(f"--resume: {self.folder} holds a population of "
-                            f"{int(a['pop_size'])}, not {algorithm.pop_size}")
+            raise UserError(f"resume: {self.folder} holds a population of "
+                            f"{int(a['pop_size'])}, not {algorithm.pop_size}",
+                            parameters=("resume",))
         pop = Population.new("X", a["pop_X"])
         for attr in _POP_ATTRS[1:]:
             pop.set(attr, a[f"pop_{attr}"])

@@ -117,8 +117,9 @@ def select(front: pd.DataFrame, pick: str | None, objectives) -> tuple[int, str]
     three normalised objectives flew the mission with up to 0.8 % more energy, issue 21);
     else the design nearest the ideal point, equal weights."""
     if len(front) == 0:
-        raise UserError("no feasible design found; increase --pop/--gen or --seeds (the "
-                        "summary's feasibility section says which constraints bind)")
+        raise UserError("no feasible design found; increase pop/gen or seeds (the "
+                        "summary's feasibility section says which constraints bind)",
+                        parameters=("pop", "gen", "seeds"))
     objectives = list(objectives)
     n = len(objectives)
     F = front[objectives].to_numpy()
@@ -139,20 +140,24 @@ def select(front: pd.DataFrame, pick: str | None, objectives) -> tuple[int, str]
             try:
                 row = int(text)
             except ValueError:
-                raise UserError(f"--pick must be {n} comma-separated weights or a "
-                                f"pareto.csv row index, got {pick!r}") from None
+                raise UserError(f"pick must be {n} comma-separated weights or a "
+                                f"pareto.csv row index, got {pick!r}", parameters=("pick",),
+                                value=pick) from None
             if not 0 <= row < len(front):
-                raise UserError(f"--pick row {row} outside pareto.csv (0..{len(front) - 1})")
+                raise UserError(f"pick row {row} outside pareto.csv (0..{len(front) - 1})",
+                                parameters=("pick",), value=pick)
             return row, f"row {row} of pareto.csv (--pick)"
         try:
             weights = np.array([float(v) for v in text.split(",")])
         except ValueError:
-            raise UserError(f"--pick weights must be {n} numbers (one per objective: "
-                            f"{', '.join(objectives)}), got {pick!r}") from None
+            raise UserError(f"pick weights must be {n} numbers (one per objective: "
+                            f"{', '.join(objectives)}), got {pick!r}", parameters=("pick",),
+                            value=pick) from None
         if weights.size != n or np.any(weights < 0) or not np.any(weights > 0) or not np.all(
                 np.isfinite(weights)):
-            raise UserError(f"--pick weights must be {n} non-negative numbers (one per "
-                            f"objective: {', '.join(objectives)}), got {pick!r}")
+            raise UserError(f"pick weights must be {n} non-negative numbers (one per "
+                            f"objective: {', '.join(objectives)}), got {pick!r}",
+                            parameters=("pick",), value=pick)
     d = np.sqrt(np.sum(weights * normalise(F, ideal, nadir) ** 2, axis=1))
     row = int(np.argmin(d))
     rule = (f"nearest the ideal point of the merged front in objectives normalised to "

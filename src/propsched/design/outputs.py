@@ -6,6 +6,7 @@ drawn from the :class:`StudyOutputs` this returns."""
 
 from __future__ import annotations
 
+import numbers
 import time
 from dataclasses import asdict, dataclass, fields, replace
 from pathlib import Path
@@ -34,8 +35,8 @@ from propsched.polars import load_database
 
 #: the settings that define a study (and are stored with its checkpoints)
 STUDY_KEYS = ("algorithms", "seeds", "pop", "gen", "seed")
-#: largest study settings (--pop 1000000000 ran out of memory after minutes)
-STUDY_LIMITS = {"--seeds": 1000, "--pop": 10_000, "--gen": 100_000, "--workers": 1024}
+#: largest study settings (a population of 1e9 ran out of memory after minutes)
+STUDY_LIMITS = {"seeds": 1000, "pop": 10_000, "gen": 100_000, "workers": 1024}
 
 
 @dataclass(frozen=True)
@@ -73,28 +74,36 @@ class DesignSettings:
         try:
             row = int(text)
         except ValueError:
-            raise UserError(f"--pick must be weights 'W1,W2,...' or a pareto.csv row index, "
-                            f"got {self.pick!r}") from None
+            raise UserError(f"pick must be weights 'W1,W2,...' or a pareto.csv row index, "
+                            f"got {self.pick!r}", parameters=("pick",),
+                            value=self.pick) from None
         most = self.pop * self.gen * self.seeds * len(self.algorithms)
         if not 0 <= row < most:
-            raise UserError(f"--pick row {row}: this study's front has fewer than {most} "
-                            "rows; give a row of its pareto.csv (0, 1, ...) or weights")
+            raise UserError(f"pick row {row}: this study's front has fewer than {most} "
+                            "rows; give a row of its pareto.csv (0, 1, ...) or weights",
+                            parameters=("pick",), value=self.pick)
 
     def __post_init__(self):
         if not self.algorithms:
-            raise UserError("--algorithms is empty; give e.g. nsga2,agemoea,smsemoa")
+            raise UserError("algorithms is empty; give e.g. nsga2,agemoea,smsemoa",
+                            parameters=("algorithms",), value=self.algorithms)
         for name in self.algorithms:
             if name not in ALGORITHMS:
-                raise UserError(f"unknown algorithm {name!r} in --algorithms; choose from "
-                                f"{', '.join(ALGORITHMS)}")
-        for option, value, lo in (("--seeds", self.seeds, 1), ("--pop", self.pop, 4),
-                                  ("--gen", self.gen, 1), ("--workers", self.workers, 1)):
+                raise UserError(f"unknown algorithm {name!r} in algorithms; choose from "
+                                f"{', '.join(ALGORITHMS)}", parameters=("algorithms",),
+                                value=self.algorithms)
+        for option, value, lo in (("seeds", self.seeds, 1), ("pop", self.pop, 4),
+                                  ("gen", self.gen, 1), ("workers", self.workers, 1),
+                                  ("seed", self.seed, 0)):
+            if not isinstance(value, numbers.Integral) or isinstance(value, bool):
+                raise UserError(f"{option} must be a whole number, got {value!r}",
+                                parameters=(option,), value=value)
             if value < lo:
-                raise UserError(f"{option} must be at least {lo}, got {value}")
-            if value > STUDY_LIMITS[option]:  # a typo, or a study that would exhaust memory
-                raise UserError(f"{option} {value} is above the limit {STUDY_LIMITS[option]}")
-        if self.seed < 0:
-            raise UserError(f"--seed must be non-negative, got {self.seed}")
+                raise UserError(f"{option} must be at least {lo}, got {value}",
+                                parameters=(option,), value=value)
+            if value > STUDY_LIMITS.get(option, value):  # a typo, or a study exhausting memory
+                raise UserError(f"{option} {value} is above the limit {STUDY_LIMITS[option]}",
+                                parameters=(option,), value=value)
 
     @classmethod
     def resolve(cls, out: str | Path, study: dict | None = None, **given) -> DesignSettings:
@@ -126,7 +135,8 @@ def run_design(settings: DesignSettings, out: str | Path, show_progress: bool = 
     paper's)."""
     out = Path(out)
     if out.exists() and not out.is_dir():
-        raise UserError(f"--out {out} exists and is not a folder")
+        raise UserError(f"out {out} exists and is not a folder", parameters=("out",),
+                        value=str(out))
     db = load_database()  # fail early with the database's own message
     if requirements is not None:  # and on unknown airfoils
         for k, names in enumerate(requirements.airfoils):

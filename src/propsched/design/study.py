@@ -100,7 +100,7 @@ def make_algorithm(name: str, pop: int, problem=None):
             from pymoo.algorithms.moo import age
         except Exception as exc:  # noqa: BLE001 - pymoo raises a bare Exception without numba
             raise UserError(f"AGE-MOEA needs numba ({exc}); install it or drop agemoea "
-                            "from --algorithms") from None
+                            "from algorithms", parameters=("algorithms",)) from None
         runtime.prepare_numba(age, age.AGEMOEASurvival)  # the on-disk cache, if configured
         return age.AGEMOEA(**kw)
     if name == "smsemoa":

@@ -132,8 +132,8 @@ def write_error(path, exc: OSError) -> Exception:
     or ``exc`` itself for any other OSError (a bug)."""
     if exc.errno in DISK_ERRNOS:
         return WriteError(f"{path}: cannot write ({exc.strerror or os.strerror(exc.errno)}); "
-                         "free space or choose another location with --out (nothing was "
-                         "published)")
+                         "free space or choose another location for out (nothing was "
+                         "published)", parameters=("out",))
     return exc
 
 
@@ -270,7 +270,7 @@ def _probe_writable(folder: Path, what: str) -> None:
         os.close(os.open(probe, os.O_CREAT | os.O_EXCL | os.O_WRONLY, 0o600))
     except OSError as exc:
         raise UserError(f"{what}: cannot write in {folder} ({exc.strerror}); choose another "
-                        "location with --out") from None
+                        "location (out)", parameters=(what, "out")) from None
     probe.unlink(missing_ok=True)
 
 
@@ -281,7 +281,7 @@ def _nearest_existing(path: Path, what: str) -> Path:
         parent = parent.parent
     if not parent.is_dir():
         raise UserError(f"{what}: {path} lies under {parent}, which is a file, not a folder; "
-                        "choose another location with --out")
+                        "choose another location (out)", parameters=(what, "out"))
     return parent
 
 
@@ -289,22 +289,24 @@ def _refuse_dangling(path: Path, what: str) -> None:
     link = dangling_link(path)
     if link is not None:
         raise UserError(f"{what}: {link} is a symbolic link to {os.readlink(link)}, which "
-                        "does not exist; create its target or choose another --out")
+                        "does not exist; create its target or choose another out",
+                        parameters=(what, "out"))
 
 
-def check_output_dir(path: str | os.PathLike, what: str = "--out") -> Path:
+def check_output_dir(path: str | os.PathLike, what: str = "out") -> Path:
     """``path`` if propsched can write a folder there (an existing writable folder, or a new
     one under a writable folder, not through a dangling symbolic link); a one-line UserError
     otherwise. Called before any work."""
     path = Path(path)
     _refuse_dangling(path, what)
     if path.exists() and not path.is_dir():
-        raise UserError(f"{what}: {path} is a file, not a folder; give a folder path")
+        raise UserError(f"{what}: {path} is a file, not a folder; give a folder path",
+                        parameters=(what,))
     _probe_writable(path if path.is_dir() else _nearest_existing(path, what), what)
     return path
 
 
-def check_output_file(path: str | os.PathLike, what: str = "--out",
+def check_output_file(path: str | os.PathLike, what: str = "out",
                       example: str = "out.csv") -> Path:
     """``path`` if propsched can write a file there (not a folder, in a writable folder, not
     through a dangling symbolic link); a one-line UserError otherwise. Called before any
@@ -313,7 +315,7 @@ def check_output_file(path: str | os.PathLike, what: str = "--out",
     _refuse_dangling(path, what)
     if path.is_dir():
         raise UserError(f"{what}: {path} is a folder; give a file name (e.g. "
-                        f"{path / example})")
+                        f"{path / example})", parameters=(what,))
     parent = path.parent if path.parent.is_dir() else _nearest_existing(path, what)
     _probe_writable(parent, what)
     return path
@@ -396,7 +398,7 @@ def _remove_if_same(path: Path, inode: int) -> None:
 
 
 @contextmanager
-def output_lock(folder: str | os.PathLike, what: str = "--out"):
+def output_lock(folder: str | os.PathLike, what: str = "out"):
     """Hold the lock of output folder ``folder`` for the block (:func:`lock_path`). A second
     run writing the same folder (under any name) gets a one-line UserError; a stale lock
     (module docstring) is taken over. Holding the lock, the stale temporaries of killed
@@ -418,9 +420,9 @@ def output_lock(folder: str | os.PathLike, what: str = "--out"):
         host, pid, _ = _lock_owner(lock) or ("?", -1, 0)
         raise UserError(f"{what}: another propsched run (process {pid} on {host}) is writing "
                         f"{folder}; wait for it to finish or choose another folder (remove "
-                        f"{lock} if no such run exists)")
+                        f"{lock} if no such run exists)", parameters=(what,))
     else:
-        raise UserError(f"{what}: could not take the lock {lock}; retry")
+        raise UserError(f"{what}: could not take the lock {lock}; retry", parameters=(what,))
     try:
         clean_stale(folder)
         yield Path(folder)

@@ -233,8 +233,8 @@ class PolarDatabaseFile:
 
     def _bad(self, problem: str) -> UserError:
         return UserError(f"{self.path}: {problem}; not a usable polar database (rebuild it "
-                         "with scripts/build_polars.py, or unset --polars / $PROPSCHED_POLARS "
-                         "for the bundled one)")
+                         "with scripts/build_polars.py, or unset polars / $PROPSCHED_POLARS "
+                         "for the bundled one)", parameters=("polars",), file=self.path)
 
     def close(self) -> None:
         self._npz.close()

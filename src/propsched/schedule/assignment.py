@@ -310,7 +310,7 @@ class LevelAssignment:
         return {"feasible": False, "steps": steps, "variables": levels,
                 "reason": (what
                            + "; ".join(self.reasons or ["(no single level fails alone)"])),
-                "fix": "raise the capping limit named (e.g. --tip-mach-max), or give the "
+                "fix": "raise the capping limit named (e.g. tip_mach_max), or give the "
                        "forcing steps a level of their own (rpm_level column); the "
                        "multi-rpm schedule is unaffected"}
 
@@ -593,7 +593,7 @@ def _cause_text(mission, curves, i, c) -> str:
 
 def _force_text(mission, rotor, limits, twist75, curves, i, c_below) -> str:
     if c_below is None:
-        return f"--rpm-min {limits.rpm_min:g}"
+        return f"rpm_min {limits.rpm_min:g}"
     rpm = float(curves.rpm[c_below])
     cause = curves.cause[i, c_below]
     if cause == THRUST_HIGH:
@@ -608,11 +608,11 @@ def _force_text(mission, rotor, limits, twist75, curves, i, c_below) -> str:
 def _cap_text(mission, limits, curves, j, r_hi, c_above) -> str:
     if c_above is None:
         if r_hi >= limits.rpm_max - 1e-6:
-            return f"--rpm-max {limits.rpm_max:g}"
+            return f"rpm_max {limits.rpm_max:g}"
         return (f"tip Mach {limits.tip_mach_max:g} at {mission.velocity_mps[j]:.1f} m/s, "
-                f"{mission.altitude_m[j]:.0f} m (--tip-mach-max)")
+                f"{mission.altitude_m[j]:.0f} m (tip_mach_max)")
     rpm = float(curves.rpm[c_above])
     if curves.cause[j, c_above] == TIP_MACH:
         return (f"tip Mach {limits.tip_mach_max:g} at {mission.velocity_mps[j]:.1f} m/s, "
-                f"{mission.altitude_m[j]:.0f} m (--tip-mach-max)")
+                f"{mission.altitude_m[j]:.0f} m (tip_mach_max)")
     return f"at {rpm:.0f} rpm: {_cause_text(mission, curves, j, c_above)}"

@@ -80,38 +80,43 @@ def parse_levels(text: str, reference_rpm: float | None = None) -> LevelSet:
         name, eq, value = item.partition("=")
         name, value = name.strip().lower(), value.strip().lower()
         if not eq or not value:
-            raise UserError(f"--levels: {item!r} is not NAME=VALUE (e.g. climb=2405, "
-                            "cruise=82%, hold=descent)")
+            raise UserError(f"levels: {item!r} is not NAME=VALUE (e.g. climb=2405, "
+                            "cruise=82%, hold=descent)", parameters=("levels",))
         if name != REFERENCE_KEY and not valid_level_name(name):
-            raise UserError(f"--levels: {name!r} is not a level name (letters, digits, _ or -, "
-                            "starting with a letter)")
+            raise UserError(f"levels: {name!r} is not a level name (letters, digits, _ or -, "
+                            "starting with a letter)", parameters=("levels",))
         if name in raw:
-            raise UserError(f"--levels: level {name!r} given twice")
+            raise UserError(f"levels: level {name!r} given twice", parameters=("levels",))
         raw[name] = value
     if REFERENCE_KEY in raw:
         if not _NUMBER.match(raw[REFERENCE_KEY]):
-            raise UserError(f"--levels: reference={raw[REFERENCE_KEY]} must be an rpm")
+            raise UserError(f"levels: reference={raw[REFERENCE_KEY]} must be an rpm",
+                            parameters=("levels",))
         reference_rpm = float(raw.pop(REFERENCE_KEY))
     if not raw:
-        raise UserError("--levels: no level given (e.g. climb=2405,cruise=82%,descent=82%)")
+        raise UserError("levels: no level given (e.g. climb=2405,cruise=82%,descent=82%)",
+                        parameters=("levels",))
     rpm: dict[str, float] = {}
     for name, value in raw.items():
         if value.endswith("%") and _NUMBER.match(value[:-1]):
             if reference_rpm is None:
-                raise UserError(f"--levels: {name}={value} is a percentage but no reference rpm "
-                                "is stated; add reference=RPM to the list or --reference-rpm")
+                raise UserError(f"levels: {name}={value} is a percentage but no reference rpm "
+                                "is stated; add reference=RPM to the list or reference_rpm",
+                                parameters=("levels", "reference_rpm"))
             rpm[name] = float(value[:-1]) / 100.0 * reference_rpm
         elif _NUMBER.match(value):
             rpm[name] = float(value)
     for name, value in raw.items():  # aliases, after every value is known
         if name not in rpm:
             if value not in rpm:
-                raise UserError(f"--levels: {name}={value}: {value!r} is neither an rpm, a "
-                                "percentage nor a level with a value in the list")
+                raise UserError(f"levels: {name}={value}: {value!r} is neither an rpm, a "
+                                "percentage nor a level with a value in the list",
+                                parameters=("levels",))
             rpm[name] = rpm[value]
     bad = [n for n, r in rpm.items() if not (math.isfinite(r) and r > 0)]
     if bad:
-        raise UserError(f"--levels: level {bad[0]} must have a positive rpm")
+        raise UserError(f"levels: level {bad[0]} must have a positive rpm",
+                        parameters=("levels",))
     return LevelSet(rpm=rpm, text=text, reference_rpm=reference_rpm)
 
 
@@ -134,8 +139,8 @@ def levels_of_steps(mission: Mission, names) -> np.ndarray:
             lev = lev if lev in names else mission.rpm_level[i]
         if lev not in names:
             raise UserError(f"step {mission.step[i]} (phase {ph!r}) uses rpm level {lev!r}, "
-                            f"which --levels does not set ({', '.join(sorted(names))}); add "
-                            f"{lev}=RPM")
+                            f"which levels does not set ({', '.join(sorted(names))}); add "
+                            f"{lev}=RPM", parameters=("levels",))
         out.append(lev)
     return np.array(out)
 
@@ -208,24 +213,28 @@ def build_baselines(specs, mission: Mission, *, levels: str | None = None,
         kind, _, value = (t.strip() for t in spec.partition("="))
         if kind == CONVENTIONAL:
             if count.get(kind):
-                raise UserError(f"--baseline {spec}: give conventional once")
+                raise UserError(f"baselines {spec}: give conventional once",
+                                parameters=("baselines",))
             count[kind] = 1
             out.append(conventional_levels(value, past_tip_mach))
             continue
         if kind not in KINDS:
-            raise UserError(f"--baseline {spec}: unknown kind {kind!r}; use optimal, "
-                            "levels[=SPEC], given[=FILE.csv] or conventional=FILE.toml")
+            raise UserError(f"baselines {spec}: unknown kind {kind!r}; use optimal, "
+                            "levels[=SPEC], given[=FILE.csv] or conventional=FILE.toml",
+                            parameters=("baselines",))
         count[kind] = count.get(kind, 0) + 1
         name = kind if count[kind] == 1 else f"{kind}{count[kind]}"
         if kind == "optimal":
             if value:
-                raise UserError(f"--baseline {spec}: optimal takes no value")
+                raise UserError(f"baselines {spec}: optimal takes no value",
+                                parameters=("baselines",))
             if count[kind] == 1:
                 out.append(Baseline("three", "optimal"))
         elif kind == "levels":
             text = value or levels
             if not text:
-                raise UserError("--baseline levels needs --levels SPEC (or levels=SPEC)")
+                raise UserError("baselines 'levels' needs levels SPEC (or 'levels=SPEC')",
+                                parameters=("levels", "baselines"))
             out.append(Baseline(name, "levels", levels=parse_levels(text, reference_rpm),
                                 past_tip_mach=past_tip_mach))
         else:
@@ -242,13 +251,13 @@ def conventional_levels(path: str, past_tip_mach: bool = False) -> Baseline:
     from propsched.design.requirements import load_requirements
 
     if not path:
-        raise UserError("--baseline conventional needs the requirements file: "
-                        "conventional=aircraft/atr72_class.toml")
+        raise UserError("baselines conventional needs the requirements file: "
+                        "conventional=aircraft/atr72_class.toml", parameters=("baselines",))
     req = load_requirements(path)
     conv = req.conventional
     if conv is None:
         raise UserError(f"{path}: no [conventional] table (levels, reference_rpm); add one or "
-                        "use --baseline levels=SPEC")
+                        "use baselines levels=SPEC", parameters=("baselines",))
     try:
         levels = parse_levels(conv.levels, conv.reference_rpm)
     except UserError as exc:
@@ -336,8 +345,9 @@ def step_rpm(baseline: Baseline, mission: Mission) -> tuple[np.ndarray, np.ndarr
     if baseline.kind == "given":
         rpm = baseline.rpm if baseline.rpm is not None else mission.rpm
         if rpm is None:
-            raise UserError(f"{mission.source or mission.name}: --baseline given needs an rpm "
-                            "column in the mission CSV (or given=SCHEDULE.csv)")
+            raise UserError(f"{mission.source or mission.name}: baselines given needs an rpm "
+                            "column in the mission CSV (or given=SCHEDULE.csv)",
+                            parameters=("baselines",))
         return np.asarray(rpm, dtype=float), None
     raise ValueError("the optimal baseline has no fixed rpm")
 
@@ -368,7 +378,7 @@ def evaluate_fixed(baseline: Baseline, mission: Mission, prop, rotor, limits: Li
                         f"{_groups(mission.step[outside])} lies outside the rpm range "
                         f"{limits.rpm_min:g}..{limits.rpm_max:g}"
                         + (f" ({scaled})" if scaled else "") + "; change the level or "
-                        "--rpm-min/--rpm-max")
+                        "rpm_min/rpm_max", parameters=("rpm_min", "rpm_max"))
     atm = isa(mission.altitude_m)
     tip_rpm = tip_mach_rpm(prop.radius_m, mission.velocity_mps,
                            np.asarray(atm.speed_of_sound_mps, float), limits.tip_mach_max)
@@ -379,7 +389,8 @@ def evaluate_fixed(baseline: Baseline, mission: Mission, prop, rotor, limits: Li
                 f"{_groups(mission.step[over])} (at most {tip_rpm[over].min():.0f} rpm there)")
         if not baseline.past_tip_mach:
             raise UserError(f"baseline {baseline.name}: {text}; lower it or allow it with "
-                            "--baseline-past-tip-mach (the baseline is then flagged)")
+                            "past_tip_mach (the baseline is then flagged)",
+                            parameters=("past_tip_mach",))
         notes.append(f"PAST TIP MACH: {text}")
     offsets = limits.pitch_offset_bounds(prop.twist75_rad)
     op = Operating.flight(mission.velocity_mps, rpm, mission.altitude_m)

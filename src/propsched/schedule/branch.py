@@ -85,8 +85,8 @@ def load_bands(spec: str | None, prop, prop_path=None, rpm_range=(0.0, math.inf)
                              rpm_max=max(rpm_range[1], 100.0) if math.isfinite(rpm_range[1])
                              else 3000.0, operating_range=rpm_range)
         except UserError as exc:
-            raise UserError(f"--nogo auto: {exc}; or give --nogo FILE (a nogo.json) or "
-                            "--nogo none") from None
+            raise UserError(f"bands auto: {exc}; or give bands FILE (a nogo.json) or "
+                            "bands none", parameters=("bands",)) from None
         return bands_from_nogo(raw), "auto (blade dynamics of the propeller, EO 1,2,3,4,B,2B, " \
                                      "margin 2 %)"
     return bands_from_nogo(load_nogo(spec)), str(spec)

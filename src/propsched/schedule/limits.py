@@ -12,6 +12,10 @@ from dataclasses import dataclass
 from propsched.envelope import BUILT_IN, Envelope, provenance_text, resolve
 from propsched.errors import UserError
 
+#: the parameters of :class:`Limits` an error may name (the CLI maps them to its options)
+LIMIT_PARAMETERS = ("rpm_min", "rpm_max", "beta75_min_rad", "beta75_max_rad", "tip_mach_max",
+                    "max_rpm_step", "max_pitch_step_rad")
+
 
 @dataclass(frozen=True)
 class Limits:
@@ -35,14 +39,14 @@ class Limits:
 
     def __post_init__(self):
         """Reject impossible limits with one line naming the parameter (the CLI restates it
-        with its option names: ``commands.schedule.LIMIT_OPTIONS``)."""
-        for name in ("rpm_min", "rpm_max", "beta75_min_rad", "beta75_max_rad", "tip_mach_max",
-                     "max_rpm_step", "max_pitch_step_rad"):
+        with its option names: ``commands.flags.FLAGS``)."""
+        for name in LIMIT_PARAMETERS:
             value = getattr(self, name)
             if value is not None and not (isinstance(value, numbers.Real)
+                                          and not isinstance(value, bool)
                                           and math.isfinite(value)):
                 raise UserError(f"{name} must be a finite number, got {value!r}",
-                                parameters=(name,))
+                                parameters=(name,), value=value)
         checks = [
             (self.rpm_min > 0, "rpm_min must be positive", ("rpm_min",)),
             (self.rpm_max > self.rpm_min, "rpm_max must exceed rpm_min", ("rpm_max", "rpm_min")),
@@ -61,7 +65,7 @@ class Limits:
         ]
         for ok, text, names in checks:
             if not ok:
-                raise UserError(text, parameters=names)
+                raise UserError(text, parameters=names, value=getattr(self, names[0]))
 
     @property
     def coupled(self) -> bool:

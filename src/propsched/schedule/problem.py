@@ -16,7 +16,7 @@ from propsched.atmosphere import isa
 from propsched.bem import OK, Operating, Rotor, analyze, tip_mach_rpm, trim_pitch
 from propsched.errors import UserError
 from propsched.schedule.casadi_polars import SmoothPolars
-from propsched.schedule.limits import Limits
+from propsched.schedule.limits import LIMIT_PARAMETERS, Limits
 from propsched.schedule.mission import Mission
 from propsched.schedule.nlp import (
     MissionData,
@@ -90,8 +90,9 @@ class ModeProblem:
             steps = mission.step[self.var_of_step == k]
             raise UserError(f"{self.var_names[k]} (steps {steps[0]}..{steps[-1]}): the helical "
                             f"tip Mach limit {limits.tip_mach_max:g} allows at most "
-                            f"{self.rpm_ub0[k]:.0f} rpm, below --rpm-min {limits.rpm_min:g}; "
-                            "lower --rpm-min or raise --tip-mach-max")
+                            f"{self.rpm_ub0[k]:.0f} rpm, below rpm_min {limits.rpm_min:g}; "
+                            "lower rpm_min or raise tip_mach_max",
+                            parameters=("rpm_min", "tip_mach_max"))
         # the first start (every rpm variable at START_FRACTIONS[0] of its range, pitch and
         # inflow angles from the numpy trim there) and, from the power of that trim, the
         # energy scale of the objective
@@ -275,7 +276,7 @@ class ModeProblem:
             if sol.status == INFEASIBLE and n_attempts == 1:
                 why = self.diagnose(lb, ub)
                 if why:  # a limit makes some step impossible: no other start can help
-                    raise UserError(why)
+                    raise UserError(why, parameters=LIMIT_PARAMETERS)
         sol.stats["attempts"] = n_attempts
         if infeasible_ok and sol.status == INFEASIBLE:
             return sol
@@ -284,7 +285,9 @@ class ModeProblem:
             raise UserError(f"Ipopt failed on the {self.mode} schedule{where}: status "
                             f"{sol.status} after {n_attempts} starts "
                             f"({', '.join(h for h, _ in attempts[:n_attempts])}), "
-                            f"{sol.diagnosis}; try other --rpm/--pitch limits")
+                            f"{sol.diagnosis}; try other rpm or blade-angle limits "
+                            "(rpm_min/rpm_max, beta75_min_rad/beta75_max_rad)",
+                            parameters=("rpm_min", "rpm_max", "beta75_min_rad", "beta75_max_rad"))
         return sol
 
 
@@ -308,17 +311,19 @@ def check_objective(objective: str, powertrain) -> None:
     """UserError unless ``objective`` is one of :data:`OBJECTIVES` and fits the powertrain
     (fuel: a turboshaft; electric: a motor)."""
     if objective not in OBJECTIVES:
-        raise UserError(f"--objective {objective!r}: choose one of {', '.join(OBJECTIVES)}")
+        raise UserError(f"objective {objective!r}: choose one of {', '.join(OBJECTIVES)}",
+                        parameters=("objective",))
     if objective == "shaft":
         return
     if powertrain is None:
-        raise UserError(f"--objective {objective} needs --powertrain FILE (a "
-                        f"{'turboshaft' if objective == 'fuel' else 'motor'} powertrain "
-                        "TOML, docs/guide/powertrain.md)")
+        raise UserError(f"objective {objective} needs powertrain FILE (a "
+                        f"{'turboshaft' if objective == 'fuel' else 'motor'} TOML, "
+                        "docs/guide/powertrain.md)", parameters=("objective", "powertrain"))
     if powertrain.kind != objective:
         name = powertrain.file or powertrain.name
-        raise UserError(f"--objective {objective}: the powertrain {name} is "
-                        f"{powertrain.kind} (its objective is --objective {powertrain.kind})")
+        raise UserError(f"objective {objective}: the powertrain {name} is "
+                        f"{powertrain.kind} (use objective {powertrain.kind})",
+                        parameters=("objective",))
 
 
 def _diagnose(problem: ModeProblem, rpm_lb, rpm_ub, n_grid: int = 12) -> str | None:
@@ -362,7 +367,7 @@ def _diagnose(problem: ModeProblem, rpm_lb, rpm_ub, n_grid: int = 12) -> str | N
             "trusted alpha range (blade angle at 75 % radius "
             f"{math.degrees(lim.beta75_min_rad):.1f}..{math.degrees(lim.beta75_max_rad):.1f} "
             "deg): " + "; ".join(parts) + more
-            + "; widen --beta75-min-deg/--beta75-max-deg or use polars trusted over a wider range")
+            + "; widen beta75_min_rad/beta75_max_rad or use polars trusted over a wider range")
 
 
 def _some_trusted_state(problem: ModeProblem, i: int, rpm_lb, rpm_ub, n_grid: int) -> bool:

@@ -117,8 +117,8 @@ def out_of_reach_message(problem, reach: Reach, shown: int = 5) -> str:
         if not np.isfinite(hi):
             parts.append(f"step {m.step[i]}: required {m.thrust_N[i]:.1f} N, no rpm and pitch "
                          "within the limits gives a valid BEM state with every blade section "
-                         "inside its polar's trusted alpha range (widen --beta75-min-deg/"
-                         "--beta75-max-deg or use polars trusted over a wider range)")
+                         "inside its polar's trusted alpha range (widen beta75_min_rad/"
+                         "beta75_max_rad or use polars trusted over a wider range)")
         elif m.thrust_N[i] < lo:
             parts.append(f"step {m.step[i]}: required {m.thrust_N[i]:.1f} N is below the least "
                          f"reachable thrust {lo:.1f} N")
@@ -135,8 +135,8 @@ def out_of_reach_message(problem, reach: Reach, shown: int = 5) -> str:
 
 def _binding(problem, step: int, rpm: float, pitch: float, rpm_hi: float) -> str:
     """What limits the thrust of ``step`` at its maximum (``rpm``, collective ``pitch``):
-    the rpm cap (--rpm-max, or the tip Mach limit of this step or of another step sharing
-    its rpm variable), and the pitch cap (--beta75-max-deg, else the trusted alpha range)."""
+    the rpm cap (``rpm_max``, or the tip Mach limit of this step or of another step sharing
+    its rpm variable), and the pitch cap (``beta75_max_rad``, else the trusted alpha range)."""
     lim, m = problem.limits, problem.mission
     var = problem.var_of_step[step]
     parts = []
@@ -150,19 +150,19 @@ def _binding(problem, step: int, rpm: float, pitch: float, rpm_hi: float) -> str
                   f" at step {m.step[j]} ({m.velocity_mps[j]:.1f} m/s, {m.altitude_m[j]:.0f} m,"
                   f" same rpm variable: {problem.var_names[var]})")
             parts.append(f"rpm capped at {rpm_hi:.0f} by the tip Mach limit "
-                         f"{lim.tip_mach_max:g}{at} (--tip-mach-max)")
+                         f"{lim.tip_mach_max:g}{at} (tip_mach_max)")
         else:
-            parts.append(f"rpm at --rpm-max {lim.rpm_max:g}")
+            parts.append(f"rpm at rpm_max {lim.rpm_max:g}")
     parts.append(pitch_binding(lim, pitch, problem.pitch_bounds, problem.twist75))
     return "; ".join(parts)
 
 
 def pitch_binding(limits, pitch: float, pitch_bounds, twist75: float) -> str:
-    """What caps the thrust at collective ``pitch`` [rad]: --beta75-max-deg, else the edge
+    """What caps the thrust at collective ``pitch`` [rad]: ``beta75_max_rad``, else the edge
     of the polars' trusted alpha range."""
     plo, phi = pitch_bounds
     if pitch >= phi - 0.01 * (phi - plo) - 1e-9:
-        return f"blade angle at --beta75-max-deg {math.degrees(limits.beta75_max_rad):g}"
+        return f"blade angle at beta75_max_rad {math.degrees(limits.beta75_max_rad):g} deg"
     return (f"blade angle {math.degrees(pitch + twist75):.1f} deg at the edge of the polars' "
             "trusted alpha range (stall)")
 

@@ -28,7 +28,7 @@ from propsched.schedule.branch import (
     nearest_edge_rule,
 )
 from propsched.schedule.casadi_polars import SmoothPolars
-from propsched.schedule.limits import Limits
+from propsched.schedule.limits import LIMIT_PARAMETERS, Limits
 from propsched.schedule.mission import Mission
 from propsched.schedule.nlp import NLPSolution
 from propsched.schedule.problem import START_FRACTIONS, ModeProblem, at_powertrain_limit
@@ -41,7 +41,7 @@ from propsched.schedule.reach import (
 from propsched.schedule.result import THRUST_RTOL, ModeOutcome, ScheduleResult, worse_steps
 
 #: Why the exact-BEM polish is skipped with rate limits (see :mod:`propsched.schedule.polish`).
-COUPLED_NO_POLISH = ("--max-rpm-step/--max-pitch-step couple consecutive steps; a per-variable "
+COUPLED_NO_POLISH = ("max_rpm_step/max_pitch_step_rad couple consecutive steps; a per-variable "
                      "move could break a rate limit, so the NLP's rpm are kept")
 
 
@@ -49,7 +49,7 @@ class ModeUnreachable(UserError):
     """A mode's schedule cannot make the thrust of some steps within the limits."""
 
     def __init__(self, message: str, mode: str, steps: list[int], variables: list[str]):
-        super().__init__(message)
+        super().__init__(message, parameters=LIMIT_PARAMETERS)  # the limit that binds
         self.mode, self.steps, self.variables = mode, steps, variables
 
 
@@ -447,7 +447,7 @@ def _infeasible(mode: str, exc: UserError) -> dict:
     text = " ".join(str(exc).split())
     steps = getattr(exc, "steps", [])
     variables = getattr(exc, "variables", [])
-    fix = ("raise the binding limit named above (e.g. --tip-mach-max when a level's rpm is "
+    fix = ("raise the binding limit named above (e.g. tip_mach_max when a level's rpm is "
            "capped by its fastest step), or give the capping steps another phase (level) in "
            "the mission CSV" if steps else "see the reason; the multi-rpm schedule is "
            "unaffected")

@@ -24,6 +24,7 @@ Oliveira et al. 2025, section 6.2, Table 3 and Figs. 21-22: blade natural freque
 from __future__ import annotations
 
 import math
+import numbers
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -146,15 +147,18 @@ class CampbellResult:
 
 def rpm_grid(rpm_max: float = 3000.0, rpm_step: float = 100.0, rpm_min: float = 0.0):
     """rpm values rpm_min, rpm_min + step, ..., ending exactly at rpm_max."""
-    if not (math.isfinite(rpm_max) and rpm_max > 0):
-        raise UserError(f"--rpm-max must be a positive number, got {rpm_max}")
-    if not (math.isfinite(rpm_step) and rpm_step > 0):
-        raise UserError(f"--rpm-step must be a positive number, got {rpm_step}")
+    if not (isinstance(rpm_max, numbers.Real) and math.isfinite(rpm_max) and rpm_max > 0):
+        raise UserError(f"rpm_max must be a positive number, got {rpm_max}",
+                        parameters=("rpm_max",), value=rpm_max)
+    if not (isinstance(rpm_step, numbers.Real) and math.isfinite(rpm_step) and rpm_step > 0):
+        raise UserError(f"rpm_step must be a positive number, got {rpm_step}",
+                        parameters=("rpm_step",), value=rpm_step)
     if not (0 <= rpm_min < rpm_max):
         raise UserError(f"rpm range must satisfy 0 <= min < max, got {rpm_min}..{rpm_max}")
     n = math.floor((rpm_max - rpm_min) / rpm_step + 1e-9)
     if n > 20000:
-        raise UserError(f"--rpm-step {rpm_step} gives {n} sweep points; use a coarser step")
+        raise UserError(f"rpm_step {rpm_step} gives {n} sweep points; use a coarser step",
+                        parameters=("rpm_step",), value=rpm_step)
     r = rpm_min + rpm_step * np.arange(n + 1)
     if rpm_max - r[-1] > 1e-9 * rpm_max:
         r = np.append(r, rpm_max)
@@ -185,8 +189,10 @@ def campbell_sweep(model: BeamModel, rpm, max_order: float | None = None,
         raise UserError("rpm values of a sweep must be >= 0 and strictly increasing")
     if n_modes is None and max_order is None:
         raise UserError("campbell sweep: give the highest engine order or a number of modes")
-    if n_modes is not None and not (1 <= int(n_modes) <= model.n_dof):
-        raise UserError(f"--modes must be 1..{model.n_dof} for this mesh, got {n_modes}")
+    if n_modes is not None and not (isinstance(n_modes, numbers.Integral)
+                                    and 1 <= n_modes <= model.n_dof):
+        raise UserError(f"modes must be a whole number 1..{model.n_dof} for this mesh, got "
+                        f"{n_modes}", parameters=("modes",), value=n_modes)
     with single_blas_thread():
         return _sweep(model, rpm, max_order, margin, n_modes)
 

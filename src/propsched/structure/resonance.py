@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import itertools
 import math
+import numbers
 from dataclasses import dataclass
 
 import numpy as np
@@ -43,20 +44,45 @@ def parse_orders(text: str, blades: int | None) -> list[int]:
             if t.endswith("B"):
                 if blades is None or blades < 1:
                     raise UserError(f"engine order {tok.strip()!r} needs the blade count: give a "
-                                    "propeller JSON, a '# blades = N' header or --blades N")
+                                    "propeller JSON, a '# blades = N' header or blades N",
+                                    parameters=("blades",))
                 mult = t[:-1].strip()
                 eo = (int(mult) if mult else 1) * int(blades)
             else:
                 eo = int(t)
         except ValueError:
-            raise UserError(f"--orders: cannot read {tok.strip()!r}; use positive integers and "
-                            "B multiples, e.g. 1,2,3,4,B,2B") from None
+            raise UserError(f"orders: cannot read {tok.strip()!r}; use positive integers and "
+                            "B multiples, e.g. 1,2,3,4,B,2B", parameters=("orders",),
+                            value=text) from None
         if eo < 1:
-            raise UserError(f"--orders: engine order {tok.strip()!r} must be positive")
+            raise UserError(f"orders: engine order {tok.strip()!r} must be positive",
+                            parameters=("orders",), value=text)
         out.add(eo)
     if not out:
-        raise UserError("--orders: no engine orders given, e.g. --orders 1,2,3,4,B,2B")
+        raise UserError("orders: no engine orders given, e.g. orders 1,2,3,4,B,2B",
+                        parameters=("orders",), value=text)
     return sorted(out)
+
+
+def check_orders(orders) -> list[int]:
+    """Engine orders given as numbers: sorted whole numbers >= 1, duplicates removed."""
+    try:
+        eos = sorted({int(o) for o in orders if int(o) == o})
+        whole = len(eos) == len({float(o) for o in orders})
+    except (TypeError, ValueError):
+        eos, whole = [], False
+    if not (eos and whole and eos[0] >= 1):
+        raise UserError(f"orders must be positive whole engine orders, got {orders!r}",
+                        parameters=("orders",), value=orders)
+    return eos
+
+
+def check_margin(margin) -> float:
+    """The relative no-go margin ``margin``, checked to lie in (0, 1)."""
+    if not (isinstance(margin, numbers.Real) and 0 < margin < 1):
+        raise UserError(f"margin must be between 0 and 1 (e.g. 0.02 for 2 %), got {margin}",
+                        parameters=("margin",), value=margin)
+    return float(margin)
 
 
 @dataclass(frozen=True)
@@ -158,8 +184,7 @@ def find_nogo_bands(result, orders, margin: float = 0.02,
     clipped: the paper ignores EO 16 crossings at 350-750 rpm the engine only passes through).
     Bands of zero width (a line touching the margin at one swept end) are dropped.
     """
-    if not (0 < margin < 1):
-        raise UserError(f"--margin must be between 0 and 1 (e.g. 0.02 for 2 %), got {margin}")
+    check_margin(margin)
     op = check_range(operating_range)
     with single_blas_thread():
         return _bands(_Branches(result), orders, margin, op)
@@ -202,8 +227,12 @@ def check_range(operating_range):
     """Validated (lo, hi) rpm list or None."""
     if operating_range is None:
         return None
-    vals = [float(v) for v in operating_range]
+    try:
+        vals = [float(v) for v in operating_range]
+    except (TypeError, ValueError):
+        vals = []
     if len(vals) != 2 or not all(math.isfinite(v) for v in vals) or not (0 <= vals[0] < vals[1]):
-        raise UserError(f"--operating-range must be LO,HI rpm with 0 <= LO < HI, got "
-                        f"{operating_range}")
+        raise UserError(f"operating_range must be LO,HI rpm with 0 <= LO < HI, got "
+                        f"{operating_range}", parameters=("operating_range",),
+                        value=operating_range)
     return vals

@@ -337,7 +337,7 @@ def read_sections_csv(path, hub_radius_m: float | None = None,
                         f"span_m {span[-1]} m")
     if blades is None and "blades" in header:
         blades = _header_number(header, "blades", path, int)
-    check_blades(blades, f"{path}: header or --blades")
+    check_blades(blades, f"{path}: header or blades argument")
     tip = None
     if "tip_mass_kg" in header:
         tip = TipMass(*(_header_number(header, k, path) if k in header else 0.0
