@@ -14,6 +14,7 @@ import pytest
 
 import propsched
 from propsched.cli import main
+from propsched.commands.flags import in_cli_terms
 from propsched.design.operating import envelope_from_requirements
 from propsched.design.requirements import load_requirements
 from propsched.envelope import BUILT_IN, DEFAULT, FILE, OPTION, Envelope, resolve
@@ -65,10 +66,12 @@ def test_each_limit_comes_from_the_option_else_the_file_else_the_default():
 
 def test_an_option_that_crosses_the_files_other_end_is_one_error_naming_both():
     env = Envelope(rpm_range=(800.0, 1250.0), source="aircraft/atr72_class.toml")
-    with pytest.raises(UserError, match=r"--rpm-min 1300 rpm \(option\) is not below "
-                                        r"--rpm-max 1250 rpm \(propeller file, from "
-                                        r"aircraft/atr72_class.toml\)"):
+    with pytest.raises(UserError, match=r"rpm_min 1300 rpm \(option\) is not below "
+                                        r"rpm_max 1250 rpm \(propeller file, from "
+                                        r"aircraft/atr72_class.toml\)") as info:
         resolve(env, rpm_min=1300.0)
+    assert str(in_cli_terms(info.value)).startswith(  # the CLI names its options
+        "--rpm-min 1300 rpm (option) is not below --rpm-max 1250 rpm")
 
 
 def test_campbell_range_is_the_files_campbell_rpm_else_its_rpm_and_all_clears_it():

@@ -60,7 +60,7 @@ def test_missing_bundled_database_says_how_to_fix(tmp_path, monkeypatch):
     monkeypatch.delenv(DATABASE_ENV, raising=False)
     monkeypatch.setattr(polars, "bundled_database_path",
                         lambda ncrit=None: tmp_path / "polars.npz")
-    with pytest.raises(UserError, match=r"reinstall propsched.*--polars FILE"):
+    with pytest.raises(UserError, match=r"reinstall propsched.*polars=FILE"):
         polars.resolve_database_path()
 
 

@@ -123,7 +123,7 @@ def test_bad_turboshaft_map_negative_fuel_flow(tmp_path):
     (["--powertrain", "PT"], "line 7, column efficiency: -0.2 is not an efficiency"),
     (["--objective", "fuel"], "--objective fuel needs --powertrain FILE"),
     (["--powertrain", "e811_class", "--objective", "fuel"],
-     "is electric (its objective is --objective electric)"),
+     "is electric (use --objective electric)"),
     (["--powertrain", "no_such_powertrain.toml"], "powertrain file not found"),
 ])
 def test_cli_bad_powertrain_is_one_line_exit_2_and_writes_nothing(tmp_path, capsys, extra,

@@ -86,7 +86,7 @@ def test_operating_range_keeps_only_bands_that_intersect_it():
     kept = find_nogo_bands(res, [2, 3, 4, 8, 16], 0.02, operating_range=(800, 3000))
     assert {b.engine_order for b in kept} == {2, 3}
     assert all(b in all_bands for b in kept)  # whole bands, not clipped
-    with pytest.raises(UserError, match="operating-range"):
+    with pytest.raises(UserError, match="operating_range"):
         find_nogo_bands(res, [2], 0.02, operating_range=(900, 800))
     with pytest.raises(UserError, match="margin"):
         find_nogo_bands(res, [2], 1.5)

@@ -21,6 +21,7 @@ Bad input raises :class:`~propsched.errors.UserError` with the message the CLI p
 from __future__ import annotations
 
 import math
+import numbers
 import tempfile
 from collections.abc import Sequence
 from dataclasses import dataclass, field
@@ -136,7 +137,7 @@ def analyze(propeller=None, *, rpm, velocity_mps=None, J=None, altitude_m: float
     block, else 0-75 deg; either end may be None) (the CLI's ``analyze``; numbers or
     sequences)."""
     prop = _propeller(propeller)
-    table = performance_table(prop, _floats(rpm), **_sweep(
+    table = performance_table(prop, _floats(rpm, "rpm"), **_sweep(
         prop, velocity_mps, J, altitude_m, beta75_deg, pitch_offset_deg, thrust_N,
         beta75_range_deg, tip_loss, hub_loss))
     return Analysis(prop, table)
@@ -154,7 +155,7 @@ def analyze_point(propeller=None, *, rpm: float, velocity_mps: float | None = No
     compressibility setting (:func:`propsched.analysis.prepared_rotor`); pass a
     :class:`Propeller` object (a path is read again on every call)."""
     prop = _propeller(propeller)
-    columns, _ = performance_columns(prop, [float(rpm)], **_sweep(
+    columns, _ = performance_columns(prop, _floats(rpm, "rpm"), **_sweep(
         prop, velocity_mps, J, altitude_m, beta75_deg, pitch_offset_deg, thrust_N,
         beta75_range_deg, tip_loss, hub_loss))
     if columns["rpm"].size != 1:
@@ -171,19 +172,37 @@ def _sweep(prop: Propeller, velocity_mps, J, altitude_m, beta75_deg, pitch_offse
     lo, hi = (None, None) if beta75_range_deg is None else beta75_range_deg
     lim = resolve(prop.operating, **{f"beta75_{end}_rad": None if v is None else math.radians(v)
                                      for end, v in (("min", lo), ("max", hi))})
-    return {"velocity_mps": _floats(velocity_mps), "J": _floats(J),
-            "altitude_m": float(altitude_m), "beta75_deg": _floats(beta75_deg),
-            "pitch_offset_deg": _floats(pitch_offset_deg), "thrust_N": thrust_N,
+    return {"velocity_mps": _floats(velocity_mps, "velocity_mps"), "J": _floats(J, "J"),
+            "altitude_m": _number(altitude_m, "altitude_m"),
+            "beta75_deg": _floats(beta75_deg, "beta75_deg"),
+            "pitch_offset_deg": _floats(pitch_offset_deg, "pitch_offset_deg"),
+            "thrust_N": None if thrust_N is None else _number(thrust_N, "thrust_N"),
             "beta75_range_deg": (math.degrees(lim.beta75_min_rad),
                                  math.degrees(lim.beta75_max_rad)),
             "loss": LossModel(tip=tip_loss, hub=hub_loss)}
 
 
-def _floats(values) -> list[float] | None:
-    """A number or a sequence of numbers as the list of floats the CLI's options give."""
+def _floats(values, name: str) -> list[float] | None:
+    """A number or a sequence of numbers as the list of floats the CLI's options give; a
+    UserError naming the argument ``name`` for anything else."""
     if values is None:
         return None
-    return [float(values)] if isinstance(values, int | float) else [float(v) for v in values]
+    try:
+        if isinstance(values, numbers.Real | str):
+            return [float(values)]
+        return [float(v) for v in values]
+    except (TypeError, ValueError):
+        raise UserError(f"{name} must be a number or a sequence of numbers, got {values!r}",
+                        parameters=(name,), value=values) from None
+
+
+def _number(value, name: str) -> float:
+    """One number as a float; a UserError naming the argument ``name`` for anything else."""
+    try:
+        return float(value)
+    except (TypeError, ValueError):
+        raise UserError(f"{name} must be a number, got {value!r}", parameters=(name,),
+                        value=value) from None
 
 
 # ------------------------------------------------------------------------------ design
@@ -236,6 +255,9 @@ def design_propeller(*, algorithms: Sequence[str] = ("nsga2", "agemoea", "smsemo
 
     settings = DesignSettings(algorithms=tuple(algorithms), seeds=seeds, pop=pop, gen=gen,
                               seed=seed, workers=workers, scheduler=scheduler, pick=pick)
+    from propsched.design.requirements import load_requirements
+
+    settings.check_pick(load_requirements(None).objective_names)  # before, not after, the runs
     with tempfile.TemporaryDirectory(prefix="propsched-design-") as tmp:
         folder = Path(out) if out is not None else Path(tmp)
         runs, wall = run_design(settings, folder, show_progress=progress)
@@ -420,7 +442,7 @@ def _limits(prop: Propeller, limits, rpm_range, beta75_range_deg, tip_mach_max) 
     if limits is not None:
         if any(v is not None for v in (rpm_range, beta75_range_deg, tip_mach_max)):
             raise UserError("give either limits=Limits(...) or rpm_range / beta75_range_deg / "
-                            "tip_mach_max, not both")
+                            "tip_mach_max, not both", parameters=("limits",))
         if limits.source:  # made by limits_for: keep where each limit came from
             return limits
         return limits_for(prop.operating, rpm_min=limits.rpm_min, rpm_max=limits.rpm_max,
@@ -431,7 +453,8 @@ def _limits(prop: Propeller, limits, rpm_range, beta75_range_deg, tip_mach_max) 
     rpm = (None, None) if rpm_range is None else tuple(rpm_range)
     beta = (None, None) if beta75_range_deg is None else tuple(beta75_range_deg)
     if len(rpm) != 2 or len(beta) != 2:
-        raise UserError("rpm_range and beta75_range_deg must be (LOW, HIGH) pairs")
+        raise UserError("rpm_range and beta75_range_deg must be (LOW, HIGH) pairs",
+                        parameters=("rpm_range", "beta75_range_deg"))
     return limits_for(prop.operating, rpm_min=rpm[0], rpm_max=rpm[1],
                       beta75_min_rad=None if beta[0] is None else math.radians(beta[0]),
                       beta75_max_rad=None if beta[1] is None else math.radians(beta[1]),

@@ -161,6 +161,15 @@ def _pick(name: str, given, from_file, default, source: dict):
     return default
 
 
+def _numbers(values, name: str) -> tuple[float, ...]:
+    """``values`` as floats, or a UserError naming the parameter ``name``."""
+    try:
+        return tuple(float(v) for v in values)
+    except (TypeError, ValueError):
+        raise UserError(f"{name} must be numbers [rpm], got {values!r}", parameters=(name,),
+                        value=values) from None
+
+
 def resolve(envelope: Envelope | None, *, rpm_min: float | None = None,
             rpm_max: float | None = None, beta75_min_rad: float | None = None,
             beta75_max_rad: float | None = None, tip_mach_max: float | None = None,
@@ -203,7 +212,9 @@ def resolve(envelope: Envelope | None, *, rpm_min: float | None = None,
         crange = None
     else:
         crange = _pick("campbell_range", None if campbell_range is None else
-                       tuple(float(v) for v in campbell_range), file_campbell, None, src)
+                       _numbers(campbell_range, "operating_range"), file_campbell, None, src)
+    if campbell_rpm_max is not None:
+        _numbers([campbell_rpm_max], "rpm_max")
     file_top = max([CAMPBELL_RPM_MAX, *(r[1] for r in (env.rpm_range, env.campbell_rpm_range)
                                         if r is not None)])
     top = _pick("campbell_rpm_max", campbell_rpm_max,

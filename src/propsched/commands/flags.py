@@ -20,6 +20,7 @@ FLAGS = {
     "max_pitch_step_rad": "--max-pitch-step",
     "operating_range": "--operating-range",
     # analyze (analysis.performance_columns, api.analyze)
+    "altitude_m": "--altitude", "rpm_range": "--rpm-min/--rpm-max",
     "rpm": "--rpm", "velocity_mps": "--velocity", "J": "--J", "beta75_deg": "--beta75-deg",
     "pitch_offset_deg": "--pitch-offset-deg", "thrust_N": "--thrust-N",
     "beta75_range_deg": "--beta75-min-deg/--beta75-max-deg",
@@ -36,7 +37,7 @@ FLAGS = {
     "past_tip_mach": "--baseline-past-tip-mach", "bands": "--nogo", "mode": "--mode",
     "objective": "--objective", "powertrain": "--powertrain",
     # the run's physics and resources (config.RunConfig)
-    "compressibility": "--compressibility", "ncrit": "--ncrit", "polars": "--polars",
+    "compressibility": "--compressibility", "polars": "--polars",
 }
 
 

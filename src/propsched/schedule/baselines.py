@@ -28,6 +28,7 @@ flagged.
 from __future__ import annotations
 
 import math
+import numbers
 import re
 from dataclasses import dataclass, field
 
@@ -74,6 +75,10 @@ def parse_levels(text: str, reference_rpm: float | None = None) -> LevelSet:
     """Levels from ``name=value`` items separated by commas. A value is an rpm (``2725``), a
     percentage of the reference rpm (``82%``; the reference is ``reference_rpm`` or an item
     ``reference=RPM``) or the name of another level (``hold=descent``: the same rpm)."""
+    if reference_rpm is not None and not (isinstance(reference_rpm, numbers.Real)
+                                          and math.isfinite(reference_rpm) and reference_rpm > 0):
+        raise UserError(f"reference_rpm must be a positive rpm, got {reference_rpm!r}",
+                        parameters=("reference_rpm",), value=reference_rpm)
     items = [t.strip() for t in text.split(",") if t.strip()]
     raw: dict[str, str] = {}
     for item in items:

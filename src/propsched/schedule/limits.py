@@ -42,7 +42,9 @@ class Limits:
         with its option names: ``commands.flags.FLAGS``)."""
         for name in LIMIT_PARAMETERS:
             value = getattr(self, name)
-            if value is not None and not (isinstance(value, numbers.Real)
+            if value is None and name in ("max_rpm_step", "max_pitch_step_rad"):
+                continue  # the rate limits are optional
+            if not (isinstance(value, numbers.Real)
                                           and not isinstance(value, bool)
                                           and math.isfinite(value)):
                 raise UserError(f"{name} must be a finite number, got {value!r}",
