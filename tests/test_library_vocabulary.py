@@ -27,6 +27,8 @@ COMMAND = re.compile(r"`[^`]*`")
 #: the modules that may read the environment: the commands layer (a folder), the run
 #: configuration and the process runtime (issue 24 item 1, "Must show")
 ENV_ALLOWED = ("commands/", "config.py", "runtime.py")
+#: parameters of the Python API only: no CLI run can raise their errors
+API_ONLY = {"limits"}  # schedule_mission(limits=Limits(...)) with rpm_range etc. as well
 #: the names of the os module that read or write the environment
 ENV_NAMES = {"environ", "environb", "getenv", "getenvb", "putenv", "unsetenv"}
 
@@ -127,7 +129,8 @@ def test_every_parameter_a_library_error_lists_has_a_cli_flag():
                     if isinstance(sub, ast.Constant) and isinstance(sub.value, str):
                         listed.setdefault(sub.value, f"{rel}:{sub.lineno}")
     assert len(listed) > 30  # the scan reached the library's errors
-    missing = {name: where for name, where in listed.items() if name not in FLAGS}
+    missing = {name: where for name, where in listed.items()
+               if name not in FLAGS and name not in API_ONLY}
     assert not missing, f"parameters without a CLI flag in commands/flags.py: {missing}"
 
 

@@ -3,7 +3,7 @@
 An exception raised inside a CasADi callback (here an ``IndexError`` injected into the
 constraint-Jacobian evaluation) must come out of the solve as itself, chained to an
 :class:`InternalError` — not as an Ipopt status that the scheduler reports as a user error
-("try other --rpm/--pitch limits", exit 2) after retrying other starts. Ctrl-C inside a
+("try other rpm or blade-angle limits", exit 2) after retrying other starts. Ctrl-C inside a
 callback must stop the run as ``KeyboardInterrupt``, not count as a failed start.
 """
 
