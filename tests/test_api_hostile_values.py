@@ -9,6 +9,7 @@ Every case fails before any physics runs (argument checks), so the file costs ~5
 from __future__ import annotations
 
 import math
+from pathlib import Path
 
 import pytest
 
@@ -190,3 +191,21 @@ def test_restated_texts_keep_paths_quotes_and_longer_names():
                                       "rpm_min_hint and '# blades = N' or --blades N")
     assert restate("rpm at rpm_max 3000 (tip_mach_max)") == \
         "rpm at --rpm-max 3000 (--tip-mach-max)"
+
+
+def test_a_mission_file_error_carries_its_file_row_and_column(tmp_path):
+    """A bad value in a user file: the message names file, line and column, and so do the
+    error's fields (for a program handling the error)."""
+    lines = Path(MISSION).read_text().splitlines()
+    header = next(k for k, line in enumerate(lines) if not line.startswith("#"))
+    cells = lines[header + 2].split(",")
+    column = lines[header].split(",").index("thrust_N")
+    cells[column] = "lots"
+    lines[header + 2] = ",".join(cells)
+    bad = tmp_path / "mission.csv"
+    bad.write_text("\n".join(lines) + "\n")
+    with pytest.raises(UserError) as info:
+        api.load_mission(bad)
+    exc = info.value
+    assert (exc.file, exc.row, exc.column) == (str(bad), header + 3, "thrust_N")
+    assert str(exc).startswith(f"{bad}, line {header + 3}, column thrust_N: 'lots'")

@@ -27,7 +27,7 @@ class UserError(Exception):
         self.parameters = (parameters,) if isinstance(parameters, str) else tuple(parameters)
         self.value = value
         self.file = None if file is None else str(file)
-        self.row = row
+        self.row = None if row is None else int(row)
         self.column = column
         self.fix = fix
 

@@ -319,7 +319,8 @@ def csv_polars(path: str | os.PathLike, thickness: float | None = None
         bad = np.flatnonzero(~np.isfinite(values.to_numpy(dtype=float)))
         if bad.size:
             raise UserError(f"{path}: line {lines[bad[0]]}, column {col}: "
-                            f"{excerpt(frame[col].iloc[bad[0]])} is not a finite number")
+                            f"{excerpt(frame[col].iloc[bad[0]])} is not a finite number",
+                            file=path, row=lines[bad[0]], column=col)
         frame[col] = values
     mach_ref = 0.0
     if "mach" in frame.columns:

@@ -190,7 +190,8 @@ def _source(kind: str, t: _Table, folder: Path):
         bad = np.flatnonzero(~((values > 0) & (values <= 1)))
         if bad.size:
             raise UserError(f"{path}, line {_line(path, bad[0])}, column efficiency: "
-                            f"{values.ravel()[bad[0]]:g} is not an efficiency in (0, 1]")
+                            f"{values.ravel()[bad[0]]:g} is not an efficiency in (0, 1]",
+                            file=path, row=_line(path, bad[0]), column="efficiency")
         return MotorMap(rpm=tuple(axes[0]), torque_Nm=tuple(axes[1]),
                         efficiency=tuple(values.ravel()),
                         controller_efficiency=_efficiency(t, "controller_efficiency"))
@@ -198,7 +199,8 @@ def _source(kind: str, t: _Table, folder: Path):
     bad = np.flatnonzero(values.ravel() < 0)
     if bad.size:
         raise UserError(f"{path}, line {_line(path, bad[0])}, column fuel_flow_kgps: "
-                        f"{values.ravel()[bad[0]]:g} is negative")
+                        f"{values.ravel()[bad[0]]:g} is negative",
+                        file=path, row=_line(path, bad[0]), column="fuel_flow_kgps")
     return TurboshaftMap(rpm=tuple(axes[0]), power_kW=tuple(axes[1]),
                          altitude_m=tuple(axes[2]), fuel_flow_kgps=tuple(values.ravel()))
 
@@ -254,23 +256,24 @@ def read_map(path: Path, columns: tuple[str, ...]) -> tuple[list[np.ndarray], np
         line = lines[r] if r < len(lines) else r + 2
         if len(row) != len(header):
             raise UserError(f"{path}, line {line}: {len(row)} fields, the header has "
-                            f"{len(header)}")
+                            f"{len(header)}", file=path, row=line)
         for j, c in enumerate(columns):
             text = row[col[c]].strip()
             try:
                 v = float(text)
             except ValueError:
                 raise UserError(f"{path}, line {line}, column {c}: {text!r} is not a "
-                                "number") from None
+                                "number", file=path, row=line, column=c) from None
             if not math.isfinite(v):
-                raise UserError(f"{path}, line {line}, column {c}: {text!r} is not finite")
+                raise UserError(f"{path}, line {line}, column {c}: {text!r} is not finite",
+                                file=path, row=line, column=c)
             data[r, j] = v
     axes = [np.unique(data[:, j]) for j in range(len(columns) - 1)]
     shape = tuple(a.size for a in axes)
     for j, a in enumerate(axes):
         if a.size < 2:
             raise UserError(f"{path}, column {columns[j]}: a map axis needs at least 2 values, "
-                            f"got {a.size}")
+                            f"got {a.size}", file=path, column=columns[j])
     if np.prod(shape) != len(body):
         raise UserError(f"{path}: {len(body)} rows, but the axes' values make a grid of "
                         f"{' x '.join(map(str, shape))} = {int(np.prod(shape))}; give every "
@@ -284,5 +287,6 @@ def read_map(path: Path, columns: tuple[str, ...]) -> tuple[list[np.ndarray], np
         j = int(np.flatnonzero(grid[r] != data[r, :-1])[0])
         raise UserError(f"{path}, line {lines[r]}, column {columns[j]}: rows must form a full "
                         "grid sorted by the axes (first column slowest, each axis strictly "
-                        f"increasing); expected {grid[r, j]:g}, got {data[r, j]:g}")
+                        f"increasing); expected {grid[r, j]:g}, got {data[r, j]:g}",
+                        file=path, row=lines[r], column=columns[j])
     return axes, data[:, -1].reshape(shape)

@@ -175,7 +175,8 @@ def load_rpm_schedule(path, mission: Mission) -> np.ndarray:
     if bad.size:
         k = int(bad[0])
         raise UserError(f"{path}, line {lines[k]}, column rpm: {excerpt(frame['rpm'].iloc[k])} "
-                        "is not a positive rpm; fix the value")
+                        "is not a positive rpm; fix the value",
+                        file=path, row=lines[k], column="rpm")
     return rpm[given_step_order(frame, mission.step, path, lines)]
 
 

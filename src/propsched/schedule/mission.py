@@ -31,7 +31,7 @@ def reject_renamed(columns, where: str) -> None:
     old = [c for c in columns if c in RENAMED_COLUMNS]
     if old:
         raise UserError(f"{where}: column {old[0]} was renamed to {RENAMED_COLUMNS[old[0]]} "
-                        "(format version 2); rename the column")
+                        "(format version 2); rename the column", file=where, column=old[0])
 #: Step length assumed when the mission has no duration_s column [s].
 DEFAULT_STEP_S = 60.0
 
@@ -121,13 +121,14 @@ def _column(frame, col: str, path: str, lines, *, positive: bool = False, lo=Non
         row = lines[k]
         if not math.isfinite(v):
             raise UserError(f"{path}, line {row}, column {col}: {excerpt(raw[k])} is not a finite "
-                            "number; fix the value")
+                            "number; fix the value", file=path, row=row, column=col)
         if positive and v <= 0:
-            raise UserError(f"{path}, line {row}, column {col}: must be positive, got {v:g}")
+            raise UserError(f"{path}, line {row}, column {col}: must be positive, got {v:g}",
+                            file=path, row=row, column=col)
         if (lo is not None and v < lo) or (hi is not None and v > hi):
             low = "" if lo is None else f"{lo:g}"
             raise UserError(f"{path}, line {row}, column {col}: {v:g} outside the allowed range "
-                            f"{low}..{hi:g}; fix the value")
+                            f"{low}..{hi:g}; fix the value", file=path, row=row, column=col)
     return values
 
 
@@ -168,7 +169,8 @@ def load_mission(path) -> Mission:
     for k, s in enumerate(steps):
         if s != k + 1:
             raise UserError(f"{where}, line {lines[k]}, column step: expected step {k + 1}, got "
-                            f"{s:g}; steps must be numbered 1, 2, 3, ... in order")
+                            f"{s:g}; steps must be numbered 1, 2, 3, ... in order",
+                            file=where, row=lines[k], column="step")
     altitude = _column(frame, "altitude_m", where, lines, lo=H_MIN, hi=H_MAX)
     velocity = _column(frame, "velocity_mps", where, lines, positive=True, hi=MAX_VELOCITY_MPS)
     thrust = _column(frame, "thrust_N", where, lines, positive=True, hi=MAX_THRUST_N)
@@ -177,7 +179,8 @@ def load_mission(path) -> Mission:
     for k, ph in enumerate(phase):
         if not ph:
             raise UserError(f"{where}, line {lines[k]}, column phase: empty; name the flight phase "
-                            "(e.g. takeoff, climb, cruise, descent, hold)")
+                            "(e.g. takeoff, climb, cruise, descent, hold)",
+                            file=where, row=lines[k], column="phase")
     has_duration = "duration_s" in frame.columns
     if has_duration:
         duration = _column(frame, "duration_s", where, lines, positive=True, hi=MAX_DURATION_S)
@@ -193,14 +196,15 @@ def load_mission(path) -> Mission:
                 raise UserError(f"{where}, line {lines[k]}, column rpm_level: "
                                 f"{excerpt(given[k])} is not a level name (letters, digits, "
                                 f"_ or -, starting with a letter), e.g. {', '.join(LEVELS)} "
-                                "or takeoff")
+                                "or takeoff", file=where, row=lines[k], column="rpm_level")
         else:
             lev = level_for_phase(ph)
             if lev is None:
                 raise UserError(f"{where}, line {lines[k]}, column phase: no rpm level known for "
                                 f"phase {excerpt(ph)}; add an rpm_level column "
                                 f"({'|'.join(LEVELS)}) or use a phase name containing one of "
-                                f"{', '.join(sorted({kw for kw, _ in PHASE_KEYWORDS}))}")
+                                f"{', '.join(sorted({kw for kw, _ in PHASE_KEYWORDS}))}",
+                                file=where, row=lines[k], column="phase")
         levels.append(lev)
     rpm = (_column(frame, "rpm", where, lines, positive=True, hi=MAX_RPM) if "rpm" in frame.columns
            else None)

@@ -312,7 +312,8 @@ def read_sections_csv(path, hub_radius_m: float | None = None,
         bad = np.flatnonzero(~np.isfinite(num.to_numpy(dtype=float)))
         if bad.size:
             raise UserError(f"{path}: row {bad[0] + 1}, column {col}: "
-                            f"{excerpt(df[col].iloc[bad[0]])} is not a finite number")
+                            f"{excerpt(df[col].iloc[bad[0]])} is not a finite number",
+                            file=path, row=bad[0] + 1, column=col)
         values[col] = num.to_numpy(dtype=float)
     if len(df) < 2:
         raise UserError(f"{path}: need at least 2 stations (rows), got {len(df)}")
@@ -320,11 +321,13 @@ def read_sections_csv(path, hub_radius_m: float | None = None,
     dec = np.flatnonzero(np.diff(span) <= 0)
     if dec.size:
         raise UserError(f"{path}: row {dec[0] + 2}, column span_m: span positions must be "
-                        "strictly increasing (distance from the rotation axis, last row = tip)")
+                        "strictly increasing (distance from the rotation axis, last row = tip)",
+                        file=path, row=dec[0] + 2, column="span_m")
     for col in ("mass_per_length_kgpm", "EI_flap_Nm2", "EI_edge_Nm2", "GJ_Nm2"):
         bad = np.flatnonzero(values[col] <= 0) if col in values else []
         if len(bad):
-            raise UserError(f"{path}: row {bad[0] + 1}, column {col}: must be positive")
+            raise UserError(f"{path}: row {bad[0] + 1}, column {col}: must be positive",
+                            file=path, row=bad[0] + 1, column=col)
     if "GJ_Nm2" in values and not {"inertia_flap_kgm", "inertia_edge_kgm"} <= set(values):
         raise UserError(f"{path}: column GJ_Nm2 (torsion) needs the columns inertia_flap_kgm "
                         "and inertia_edge_kgm (section mass moments of inertia per length)")
