@@ -209,3 +209,14 @@ def test_a_mission_file_error_carries_its_file_row_and_column(tmp_path):
     exc = info.value
     assert (exc.file, exc.row, exc.column) == (str(bad), header + 3, "thrust_N")
     assert str(exc).startswith(f"{bad}, line {header + 3}, column thrust_N: 'lots'")
+
+
+def test_the_fields_survive_pickling():
+    """A batch job's error crosses a process boundary (commands/forked.py) with its fields."""
+    import pickle
+
+    exc = UserError("rpm_min must be positive", parameters=("rpm_min",), value=-1.0,
+                    file="m.csv", row=3, column="rpm")
+    back = pickle.loads(pickle.dumps(exc))
+    assert (str(back), back.parameters, back.value, back.file, back.row, back.column) == \
+        ("rpm_min must be positive", ("rpm_min",), -1.0, "m.csv", 3, "rpm")

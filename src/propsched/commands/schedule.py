@@ -21,7 +21,7 @@ from propsched.commands.common import (
     positive_int,
     print_table,
 )
-from propsched.commands.flags import restate
+from propsched.commands.flags import in_cli_terms, restate
 from propsched.commands.fleet import BATCH_TOTALS, batch_totals
 from propsched.commands.forked import Forked, Ready, SharedQueue
 from propsched.compressibility import check_tip_mach_limit
@@ -477,7 +477,7 @@ def _schedule_job(job: ScheduleJob) -> dict:
             with staged_folder(job.out_dir) as stage:
                 write_all(result, stage, plots=job.plots)
     except UserError as exc:
-        return {**row, "status": "failed", "error": " ".join(str(exc).split())}
+        return {**row, "status": "failed", "error": " ".join(str(in_cli_terms(exc)).split())}
     failures = result.check_failures()
     if failures:
         row.update({"status": "check failed", "error": "; ".join(failures)})
