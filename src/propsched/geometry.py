@@ -374,18 +374,34 @@ def blend_levels(levels: list[PolarLevels], weights: np.ndarray,
         np.repeat(lv.alpha_trusted_max, grid.size), lv.thickness, lv.korn_kappa, lv.mach_ref)
         for lv in levels]
     on = _incompressible(on, model)
+    mach = _section_mach(on, weights, model)
+    return mix_levels(weights, np.stack([lv.cl for lv in on]), np.stack([lv.cd for lv in on]),
+                      np.array([lv.alpha_data_min for lv in on]),
+                      np.array([lv.alpha_data_max for lv in on]),
+                      np.stack([lv.alpha_trusted_min for lv in on], axis=-1),
+                      np.stack([lv.alpha_trusted_max for lv in on], axis=-1), mach,
+                      grid, model)
+
+
+def mix_levels(weights, cl, cd, data_min, data_max, trusted_min, trusted_max,
+               section_mach: SectionMach | None, re_grid, model: str) -> PolarTable:
+    """The Reynolds-dependent section table of :func:`blend_levels` from K station polars on
+    common Re levels ``re_grid`` (L,): ``cl, cd`` (..., K, L, n_alpha), data ranges
+    (..., K), trusted ranges (..., L, K), the leading axes (designs) kept: sections are the
+    ``weights`` (S, K) mix per level, data and trusted ranges the intersection over the
+    mixed stations. ``section_mach``: the sections' Mach data (or None), ``model`` the
+    compressibility model. Used by :meth:`Propeller.polar_table` and, for a population at
+    once, by the design loop (:mod:`propsched.design.problem`)."""
     used = weights > 1e-12  # (S, K)
-    cl = np.einsum("sk,kla->sla", weights, np.stack([lv.cl for lv in on]))
-    cd = np.einsum("sk,kla->sla", weights, np.stack([lv.cd for lv in on]))
-    tmin = np.stack([lv.alpha_trusted_min for lv in on], axis=-1)  # (L, K)
-    tmax = np.stack([lv.alpha_trusted_max for lv in on], axis=-1)
+    trusted_min, trusted_max = np.asarray(trusted_min), np.asarray(trusted_max)
     return PolarTable(
-        cl, cd,
-        _intersect(used, [lv.alpha_data_min for lv in on], np.max),
-        _intersect(used, [lv.alpha_data_max for lv in on], np.min),
-        _intersect(used[:, None, :], tmin[None], np.max),  # (S, L)
-        _intersect(used[:, None, :], tmax[None], np.min),
-        _section_mach(on, weights, model), log_re=log_levels(grid),
+        np.einsum("sk,...kla->...sla", weights, cl),
+        np.einsum("sk,...kla->...sla", weights, cd),
+        _intersect(used, np.asarray(data_min)[..., None, :], np.max),
+        _intersect(used, np.asarray(data_max)[..., None, :], np.min),
+        _intersect(used[:, None, :], trusted_min[..., None, :, :], np.max),  # (..., S, L)
+        _intersect(used[:, None, :], trusted_max[..., None, :, :], np.min),
+        section_mach, log_re=log_levels(re_grid),
         compressibility=model if model != "off" else "karman-tsien")
 
 

@@ -41,14 +41,35 @@ def log_levels(re_levels) -> np.ndarray:
 def pchip_slopes(x, y, axis: int = 0) -> np.ndarray:
     """Slopes ``dy/dx`` at the knots ``x`` (L,) of the PCHIP interpolant of ``y`` (L along
     ``axis``): zero where the data turn (Fritsch-Carlson), the three-point end formula limited
-    as in SciPy. One level gives zero slopes."""
+    as in SciPy (the slopes of :class:`scipy.interpolate.PchipInterpolator`, computed here
+    directly: building the interpolator cost ~4x more for the design loop's tables). One
+    level gives zero slopes."""
     y = np.moveaxis(np.asarray(y, dtype=float), axis, 0)
     if y.shape[0] < 2:
         return np.moveaxis(np.zeros_like(y), 0, axis)
-    from scipy.interpolate import PchipInterpolator
+    x = np.asarray(x, dtype=float)
+    h = np.diff(x).reshape(-1, *(1,) * (y.ndim - 1))  # (L - 1, 1, ...)
+    m = np.diff(y, axis=0) / h  # secant slopes
+    if y.shape[0] == 2:
+        return np.moveaxis(np.stack([m[0], m[0]]), 0, axis)
+    d = np.empty_like(y)
+    # interior: weighted harmonic mean of the neighbouring secants, 0 where the data turn
+    w1, w2 = 2.0 * h[1:] + h[:-1], h[1:] + 2.0 * h[:-1]
+    flat = (np.sign(m[1:]) != np.sign(m[:-1])) | (m[1:] == 0) | (m[:-1] == 0)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        d[1:-1] = np.where(flat, 0.0, (w1 + w2) / (w1 / m[:-1] + w2 / m[1:]))
+    d[0] = _pchip_end(h[0], h[1], m[0], m[1])
+    d[-1] = _pchip_end(h[-1], h[-2], m[-1], m[-2])
+    return np.moveaxis(d, 0, axis)
 
-    slopes = PchipInterpolator(np.asarray(x, dtype=float), y, axis=0).derivative()(x)
-    return np.moveaxis(slopes, 0, axis)
+
+def _pchip_end(h0, h1, m0, m1):
+    """SciPy's PCHIP end slope: the three-point formula, 0 where its sign differs from the
+    end secant's, at most 3x that secant where the secants change sign."""
+    d = ((2.0 * h0 + h1) * m0 - h0 * m1) / (h0 + h1)
+    d = np.where(np.sign(d) != np.sign(m0), 0.0, d)
+    return np.where((np.sign(m0) != np.sign(m1)) & (np.abs(d) > 3.0 * np.abs(m0)), 3.0 * m0,
+                    d)
 
 
 @dataclass(frozen=True)

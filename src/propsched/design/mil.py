@@ -60,6 +60,7 @@ from propsched.geometry import (
     section_positions,
 )
 from propsched.polars import ALPHA_GRID_RAD, PolarTable, load_database
+from propsched.reynolds import element_reynolds
 
 #: minimum design lift coefficient accepted (A&L divide by cl)
 CL_MIN_DESIGN = 1e-3
@@ -114,14 +115,26 @@ class MILResult:
     extra: dict = field(default_factory=dict)
 
 
-def _section_polar(polars, alpha, mach):
+def _section_polar(polars, alpha, mach, re=None):
     """Evaluate a (D, S, n_alpha) polar table at ``alpha`` (D, S) -> (cl, cd) (D, S), at the
-    element Mach numbers ``mach`` (D, S) when the table is Mach-corrected."""
-    if getattr(polars, "section_mach", None) is None:
+    element Mach numbers ``mach`` (D, S) when the table is Mach-corrected, and at the element
+    Reynolds numbers ``re`` (D, S) when it is Reynolds-dependent."""
+    if getattr(polars, "reynolds_dependent", False):
+        cl, cd = polars(alpha[:, None, :], None if getattr(polars, "section_mach", None) is None
+                        else mach[:, None, :], re[:, None, :])
+    elif getattr(polars, "section_mach", None) is None:
         cl, cd = polars(alpha[:, None, :])
     else:
         cl, cd = polars(alpha[:, None, :], mach[:, None, :])
     return cl[:, 0, :], cd[:, 0, :]
+
+
+#: relative change of the element Reynolds numbers below which the MIL design with
+#: Reynolds-dependent polars counts as consistent (with the zeta tolerance)
+RE_RTOL = 1e-10
+#: element Reynolds number the Reynolds-dependent design starts from (any start converges:
+#: the polars depend weakly on ln Re)
+RE_START = 1e6
 
 
 def max_ld_alpha(table: PolarTable) -> np.ndarray:
@@ -158,6 +171,14 @@ def design_mil(r, dr, r_tip, r_hub, blades, velocity, omega, rho, nu, speed_of_s
     :class:`PolarTable` with (D, S, n_alpha) tables (or any ``alpha(D,1,S) -> (cl, cd)``
     callable); ``alpha_design``: (D, S) design angle of attack [rad], default the max-L/D
     angle of each section polar (:func:`max_ld_alpha`).
+
+    A Reynolds-dependent ``polars`` (``reynolds_dependent``, e.g. a
+    :class:`PolarTable` over Re levels) is evaluated at each element's own Reynolds number,
+    the BEM's (:func:`propsched.reynolds.element_reynolds` of the chord being designed), inside
+    the zeta fixed point: each iteration takes the chord of the current zeta, its element Re
+    and the polars there, so that the design converges to Re-consistent polars (a design
+    stops when zeta changes by less than ``tol`` and the element Re by less than
+    :data:`RE_RTOL`). The analysis of the design then evaluates the same polars.
     """
     r = np.atleast_2d(np.asarray(r, dtype=float))
     dr = np.broadcast_to(np.asarray(dr, dtype=float), r.shape)
@@ -172,7 +193,10 @@ def design_mil(r, dr, r_tip, r_hub, blades, velocity, omega, rho, nu, speed_of_s
     if alpha_design is None:
         alpha_design = max_ld_alpha(polars)
     alpha = np.broadcast_to(np.asarray(alpha_design, dtype=float), r.shape)
-    cl, cd = _section_polar(polars, alpha, element_mach(V, Om, r, a_snd))
+    mach = element_mach(V, Om, r, a_snd)
+    by_re = getattr(polars, "reynolds_dependent", False)
+    re_el = np.full(r.shape, RE_START)
+    cl, cd = _section_polar(polars, alpha, mach, re_el)
     cl = np.maximum(cl, CL_MIN_DESIGN)
     eps = cd / cl
     xi = r / R
@@ -193,6 +217,17 @@ def design_mil(r, dr, r_tip, r_hub, blades, velocity, omega, rho, nu, speed_of_s
         tphi = sphi / cphi
         F = prandtl_loss(phi, r, R, Rh, B, loss)
         G = F * x * cphi * sphi
+        upd = ~done
+        if by_re:  # the polars at the element Re of this zeta's chord (the BEM's Re)
+            chord = _chord(zeta, lam, G, V, R, cl, B, eps, cphi, sphi, tphi)
+            re_new = element_reynolds(chord, V, Om, r, nu_)
+            cl_new, cd_new = _section_polar(polars, alpha, mach, re_new)
+            re_change = np.where(upd, np.max(np.abs(re_new / re_el - 1.0), axis=1,
+                                             keepdims=True), 0.0)
+            re_el = np.where(upd, re_new, re_el)
+            cl = np.where(upd, np.maximum(cl_new, CL_MIN_DESIGN), cl)
+            cd = np.where(upd, cd_new, cd)
+            eps = cd / cl
         i1p = 4.0 * xi * G * (1.0 - eps * tphi)
         i2p = lam * i1p / (2.0 * xi) * (1.0 + eps / tphi) * sphi * cphi
         I1 = np.sum(i1p * dxi, axis=1, keepdims=True)
@@ -201,12 +236,11 @@ def design_mil(r, dr, r_tip, r_hub, blades, velocity, omega, rho, nu, speed_of_s
         disc = half * half - Tc / I2
         zeta_new = half - np.sqrt(np.maximum(disc, 0.0))
         # each design stops on its own (its result does not depend on the rest of the batch)
-        upd = ~done
         feasible = np.where(upd, disc >= 0.0, feasible)
         tc_ratio = np.where(upd, Tc / (I2 * half * half), tc_ratio)
         change = np.where(upd, np.abs(zeta_new - zeta), change)
         zeta = np.where(upd, zeta_new, zeta)
-        done = done | (change < tol)
+        done = done | ((change < tol) & (re_change < RE_RTOL) if by_re else change < tol)
         if done.all():
             break
     converged = feasible & done
@@ -236,6 +270,12 @@ def design_mil(r, dr, r_tip, r_hub, blades, velocity, omega, rho, nu, speed_of_s
         power=power, torque=torque, efficiency=eff, converged=converged[:, 0],
         feasible_thrust=feasible[:, 0], tc_ratio=tc_ratio[:, 0], iterations=it,
     )
+
+
+def _chord(zeta, lam, G, V, R, cl, B, eps, cphi, sphi, tphi):
+    """A&L chord ``c = (W c) / W`` at ``zeta`` (module docstring)."""
+    a = 0.5 * zeta * cphi * cphi * (1.0 - eps * tphi)
+    return 4.0 * math.pi * lam * G * V * R * zeta / (cl * B) * sphi / (V * (1.0 + a))
 
 
 def design_mil_re(r, dr, r_tip, r_hub, blades, velocity, omega, rho, nu, speed_of_sound,

@@ -70,7 +70,7 @@ violation), each normalised to be O(1) at a clear violation
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, fields
 from functools import lru_cache
 
 import numpy as np
@@ -79,14 +79,16 @@ from pymoo.core.repair import Repair
 
 from propsched.atmosphere import isa
 from propsched.bem import LossModel, Rotor, min_power
+from propsched.bem.cases import CasePolars
 from propsched.compressibility import SectionMach
 from propsched.config import current as current_config
 from propsched.design.blade import SectionPolars, chord_peak, reynolds_cells
 from propsched.design.mil import design_mil, max_ld_alpha
 from propsched.design.requirements import Requirements, load_requirements
 from propsched.errors import UserError
-from propsched.geometry import N_SECTIONS, blend_weights
-from propsched.polars import PolarDatabase, load_database
+from propsched.geometry import N_SECTIONS, blend_weights, mix_levels
+from propsched.polars import ALPHA_GRID_RAD, PolarDatabase, PolarTable, load_database
+from propsched.reynolds import element_reynolds
 
 #: blade fractions of the 4 design stations: hub, 1/3, 2/3, tip (paper Fig. 1)
 STATION_T = np.array([0.0, 1.0 / 3.0, 2.0 / 3.0, 1.0])
@@ -103,6 +105,10 @@ LOSS_MODELS = {"tip": PAPER_LOSS, "tip+hub": LossModel(tip=True, hub=True)}
 #: at the thrust limit Tc -> I1^2/(4 I2), where it crawls; such designs count as having no
 #: MIL blade (constraint ``mil``)
 MIL_MAXITER = 60
+
+#: most designs evaluated at once with Reynolds-dependent polars
+#: (:meth:`DesignProblem.design_blocks`): ~10 MB each at the peak of building their tables
+DESIGN_BLOCK = 32
 
 #: objective value given to pymoo where an objective cannot be computed (the design is then
 #: infeasible, so constraint-dominance never compares it by objectives) [W or J]
@@ -335,8 +341,17 @@ class DesignProblem(Problem):
         return (self.polar_rows(X), X[:, 4] / 1000.0, X[:, 5].astype(float), X[:, 6] / 1000.0,
                 X[:, 7].astype(float))
 
-    def section_table(self, polar_index) -> SectionPolars:
-        """Blended section polars (N, S, n_alpha) of station polars (N, 4)."""
+    def section_table(self, polar_index) -> SectionPolars | PolarTable:
+        """Blended section polars of station polars (N, 4) under the run configuration's
+        Reynolds mode: ``"flight"`` (default) the Reynolds-dependent table (N, S, L, n_alpha)
+        of the stations' airfoils over the database's Re levels, each element evaluated at
+        its own Re, built by the same mix as the propeller's
+        (:func:`propsched.geometry.mix_levels`, :meth:`Propeller.polar_table`);
+        ``"station"`` (the paper's) the (N, S, n_alpha) mix of the station rows themselves,
+        each at its fixed database Re."""
+        cfg = current_config()
+        if cfg.reynolds == "flight":
+            return self._level_table(polar_index, cfg.compressibility)
         w = self.weights
         cl = np.einsum("sk,nka->nsa", w, self.cl[polar_index])
         cd = np.einsum("sk,nka->nsa", w, self.cd[polar_index])
@@ -355,6 +370,22 @@ class DesignProblem(Problem):
                                self.db.airfoil_korn_kappa[af] @ w.T, np.zeros((n, s)))
         return SectionPolars(cl, cd, np.full((n, s), grid_lo), np.full((n, s), grid_hi),
                              sec_min, sec_max, mach, compressibility=model)
+
+    def _level_table(self, polar_index, model: str) -> PolarTable:
+        """The Reynolds-dependent section table of station polars (N, 4) (:meth:`section_table`)."""
+        lv = database_levels(self.db)
+        af = self.db.polar_airfoil[polar_index]  # (N, 4)
+        rows = lv.rows[af]  # (N, 4, L)
+        n = af.shape[0]
+        mach = None
+        if model != "off":
+            mach = SectionMach(self.db.airfoil_thickness[af] @ self.weights.T,
+                               self.db.airfoil_korn_kappa[af] @ self.weights.T,
+                               np.zeros((n, self.n_sections)))
+        grid = np.full((n, 4), ALPHA_GRID_RAD[0]), np.full((n, 4), ALPHA_GRID_RAD[-1])
+        return mix_levels(self.weights, lv.cl[rows], lv.cd[rows], *grid,
+                          np.swapaxes(lv.trusted_min[rows], -1, -2),
+                          np.swapaxes(lv.trusted_max[rows], -1, -2), mach, lv.re, model)
 
     # ------------------------------------------------------------------ evaluation
     def mil_batch(self, X):
@@ -387,8 +418,25 @@ class DesignProblem(Problem):
                            beta75_bounds=beta75_bounds, tip_mach_max=self.req.tip_mach,
                            loss=self.loss, cost=cost)
 
+    def design_blocks(self, n: int) -> list[slice]:
+        """Contiguous blocks of a batch of ``n`` designs evaluated one after the other: with
+        Reynolds-dependent polars each design holds a (S x L x n_alpha) table of ~4 MB while
+        it is evaluated, so batches are cut into blocks of at most :data:`DESIGN_BLOCK`
+        designs (a design's evaluation depends on that design only: the results are those of
+        one batch)."""
+        size = DESIGN_BLOCK if current_config().reynolds == "flight" else max(n, 1)
+        return [slice(a, min(a + size, n)) for a in range(0, max(n, 1), size)]
+
     def evaluate_batch(self, X) -> Evaluation:
-        """Objectives, constraints and details of a batch of designs X (N, 8)."""
+        """Objectives, constraints and details of a batch of designs X (N, 8), evaluated in
+        :meth:`design_blocks`."""
+        X = np.asarray(X)
+        blocks = self.design_blocks(len(X))
+        if len(blocks) == 1:
+            return self._evaluate_block(X)
+        return join_evaluations([self._evaluate_block(X[b]) for b in blocks])
+
+    def _evaluate_block(self, X) -> Evaluation:
         (idx, D, B, h, rpm), (R, r_over_R, r, dr), table, mil, mil_ok, st_re = \
             self.mil_batch(X)
         req, dp, atm = self.req, self.dp, self.atm_design
@@ -419,15 +467,18 @@ class DesignProblem(Problem):
         # off-design points and mission: only designs with a MIL blade
         pw, rpm_k, pitch_k, beta_k = (np.full((n, K), np.nan) for _ in range(4))
         energy = np.full((n, 1 if req.mission else 0), np.nan)
-        alphas = [mil.alpha]  # (N, S) per point, nan where not flown
+        # (alpha, element Re) (N, S) or (N, P, S) per point flown, nan where not flown
+        alphas = [(mil.alpha, element_reynolds(chord, dp.velocity, omega[:, None], r,
+                                               atm.kinematic_viscosity_m2ps))]
         ok_i = np.flatnonzero(mil_ok)
         rotor = None
         if ok_i.size:
             rotor = Rotor.from_arrays(r[ok_i], dr[ok_i], chord[ok_i], twist[ok_i], B[ok_i],
-                                      R[ok_i], (h * R)[ok_i], table.cases(ok_i))
+                                      R[ok_i], (h * R)[ok_i], case_polars(table, ok_i))
         if K:
             g_pt = np.ones((n, K))
             alpha_pt = np.full((n, K, S), np.nan)
+            re_pt = np.full((n, K, S), np.nan)
             if rotor is not None:
                 mp = self._fly(rotor, np.array([p.velocity for p in self.off]),
                                np.array([p.altitude for p in self.off]),
@@ -446,9 +497,10 @@ class DesignProblem(Problem):
                 shortfall = 1.0 - mp.max_thrust / thrust
                 g_pt[ok_i] = np.where(feas, 0.0, np.maximum(shortfall, 1e-3))
                 alpha_pt[ok_i] = np.where(feas[..., None], mp.result.alpha, np.nan)
+                re_pt[ok_i] = mp.result.re
             for k, p in enumerate(self.off):
                 G[:, col[p.name]] = g_pt[:, k]
-                alphas.append(alpha_pt[:, k])
+                alphas.append((alpha_pt[:, k], re_pt[:, k]))
                 if p.max_power is not None:
                     G[:, col[f"power_{p.name}"]] = np.where(
                         np.isfinite(pw[:, k]), pw[:, k] / p.max_power - 1.0, 0.0)
@@ -464,7 +516,7 @@ class DesignProblem(Problem):
             k = np.flatnonzero(np.all(G <= 0.0, axis=1))  # mission columns still 0 here
             if k.size:
                 sub = Rotor.from_arrays(r[k], dr[k], chord[k], twist[k], B[k], R[k],
-                                        (h * R)[k], table.cases(k))
+                                        (h * R)[k], case_polars(table, k))
                 g_m, alpha_m = self._mission(sub, k, energy, n, S)
                 flown = np.zeros(n, dtype=bool)
                 flown[k] = True
@@ -517,14 +569,15 @@ class DesignProblem(Problem):
             G[k, col["flap_1p"]] = out["g_flap_1p"]
 
     def _mission(self, rotor, ok_i, energy, n, S):
-        """Mission energy (into ``energy``), its constraint and the steps' alphas (N, P, S)
-        of the designs ``ok_i`` with a MIL blade."""
+        """Mission energy (into ``energy``), its constraint and the steps' (alpha, element
+        Re) (N, P, S) of the designs ``ok_i`` with a MIL blade."""
         m = self.req.mission
         thrust = np.asarray(m.thrust)
         g = np.ones(n)
         alpha = np.full((n, thrust.size, S), np.nan)
+        re = np.full((n, thrust.size, S), np.nan)
         if rotor is None:
-            return g, alpha
+            return g, (alpha, re)
         velocity, altitude = np.asarray(m.velocity), np.asarray(m.altitude)
         rate = _mission_rate(m, velocity, altitude)
         mp = self._fly(rotor, velocity, altitude, thrust, m.rpm_bounds, m.beta75_bounds,
@@ -538,11 +591,13 @@ class DesignProblem(Problem):
         shortfall = np.max(np.where(mp.feasible, 0.0, 1.0 - mp.max_thrust / thrust), axis=1)
         g[ok_i] = np.where(flown, 0.0, np.maximum(shortfall, 1e-3))
         alpha[ok_i] = np.where(mp.feasible[..., None], mp.result.alpha, np.nan)
-        return g, alpha
+        re[ok_i] = mp.result.re
+        return g, (alpha, re)
 
     def _alpha_constraint(self, idx, table, alphas, mil_ok):
-        """Station alpha constraints (N, 4); ``alphas``: element alphas (N, S) or (N, P, S)
-        of every point flown (nan where not flown)."""
+        """Station alpha constraints (N, 4); ``alphas``: pairs (element alphas, element
+        Reynolds numbers) (N, S) or (N, P, S) of every point flown (nan where not flown): the
+        trusted range is the table's at the element Re (Reynolds-dependent table)."""
         req = self.alpha_req
         scale = math.radians(req.scale_deg)
         if req.mode == "paper":
@@ -556,11 +611,15 @@ class DesignProblem(Problem):
             return np.maximum(tmin - amin, amax - tmax) / scale
         if req.mode != "operating":
             raise ValueError(f"unknown alpha mode {req.mode!r}")
-        lo, hi = table.alpha_trusted_min, table.alpha_trusted_max  # (N, S)
-        a = np.concatenate([x.reshape(x.shape[0], -1, x.shape[-1]).transpose(1, 0, 2)
-                            for x in alphas])  # (P, N, S)
-        exc = np.maximum(lo - a, a - hi)
-        exc = np.nanmax(np.where(np.isnan(a), -np.inf, exc), axis=0)  # (N, S)
+        exc = np.full(table.alpha_trusted_min.shape, -np.inf)  # (N, S)
+        for a, re in alphas:  # the points flown (a few arrays), not elements or designs
+            a = a.reshape(a.shape[0], -1, a.shape[-1])  # (N, P, S)
+            if getattr(table, "reynolds_dependent", False):
+                lo, hi = table.trusted_range(re.reshape(a.shape))
+            else:
+                lo, hi = table.alpha_trusted_min[:, None], table.alpha_trusted_max[:, None]
+            e = np.where(np.isnan(a), -np.inf, np.maximum(lo - a, a - hi))
+            exc = np.maximum(exc, e.max(axis=1))
         out = np.full((idx.shape[0], 4), -np.inf)
         for k in range(4):  # 4 stations, not individuals
             sel = self.owner == k
@@ -572,6 +631,9 @@ class DesignProblem(Problem):
         """X with station polars switched to the nearest-Re polar of their airfoil
         (:class:`ReynoldsRepair`)."""
         X = np.array(X, dtype=np.int64)
+        blocks = self.design_blocks(len(X))
+        if len(blocks) > 1:
+            return np.concatenate([self.snap_reynolds(X[b], n_iter) for b in blocks])
         db = self.db
         for _ in range(n_iter):
             *_, mil_ok, st_re = self.mil_batch(X)
@@ -591,6 +653,66 @@ class DesignProblem(Problem):
             self.records.append(ev)
         out["F"] = ev.F[:, self.search_objectives]
         out["G"] = ev.G[:, self.search_constraints]
+
+
+def join_evaluations(parts: list[Evaluation]) -> Evaluation:
+    """One :class:`Evaluation` of consecutive blocks of designs."""
+    if len(parts) == 1:
+        return parts[0]
+    return Evaluation(**{f.name: np.concatenate([getattr(p, f.name) for p in parts])
+                         for f in fields(Evaluation)})
+
+
+def case_polars(table: SectionPolars | PolarTable, k) -> CasePolars:
+    """The section polars of designs ``k`` of a batch table as a rotor polar (a view)."""
+    if isinstance(table, SectionPolars):
+        return table.cases(k)
+    return CasePolars.from_table(table, np.asarray(k))
+
+
+@dataclass(frozen=True)
+class DatabaseLevels:
+    """Every airfoil of a database on the database's Reynolds levels ``re`` (L,): ``rows``
+    (n_airfoils, L) index the level polars in ``cl, cd`` (n, n_alpha) and ``trusted_min/max``
+    (n,): the database rows themselves, and for an airfoil without some level the polar
+    resampled there as the propeller's table does (:meth:`propsched.polars.PolarLevels.on`)."""
+
+    re: np.ndarray
+    rows: np.ndarray
+    cl: np.ndarray
+    cd: np.ndarray
+    trusted_min: np.ndarray
+    trusted_max: np.ndarray
+
+
+@lru_cache(maxsize=4)
+def database_levels(db: PolarDatabase) -> DatabaseLevels:
+    """:class:`DatabaseLevels` of a database, computed once per database (no copy of the
+    complete airfoils' polars)."""
+    grid = np.unique(db.polar_re)
+    n_af, n_lev = len(db.airfoil_names), grid.size
+    rows = np.full((n_af, n_lev), -1, dtype=np.int64)
+    rows[db.polar_airfoil, np.searchsorted(grid, db.polar_re)] = np.arange(db.n_polars)
+    extra_cl, extra_cd, extra_lo, extra_hi = [], [], [], []
+    incomplete = np.flatnonzero(np.any(rows < 0, axis=1)
+                                & np.isin(np.arange(n_af), db.polar_airfoil))
+    for af in incomplete:  # once per database, for the few airfoils lacking a level
+        on = db.airfoil_levels(str(db.airfoil_names[af])).on(grid)
+        missing = np.flatnonzero(rows[af] < 0)
+        rows[af, missing] = db.n_polars + len(extra_cl) + np.arange(missing.size)
+        extra_cl += list(on.cl[missing])
+        extra_cd += list(on.cd[missing])
+        extra_lo += list(on.alpha_trusted_min[missing])
+        extra_hi += list(on.alpha_trusted_max[missing])
+    rows[rows < 0] = 0  # airfoils without any polar: never a candidate
+
+    def joined(base, extra):
+        return np.concatenate([base, np.reshape(extra, (-1, *base.shape[1:]))]) if extra \
+            else base
+
+    return DatabaseLevels(grid, rows, joined(db.cl, extra_cl), joined(db.cd, extra_cd),
+                          joined(db.alpha_trusted_min, extra_lo),
+                          joined(db.alpha_trusted_max, extra_hi))
 
 
 @lru_cache(maxsize=4)

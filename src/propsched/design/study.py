@@ -55,7 +55,7 @@ import threading
 import time
 from concurrent.futures import ThreadPoolExecutor
 from contextlib import contextmanager
-from dataclasses import dataclass, field, fields
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
@@ -73,7 +73,7 @@ from propsched import runtime
 from propsched.config import RunConfig, process_config, set_process_config, use
 from propsched.config import current as current_config
 from propsched.design import checkpoint as ckpt
-from propsched.design.problem import DesignProblem, ReynoldsRepair
+from propsched.design.problem import DesignProblem, ReynoldsRepair, join_evaluations
 from propsched.errors import UserError
 from propsched.parallel import engine, shared_value
 from propsched.polars import default_database_path
@@ -193,14 +193,6 @@ def _evaluate_block(X):
 def _snap_block(X):
     """Worker side of :class:`Population`: the Reynolds repair of a block of designs."""
     return _worker_problem().snap_reynolds(X)
-
-
-def join_evaluations(parts):
-    """One :class:`~propsched.design.problem.Evaluation` of consecutive blocks of designs."""
-    if len(parts) == 1:
-        return parts[0]
-    return type(parts[0])(**{f.name: np.concatenate([getattr(p, f.name) for p in parts])
-                             for f in fields(parts[0])})
 
 
 class Population:
