@@ -2,8 +2,9 @@
 
 The BEM of an operating point does not depend on the other points of its batch, so the joined
 block results must equal the one-batch results exactly (every field, bit for bit), for the
-analysis and for the pitch trim with and without warm starts; the thread count comes from
-``PROPSCHED_THREADS`` and a bad value is a one-line user error.
+analysis and for the pitch trim with and without warm starts; the thread count is a process
+setting (:func:`propsched.runtime.set_bem_threads`) that the commands layer takes from
+``--threads`` or ``PROPSCHED_THREADS``, a bad value a one-line user error.
 """
 
 import os
@@ -12,7 +13,9 @@ from dataclasses import fields, is_dataclass
 import numpy as np
 import pytest
 
+from propsched import runtime
 from propsched.bem import Operating, Rotor, analyze, blocks, trim_pitch
+from propsched.config import THREADS_ENV, threads_from_environment
 from propsched.errors import UserError
 from propsched.geometry import load_propeller
 
@@ -24,6 +27,14 @@ def _assert_identical(a, b, path=""):
             _assert_identical(x, y, f"{path}{f.name}.")
         else:
             assert np.array_equal(x, y, equal_nan=True), f"{path}{f.name} differs"
+
+
+@pytest.fixture(autouse=True)
+def _threads_restored():
+    """Each test leaves the process's BEM thread setting as it found it."""
+    before = runtime.bem_threads_setting()
+    yield
+    runtime.set_bem_threads(before)
 
 
 @pytest.fixture(scope="module")
@@ -40,7 +51,7 @@ def case():
 
 
 def _run(monkeypatch, threads, fn, max_elements=10**9):
-    monkeypatch.setenv(blocks.ENV, str(threads))
+    runtime.set_bem_threads(threads)
     monkeypatch.setattr(blocks, "MIN_ELEMENTS_PER_BLOCK", 100)  # split this small batch
     monkeypatch.setattr(blocks, "MAX_ELEMENTS_PER_BLOCK", max_elements)
     return fn()
@@ -71,8 +82,8 @@ def test_blocks_equal_one_batch(monkeypatch, case, threads):
     _assert_identical(w1, wn)
 
 
-def test_blocks_split_only_large_batches_and_never_inside_a_block(monkeypatch):
-    monkeypatch.setenv(blocks.ENV, "4")
+def test_blocks_split_only_large_batches_and_never_inside_a_block():
+    runtime.set_bem_threads(4)
     per_block = blocks.MIN_ELEMENTS_PER_BLOCK
     assert blocks.point_blocks(10, per_block // 20) is None  # too small for two blocks
     got = blocks.point_blocks(1001, 200)  # 200 200 elements: one block per thread
@@ -80,7 +91,7 @@ def test_blocks_split_only_large_batches_and_never_inside_a_block(monkeypatch):
     assert sum(b.stop - b.start for b in got) == 1001
     inner = blocks.run_blocks(lambda b: blocks.point_blocks(1001, 200), got)
     assert inner == [None] * 4
-    monkeypatch.setenv(blocks.ENV, "1")
+    runtime.set_bem_threads(1)
     assert blocks.point_blocks(10, 200) is None  # one thread, within the largest block
     cap = blocks.MAX_ELEMENTS_PER_BLOCK
     got = blocks.point_blocks(10**4, 31)  # one thread: cut for bounded memory only
@@ -88,11 +99,26 @@ def test_blocks_split_only_large_batches_and_never_inside_a_block(monkeypatch):
                                                      for b in got)
 
 
-@pytest.mark.parametrize("text", ["0", "two", "-3"])
-def test_a_bad_thread_count_is_a_user_error(monkeypatch, text):
-    monkeypatch.setenv(blocks.ENV, text)
+@pytest.mark.parametrize("text", ["0", "two", "-3", "1e3", "5000"])
+def test_a_bad_thread_count_is_a_user_error(text):
+    """A bad ``$PROPSCHED_THREADS`` is a one-line user error naming it (read by the commands
+    layer only); a bad setting from a program a ValueError."""
     with pytest.raises(UserError, match="PROPSCHED_THREADS"):
-        blocks.thread_count()
+        threads_from_environment({THREADS_ENV: text})
+    with pytest.raises(ValueError):
+        runtime.set_bem_threads(0)
+    assert threads_from_environment({THREADS_ENV: " "}) is None
+    assert threads_from_environment({THREADS_ENV: "3"}) == 3
+
+
+def test_the_library_reads_no_thread_variable(monkeypatch):
+    """The thread count is the process setting, whatever the environment says (issue 24: only
+    the commands layer reads the environment)."""
+    monkeypatch.setenv(THREADS_ENV, "7")
+    runtime.set_bem_threads(None)
+    assert blocks.thread_count() == len(os.sched_getaffinity(0))  # the usable CPUs, not 7
+    runtime.set_bem_threads(2)
+    assert blocks.thread_count() == 2
 
 
 def test_threads_option_sets_the_thread_count_and_refuses_bad_values(monkeypatch, capsys):
@@ -101,14 +127,14 @@ def test_threads_option_sets_the_thread_count_and_refuses_bad_values(monkeypatch
     from propsched.commands import polars
     from propsched.commands.main import main
 
-    monkeypatch.delenv(blocks.ENV, raising=False)
+    monkeypatch.delenv(THREADS_ENV, raising=False)
     seen = []
     run_list = polars.run_list
     monkeypatch.setattr(polars, "run_list",
                         lambda args: seen.append(blocks.thread_count()) or run_list(args))
     assert main(["--threads", "3", "polars", "list", "--match", "naca0012"]) == 0
     assert seen == [3]
-    assert blocks.ENV not in os.environ
+    assert THREADS_ENV not in os.environ and runtime.bem_threads_setting() is None
     with pytest.raises(SystemExit) as exc:
         main(["--threads", "0", "polars", "list"])
     assert exc.value.code == 2

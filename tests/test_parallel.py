@@ -63,12 +63,24 @@ def _bem_threads(_):
     return thread_count()
 
 
-def test_local_workers_run_one_bem_thread_each(monkeypatch):
-    """The worker processes already occupy the cores: one BEM block thread each, unless the
-    user set PROPSCHED_THREADS."""
-    monkeypatch.delenv("PROPSCHED_THREADS", raising=False)
-    with engine(None, 2) as eng:
-        assert eng.map(_bem_threads, [0, 1]) == [1, 1]
-    monkeypatch.setenv("PROPSCHED_THREADS", "3")
-    with engine(None, 2) as eng:
-        assert eng.map(_bem_threads, [0, 1]) == [3, 3]
+def _blas_threads(_):
+    from threadpoolctl import threadpool_info
+
+    return max((p["num_threads"] for p in threadpool_info()), default=1)
+
+
+def test_local_workers_run_one_bem_thread_each():
+    """The worker processes already occupy the cores: one BEM block thread and one BLAS
+    thread each, unless the client set a BEM thread count (--threads, $PROPSCHED_THREADS)."""
+    from propsched import runtime
+
+    before = runtime.set_bem_threads(None)
+    try:
+        with engine(None, 2) as eng:
+            assert eng.map(_bem_threads, [0, 1]) == [1, 1]
+            assert eng.map(_blas_threads, [0, 1]) == [1, 1]
+        runtime.set_bem_threads(3)
+        with engine(None, 2) as eng:
+            assert eng.map(_bem_threads, [0, 1]) == [3, 3]
+    finally:
+        runtime.set_bem_threads(before)

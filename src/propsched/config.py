@@ -163,6 +163,28 @@ def from_environment(environ: Mapping[str, str], base: RunConfig | None = None) 
         raise UserError(f"environment: {exc}") from None
 
 
+#: the BEM thread count (not physics: a process setting, :func:`propsched.runtime.set_bem_threads`)
+THREADS_ENV = "PROPSCHED_THREADS"
+#: most BEM threads the environment may ask for (beyond it, a typo)
+MAX_THREADS = 1024
+
+
+def threads_from_environment(environ: Mapping[str, str]) -> int | None:
+    """The BEM thread count ``$PROPSCHED_THREADS`` of ``environ`` (None: unset or blank); a
+    UserError naming the variable on a bad value."""
+    text = environ.get(THREADS_ENV, "").strip()
+    if not text:
+        return None
+    try:
+        n = int(text)
+    except ValueError:
+        n = 0
+    if not 1 <= n <= MAX_THREADS:
+        raise UserError(f"${THREADS_ENV}={text[:20]!r}: give a whole number of threads "
+                        f"1 .. {MAX_THREADS} (1 = no threading), or unset it")
+    return n
+
+
 def to_environment(config: RunConfig) -> dict[str, str]:
     """The ``PROPSCHED_*`` variables that reproduce ``config`` in a child process."""
     env = {COMPRESSIBILITY_ENV: config.compressibility, REYNOLDS_ENV: config.reynolds}

@@ -20,12 +20,12 @@ job; a job reads them with :func:`shared_value`.
 from __future__ import annotations
 
 import logging
-import os
 from collections.abc import Callable, Iterable
 from concurrent.futures import CancelledError, ProcessPoolExecutor
 from contextlib import contextmanager
 
 from propsched import runtime
+from propsched.config import THREADS_ENV as THREADS_ENV  # re-exported: the variable name
 from propsched.errors import UserError
 
 CONNECT_TIMEOUT_S = 10.0  # waiting for a remote Dask scheduler
@@ -48,20 +48,28 @@ def _set_shared(values: dict) -> None:
     _SHARED.update(values)
 
 
-#: Threads of the large BEM batches (:mod:`propsched.bem.blocks`), set here so that the
-#: local workers can be given one each.
-THREADS_ENV = "PROPSCHED_THREADS"
-
-
-def _start_worker(values: dict, settings: runtime.Settings | None = None) -> None:
+def _start_worker(values: dict, settings: runtime.Settings | None = None,
+                  bem_threads: int | None = None) -> None:
     """Initialiser of a local worker process: the shared values, the client's process
     settings (:mod:`propsched.runtime`; a forked worker has them already, a Dask worker is a
-    fresh process), and one BEM block thread (:mod:`propsched.bem.blocks`) since the workers
-    already occupy the cores, unless the user set ``PROPSCHED_THREADS``."""
-    os.environ.setdefault(THREADS_ENV, "1")
+    fresh process), the BEM block threads (:mod:`propsched.bem.blocks`): the client's
+    explicit count, else one since the workers already occupy the cores, and one BLAS
+    thread for the same reason (:func:`limit_blas_threads`) unless the client set a count."""
+    runtime.set_bem_threads(bem_threads or 1)
+    if bem_threads is None:
+        limit_blas_threads()
     if settings is not None:
         runtime.configure(settings)
     _set_shared(values)
+
+
+def limit_blas_threads() -> None:
+    """One thread for the BLAS/OpenMP libraries of this (worker) process for the rest of its
+    life: with two workers on two cores, BLAS threads of their own (the structural checks'
+    eigensolves, pymoo's linear algebra) only compete with the other worker."""
+    from threadpoolctl import threadpool_limits
+
+    threadpool_limits(1)
 
 
 def shared_value(key: str):
@@ -150,7 +158,8 @@ def engine(scheduler: str | None = None, workers: int = 1, shared: dict | None =
                 _SHARED.update(before)
         else:
             pool = ProcessPoolExecutor(max_workers=workers, initializer=_start_worker,
-                                       initargs=(shared, runtime.settings()))
+                                       initargs=(shared, runtime.settings(),
+                                                 runtime.bem_threads_setting()))
             try:
                 yield _Pool(pool)
             except BaseException:
@@ -168,7 +177,7 @@ def engine(scheduler: str | None = None, workers: int = 1, shared: dict | None =
         with LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
                           host="127.0.0.1", dashboard_address=":0") as cluster, \
                 Client(cluster) as client:
-            client.run(_start_worker, shared, runtime.settings())
+            client.run(_start_worker, shared, runtime.settings(), runtime.bem_threads_setting())
             yield _Dask(client)
         return
     try:

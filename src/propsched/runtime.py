@@ -8,7 +8,8 @@ Python program calls ``propsched.api.configure()`` for the same. Library modules
 this module, and get what :func:`configure` enabled, nothing otherwise:
 
 * :func:`thread_pool`: the threads that run large BEM batches in blocks
-  (:mod:`propsched.bem.blocks`); configured, its threads share one malloc arena;
+  (:mod:`propsched.bem.blocks`); configured, its threads share one malloc arena; their
+  number is :func:`bem_threads` (set by :func:`set_bem_threads`, default the usable CPUs);
 * :func:`release_free_memory`: before a large allocation (each Ipopt solve), the heap's free
   pages handed back to the system;
 * :func:`prepare_numba`: pymoo's numba-compiled functions kept in numba's on-disk cache;
@@ -22,6 +23,7 @@ this; memory peaks and start-up times do.
 from __future__ import annotations
 
 import ctypes
+import os
 import signal
 import threading
 from concurrent.futures import ThreadPoolExecutor
@@ -54,6 +56,7 @@ class Settings:
 _settings: Settings | None = None  # None: not configured, the library changes nothing
 _pool: ThreadPoolExecutor | None = None
 _pool_size = 0
+_bem_threads: int | None = None  # set_bem_threads; None: the usable CPUs
 _lock = threading.Lock()
 
 
@@ -101,6 +104,36 @@ def thread_pool(n: int) -> ThreadPoolExecutor:
             _pool = ThreadPoolExecutor(max_workers=n, thread_name_prefix="propsched-bem")
             _pool_size = n
         return _pool
+
+
+def set_bem_threads(n: int | None) -> int | None:
+    """Make ``n`` the thread count of large BEM batches in this process
+    (:mod:`propsched.bem.blocks`; None: the usable CPU count, 1: no threading); the previous
+    setting. The commands layer sets it from ``--threads`` or ``$PROPSCHED_THREADS``
+    (:func:`propsched.config.threads_from_environment`); worker processes get one thread
+    each unless the client set a count (:mod:`propsched.parallel`)."""
+    global _bem_threads
+    if n is not None and (isinstance(n, bool) or not isinstance(n, int) or n < 1):
+        raise ValueError(f"BEM threads must be a whole number >= 1 or None, got {n!r}")
+    with _lock:
+        previous, _bem_threads = _bem_threads, n
+    return previous
+
+
+def bem_threads_setting() -> int | None:
+    """The thread count set by :func:`set_bem_threads` (None: not set)."""
+    return _bem_threads
+
+
+def bem_threads() -> int:
+    """Threads for large BEM batches: the :func:`set_bem_threads` count, else the number of
+    CPUs this process may run on."""
+    if _bem_threads is not None:
+        return _bem_threads
+    try:
+        return max(1, len(os.sched_getaffinity(0)))
+    except AttributeError:  # not on Linux
+        return max(1, os.cpu_count() or 1)
 
 
 def release_free_memory() -> None:

@@ -7,8 +7,9 @@ one block per thread. The BEM of an operating point does not depend on the other
 its batch (every iteration is element-wise with per-element stopping; tested:
 ``tests/test_bem_blocks.py``), so the joined result equals the single-batch result exactly.
 
-* Threads: ``PROPSCHED_THREADS`` (an integer >= 1; ``1`` switches the splitting off), default
-  the number of CPUs this process may run on.
+* Threads: the process setting :func:`propsched.runtime.set_bem_threads` (an integer >= 1;
+  ``1`` switches the splitting off; the commands layer sets it from ``--threads`` or
+  ``$PROPSCHED_THREADS``), default the number of CPUs this process may run on.
 * A batch is split over threads only if every block keeps at least
   :data:`MIN_ELEMENTS_PER_BLOCK` blade elements (smaller batches are dominated by per-call
   overhead), and never inside a block (a trim calling :func:`~propsched.bem.inflow.analyze`
@@ -23,17 +24,13 @@ its batch (every iteration is element-wise with per-element stopping; tested:
 from __future__ import annotations
 
 import itertools
-import os
 import threading
 from dataclasses import fields, is_dataclass
 
 import numpy as np
 
 from propsched import runtime
-from propsched.errors import UserError
-from propsched.parallel import THREADS_ENV
 
-ENV = THREADS_ENV
 #: Smallest block worth a thread [blade elements = designs x points x sections].
 MIN_ELEMENTS_PER_BLOCK = 30_000
 #: Largest block [blade elements] (bounded memory; ~2 100 points of a 31-section blade).
@@ -43,21 +40,9 @@ _state = threading.local()
 
 
 def thread_count() -> int:
-    """Threads for large BEM batches: ``PROPSCHED_THREADS`` or the usable CPU count."""
-    text = os.environ.get(ENV, "").strip()
-    if text:
-        try:
-            n = int(text)
-        except ValueError:
-            n = 0
-        if n < 1:
-            raise UserError(f"{ENV}={text!r}: give a whole number of threads >= 1 "
-                            "(1 = no threading)")
-        return n
-    try:
-        return max(1, len(os.sched_getaffinity(0)))
-    except AttributeError:  # not on Linux
-        return max(1, os.cpu_count() or 1)
+    """Threads for large BEM batches (:func:`propsched.runtime.bem_threads`: the process's
+    setting, default the usable CPU count)."""
+    return runtime.bem_threads()
 
 
 def point_blocks(n_points: int, elements_per_point: int) -> list[slice] | None:

@@ -26,7 +26,6 @@ from multiprocessing.connection import Pipe
 from threadpoolctl import threadpool_limits
 
 from propsched import runtime
-from propsched.parallel import THREADS_ENV
 
 #: Set to 1 to run every background function in-process (debugging, profiling).
 NO_FORK_ENV = "PROPSCHED_NO_FORK"
@@ -57,8 +56,7 @@ class Forked:
         sys.stdout.flush()  # the child must not print the parent's buffered output again
         sys.stderr.flush()
         self._blas = threadpool_limits(1, user_api="blas")  # inherited by the child
-        self._bem_threads = os.environ.get(THREADS_ENV)  # likewise the BEM block threads
-        os.environ[THREADS_ENV] = "1"
+        self._bem_threads = runtime.set_bem_threads(1)  # likewise the BEM block threads
         recv, send = Pipe(duplex=False)
         pid = os.fork()
         if pid == 0:  # the child: run, send the outcome, leave without the parent's exit code
@@ -71,10 +69,7 @@ class Forked:
         """The child is gone: the parent's BLAS and BEM threads back."""
         self._pid = None
         self._blas.restore_original_limits()
-        if self._bem_threads is None:
-            os.environ.pop(THREADS_ENV, None)
-        else:
-            os.environ[THREADS_ENV] = self._bem_threads
+        runtime.set_bem_threads(self._bem_threads)
 
     def ready(self) -> bool:
         """Whether :meth:`result` would return without waiting (in-process: never before)."""

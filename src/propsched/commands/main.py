@@ -27,6 +27,7 @@ from propsched.config import (
     from_environment,
     process_config,
     set_process_config,
+    threads_from_environment,
     to_environment,
 )
 from propsched.errors import UserError
@@ -195,10 +196,11 @@ def use_run_config(cfg: RunConfig) -> None:
     os.environ.update(to_environment(cfg))
 
 
-def _restore_run_config(cfg: RunConfig, environ: dict) -> None:
+def _restore_run_config(cfg: RunConfig, environ: dict, bem_threads: int | None = None) -> None:
     """Undo :func:`use_run_config` and ``--threads`` (an in-process caller of :func:`main`,
-    e.g. a test, keeps its own configuration and environment)."""
+    e.g. a test, keeps its own configuration, environment and BEM thread setting)."""
     set_process_config(cfg)
+    runtime.set_bem_threads(bem_threads)
     for name, value in environ.items():
         if value is None:
             os.environ.pop(name, None)
@@ -238,12 +240,13 @@ def main(argv: list[str] | None = None) -> int:
     args = build_parser(_chosen(argv)).parse_args(argv)
     runtime.configure()  # the process settings of a run (threads' arena, heap trim, numba cache)
     saved = (process_config(),
-             {name: os.environ.get(name) for name in (*ENV_NAMES, THREADS_ENV)})
+             {name: os.environ.get(name) for name in (*ENV_NAMES, THREADS_ENV)},
+             runtime.bem_threads_setting())
     try:
         check_environment(args)
         use_run_config(run_config(args))
-        if args.threads is not None:
-            os.environ[THREADS_ENV] = str(args.threads)
+        runtime.set_bem_threads(args.threads if args.threads is not None
+                                else threads_from_environment(os.environ))
         code = int(args.func(args) or 0)
         sys.stdout.flush()  # inside the try: a closed pipe is reported here, not at exit
         return code
