@@ -1,7 +1,8 @@
 #!/usr/bin/env python
 """Benchmark of ``propsched design --workers 2`` against ``--workers 1`` for one study size
 (issue 16: "``design --seeds 1 --workers 2`` at least 1.6x faster than ``--workers 1`` on a
-100 x 10 run").
+100 x 10 run"; issue 26: at least 1.6x on an idle 2-core machine for one run and for the
+default study).
 
 Runs the whole command as a child process (imports, runs, output files and figures: what a
 user waits for), alternating the worker counts ``--repeat`` times so that load from other
@@ -9,8 +10,11 @@ processes on the machine hits both alike, and prints for each run its wall time 
 (the child and its worker processes) and the cores that other processes kept busy meanwhile
 (``/proc/stat`` busy time minus the run's own CPU: on a shared machine a speed-up measured
 while others use a core understates what idle cores give), then the medians and the
-speed-up of the median wall times. ``--quiet C`` waits (up to ``--quiet-wait`` s) before
-each run until other processes use less than C cores.
+speed-up of the median wall times, and checks that every run with ``--workers`` wrote the
+same fronts as the one-worker run of the same seed (``pareto.csv``, ``evaluations.csv`` and
+``hypervolume.csv`` cell for cell, run times left out; a difference is an error, exit 1).
+``--quiet C`` waits (up to ``--quiet-wait`` s) before each run until other processes use
+less than C cores.
 
     python scripts/bench_design_parallel.py [--pop 100] [--gen 10] [--algorithms nsga2]
         [--repeat 3] [--workers 2] [--plots png|none] [--quiet 0.3]
@@ -30,6 +34,7 @@ block``.
 from __future__ import annotations
 
 import argparse
+import csv
 import os
 import resource
 import statistics
@@ -87,6 +92,29 @@ def one_run(args, workers: int, out: str) -> tuple[float, float, float | None]:
     cpu = (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
     others = None if busy0 is None else max(0.0, (busy1 - busy0 - cpu) / wall)
     return wall, cpu, others
+
+
+#: the output files that hold the study's fronts (compared between worker counts)
+FRONT_FILES = ("pareto.csv", "evaluations.csv", "hypervolume.csv")
+
+
+#: columns that hold run times, not results (left out of the comparison)
+TIME_COLUMNS = ("seconds",)
+
+
+def _rows(path: str) -> list[list[str]]:
+    """The CSV rows of ``path`` without its :data:`TIME_COLUMNS`, as text."""
+    with open(path, newline="") as f:
+        rows = list(csv.reader(f))
+    keep = [k for k, name in enumerate(rows[0]) if name not in TIME_COLUMNS] if rows else []
+    return [[row[k] for k in keep] for row in rows]
+
+
+def same_fronts(one: str, many: str) -> list[str]:
+    """The front files that differ between two output folders (empty: identical), each
+    compared as text, cell by cell, except its run-time columns."""
+    return [f"{os.path.basename(many)}/{name}" for name in FRONT_FILES
+            if _rows(os.path.join(one, name)) != _rows(os.path.join(many, name))]
 
 
 def replay(args) -> None:
@@ -157,6 +185,7 @@ def main(argv=None) -> int:
           f"{args.plots}; {os.cpu_count()} CPUs, load average before "
           f"{os.getloadavg()[0]:.2f}")
     times: dict[int, list[tuple[float, float]]] = {1: [], args.workers: []}
+    differ = []
     with tempfile.TemporaryDirectory() as tmp:
         for r in range(args.repeat):
             for w in (1, args.workers) if r % 2 == 0 else (args.workers, 1):
@@ -167,6 +196,8 @@ def main(argv=None) -> int:
                 meanwhile = "" if others is None else f"  (others used {others:.2f} cores)"
                 print(f"  repeat {r + 1} workers {w}: wall {wall:6.2f} s  cpu {cpu:6.2f} s"
                       + meanwhile, flush=True)
+            differ += same_fronts(os.path.join(tmp, f"w1_{r}"),
+                                  os.path.join(tmp, f"w{args.workers}_{r}"))
     med = {w: (statistics.median(t[0] for t in v), statistics.median(t[1] for t in v))
            for w, v in times.items()}
     for w, (wall, cpu) in med.items():
@@ -175,6 +206,11 @@ def main(argv=None) -> int:
           f"{med[1][0] / med[args.workers][0]:.2f}x; best pair "
           f"{min(t[0] for t in times[1]) / min(t[0] for t in times[args.workers]):.2f}x; "
           f"load average after {os.getloadavg()[0]:.2f}")
+    if differ:
+        print(f"FRONTS DIFFER between 1 and {args.workers} workers: {', '.join(differ)}")
+        return 1
+    print(f"fronts identical: {', '.join(FRONT_FILES)} of every {args.workers}-worker run = "
+          "those of the 1-worker run of the same seed, cell for cell (run times left out)")
     return 0
 
 
