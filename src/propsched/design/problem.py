@@ -107,8 +107,11 @@ LOSS_MODELS = {"tip": PAPER_LOSS, "tip+hub": LossModel(tip=True, hub=True)}
 MIL_MAXITER = 60
 
 #: most designs evaluated at once with Reynolds-dependent polars
-#: (:meth:`DesignProblem.design_blocks`): ~10 MB each at the peak of building their tables
-DESIGN_BLOCK = 32
+#: (:meth:`DesignProblem.design_blocks`): ~5 MB each, ~10 MB at the peak of building them
+DESIGN_BLOCK = 25
+
+#: Reynolds-dependent batch tables kept per problem (:meth:`DesignProblem._level_table`)
+TABLE_CACHE = 2
 
 #: objective value given to pymoo where an objective cannot be computed (the design is then
 #: infeasible, so constraint-dominance never compares it by objectives) [W or J]
@@ -287,6 +290,8 @@ class DesignProblem(Problem):
         self.atm_design = isa(self.dp.altitude)
         self.record = record
         self.records: list[Evaluation] = []
+        self._tables: dict | None = {}  # the last Reynolds-dependent tables (_level_table)
+        self.exclude_from_serialization = ["_tables"]
 
     def _candidate_rows(self, station: int, airfoils) -> np.ndarray:
         return candidate_rows(self.req, self.db, station, airfoils)
@@ -372,9 +377,25 @@ class DesignProblem(Problem):
                              sec_min, sec_max, mach, compressibility=model)
 
     def _level_table(self, polar_index, model: str) -> PolarTable:
-        """The Reynolds-dependent section table of station polars (N, 4) (:meth:`section_table`)."""
-        lv = database_levels(self.db)
+        """The Reynolds-dependent section table of station polars (N, 4) (:meth:`section_table`).
+
+        It depends on the stations' airfoils only (not on the Re level of their rows), so the
+        Reynolds repair's MIL redesigns of a batch and the batch's evaluation after it share
+        one table: the last :data:`TABLE_CACHE` tables are kept (per problem, not pickled)."""
         af = self.db.polar_airfoil[polar_index]  # (N, 4)
+        key = (af.tobytes(), af.shape, model)
+        if self._tables is None:
+            self._tables = {}
+        table = self._tables.pop(key, None)
+        if table is None:
+            table = self._build_level_table(af, model)
+        self._tables[key] = table  # the newest last
+        while len(self._tables) > TABLE_CACHE:
+            self._tables.pop(next(iter(self._tables)))
+        return table
+
+    def _build_level_table(self, af, model: str) -> PolarTable:
+        lv = database_levels(self.db)
         rows = lv.rows[af]  # (N, 4, L)
         n = af.shape[0]
         mach = None
@@ -697,13 +718,14 @@ def database_levels(db: PolarDatabase) -> DatabaseLevels:
     incomplete = np.flatnonzero(np.any(rows < 0, axis=1)
                                 & np.isin(np.arange(n_af), db.polar_airfoil))
     for af in incomplete:  # once per database, for the few airfoils lacking a level
-        on = db.airfoil_levels(str(db.airfoil_names[af])).on(grid)
+        levels = db.airfoil_levels(str(db.airfoil_names[af]))
         missing = np.flatnonzero(rows[af] < 0)
         rows[af, missing] = db.n_polars + len(extra_cl) + np.arange(missing.size)
-        extra_cl += list(on.cl[missing])
-        extra_cd += list(on.cd[missing])
-        extra_lo += list(on.alpha_trusted_min[missing])
-        extra_hi += list(on.alpha_trusted_max[missing])
+        for polar in (levels.at(float(grid[j])) for j in missing):  # as PolarLevels.on
+            extra_cl.append(polar.cl)
+            extra_cd.append(polar.cd)
+            extra_lo.append(polar.alpha_trusted_min)
+            extra_hi.append(polar.alpha_trusted_max)
     rows[rows < 0] = 0  # airfoils without any polar: never a candidate
 
     def joined(base, extra):
