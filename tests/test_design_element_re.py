@@ -101,3 +101,26 @@ def test_database_levels_are_the_database_rows(problem):
         af, j = db.polar_airfoil[row], np.searchsorted(lv.re, db.polar_re[row])
         assert lv.rows[af, j] == row
     assert lv.cl.shape[0] >= db.n_polars
+
+
+@pytest.mark.parametrize("compressibility", ["karman-tsien", "off"])
+def test_design_point_polars_are_the_tables_values(problem, compressibility):
+    """The Reynolds repair's MIL design evaluates the section polars at the design angles only
+    (DesignPointPolars): the batch table's values there, at any element Re (across and beyond
+    the levels) and Mach, to rounding (1e-12: the same arithmetic, sums possibly in another
+    order)."""
+    rng = np.random.default_rng(4)
+    X = problem.on_grid(np.array([rng.integers(problem.xl, problem.xu + 1) for _ in range(6)]))
+    idx = problem.polar_rows(X)
+    alpha = problem.alpha_design[idx] @ problem.weights.T
+    table = problem._build_level_table(problem.db.polar_airfoil[idx], compressibility)
+    point = problem.design_point_table(idx, alpha, compressibility)
+    re = np.exp(rng.uniform(np.log(1e4), np.log(1e7), (6, 1, problem.n_sections)))
+    mach = rng.uniform(0.1, 0.85, re.shape)
+    a = alpha[:, None, :]
+    want = table(a, mach, re) if compressibility != "off" else table(a, None, re)
+    got = point(a, mach, re) if compressibility != "off" else point(a, None, re)
+    for w, g in zip(want, got, strict=True):
+        np.testing.assert_allclose(g, w, rtol=1e-12, atol=1e-14)
+    with pytest.raises(ValueError, match="design angles"):
+        point(a + 0.01, mach, re)

@@ -4,6 +4,8 @@ Reynolds cells of the polar database."""
 
 from __future__ import annotations
 
+import copy
+
 import numpy as np
 
 from propsched.bem import CasePolars
@@ -37,6 +39,97 @@ class SectionPolars:
     def cases(self, k=None) -> CasePolars:
         """The polars of designs ``k`` (all by default) as a rotor polar."""
         return self._all if k is None else self._all.take(k)
+
+
+class DesignPointPolars:
+    """Reynolds-dependent section polars of a batch at one fixed angle of attack per element
+    (the MIL design angle ``alpha`` (N, S)), at any element Reynolds and Mach numbers: what
+    the MIL design needs (:func:`propsched.design.mil.design_mil`) without the batch's whole
+    (N, S, L, n_alpha) table (:class:`propsched.polars.PolarTable`, ~5 MB per design).
+
+    It evaluates what the table's kernel (:func:`propsched.polars.lookup`) evaluates there:
+    the two grid angles bracketing ``alpha``, linear between them; in ``ln Re`` the Hermite
+    rule of :mod:`propsched.reynolds` with the PCHIP slopes, which are computed angle by angle,
+    so the slopes of those two angles alone are the table's; the Mach correction with the
+    stall data of the whole blended lift curve (:func:`propsched.polars.stall_stats`). Equal
+    to the table's values to rounding (tests/test_design_element_re.py)."""
+
+    reynolds_dependent = True
+
+    def __init__(self, weights, cl, cd, trusted_min, trusted_max, alpha, log_re,
+                 section_mach=None, compressibility="karman-tsien"):
+        """``weights`` (S, K); station tables ``cl, cd`` (N, K, L, n_alpha); station trusted
+        ranges (N, L, K); ``alpha`` (N, S); ``section_mach``: (N, S) SectionMach or None."""
+        from propsched.polars import ALPHA_GRID_RAD, stall_stats
+        from propsched.reynolds import pchip_slopes
+
+        grid = ALPHA_GRID_RAD
+        self.alpha = np.asarray(alpha, dtype=float)
+        x = np.clip((self.alpha - grid[0]) * (1.0 / (grid[1] - grid[0])), 0.0,
+                    grid.size - 1.000001)
+        i = x.astype(np.intp)
+        self._frac = (x - i)[:, None, :]  # (N, 1, S)
+        n, k_st, n_lev = cl.shape[0], cl.shape[1], cl.shape[2]
+        cols = np.stack([i, i + 1], axis=-1)[:, :, None, None, :]  # (N, S, 1, 1, 2)
+        at = (np.arange(n)[:, None, None, None, None], np.arange(k_st)[None, None, :, None, None],
+              np.arange(n_lev)[None, None, None, :, None], cols)
+        # (N, S, L, 2): the sections' lift and drag at the two angles, their ln-Re slopes
+        self._cl = np.einsum("sk,nskla->nsla", weights, cl[at])
+        self._cd = np.einsum("sk,nskla->nsla", weights, cd[at])
+        self._mcl = pchip_slopes(log_re, self._cl, -2)
+        self._mcd = pchip_slopes(log_re, self._cd, -2)
+        used = (weights > 1e-12)[:, None, :]  # (S, 1, K)
+        self.log_re = log_re
+        lo = np.max(np.where(used, trusted_min[..., None, :, :], -np.inf), axis=-1)  # (N, S, L)
+        hi = np.min(np.where(used, trusted_max[..., None, :, :], np.inf), axis=-1)
+        self.section_mach = None
+        if section_mach is not None:
+            from propsched.compressibility import SectionMach
+
+            self.section_mach = SectionMach(*(np.asarray(a, dtype=float)[:, None, :] for a in (
+                section_mach.thickness, section_mach.kappa, section_mach.mach_ref)))
+            self._stall = stall_stats(np.einsum("sk,nkla->nsla", weights, cl), lo, hi)
+        self.compressibility = compressibility
+
+    def take(self, k) -> DesignPointPolars:
+        """The polars of designs ``k`` (a view-like copy of their rows)."""
+        out = copy.copy(self)
+        for name in ("alpha", "_frac", "_cl", "_cd", "_mcl", "_mcd"):
+            setattr(out, name, getattr(self, name)[k])
+        if self.section_mach is not None:
+            m = self.section_mach
+            out.section_mach = type(m)(m.thickness[k], m.kappa[k], m.mach_ref[k])
+            out._stall = self._stall[:, k]
+        return out
+
+    def __call__(self, alpha, mach=None, re=None):
+        """``(cl, cd)`` (N, 1, S) at the design angles ``alpha`` (N, 1, S) (a ValueError for
+        other angles), element Mach ``mach`` and Reynolds numbers ``re`` (N, 1, S)."""
+        from propsched.compressibility import compressible
+        from propsched.polars import level_values
+        from propsched.reynolds import hermite_weights, locate
+
+        if not np.array_equal(np.broadcast_to(alpha, self._frac.shape), self.alpha[:, None]):
+            raise ValueError("DesignPointPolars holds the polars at its design angles only")
+        pos = locate(self.log_re, re)
+        j = pos.j[..., 0, :, None, None]  # (N, S, 1, 1)
+        w0, w1, v0, v1 = hermite_weights(pos)
+        f = self._frac
+
+        def at(table, level):  # (N, 1, S): linear between the two angles at a level
+            t = np.take_along_axis(table, level, axis=2)[:, :, 0, :]  # (N, S, 2)
+            return (t[..., 0] + f[:, 0, :] * (t[..., 1] - t[..., 0]))[:, None, :]
+
+        def mixed(table, slopes):
+            return (w0 * at(table, j) + w1 * at(table, j + 1) + v0 * at(slopes, j)
+                    + v1 * at(slopes, j + 1))
+
+        cl, cd = mixed(self._cl, self._mcl), np.maximum(mixed(self._cd, self._mcd), 1e-6)
+        if mach is None or self.section_mach is None:
+            return cl, cd
+        stall = level_values(self.log_re, self._stall[:, :, None], re)
+        return compressible(cl, cd, mach, self.section_mach, model=self.compressibility,
+                            stall=(alpha, *stall))
 
 
 def chord_peak(c_over_R: np.ndarray, *, variation_tol: float = PEAK_VARIATION_TOL,

@@ -197,7 +197,7 @@ def design_mil(r, dr, r_tip, r_hub, blades, velocity, omega, rho, nu, speed_of_s
     by_re = getattr(polars, "reynolds_dependent", False)
     re_el = np.full(r.shape, RE_START)
     cl, cd = _section_polar(polars, alpha, mach, re_el)
-    cl = np.maximum(cl, CL_MIN_DESIGN)
+    cl, cd = np.maximum(cl, CL_MIN_DESIGN), np.array(cd)
     eps = cd / cl
     xi = r / R
     dxi = dr / R
@@ -219,14 +219,17 @@ def design_mil(r, dr, r_tip, r_hub, blades, velocity, omega, rho, nu, speed_of_s
         G = F * x * cphi * sphi
         upd = ~done
         if by_re:  # the polars at the element Re of this zeta's chord (the BEM's Re)
-            chord = _chord(zeta, lam, G, V, R, cl, B, eps, cphi, sphi, tphi)
-            re_new = element_reynolds(chord, V, Om, r, nu_)
-            cl_new, cd_new = _section_polar(polars, alpha, mach, re_new)
-            re_change = np.where(upd, np.max(np.abs(re_new / re_el - 1.0), axis=1,
-                                             keepdims=True), 0.0)
-            re_el = np.where(upd, re_new, re_el)
-            cl = np.where(upd, np.maximum(cl_new, CL_MIN_DESIGN), cl)
-            cd = np.where(upd, cd_new, cd)
+            k = np.flatnonzero(upd[:, 0])  # the designs still iterating
+            chord = _chord(zeta[k], lam[k], G[k], V[k], R[k], cl[k], B[k], eps[k], cphi[k],
+                           sphi[k], tphi[k])
+            re_new = element_reynolds(chord, V[k], Om[k], r[k], nu_[k])
+            pol = polars if k.size == n_d else _designs(polars, k)
+            cl_new, cd_new = _section_polar(pol, alpha[k], mach[k], re_new)
+            re_change = np.zeros((n_d, 1))
+            re_change[k, 0] = np.max(np.abs(re_new / re_el[k] - 1.0), axis=1)
+            re_el[k] = re_new
+            cl[k] = np.maximum(cl_new, CL_MIN_DESIGN)
+            cd[k] = cd_new
             eps = cd / cl
         i1p = 4.0 * xi * G * (1.0 - eps * tphi)
         i2p = lam * i1p / (2.0 * xi) * (1.0 + eps / tphi) * sphi * cphi
@@ -270,6 +273,15 @@ def design_mil(r, dr, r_tip, r_hub, blades, velocity, omega, rho, nu, speed_of_s
         power=power, torque=torque, efficiency=eff, converged=converged[:, 0],
         feasible_thrust=feasible[:, 0], tc_ratio=tc_ratio[:, 0], iterations=it,
     )
+
+
+def _designs(polars, k):
+    """The polars of designs ``k`` of a batch polar (a view where the polar offers one)."""
+    if hasattr(polars, "take"):
+        return polars.take(k)
+    from propsched.bem.cases import CasePolars
+
+    return CasePolars.from_table(polars, k)
 
 
 def _chord(zeta, lam, G, V, R, cl, B, eps, cphi, sphi, tphi):

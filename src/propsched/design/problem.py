@@ -82,13 +82,18 @@ from propsched.bem import LossModel, Rotor, min_power
 from propsched.bem.cases import CasePolars
 from propsched.compressibility import SectionMach
 from propsched.config import current as current_config
-from propsched.design.blade import SectionPolars, chord_peak, reynolds_cells
+from propsched.design.blade import (
+    DesignPointPolars,
+    SectionPolars,
+    chord_peak,
+    reynolds_cells,
+)
 from propsched.design.mil import design_mil, max_ld_alpha
 from propsched.design.requirements import Requirements, load_requirements
 from propsched.errors import UserError
 from propsched.geometry import N_SECTIONS, blend_weights, mix_levels
 from propsched.polars import ALPHA_GRID_RAD, PolarDatabase, PolarTable, load_database
-from propsched.reynolds import element_reynolds
+from propsched.reynolds import element_reynolds, log_levels
 
 #: blade fractions of the 4 design stations: hub, 1/3, 2/3, tip (paper Fig. 1)
 STATION_T = np.array([0.0, 1.0 / 3.0, 2.0 / 3.0, 1.0])
@@ -394,32 +399,55 @@ class DesignProblem(Problem):
             self._tables.pop(next(iter(self._tables)))
         return table
 
+    def _station_mach(self, af, model: str) -> SectionMach | None:
+        """Blended t/c and Korn factor of the sections of station airfoils ``af`` (N, 4)."""
+        if model == "off":
+            return None
+        return SectionMach(self.db.airfoil_thickness[af] @ self.weights.T,
+                           self.db.airfoil_korn_kappa[af] @ self.weights.T,
+                           np.zeros((af.shape[0], self.n_sections)))
+
+    def design_point_table(self, polar_index, alpha, model: str) -> DesignPointPolars:
+        """The Reynolds-dependent section polars of station polars (N, 4) at the design
+        angles ``alpha`` (N, S) only (:class:`DesignPointPolars`: the table's values there)."""
+        lv = database_levels(self.db)
+        af = self.db.polar_airfoil[polar_index]
+        rows = lv.rows[af]  # (N, 4, L)
+        return DesignPointPolars(self.weights, lv.cl[rows], lv.cd[rows],
+                                 np.swapaxes(lv.trusted_min[rows], -1, -2),
+                                 np.swapaxes(lv.trusted_max[rows], -1, -2), alpha,
+                                 log_levels(lv.re), self._station_mach(af, model),
+                                 model if model != "off" else "karman-tsien")
+
     def _build_level_table(self, af, model: str) -> PolarTable:
         lv = database_levels(self.db)
         rows = lv.rows[af]  # (N, 4, L)
         n = af.shape[0]
-        mach = None
-        if model != "off":
-            mach = SectionMach(self.db.airfoil_thickness[af] @ self.weights.T,
-                               self.db.airfoil_korn_kappa[af] @ self.weights.T,
-                               np.zeros((n, self.n_sections)))
+        mach = self._station_mach(af, model)
         grid = np.full((n, 4), ALPHA_GRID_RAD[0]), np.full((n, 4), ALPHA_GRID_RAD[-1])
         return mix_levels(self.weights, lv.cl[rows], lv.cd[rows], *grid,
                           np.swapaxes(lv.trusted_min[rows], -1, -2),
                           np.swapaxes(lv.trusted_max[rows], -1, -2), mach, lv.re, model)
 
     # ------------------------------------------------------------------ evaluation
-    def mil_batch(self, X):
+    def mil_batch(self, X, design_point_only: bool = False):
         """The MIL designs of a batch at the design point: ``(decoded, geometry, table, mil,
-        mil_ok, station_re)`` (station_re (N, 4), nan where no MIL blade)."""
+        mil_ok, station_re)`` (station_re (N, 4), nan where no MIL blade).
+        ``design_point_only`` (the Reynolds repair): with Reynolds-dependent polars the table
+        is the polars at the design angles only (:class:`DesignPointPolars`), which is all the
+        MIL design evaluates."""
         idx, D, B, h, rpm = self.decode(X)
         S = self.n_sections
         R = 0.5 * D
         r_over_R = h[:, None] + (1.0 - h[:, None]) * self.t[None, :]
         r = R[:, None] * r_over_R
         dr = (R * (1.0 - h) / S)[:, None] * np.ones(S)
-        table = self.section_table(idx)
         alpha_d = self.alpha_design[idx] @ self.weights.T  # (N, S)
+        cfg = current_config()
+        if design_point_only and cfg.reynolds == "flight":
+            table = self.design_point_table(idx, alpha_d, cfg.compressibility)
+        else:
+            table = self.section_table(idx)
         dp, atm = self.dp, self.atm_design
         omega = rpm * math.pi / 30.0
         with np.errstate(invalid="ignore", divide="ignore", over="ignore"):
@@ -657,7 +685,7 @@ class DesignProblem(Problem):
             return np.concatenate([self.snap_reynolds(X[b], n_iter) for b in blocks])
         db = self.db
         for _ in range(n_iter):
-            *_, mil_ok, st_re = self.mil_batch(X)
+            *_, mil_ok, st_re = self.mil_batch(X, design_point_only=True)
             idx = self.polar_rows(X)
             with np.errstate(invalid="ignore", divide="ignore"):
                 want = np.argmin(np.abs(np.log(st_re[..., None] / self.re_sorted)), axis=-1)
