@@ -115,9 +115,6 @@ MIL_MAXITER = 60
 #: (:meth:`DesignProblem.design_blocks`): ~5 MB each, ~10 MB at the peak of building them
 DESIGN_BLOCK = 25
 
-#: Reynolds-dependent batch tables kept per problem (:meth:`DesignProblem._level_table`)
-TABLE_CACHE = 2
-
 #: objective value given to pymoo where an objective cannot be computed (the design is then
 #: infeasible, so constraint-dominance never compares it by objectives) [W or J]
 BIG_POWER = 1e8
@@ -295,8 +292,6 @@ class DesignProblem(Problem):
         self.atm_design = isa(self.dp.altitude)
         self.record = record
         self.records: list[Evaluation] = []
-        self._tables: dict | None = {}  # the last Reynolds-dependent tables (_level_table)
-        self.exclude_from_serialization = ["_tables"]
 
     def _candidate_rows(self, station: int, airfoils) -> np.ndarray:
         return candidate_rows(self.req, self.db, station, airfoils)
@@ -382,22 +377,8 @@ class DesignProblem(Problem):
                              sec_min, sec_max, mach, compressibility=model)
 
     def _level_table(self, polar_index, model: str) -> PolarTable:
-        """The Reynolds-dependent section table of station polars (N, 4) (:meth:`section_table`).
-
-        It depends on the stations' airfoils only (not on the Re level of their rows), so the
-        Reynolds repair's MIL redesigns of a batch and the batch's evaluation after it share
-        one table: the last :data:`TABLE_CACHE` tables are kept (per problem, not pickled)."""
-        af = self.db.polar_airfoil[polar_index]  # (N, 4)
-        key = (af.tobytes(), af.shape, model)
-        if self._tables is None:
-            self._tables = {}
-        table = self._tables.pop(key, None)
-        if table is None:
-            table = self._build_level_table(af, model)
-        self._tables[key] = table  # the newest last
-        while len(self._tables) > TABLE_CACHE:
-            self._tables.pop(next(iter(self._tables)))
-        return table
+        """The Reynolds-dependent section table of station polars (N, 4) (:meth:`section_table`)."""
+        return self._build_level_table(self.db.polar_airfoil[polar_index], model)
 
     def _station_mach(self, af, model: str) -> SectionMach | None:
         """Blended t/c and Korn factor of the sections of station airfoils ``af`` (N, 4)."""
@@ -433,9 +414,10 @@ class DesignProblem(Problem):
     def mil_batch(self, X, design_point_only: bool = False):
         """The MIL designs of a batch at the design point: ``(decoded, geometry, table, mil,
         mil_ok, station_re)`` (station_re (N, 4), nan where no MIL blade).
-        ``design_point_only`` (the Reynolds repair): with Reynolds-dependent polars the table
-        is the polars at the design angles only (:class:`DesignPointPolars`), which is all the
-        MIL design evaluates."""
+        ``design_point_only``: with Reynolds-dependent polars the table is the polars at the
+        design angles only (:class:`DesignPointPolars`), which is all the MIL design
+        evaluates (the Reynolds repair, and the evaluation, which builds the whole table for
+        the designs with a MIL blade only)."""
         idx, D, B, h, rpm = self.decode(X)
         S = self.n_sections
         R = 0.5 * D
@@ -487,7 +469,7 @@ class DesignProblem(Problem):
 
     def _evaluate_block(self, X) -> Evaluation:
         (idx, D, B, h, rpm), (R, r_over_R, r, dr), table, mil, mil_ok, st_re = \
-            self.mil_batch(X)
+            self.mil_batch(X, design_point_only=True)
         req, dp, atm = self.req, self.dp, self.atm_design
         n, S, K = idx.shape[0], self.n_sections, len(self.off)
         omega = rpm * math.pi / 30.0
@@ -521,9 +503,10 @@ class DesignProblem(Problem):
                                                atm.kinematic_viscosity_m2ps))]
         ok_i = np.flatnonzero(mil_ok)
         rotor = None
+        pol_ok = self._flown_polars(table, idx, ok_i)  # the designs with a MIL blade
         if ok_i.size:
             rotor = Rotor.from_arrays(r[ok_i], dr[ok_i], chord[ok_i], twist[ok_i], B[ok_i],
-                                      R[ok_i], (h * R)[ok_i], case_polars(table, ok_i))
+                                      R[ok_i], (h * R)[ok_i], pol_ok)
         if K:
             g_pt = np.ones((n, K))
             alpha_pt = np.full((n, K, S), np.nan)
@@ -557,19 +540,19 @@ class DesignProblem(Problem):
             g_m, alpha_m = self._mission(rotor, ok_i, energy, n, S)
             G[:, col[f"mission_{req.mission.name}"]] = g_m
             alphas.append(alpha_m)
-        G[:, [col[f"alpha_{i}"] for i in range(1, 5)]] = self._alpha_constraint(
-            idx, table, alphas, mil_ok)
+        G[:, [col[f"alpha_{i}"] for i in range(1, 5)]] = self._alpha_of(
+            idx, pol_ok, alphas, ok_i)
         if self.margin is not None:
             G[:, col["nogo"]] = self._nogo(G, idx, D, B, h, r_over_R, chord, twist, col)
         if self.mission_for_pick:  # the designs the search calls feasible fly the mission
             k = np.flatnonzero(np.all(G <= 0.0, axis=1))  # mission columns still 0 here
             if k.size:
                 sub = Rotor.from_arrays(r[k], dr[k], chord[k], twist[k], B[k], R[k],
-                                        (h * R)[k], case_polars(table, k))
+                                        (h * R)[k], pol_ok.take(np.searchsorted(ok_i, k)))
                 g_m, alpha_m = self._mission(sub, k, energy, n, S)
                 flown = np.zeros(n, dtype=bool)
                 flown[k] = True
-                g_alpha = self._alpha_constraint(idx, table, [alpha_m], mil_ok).max(axis=1)
+                g_alpha = self._alpha_of(idx, pol_ok, [alpha_m], ok_i).max(axis=1)
                 G[:, col[f"mission_{req.mission.name}"]] = np.where(flown, g_m, 0.0)
                 G[:, col[f"alpha_{req.mission.name}"]] = np.where(flown, g_alpha, 0.0)
         if self.structural is not None:
@@ -642,6 +625,29 @@ class DesignProblem(Problem):
         alpha[ok_i] = np.where(mp.feasible[..., None], mp.result.alpha, np.nan)
         re[ok_i] = mp.result.re
         return g, (alpha, re)
+
+    def _flown_polars(self, table, idx, ok_i) -> CasePolars:
+        """The section polars of the designs ``ok_i`` (those with a MIL blade, which fly the
+        other points) as a rotor polar: the batch's table rows, or with Reynolds-dependent
+        polars (whose MIL design needed the design angles only, :class:`DesignPointPolars`)
+        the whole Reynolds-dependent table of those designs alone."""
+        if isinstance(table, DesignPointPolars):
+            full = self.section_table(idx[ok_i])
+            return case_polars(full, np.arange(ok_i.size))
+        return case_polars(table, ok_i)
+
+    def _alpha_of(self, idx, pol_ok, alphas, ok_i):
+        """:meth:`_alpha_constraint` (N, 4): in mode "operating" of the designs ``ok_i``
+        (polars ``pol_ok``), 0 for the others (no MIL blade: infeasible already); in mode
+        "paper" of every design (it reads the station rows only)."""
+        if self.alpha_req.mode == "paper":
+            return self._alpha_constraint(idx, None, alphas, None)
+        out = np.zeros((idx.shape[0], 4))
+        if ok_i.size:
+            out[ok_i] = self._alpha_constraint(idx[ok_i], pol_ok,
+                                               [(a[ok_i], re[ok_i]) for a, re in alphas],
+                                               np.ones(ok_i.size, dtype=bool))
+        return out
 
     def _alpha_constraint(self, idx, table, alphas, mil_ok):
         """Station alpha constraints (N, 4); ``alphas``: pairs (element alphas, element
