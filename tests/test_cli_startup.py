@@ -43,7 +43,7 @@ def test_help_names_the_database_variable_of_the_polars_module():
     from propsched.polars import DATABASE_ENV
 
     assert main.DATABASE_ENV == DATABASE_ENV
-    from propsched.parallel import THREADS_ENV
+    from propsched.config import THREADS_ENV
 
     assert main.THREADS_ENV == THREADS_ENV
     assert f"${DATABASE_ENV}" in " ".join(main.build_parser().format_help().split())

@@ -408,7 +408,7 @@ def _exit_code(argv) -> int:
 def test_a_design_that_fails_on_its_input_leaves_no_checkpoints(tmp_path, capsys,
                                                                 monkeypatch, case):
     """Issue 25 case 9: a user error leaves no checkpoints/ (nor the --out it made)."""
-    from propsched.parallel import THREADS_ENV
+    from propsched.config import THREADS_ENV
 
     argv = ["design", "--algorithms", "nsga2", "--seeds", "1", "--pop", "4", "--gen", "1",
             "--plots", "none"]

@@ -12,9 +12,15 @@ import shutil
 from propsched.analysis import rotor_key
 from propsched.cli import main
 from propsched.commands.main import check_environment
-from propsched.config import ENV_NAMES, RunConfig, from_environment, process_config, use
+from propsched.config import (
+    ENV_NAMES,
+    THREADS_ENV,
+    RunConfig,
+    from_environment,
+    process_config,
+    use,
+)
 from propsched.geometry import load_propeller
-from propsched.parallel import THREADS_ENV
 from propsched.polars import bundled_database_path
 
 

@@ -25,7 +25,6 @@ from concurrent.futures import CancelledError, ProcessPoolExecutor
 from contextlib import contextmanager
 
 from propsched import runtime
-from propsched.config import THREADS_ENV as THREADS_ENV  # re-exported: the variable name
 from propsched.errors import UserError
 
 CONNECT_TIMEOUT_S = 10.0  # waiting for a remote Dask scheduler

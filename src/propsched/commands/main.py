@@ -38,7 +38,7 @@ from propsched.io.folders import DISK_ERRNOS
 #: propsched.polars; tests/test_cli_startup.py checks that the two agree)
 DATABASE_ENV = "PROPSCHED_POLARS"
 
-#: the BEM thread count (``propsched.parallel.THREADS_ENV``, spelled out here for the same
+#: the BEM thread count (``propsched.config.THREADS_ENV``, spelled out here for the same
 #: reason; tests/test_cli_startup.py checks that the two agree)
 THREADS_ENV = "PROPSCHED_THREADS"
 
