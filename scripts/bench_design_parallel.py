@@ -22,6 +22,12 @@ less than C cores.
 ``--algorithms`` unset runs the command's default (all three algorithms: ``--seeds 1`` is
 three runs).
 
+``--versus TREE`` measures instead the CPU time per design evaluation of one in-process
+NSGA-II run (``--pop``, ``--gen``) here and in another checkout TREE (``git worktree add
+/tmp/old 263dabd``), alternating, with ``--physics`` variants of this tree, and extrapolates
+the paper's full study (150 000 evaluations) from it (an extrapolation: longer runs evolve
+more feasible designs, which cost more).
+
 ``--replay`` measures instead, in this process and in CPU time (so load from other processes
 barely matters), what bounds a single run on two workers: one serial run of the study with
 every evaluation and Reynolds-repair batch recorded, the rest of the run (set-up, pymoo's
@@ -160,6 +166,57 @@ def replay(args) -> None:
           f"{rest + split_max:.2f} s: at most {run_cpu / (rest + split_max):.2f}x")
 
 
+#: run in a child process by ``--versus``: CPU seconds per evaluated design of one in-process
+#: NSGA-II run (after a warm-up run that loads the database), with the physics ``ENV``
+COST_CHILD = """
+import contextlib, sys, time
+from propsched.design.study import run_study
+pop, gen, physics = int(sys.argv[1]), int(sys.argv[2]), sys.argv[3]
+try:
+    from propsched.config import RunConfig, use
+    ctx = use(RunConfig(**dict(x.split("=") for x in physics.split(",") if x)))
+except ImportError:  # a version without run configurations
+    ctx = contextlib.nullcontext()
+with ctx:
+    run_study(["nsga2"], 1, 8, 1, seed=5, workers=1, show_progress=False)
+    t = time.process_time()
+    runs = run_study(["nsga2"], 1, pop, gen, seed=0, workers=1, show_progress=False)
+    cpu = time.process_time() - t
+print("COST", cpu / sum(r.n_eval for r in runs))
+"""
+
+#: evaluations of the paper's full study: 3 algorithms x 5 seeds x 100 designs x 100 generations
+FULL_STUDY = 150_000
+
+
+def versus(args) -> None:
+    """``--versus TREE``: CPU time per design evaluation here and in another checkout (e.g.
+    ``git worktree add /tmp/old 263dabd``), alternating, and the full study extrapolated."""
+    here = os.path.join(os.path.dirname(os.path.abspath(__file__)), os.pardir)
+    trees = {"this": (here, ""), "versus": (args.versus, "")}
+    for physics in args.physics:
+        trees[f"this {physics}"] = (here, physics)
+    cost: dict[str, list[float]] = {k: [] for k in trees}
+    for r in range(args.repeat):
+        for name, (tree, physics) in trees.items():
+            env = dict(os.environ, PYTHONPATH=os.path.join(tree, "src"),
+                       PYTHONDONTWRITEBYTECODE="1")
+            done = subprocess.run([sys.executable, "-c", COST_CHILD, str(args.pop),
+                                   str(args.gen), physics], capture_output=True, text=True,
+                                  env=env, cwd=tree)
+            line = [x for x in done.stdout.splitlines() if x.startswith("COST")]
+            if done.returncode != 0 or not line:
+                sys.exit(f"bench_design_parallel --versus: {name} failed:\n{done.stderr}")
+            cost[name].append(float(line[0].split()[1]))
+            print(f"  repeat {r + 1} {name}: {1e3 * cost[name][-1]:.2f} CPU ms per design "
+                  f"(load {os.getloadavg()[0]:.1f})", flush=True)
+    base = statistics.median(cost["versus"])
+    for name, v in cost.items():
+        m = statistics.median(v)
+        print(f"{name}: median {1e3 * m:.2f} CPU ms per design, {m / base:.2f}x versus; full "
+              f"study ({FULL_STUDY} designs) extrapolated: {m * FULL_STUDY:.0f} CPU s")
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--pop", type=int, default=100)
@@ -175,7 +232,15 @@ def main(argv=None) -> int:
                     help="longest wait for --quiet [s]")
     ap.add_argument("--replay", action="store_true",
                     help="the CPU-time bound of one run on two workers instead (docstring)")
+    ap.add_argument("--versus", metavar="TREE", default=None,
+                    help="CPU time per design evaluation here and in checkout TREE instead")
+    ap.add_argument("--physics", action="append", default=[],
+                    help="with --versus: also this tree under RunConfig fields, e.g. "
+                         "reynolds=station or compressibility=off (repeatable)")
     args = ap.parse_args(argv)
+    if args.versus:
+        versus(args)
+        return 0
     if args.replay:
         replay(args)
         return 0
