@@ -14,8 +14,6 @@ import ast
 import re
 from pathlib import Path
 
-import pytest
-
 from propsched.commands.flags import FLAGS
 
 SRC = Path(__file__).resolve().parents[1] / "src" / "propsched"
@@ -134,10 +132,6 @@ def test_every_parameter_a_library_error_lists_has_a_cli_flag():
     assert not missing, f"parameters without a CLI flag in commands/flags.py: {missing}"
 
 
-@pytest.mark.xfail(strict=True, reason="environment reads still on main at 34b1a44, being "
-                   "moved by p26-design: bem/blocks.py (PROPSCHED_THREADS), parallel.py "
-                   "(sets PROPSCHED_THREADS in workers); the lead removes this mark after "
-                   "merging them")
 def test_only_the_commands_layer_and_the_configuration_read_the_environment():
     """Issue 24 item 1, Must show: ``grep`` finds no ``os.environ`` outside the commands
     layer and the configuration module (here also :mod:`propsched.runtime`, whose process
