@@ -85,4 +85,5 @@ nav:
   - Benchmarks:
       - Figures: benchmarks.md
       - Start-up, analysis point, fleet: benchmarks/speed.md
+      - Design evaluation and workers: benchmarks/design.md
   - Changelog: changelog.md
