@@ -125,26 +125,52 @@ def _abs(x, ops, smoothing):
     return ops.sqrt(x * x + smoothing**2) if smoothing > 0 else ops.fabs(x)
 
 
-def karman_tsien_cp(cp0, mach, ops=np):
-    """Karman-Tsien rule ``Cp = Cp_0 / (beta + M^2 / (1 + beta) Cp_0 / 2)`` (von Karman 1941),
-    the denominator kept above ``beta / 2`` (locally supersonic beyond: outside the rule)."""
-    beta = prandtl_glauert_beta(mach, ops)
+@dataclass(frozen=True)
+class MachFactors:
+    """The angle-of-attack independent factors of the correction at Mach numbers ``mach``
+    (:func:`mach_factors`): ``m = min(M, MACH_VALID_MAX)``, ``beta = sqrt(1 - m^2)`` and the
+    Karman-Tsien factor ``kt = m^2 / (1 + beta)``. A solver that evaluates the polar of the
+    same elements many times (the BEM inflow iteration) computes them once."""
+
+    m: object
+    beta: object
+    kt: object
+
+    def take(self, index) -> MachFactors:
+        """The elements ``index`` (numpy fancy index on flat arrays)."""
+        return MachFactors(self.m[index], self.beta[index], self.kt[index])
+
+
+def mach_factors(mach, ops=np) -> MachFactors:
+    """:class:`MachFactors` of Mach numbers ``mach``."""
     m = ops.fmin(mach, MACH_VALID_MAX)
-    den = ops.fmax(beta + (m * m / (1.0 + beta)) * 0.5 * cp0, 0.5 * beta)
+    beta = ops.sqrt(1.0 - m * m)
+    return MachFactors(m, beta, m * m / (1.0 + beta))
+
+
+def karman_tsien_cp(cp0, mach, ops=np, factors: MachFactors | None = None):
+    """Karman-Tsien rule ``Cp = Cp_0 / (beta + M^2 / (1 + beta) Cp_0 / 2)`` (von Karman 1941),
+    the denominator kept above ``beta / 2`` (locally supersonic beyond: outside the rule);
+    ``factors``: the :func:`mach_factors` of ``mach`` when already known."""
+    f = mach_factors(mach, ops) if factors is None else factors
+    den = ops.fmax(f.beta + f.kt * 0.5 * cp0, 0.5 * f.beta)
     return cp0 / den
 
 
-def compressible_lift(cl0, mach, thickness, model: str = "karman-tsien", ops=np):
+def compressible_lift(cl0, mach, thickness, model: str = "karman-tsien", ops=np,
+                      factors: MachFactors | None = None):
     """Lift coefficient at ``mach`` of the incompressible ``cl0``: Prandtl-Glauert
     ``cl0 / beta``, or Karman-Tsien on a two-surface pressure model (module docstring): mean
     surface pressures ``Cp_0 = -2 t/c -+ cl0/2`` (thickness suction of an elliptic section on
     both sides, the loading split evenly), each corrected by :func:`karman_tsien_cp`,
-    ``cl = Cp_lower - Cp_upper``."""
+    ``cl = Cp_lower - Cp_upper``. ``factors``: the :func:`mach_factors` of ``mach`` when
+    already known."""
+    f = mach_factors(mach, ops) if factors is None else factors
     if model == "prandtl-glauert":
-        return cl0 / prandtl_glauert_beta(mach, ops)
+        return cl0 / f.beta
     tau = THICKNESS_SUCTION * thickness
-    return (karman_tsien_cp(-tau + 0.5 * cl0, mach, ops)
-            - karman_tsien_cp(-tau - 0.5 * cl0, mach, ops))
+    return (karman_tsien_cp(-tau + 0.5 * cl0, mach, ops, f)
+            - karman_tsien_cp(-tau - 0.5 * cl0, mach, ops, f))
 
 
 def incompressible_lift(cl, mach, thickness, model: str = "karman-tsien", ops=np):
@@ -162,9 +188,10 @@ def incompressible_lift(cl, mach, thickness, model: str = "karman-tsien", ops=np
     return cl0
 
 
-def stall_lift_limit(mach, thickness, kappa, ops=np):
-    """XROTOR-like compressible stall limit ``cl_lim(M)`` of ``|cl|`` (module docstring)."""
-    m = ops.fmin(mach, MACH_VALID_MAX)
+def stall_lift_limit(mach, thickness, kappa, ops=np, m=None):
+    """XROTOR-like compressible stall limit ``cl_lim(M)`` of ``|cl|`` (module docstring);
+    ``m``: ``min(M, MACH_VALID_MAX)`` when already known."""
+    m = ops.fmin(mach, MACH_VALID_MAX) if m is None else m
     return ops.fmax(10.0 * (kappa - thickness - LOCK_DMACH + STALL_DMACH - m), 0.0)
 
 
@@ -173,9 +200,10 @@ def critical_mach(cl, thickness, kappa, ops=np, smoothing: float = 0.0):
     return kappa - thickness - 0.1 * _abs(cl, ops, smoothing) - LOCK_DMACH
 
 
-def wave_drag(mach, mach_crit, ops=np):
-    """Lock's law ``20 max(0, M - M_crit)^4`` (C3 in M)."""
-    excess = ops.fmax(ops.fmin(mach, MACH_VALID_MAX) - mach_crit, 0.0)
+def wave_drag(mach, mach_crit, ops=np, m=None):
+    """Lock's law ``20 max(0, M - M_crit)^4`` (C3 in M); ``m``: ``min(M, MACH_VALID_MAX)``
+    when already known."""
+    excess = ops.fmax((ops.fmin(mach, MACH_VALID_MAX) if m is None else m) - mach_crit, 0.0)
     excess2 = excess * excess
     return LOCK_FACTOR * excess2 * excess2
 
@@ -192,6 +220,41 @@ def attached_weight(alpha, stall_min, stall_max, ops=np, smoothing: float = 0.0)
     return 1.0 - ops.fmin(ops.fmax(beyond, 0.0) / STALL_FADE_RAD, 1.0)
 
 
+@dataclass(frozen=True)
+class ElementMach:
+    """The angle-of-attack independent part of :func:`compressible` for elements at Mach
+    numbers ``mach`` with section data ``section``: their :class:`MachFactors`, the stall
+    lift limit and, for tables held at ``M_ref > 0``, the factors at ``M_ref``
+    (:func:`element_mach_state`). Computed once per element and state by a solver that
+    evaluates the polar many times."""
+
+    mach: object
+    section: SectionMach
+    factors: MachFactors
+    limit: object  # stall_lift_limit, Karman-Tsien model only (None for Prandtl-Glauert)
+    ref: MachFactors | None  # factors at section.mach_ref, None where every M_ref is 0
+
+    def take(self, index) -> ElementMach:
+        """The elements ``index`` (numpy fancy index on flat arrays)."""
+        return ElementMach(self.mach[index], self.section.take(index),
+                           self.factors.take(index),
+                           None if self.limit is None else self.limit[index],
+                           None if self.ref is None else self.ref.take(index))
+
+
+def element_mach_state(mach, section: SectionMach, ops=np,
+                       model: str = "karman-tsien") -> ElementMach:
+    """:class:`ElementMach` of elements at ``mach`` with section data ``section``."""
+    factors = mach_factors(mach, ops)
+    limit = None
+    if model != "prandtl-glauert":
+        limit = stall_lift_limit(mach, section.thickness, section.kappa, ops, m=factors.m)
+    ref = None
+    if not (ops is np and not np.any(section.mach_ref)):  # Mach-0 tables: nothing to remove
+        ref = mach_factors(section.mach_ref, ops)
+    return ElementMach(mach, section, factors, limit, ref)
+
+
 def compressible(cl_ref, cd_ref, mach, section: SectionMach, ops=np,
                  smoothing: float = 0.0, model: str = "karman-tsien", stall=None):
     """``(cl, cd)`` at element Mach ``mach`` from the tabulated incompressible lift
@@ -201,17 +264,29 @@ def compressible(cl_ref, cd_ref, mach, section: SectionMach, ops=np,
     alpha_clmax, cl_min, cl_max)``: the angle of attack and the table's stall angles and
     lift extremes (in its trusted range); the lift correction then fades out beyond the stall
     angles and the lift stays within ``[cl_min, cl_max]`` (neither grows with Mach, XROTOR's
-    rule). Without it the whole correction applies."""
+    rule). Without it the whole correction applies. The same as :func:`compressible_at` of
+    the :func:`element_mach_state`."""
+    return compressible_at(cl_ref, cd_ref, element_mach_state(mach, section, ops, model), ops,
+                           smoothing, model, stall)
+
+
+def compressible_at(cl_ref, cd_ref, state: ElementMach, ops=np, smoothing: float = 0.0,
+                    model: str = "karman-tsien", stall=None):
+    """:func:`compressible` of elements whose angle-of-attack independent part ``state``
+    (:func:`element_mach_state`, with the same ``model``) is already known."""
+    mach, section, factors = state.mach, state.section, state.factors
     cl0 = cl_ref
-    rise = compressible_lift(cl0, mach, section.thickness, model, ops) - cl_ref
+    rise = compressible_lift(cl0, mach, section.thickness, model, ops, factors) - cl_ref
     if model == "prandtl-glauert":  # the former correction: the whole table scaled
         cl = cl_ref + rise
         crit = critical_mach(cl, section.thickness, section.kappa, ops, smoothing)
-        cl_at_ref = compressible_lift(cl0, section.mach_ref, section.thickness, model, ops)
+        ref = mach_factors(section.mach_ref, ops) if state.ref is None else state.ref
+        cl_at_ref = compressible_lift(cl0, section.mach_ref, section.thickness, model, ops,
+                                      ref)
         crit_ref = critical_mach(cl_at_ref, section.thickness, section.kappa, ops, smoothing)
-        return cl, (cd_ref + wave_drag(mach, crit, ops)
-                    - wave_drag(section.mach_ref, crit_ref, ops))
-    limit = stall_lift_limit(mach, section.thickness, section.kappa, ops)
+        return cl, (cd_ref + wave_drag(mach, crit, ops, factors.m)
+                    - wave_drag(section.mach_ref, crit_ref, ops, ref.m))
+    limit = state.limit
     lo, hi = -limit, limit
     if stall is not None:
         alpha, a_min, a_max, cl_min, cl_max = stall
@@ -226,12 +301,13 @@ def compressible(cl_ref, cd_ref, mach, section: SectionMach, ops=np,
     else:
         cl = ops.fmin(ops.fmax(cl, lo), hi)
     crit = critical_mach(cl, section.thickness, section.kappa, ops, smoothing)
-    cd = cd_ref + wave_drag(mach, crit, ops)
-    if ops is np and not np.any(section.mach_ref):  # Mach-0 tables: no wave drag to remove
+    cd = cd_ref + wave_drag(mach, crit, ops, factors.m)
+    if state.ref is None:  # Mach-0 tables: no wave drag to remove
         return cl, cd
-    cl_at_ref = compressible_lift(cl0, section.mach_ref, section.thickness, model, ops)
+    cl_at_ref = compressible_lift(cl0, section.mach_ref, section.thickness, model, ops,
+                                  state.ref)
     crit_ref = critical_mach(cl_at_ref, section.thickness, section.kappa, ops, smoothing)
-    return cl, cd - wave_drag(section.mach_ref, crit_ref, ops)
+    return cl, cd - wave_drag(section.mach_ref, crit_ref, ops, state.ref.m)
 
 
 def drag_divergence_mach(cl, thickness, kappa=KORN_KAPPA_CONVENTIONAL):

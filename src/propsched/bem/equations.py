@@ -210,19 +210,21 @@ def element_loads(W, rho, chord, blades, r, cn, ct):
 
 
 def section_loads(phi, *, theta, r, chord, blades, r_tip, r_hub, velocity, omega, rho, polar,
-                  loss: LossModel, ops=NUMPY, speed_of_sound=None, nu=None) -> SectionLoads:
+                  loss: LossModel, ops=NUMPY, speed_of_sound=None, nu=None,
+                  geometry: ElementGeometry | None = None) -> SectionLoads:
     """Loads of each blade element at inflow angle ``phi`` (all ``blades`` blades together).
 
     ``1 + a = 1/(1 - k)``, ``1 - a' = 1/(1 + k')``; the relative speed comes from the better
     conditioned side of the velocity triangle, ``W = Omega r (1 - a') / cos(phi)`` or
     ``W = V (1 + a) / sin(phi)`` (equal at a solution of the residual; the first also holds in
     hover, V = 0); loads by :func:`element_loads`. ``speed_of_sound``, ``nu``: as in
-    :func:`inflow_residual`.
+    :func:`inflow_residual`; ``geometry``: the elements' precomputed
+    :class:`ElementGeometry` (as in :func:`element_state`).
     """
     polar = at_element_mach(polar, velocity=velocity, omega=omega, r=r,
                             speed_of_sound=speed_of_sound, ops=ops, chord=chord, nu=nu)
     st = element_state(phi, theta=theta, r=r, chord=chord, blades=blades, r_tip=r_tip,
-                       r_hub=r_hub, polar=polar, loss=loss, ops=ops)
+                       r_hub=r_hub, polar=polar, loss=loss, ops=ops, geometry=geometry)
     one_minus_k = _nonzero(ops, 1.0 - st.k)
     one_plus_kp = _nonzero(ops, 1.0 + st.kp)
     w_tangential = omega * r / (one_plus_kp * st.cphi)

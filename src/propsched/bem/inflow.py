@@ -18,6 +18,7 @@ from propsched.bem.cases import tabulated
 from propsched.bem.equations import (
     ElementGeometry,
     LossModel,
+    SectionLoads,
     element_geometry,
     element_mach,
     element_state,
@@ -34,7 +35,7 @@ from propsched.bem.types import (
     Rotor,
     case_status,
 )
-from propsched.compressibility import compressible, mach_in_range
+from propsched.compressibility import compressible_at, element_mach_state, mach_in_range
 from propsched.reynolds import element_reynolds, locate
 
 PHI_EPS = 1e-6
@@ -44,6 +45,10 @@ REGIONS = ((PHI_EPS, 0.5 * math.pi), (-0.5 * math.pi, -PHI_EPS),
            (0.5 * math.pi, math.pi - PHI_EPS))
 PHI_XTOL = 1e-10  # rad, bracket width of the analysis
 PHI_XTOL_FAST = 1e-9  # rad, warm-started solves; thrust changes ~1e-8 relative per 1e-9 rad
+#: problems of at most this many elements scan a search region in one residual call (the
+#: cost of a call of a few hundred elements is its fixed numpy overhead; a large problem
+#: scans point by point, its elements leaving at their first sign change)
+SCAN_AT_ONCE_MAX = 256
 
 
 def sound_for(rotor: Rotor, op: Operating):
@@ -85,6 +90,7 @@ class ElementResidual:
         self.shape = np.broadcast_shapes(np.shape(theta), rotor.r.shape, v.shape)
         self.size = int(np.prod(self.shape))
         self.loss = loss
+        self.rotor, self.op = rotor, op
 
         def flat(x):
             return np.broadcast_to(x, self.shape).reshape(-1)
@@ -119,6 +125,9 @@ class ElementResidual:
                     None if self._re is None else self._re.reshape(self.shape))
                 self._stall = np.stack([flat(x) for x in stall])
         self._model = getattr(pol, "compressibility", "karman-tsien")
+        if self._mach_data is not None:  # the angle-independent part of the correction
+            self._mach_state = element_mach_state(self._mach, self._mach_data,
+                                                  model=self._model)
 
     def polar(self, idx):
         """``alpha -> (cl, cd)`` of the flat elements ``idx``."""
@@ -131,16 +140,17 @@ class ElementResidual:
                                   reynolds)
             if self._mach_data is None:
                 return base
-            mach = self._mach if everything else self._mach[idx]
-            data = self._mach_data if everything else self._mach_data.take(idx)
+            state = self._mach_state if everything else self._mach_state.take(idx)
             stall = self._stall if everything else self._stall[:, idx]
             model = self._model
-            return lambda alpha: compressible(*base(alpha), mach, data, model=model,
-                                              stall=(alpha, *stall))
+            return lambda alpha: compressible_at(*base(alpha), state, model=model,
+                                                 stall=(alpha, *stall))
 
-        def whole(alpha):
-            full = np.zeros(self.shape)
-            full.reshape(-1)[idx] = alpha
+        def whole(alpha):  # alpha (..., len(idx)): leading axes for several trial angles
+            lead = np.shape(alpha)[:-1]
+            full = np.zeros((*lead, self.size))
+            full[..., idx] = alpha
+            full = full.reshape(*lead, *self.shape)
             mach = None if self._mach is None else self._mach.reshape(self.shape)
             if self._re is not None:
                 cl, cd = self._polar(full, mach, self._re.reshape(self.shape))
@@ -148,8 +158,8 @@ class ElementResidual:
                 cl, cd = self._polar(full)
             else:
                 cl, cd = self._polar(full, mach)
-            return (np.broadcast_to(cl, self.shape).reshape(-1)[idx],
-                    np.broadcast_to(cd, self.shape).reshape(-1)[idx])
+            return (np.broadcast_to(cl, full.shape).reshape(*lead, -1)[..., idx],
+                    np.broadcast_to(cd, full.shape).reshape(*lead, -1)[..., idx])
 
         return whole
 
@@ -168,6 +178,50 @@ class ElementResidual:
         _, r, _, _, _, _, v, w = self._inputs(idx)
         return np.arctan2(v, w * r)
 
+    def loads(self, phi) -> SectionLoads:
+        """:func:`~propsched.bem.equations.section_loads` of every element (shape
+        :attr:`shape`) at inflow angles ``phi``, on the element polars, Mach and Reynolds
+        numbers this residual has prepared (the values the rotor polar gives there)."""
+        theta, r, r_hub, sigma, tip, hub, v, w = self._packed
+        rotor, shape = self.rotor, self.shape
+
+        def flat(x):
+            return np.broadcast_to(x, shape).reshape(-1)
+
+        s = section_loads(np.reshape(phi, -1), theta=theta, r=r, chord=flat(rotor.chord),
+                          blades=flat(rotor.blades), r_tip=None, r_hub=r_hub, velocity=v,
+                          omega=w, rho=flat(self.op.rho[..., None]),
+                          polar=self.polar(np.arange(self.size)), loss=self.loss,
+                          geometry=ElementGeometry(r, r_hub, sigma, tip, hub))
+        return SectionLoads(*(x.reshape(shape) for x in (s.alpha, s.cl, s.cd, s.a, s.ap, s.W,
+                                                          s.dT_dr, s.dQ_dr)),
+                            F=s.F if np.ndim(s.F) == 0 else s.F.reshape(shape))
+
+    def element_re(self):
+        """Element Reynolds numbers (shape :attr:`shape`, a new array) as
+        :func:`element_re` gives them."""
+        if self._re is not None:
+            return self._re.reshape(self.shape).copy()
+        return element_re(self.rotor, self.op)
+
+    def element_mach(self):
+        """Element Mach numbers (shape :attr:`shape`, a new array) as
+        :func:`~propsched.bem.equations.element_mach` gives them."""
+        if self._mach is not None:
+            return self._mach.reshape(self.shape).copy()
+        op = self.op
+        return element_mach(op.velocity[..., None], op.omega[..., None], self.rotor.r,
+                            op.speed_of_sound[..., None])
+
+    def re_in_range(self):
+        """Elements (shape :attr:`shape`) whose Reynolds number lies within the polar's
+        levels (:func:`propsched.reynolds.locate`; all of them for a Re-less polar)."""
+        if self._re is None:
+            return np.ones(self.shape, dtype=bool)
+        if self._reynolds is not None:
+            return self._reynolds.in_range.reshape(self.shape)
+        return locate(self.rotor.polars.log_re, self._re).in_range.reshape(self.shape)
+
 
 def solve_elements(f: ElementResidual, idx, xtol: float = PHI_XTOL):
     """Bracket search over :data:`REGIONS` and Illinois refinement for the flat elements
@@ -183,7 +237,8 @@ def solve_elements(f: ElementResidual, idx, xtol: float = PHI_XTOL):
         if todo.size == 0:
             break
         ak, bk, fak, fbk, found = first_bracket(f, np.full(todo.size, lo),
-                                                np.full(todo.size, hi), N_SCAN, idx[todo])
+                                                np.full(todo.size, hi), N_SCAN, idx[todo],
+                                                at_once=todo.size <= SCAN_AT_ONCE_MAX)
         use = todo[found]
         a[use], b[use], fa[use], fb[use] = ak[found], bk[found], fak[found], fbk[found]
         region[use] = k
@@ -200,10 +255,15 @@ def solve_inflow(rotor: Rotor, op: Operating, pitch, loss: LossModel = LossModel
                  xtol: float = PHI_XTOL):
     """Inflow angle ``phi`` (D, P, S) solving the residual at collective ``pitch``, with the
     (converged, region) arrays of :func:`solve_elements`."""
+    return _solve(rotor, op, pitch, loss, xtol)[1:]
+
+
+def _solve(rotor: Rotor, op: Operating, pitch, loss: LossModel, xtol: float = PHI_XTOL):
+    """:func:`solve_inflow` and the :class:`ElementResidual` it solved."""
     theta = rotor.twist + np.asarray(pitch, dtype=float)[..., None]
     f = ElementResidual(rotor, op, theta, loss)
     phi, conv, region = solve_elements(f, np.arange(f.size), xtol)
-    return (phi.reshape(f.shape), conv.reshape(f.shape), region.reshape(f.shape))
+    return f, phi.reshape(f.shape), conv.reshape(f.shape), region.reshape(f.shape)
 
 
 def solve_inflow_near(rotor: Rotor, op: Operating, pitch, pred, inner, outer,
@@ -273,25 +333,24 @@ def analyze(rotor: Rotor, op: Operating, pitch=0.0, loss: LossModel = LossModel(
         n = pitch.shape[1]
         return join(run_blocks(lambda b: analyze(rotor, op.points(b, n), pitch[:, b], loss),
                                blocks))
-    phi, conv, region = solve_inflow(rotor, op, pitch, loss)
-    s, thrust, torque = _loads(rotor, op, pitch, phi, loss)
+    f, phi, conv, region = _solve(rotor, op, pitch, loss)
+    s = f.loads(phi)  # the loads on the element polars the solve used
+    thrust = np.sum(s.dT_dr * rotor.dr, axis=-1)
+    torque = np.sum(s.dQ_dr * rotor.dr, axis=-1)
     with np.errstate(divide="ignore", invalid="ignore"):
         power, CT, CQ, CP, J, eta = rotor_coefficients(thrust, torque, op.omega, op.rho,
                                                        rotor.diameter, op.velocity)
     eta = np.where((power > 0) & (thrust > 0), eta, 0.0)
     pol = rotor.polars
     tip_speed = op.omega * rotor.r_tip[..., 0]
-    re = element_re(rotor, op)
-    mach = element_mach(op.velocity[..., None], op.omega[..., None], rotor.r,
-                        op.speed_of_sound[..., None])
+    re = f.element_re()
+    mach = f.element_mach()
     trusted = getattr(pol, "trusted_range", None)
     if trusted is not None:
         lo, hi = trusted(re if getattr(pol, "reynolds_dependent", False) else None)
     else:
         lo, hi = pol.alpha_trusted_min[:, None, :], pol.alpha_trusted_max[:, None, :]
-    re_ok = np.ones(re.shape, dtype=bool)
-    if getattr(pol, "reynolds_dependent", False):
-        re_ok = locate(pol.log_re, re).in_range
+    re_ok = f.re_in_range()
     return BEMResult(
         thrust=thrust, torque=torque, power=power, CT=CT, CQ=CQ, CP=CP, J=J, eta=eta,
         tip_mach=np.sqrt(op.velocity**2 + tip_speed**2) / op.speed_of_sound,

@@ -20,17 +20,22 @@ import numpy as np
 _GOLD = 0.5 * (3.0 - math.sqrt(5.0))
 
 
-def first_bracket(f, lo, hi, n_scan: int, idx=None):
+def first_bracket(f, lo, hi, n_scan: int, idx=None, at_once: bool = False):
     """The first sign-changing interval of ``f`` on ``n_scan`` equally spaced points from ``lo``
     to ``hi`` (flat arrays over the problems ``idx``; default all).
 
     Points are evaluated one at a time and a problem stops at its first sign change, giving
-    exactly the interval a full scan would. Returns ``(a, b, fa, fb, found)``."""
+    exactly the interval a full scan would. ``at_once``: every point in one call of ``f``
+    (``x`` of shape (n_scan, n)), the same interval from the full scan: cheaper for a few
+    problems, where the cost of a call does not grow with its size. Returns
+    ``(a, b, fa, fb, found)``."""
     lo = np.asarray(lo, dtype=float)
     hi = np.asarray(hi, dtype=float)
     n = lo.size
     idx = np.arange(n) if idx is None else np.asarray(idx)
     step = 1.0 / (n_scan - 1)
+    if at_once:
+        return _first_bracket_at_once(f, lo, hi, n_scan, idx, step)
     a, b = lo.copy(), lo.copy()
     fa = f(lo, idx)
     fb = fa.copy()
@@ -48,6 +53,20 @@ def first_bracket(f, lo, hi, n_scan: int, idx=None):
         found[out] = True
         go = ~hit
         act, x_prev, f_prev, lo_a, span, gi = (v[go] for v in (act, xj, fj, lo_a, span, gi))
+    return a, b, fa, fb, found
+
+
+def _first_bracket_at_once(f, lo, hi, n_scan, idx, step):
+    """:func:`first_bracket` with all points in one call (the same points, bit for bit)."""
+    span = hi - lo
+    x = np.concatenate([lo[None], lo + (np.arange(1, n_scan)[:, None] * step) * span])
+    fx = f(x, idx)
+    hit = np.sign(fx[:-1]) * np.sign(fx[1:]) <= 0
+    found = hit.any(axis=0)
+    j = np.where(found, np.argmax(hit, axis=0), 0)  # not found: (lo, lo) as the scan leaves
+    cols = np.arange(lo.size)
+    a, fa = x[j, cols], fx[j, cols]
+    b, fb = np.where(found, x[j + 1, cols], a), np.where(found, fx[j + 1, cols], fa)
     return a, b, fa, fb, found
 
 
@@ -95,6 +114,8 @@ def illinois(f, a, b, fa, fb, *, xtol: float, maxiter: int = 60, until: str = "b
         else:
             stop = (np.abs(c - xa) < xtol) | (fc == 0) | (np.abs(c - aa) < xtol)
         bb, fbb, xa = c, fc, c
+        if not stop.any():
+            continue
         out = act[stop]
         a[out], fa[out], b[out], fb[out], x[out] = (aa[stop], faa[stop], bb[stop], fbb[stop],
                                                     xa[stop])
