@@ -30,11 +30,42 @@ def _loaded_after(argv: list[str]) -> tuple[str, list[str]]:
 
 
 @pytest.mark.parametrize("argv", [["--help"], ["--version"], ["polars", "--help"],
-                                  ["polars", "list", "--help"], ["report", "--help"]])
+                                  ["polars", "list", "--help"], ["report", "--help"],
+                                  ["analyze", "--help"], ["design", "--help"],
+                                  ["campbell", "--help"], ["schedule", "--help"]])
 def test_help_and_version_load_no_numpy(argv):
     text, loaded = _loaded_after(argv)
     assert text  # the help or the version was printed
     assert loaded == []
+
+
+def test_every_subcommand_is_covered_and_its_parser_builds_without_numpy():
+    """Every subcommand's parser (all of them at once, as the docs' CLI reference builds
+    them) loads none of the heavy libraries; a usage error neither (the run is imported only
+    when the subcommand runs)."""
+    from propsched.commands.main import SUBCOMMANDS
+
+    code = ("import sys\n"
+            "from propsched.commands.main import SUBCOMMANDS, build_parser\n"
+            "for name in SUBCOMMANDS:\n"
+            "    build_parser(name)\n"
+            f"print('loaded:', *sorted(m for m in {HEAVY!r} if m in sys.modules))\n")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         check=True, env={"PYTHONPATH": str(SRC), "PATH": ""})
+    assert out.stdout.strip() == "loaded:", out.stdout
+    assert set(SUBCOMMANDS) == {"analyze", "polars", "design", "campbell", "schedule",
+                                "report"}  # each has its --help case above
+    text, loaded = _loaded_after(["schedule", "--no-such-option"])
+    assert loaded == []
+
+
+def test_a_subcommand_runs_its_module_when_it_runs(tmp_path):
+    """The parser's ``func`` imports the run module only when called, and it is the run of
+    that subcommand (a real run of ``analyze``: numpy loaded then, the table printed)."""
+    text, loaded = _loaded_after(["analyze", "--rpm", "2000", "--velocity", "50",
+                                  "--beta75-deg", "30"])
+    assert "numpy" in loaded
+    assert "rpm" in text and "thrust_N" in text
 
 
 def test_help_names_the_database_variable_of_the_polars_module():

@@ -4,11 +4,14 @@ from __future__ import annotations
 
 import argparse
 import functools
+import importlib
 import math
-
-import pandas as pd
+from typing import TYPE_CHECKING
 
 from propsched.io import check_output_dir, output_lock
+
+if TYPE_CHECKING:  # pandas only where a table is printed: the parsers build without it
+    import pandas as pd
 
 #: Points of one A:B:STEP range at most (a typo such as 0:100:0.001 would else run for minutes).
 MAX_RANGE_POINTS = 100_000
@@ -132,6 +135,19 @@ def add_plots_option(p) -> None:
     """``--plots png|none`` on a subcommand's parser ``p`` (``args.plots``)."""
     p.add_argument("--plots", choices=["png", "none"], default="png",
                    help="figures: png (default) or none (no drawing, no matplotlib import)")
+
+
+class LazyRun:
+    """``args.func`` of a subcommand whose ``run(args)`` lives in ``module``, imported when
+    the subcommand runs, not when its parser is built: ``--help`` and a usage error do not
+    load numpy and the libraries of the run (picklable, like the module-level function it
+    stands for)."""
+
+    def __init__(self, module: str):
+        self.module = module
+
+    def __call__(self, args: argparse.Namespace) -> int:
+        return importlib.import_module(self.module).run(args)
 
 
 def print_table(frame: pd.DataFrame, digits: int = 4) -> None:

@@ -49,14 +49,14 @@ DEBUG_ENV = "PROPSCHED_DEBUG"
 #: imported (with the libraries it needs), so that ``polars list`` does not load SciPy, pandas
 #: and pymoo for the other subcommands' parsers.
 SUBCOMMANDS = {
-    "analyze": ("propsched.commands.analyze",
+    "analyze": ("propsched.commands.analyze_options",
                 "BEM performance of a propeller at given operating points"),
     "polars": ("propsched.commands.polars", "browse the airfoil polar database"),
-    "design": ("propsched.commands.design",
+    "design": ("propsched.commands.design_options",
                "multi-objective propeller design search (paper Eq. 1)"),
-    "campbell": ("propsched.commands.campbell",
+    "campbell": ("propsched.commands.campbell_options",
                  "blade natural frequencies vs rpm, Campbell diagram, no-go bands"),
-    "schedule": ("propsched.commands.schedule",
+    "schedule": ("propsched.commands.schedule_options",
                  "minimum-energy rpm and pitch schedule over a mission"),
     "report": ("propsched.commands.report", "one self-contained HTML page of a run folder"),
 }
