@@ -36,7 +36,7 @@ from propsched.config import current as current_config
 from propsched.envelope import BETA75_RANGE_DEG
 from propsched.errors import UserError
 from propsched.geometry import Propeller
-from propsched.polars import config_key, resolve_database_path
+from propsched.polars import resolve_database_path
 
 COLUMNS = ["velocity_mps", "altitude_m", "rpm", "pitch_offset_deg", "beta75_deg", "thrust_N",
            "torque_Nm", "power_kW", "CT", "CP", "J", "eta", "tip_mach", "valid",
@@ -88,11 +88,12 @@ def rotor_key(prop: Propeller) -> tuple:
     """What the BEM arrays of ``prop`` depend on, by value (hashable): its geometry (sections
     bit for bit, blades, diameter, hub), its polar sources (stations, polar-CSV files with
     size and modification time, :meth:`Propeller._polar_key`), the polar database file (path,
-    size, modification time) and the run configuration (:func:`propsched.polars.config_key`).
+    size, modification time) and the run configuration (all of it: what
+    :func:`propsched.polars.config_key` names).
     Two equal propellers loaded twice share a key; an edited one (or an edited database) gets
     a new one."""
+    cfg = current_config()
     try:
-        cfg = current_config()
         db = _database_file(cfg.polars, cfg.ncrit)  # the run configuration's database
         st = db.stat()
         database = (str(db), st.st_size, st.st_mtime_ns)
@@ -101,7 +102,9 @@ def rotor_key(prop: Propeller) -> tuple:
     geometry = (float(prop.diameter_m), float(prop.hub_ratio), int(prop.blades),
                 *(np.asarray(a, dtype=float).tobytes()
                   for a in (prop.r_over_R, prop.chord_m, prop.twist_rad)))
-    return geometry, prop._polar_key(), database, config_key()
+    # the whole configuration (frozen, hashable): what config_key() names, without resolving
+    # the database path again on every call
+    return geometry, prop._polar_key(), database, cfg
 
 
 @lru_cache(maxsize=8)

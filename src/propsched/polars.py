@@ -826,30 +826,26 @@ def level_values(log_re, levels, re):
     its k arrays as they are."""
     if log_re is None or re is None:
         return list(levels if log_re is None else levels[..., -1])
-    pos = locate(log_re, re)
-    w0, w1 = linear_weights(pos)
     shape = np.broadcast_shapes(np.shape(re), levels.shape[1:-1])
-    j = np.broadcast_to(pos.j, shape)[..., None]
-    out = []
-    for lv in levels:
-        lv = np.broadcast_to(lv, (*shape, lv.shape[-1]))
-        out.append(w0 * np.take_along_axis(lv, j, -1)[..., 0]
-                   + w1 * np.take_along_axis(lv, j + 1, -1)[..., 0])
-    return out
+    return list(_linear_in_levels(locate(log_re, re), levels, shape))
 
 
 def level_trusted(log_re, level_min, level_max, re):
     """The trusted range ``(lo, hi)`` at Reynolds numbers ``re`` from per-level ranges
     ``level_min/max`` (..., L) broadcasting against ``re`` (...,): linear in ``ln Re``,
     clamped beyond the levels."""
-    pos = locate(log_re, re)
-    w0, w1 = linear_weights(pos)
     shape = np.broadcast_shapes(np.shape(re), level_min.shape[:-1])
-    j = np.broadcast_to(pos.j, shape)[..., None]
+    lo, hi = _linear_in_levels(locate(log_re, re),
+                               np.stack(np.broadcast_arrays(level_min, level_max)), shape)
+    return lo, hi
 
-    def at(levels):
-        lv = np.broadcast_to(levels, (*shape, levels.shape[-1]))
-        return (w0 * np.take_along_axis(lv, j, -1)[..., 0]
-                + w1 * np.take_along_axis(lv, j + 1, -1)[..., 0])
 
-    return at(level_min), at(level_max)
+def _linear_in_levels(pos, levels, shape):
+    """The k per-level arrays ``levels`` (k, ..., L) at the positions ``pos`` (of
+    :func:`propsched.reynolds.locate`), linear in ``ln Re``: (k, *shape), two gathers for
+    all k."""
+    w0, w1 = linear_weights(pos)
+    lv = np.broadcast_to(levels, (levels.shape[0], *shape, levels.shape[-1]))
+    j = np.broadcast_to(pos.j, shape)[None, ..., None]
+    return (w0 * np.take_along_axis(lv, j, -1)[..., 0]
+            + w1 * np.take_along_axis(lv, j + 1, -1)[..., 0])

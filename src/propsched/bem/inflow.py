@@ -45,10 +45,15 @@ REGIONS = ((PHI_EPS, 0.5 * math.pi), (-0.5 * math.pi, -PHI_EPS),
            (0.5 * math.pi, math.pi - PHI_EPS))
 PHI_XTOL = 1e-10  # rad, bracket width of the analysis
 PHI_XTOL_FAST = 1e-9  # rad, warm-started solves; thrust changes ~1e-8 relative per 1e-9 rad
-#: problems of at most this many elements scan a search region in one residual call (the
-#: cost of a call of a few hundred elements is its fixed numpy overhead; a large problem
-#: scans point by point, its elements leaving at their first sign change)
-SCAN_AT_ONCE_MAX = 256
+#: problems of at most this many elements are "small": the cost of a residual call is then
+#: its fixed numpy overhead, not its size, so they scan a search region in one call and
+#: evaluate every element in each call (the elements not asked for at :data:`IDLE_PHI`,
+#: their values dropped) instead of gathering the inputs of the ones asked for; a large
+#: problem scans point by point, its elements leaving at their first sign change
+SMALL_PROBLEM = 256
+#: inflow angle [rad] at which a small problem evaluates the elements not asked for (inside
+#: the propeller region, where the residual is finite)
+IDLE_PHI = 0.5
 
 
 def sound_for(rotor: Rotor, op: Operating):
@@ -91,6 +96,7 @@ class ElementResidual:
         self.size = int(np.prod(self.shape))
         self.loss = loss
         self.rotor, self.op = rotor, op
+        self._every = np.arange(self.size)
 
         def flat(x):
             return np.broadcast_to(x, self.shape).reshape(-1)
@@ -168,6 +174,10 @@ class ElementResidual:
         return self._packed if len(idx) == self.size else np.take(self._packed, idx, axis=1)
 
     def __call__(self, phi, idx):
+        if self.size <= SMALL_PROBLEM and len(idx) < self.size:  # every element, see SMALL_PROBLEM
+            every = np.full((*np.shape(phi)[:-1], self.size), IDLE_PHI)
+            every[..., idx] = phi
+            return self(every, self._every)[..., idx]
         theta, r, r_hub, sigma, tip, hub, v, w = self._inputs(idx)
         st = element_state(phi, theta=theta, polar=self.polar(idx), loss=self.loss,
                            geometry=ElementGeometry(r, r_hub, sigma, tip, hub))
@@ -238,7 +248,7 @@ def solve_elements(f: ElementResidual, idx, xtol: float = PHI_XTOL):
             break
         ak, bk, fak, fbk, found = first_bracket(f, np.full(todo.size, lo),
                                                 np.full(todo.size, hi), N_SCAN, idx[todo],
-                                                at_once=todo.size <= SCAN_AT_ONCE_MAX)
+                                                at_once=todo.size <= SMALL_PROBLEM)
         use = todo[found]
         a[use], b[use], fa[use], fb[use] = ak[found], bk[found], fak[found], fbk[found]
         region[use] = k
