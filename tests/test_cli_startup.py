@@ -55,7 +55,7 @@ def test_every_subcommand_is_covered_and_its_parser_builds_without_numpy():
     assert out.stdout.strip() == "loaded:", out.stdout
     assert set(SUBCOMMANDS) == {"analyze", "polars", "design", "campbell", "schedule",
                                 "report"}  # each has its --help case above
-    text, loaded = _loaded_after(["schedule", "--no-such-option"])
+    _, loaded = _loaded_after(["schedule", "--no-such-option"])
     assert loaded == []
 
 

@@ -128,24 +128,27 @@ def _abs(x, ops, smoothing):
 @dataclass(frozen=True)
 class MachFactors:
     """The angle-of-attack independent factors of the correction at Mach numbers ``mach``
-    (:func:`mach_factors`): ``m = min(M, MACH_VALID_MAX)``, ``beta = sqrt(1 - m^2)`` and the
-    Karman-Tsien factor ``kt = m^2 / (1 + beta)``. A solver that evaluates the polar of the
-    same elements many times (the BEM inflow iteration) computes them once."""
+    (:func:`mach_factors`): ``m = min(M, MACH_VALID_MAX)``, ``beta = sqrt(1 - m^2)``, half
+    the Karman-Tsien factor ``m^2 / (1 + beta)`` and ``beta / 2``. A solver that evaluates
+    the polar of the same elements many times (the BEM inflow iteration) computes them
+    once."""
 
     m: object
     beta: object
-    kt: object
+    kt_half: object  # m^2 / (1 + beta) / 2
+    beta_half: object  # beta / 2
 
     def take(self, index) -> MachFactors:
         """The elements ``index`` (numpy fancy index on flat arrays)."""
-        return MachFactors(self.m[index], self.beta[index], self.kt[index])
+        return MachFactors(self.m[index], self.beta[index], self.kt_half[index],
+                           self.beta_half[index])
 
 
 def mach_factors(mach, ops=np) -> MachFactors:
     """:class:`MachFactors` of Mach numbers ``mach``."""
     m = ops.fmin(mach, MACH_VALID_MAX)
     beta = ops.sqrt(1.0 - m * m)
-    return MachFactors(m, beta, m * m / (1.0 + beta))
+    return MachFactors(m, beta, (m * m / (1.0 + beta)) * 0.5, 0.5 * beta)
 
 
 def karman_tsien_cp(cp0, mach, ops=np, factors: MachFactors | None = None):
@@ -153,7 +156,7 @@ def karman_tsien_cp(cp0, mach, ops=np, factors: MachFactors | None = None):
     the denominator kept above ``beta / 2`` (locally supersonic beyond: outside the rule);
     ``factors``: the :func:`mach_factors` of ``mach`` when already known."""
     f = mach_factors(mach, ops) if factors is None else factors
-    den = ops.fmax(f.beta + f.kt * 0.5 * cp0, 0.5 * f.beta)
+    den = ops.fmax(f.beta + f.kt_half * cp0, f.beta_half)
     return cp0 / den
 
 
@@ -168,9 +171,9 @@ def compressible_lift(cl0, mach, thickness, model: str = "karman-tsien", ops=np,
     f = mach_factors(mach, ops) if factors is None else factors
     if model == "prandtl-glauert":
         return cl0 / f.beta
-    tau = THICKNESS_SUCTION * thickness
-    return (karman_tsien_cp(-tau + 0.5 * cl0, mach, ops, f)
-            - karman_tsien_cp(-tau - 0.5 * cl0, mach, ops, f))
+    suction, half = -(THICKNESS_SUCTION * thickness), 0.5 * cl0
+    return (karman_tsien_cp(suction + half, mach, ops, f)
+            - karman_tsien_cp(suction - half, mach, ops, f))
 
 
 def incompressible_lift(cl, mach, thickness, model: str = "karman-tsien", ops=np):

@@ -843,9 +843,9 @@ def level_trusted(log_re, level_min, level_max, re):
 def _linear_in_levels(pos, levels, shape):
     """The k per-level arrays ``levels`` (k, ..., L) at the positions ``pos`` (of
     :func:`propsched.reynolds.locate`), linear in ``ln Re``: (k, *shape), two gathers for
-    all k."""
+    all k (indexing the levels' own rows: nothing of ``shape`` x L is built)."""
     w0, w1 = linear_weights(pos)
-    lv = np.broadcast_to(levels, (levels.shape[0], *shape, levels.shape[-1]))
-    j = np.broadcast_to(pos.j, shape)[None, ..., None]
-    return (w0 * np.take_along_axis(lv, j, -1)[..., 0]
-            + w1 * np.take_along_axis(lv, j + 1, -1)[..., 0])
+    rows = levels.reshape(levels.shape[0], -1, levels.shape[-1])  # (k, rows, L)
+    row = np.broadcast_to(np.arange(rows.shape[1]).reshape(levels.shape[1:-1]), shape)
+    j = np.broadcast_to(pos.j, shape)
+    return w0 * rows[:, row, j] + w1 * rows[:, row, j + 1]

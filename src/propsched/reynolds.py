@@ -97,8 +97,9 @@ def locate(x_levels: np.ndarray, re) -> ReynoldsPosition:
     x = np.where(np.isfinite(x), x, x_levels[0])
     lo, hi = x_levels[0], x_levels[-1]
     in_range = (x >= lo - RANGE_RTOL) & (x <= hi + RANGE_RTOL)
-    xc = np.clip(x, lo, hi)
-    j = np.clip(np.searchsorted(x_levels, xc, side="right") - 1, 0, x_levels.size - 2)
+    xc = np.minimum(np.maximum(x, lo), hi)  # np.clip, without its overhead on small arrays
+    j = np.minimum(np.maximum(x_levels.searchsorted(xc, side="right") - 1, 0),
+                   x_levels.size - 2)
     h = x_levels[j + 1] - x_levels[j]
     return ReynoldsPosition(j=j, t=(xc - x_levels[j]) / h, h=h, in_range=in_range)
 
