@@ -184,7 +184,8 @@ def performance_columns(prop: Propeller, rpm, *, velocity_mps=None, J=None,
             raise UserError(f"{name} values must lie between -90 and 90 deg, got {given}",
                             parameters=(name,), value=given)
     # every combination, speed fastest: (rpm, setting, speed)
-    r, p, s = (a.ravel() for a in np.meshgrid(rpm, settings, speeds, indexing="ij"))
+    r, p, s = (np.array(a).reshape(-1) for a in np.broadcast_arrays(
+        rpm[:, None, None], settings[None, :, None], speeds[None, None, :]))
     v = s * (r / 60.0) * prop.diameter_m if J is not None else s
     frames = []
     for part in _chunks(v.size, CHUNK_POINTS):  # bounded memory for any sweep size
