@@ -99,7 +99,7 @@ class ElementResidual:
         self._every = np.arange(self.size)
 
         def flat(x):
-            return np.broadcast_to(x, self.shape).reshape(-1)
+            return _flat(x, self.shape)
 
         # per-element inputs (phi-independent factors computed once) packed as rows of one
         # array: one gather per evaluation
@@ -196,7 +196,7 @@ class ElementResidual:
         rotor, shape = self.rotor, self.shape
 
         def flat(x):
-            return np.broadcast_to(x, shape).reshape(-1)
+            return _flat(x, shape)
 
         s = section_loads(np.reshape(phi, -1), theta=theta, r=r, chord=flat(rotor.chord),
                           blades=flat(rotor.blades), r_tip=None, r_hub=r_hub, velocity=v,
@@ -231,6 +231,14 @@ class ElementResidual:
         if self._reynolds is not None:
             return self._reynolds.in_range.reshape(self.shape)
         return locate(self.rotor.polars.log_re, self._re).in_range.reshape(self.shape)
+
+
+def _flat(x, shape) -> np.ndarray:
+    """``x`` broadcast to ``shape``, flattened (a new float array: filling one costs a
+    fraction of ``np.broadcast_to(x, shape).reshape(-1)`` on a few dozen elements)."""
+    out = np.empty(shape)
+    out[...] = x
+    return out.reshape(-1)
 
 
 def solve_elements(f: ElementResidual, idx, xtol: float = PHI_XTOL):
