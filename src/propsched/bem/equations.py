@@ -181,9 +181,10 @@ def inflow_residual(phi, *, theta, r, chord, blades, r_tip, r_hub, velocity, ome
     return state_residual(st, r=r, velocity=velocity, omega=omega), st.cl, st.cd, st.F
 
 
-def state_residual(st: ElementState, *, r, velocity, omega):
-    """Ning's residual of an :class:`ElementState` (see :func:`inflow_residual`)."""
-    lam = velocity / (omega * r)
+def state_residual(st: ElementState, *, r, velocity, omega, lam=None):
+    """Ning's residual of an :class:`ElementState` (see :func:`inflow_residual`); ``lam``:
+    ``V / (Omega r)`` when already known (it does not depend on phi)."""
+    lam = velocity / (omega * r) if lam is None else lam
     return st.sphi * (1.0 - st.k) - lam * st.cphi * (1.0 + st.kp)
 
 

@@ -104,8 +104,9 @@ class ElementResidual:
         # per-element inputs (phi-independent factors computed once) packed as rows of one
         # array: one gather per evaluation
         g = element_geometry(rotor.r, rotor.chord, rotor.blades, rotor.r_tip, rotor.r_hub)
-        self._packed = np.stack([flat(x) for x in (theta, g.r, g.r_hub, g.sigma, g.tip, g.hub,
-                                                   v, w)])
+        rows = [flat(x) for x in (theta, g.r, g.r_hub, g.sigma, g.tip, g.hub, v, w)]
+        rows.append(rows[6] / (rows[7] * rows[1]))  # V / (Omega r) of state_residual
+        self._packed = np.stack(rows)
         pol = rotor.polars
         if tabulated(pol):  # PolarTable or CasePolars: per-element views
             self._table = pol
@@ -178,21 +179,21 @@ class ElementResidual:
             every = np.full((*np.shape(phi)[:-1], self.size), IDLE_PHI)
             every[..., idx] = phi
             return self(every, self._every)[..., idx]
-        theta, r, r_hub, sigma, tip, hub, v, w = self._inputs(idx)
+        theta, r, r_hub, sigma, tip, hub, v, w, lam = self._inputs(idx)
         st = element_state(phi, theta=theta, polar=self.polar(idx), loss=self.loss,
                            geometry=ElementGeometry(r, r_hub, sigma, tip, hub))
-        return st.sphi * state_residual(st, r=r, velocity=v, omega=w)
+        return st.sphi * state_residual(st, r=r, velocity=v, omega=w, lam=lam)
 
     def no_induction_phi(self, idx):
         """The inflow angle without induction, ``atan2(V, Omega r)`` (fallback angle)."""
-        _, r, _, _, _, _, v, w = self._inputs(idx)
+        _, r, _, _, _, _, v, w, _ = self._inputs(idx)
         return np.arctan2(v, w * r)
 
     def loads(self, phi) -> SectionLoads:
         """:func:`~propsched.bem.equations.section_loads` of every element (shape
         :attr:`shape`) at inflow angles ``phi``, on the element polars, Mach and Reynolds
         numbers this residual has prepared (the values the rotor polar gives there)."""
-        theta, r, r_hub, sigma, tip, hub, v, w = self._packed
+        theta, r, r_hub, sigma, tip, hub, v, w, _ = self._packed
         rotor, shape = self.rotor, self.shape
 
         def flat(x):
