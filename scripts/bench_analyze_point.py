@@ -11,7 +11,9 @@ bundled propeller through
   (prepared rotor reused, pandas table built);
 * ``point``: :func:`propsched.api.analyze_point` on it (prepared rotor, no table);
 * ``BEM solve``: :func:`propsched.bem.analyze` on a ready Rotor alone, the floor of the
-  above (the solve itself; not changed here);
+  above (the solve itself: for a problem this small, :data:`propsched.bem.inflow.
+  SMALL_PROBLEM`, the bracket scan is one residual call and every call evaluates every
+  element, tests/test_bem_small_problems.py);
 
 alternating the variants point by point, and checks that every variant gives the same
 numbers (to 1e-12 relative). Prints the medians and the speed-up of ``point`` over
