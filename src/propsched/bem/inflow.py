@@ -347,7 +347,9 @@ def analyze(rotor: Rotor, op: Operating, pitch=0.0, loss: LossModel = LossModel(
     pitch = np.broadcast_to(np.asarray(pitch, dtype=float),
                             np.broadcast_shapes(np.shape(pitch), op.velocity.shape,
                                                 (*rotor.r.shape[:1], 1)))
-    blocks = point_blocks(pitch.shape[1], pitch.shape[0] * rotor.r.shape[-1])
+    # one point is never split (point_blocks would say so after reading the thread count)
+    blocks = pitch.shape[1] > 1 and point_blocks(pitch.shape[1],
+                                                 pitch.shape[0] * rotor.r.shape[-1])
     if blocks:
         n = pitch.shape[1]
         return join(run_blocks(lambda b: analyze(rotor, op.points(b, n), pitch[:, b], loss),
