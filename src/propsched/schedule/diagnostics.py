@@ -151,27 +151,92 @@ def flat_intervals(pm: PowerMap, fraction: float, extra_power=None, *, optimum_r
     the tolerance, and it ends at a limit to round-off when the limit binds. Between the last
     grid point in and a limit found in (e.g. ``--rpm-min`` below the map's range) the power
     is taken to stay in: at a fixed thrust it is U-shaped in rpm."""
-    g = pm.rpm
-    k_steps = pm.steps.size
+    spec = FlatSpec(fraction, extra_power, optimum_rpm, bands)
+    return flat_intervals_many(pm, [spec], points=points, limits=limits)[0]
+
+
+@dataclass(frozen=True)
+class FlatSpec:
+    """One :func:`flat_intervals` question of :func:`flat_intervals_many`."""
+
+    fraction: float
+    extra_power: np.ndarray | None = None
+    optimum_rpm: np.ndarray | None = None
+    bands: tuple = ()
+
+
+def flat_intervals_many(pm: PowerMap, specs, *, points=None,
+                        limits: Limits | None = None) -> list[FlatIntervals]:
+    """:func:`flat_intervals` of each :class:`FlatSpec` of ``specs`` on one map, their exact
+    evaluations shared: the limit points of all of them in one ``points`` call (each distinct
+    (step, rpm) once) and their interval ends bisected together, one ``points`` call per
+    round (the same rpm are probed as by separate calls; each point's trim does not depend
+    on the others of its batch, so the results are those of separate calls)."""
     points = points if points is not None else _map_points(pm)
-    allowed = (band_mask(g, bands))[None, :]
+    walks = [_walk_grid(pm, sp, limits) for sp in specs]
+    pending = [(w, *t) for w in walks for t in w.pending]
+    if pending:  # the limits themselves (and any gap between the map's range and a limit)
+        ks = np.array([t[1] for t in pending])
+        lims = np.array([t[4] for t in pending])
+        pw, ok, why = _unique_points(points, ks, lims)
+        for (w, k, side, a, lim), p, good, wy in zip(pending, pw, ok, why, strict=True):
+            if good and p <= w.thresh[k] * (1.0 + 1e-12):
+                w.out[k, side] = lim
+                w.ends[k][side] = w.limit_why[side][k]
+            else:
+                w.brackets.append((k, side, a, lim, wy, np.nan, np.nan))
+    _bisect_ends([w for w in walks if w.brackets], points)
+    return [w.finish() for w in walks]
+
+
+def _unique_points(points, rows, rpm):
+    """``points(rows, rpm)`` with each distinct (row, rpm) pair evaluated once."""
+    pairs = np.stack([np.asarray(rows, dtype=float), np.asarray(rpm, dtype=float)], axis=1)
+    uniq, back = np.unique(pairs, axis=0, return_inverse=True)
+    back = back.reshape(-1)
+    pw, ok, why = points(uniq[:, 0].astype(int), uniq[:, 1])
+    return np.asarray(pw)[back], np.asarray(ok)[back], np.asarray(why)[back]
+
+
+class _Walk:
+    """The grid walk of one :class:`FlatSpec` (:func:`flat_intervals`): the ends found on the
+    grid (``out``, ``ends``), the limit points still to check (``pending``: (k, side, last
+    rpm in, limit)) and the brackets still to bisect (``brackets``: (k, side, a in, b out, why
+    b is out, power at a, at b))."""
+
+    def __init__(self, k_steps, thresh, r0, none, limit_why):
+        self.thresh, self.r0, self.none, self.limit_why = thresh, r0, none, limit_why
+        self.out = np.full((k_steps, 2), np.nan)
+        self.ends = [["", ""] for _ in range(k_steps)]
+        self.pending: list[tuple] = []
+        self.brackets: list[tuple] = []
+
+    def finish(self) -> FlatIntervals:
+        r0 = self.r0
+        out = np.c_[np.minimum(self.out[:, 0], r0), np.maximum(self.out[:, 1], r0)]
+        out[self.none] = np.nan  # (above: round-off at a limit)
+        return FlatIntervals(rpm=out, ends=[tuple(e) for e in self.ends], optimum_rpm=r0)
+
+
+def _walk_grid(pm: PowerMap, spec: FlatSpec, limits: Limits | None) -> _Walk:
+    """Each side of each step walked on the map's grid from the optimum (:func:`flat_intervals`)."""
+    g = pm.rpm
+    allowed = (band_mask(g, spec.bands))[None, :]
     feas = pm.feasible & allowed
     p_grid = np.where(feas, pm.power, np.inf)
     pmin = p_grid.min(axis=1)
-    if extra_power is not None:
-        pmin = np.minimum(pmin, np.where(np.isfinite(extra_power), extra_power, np.inf))
-    thresh = pmin * (1.0 + fraction)
+    if spec.extra_power is not None:
+        extra = spec.extra_power
+        pmin = np.minimum(pmin, np.where(np.isfinite(extra), extra, np.inf))
+    thresh = pmin * (1.0 + spec.fraction)
     inside = feas & (pm.power <= thresh[:, None])
     r0 = g[np.argmin(p_grid, axis=1)].astype(float)
-    if optimum_rpm is not None:
-        opt = np.asarray(optimum_rpm, dtype=float)
+    if spec.optimum_rpm is not None:
+        opt = np.asarray(spec.optimum_rpm, dtype=float)
         r0 = np.where(np.isfinite(opt), opt, r0)
     none = ~np.isfinite(pmin)
-    (lo_lim, lo_why), (hi_lim, hi_why) = _side_limits(pm, r0, limits, bands)
-    out = np.full((k_steps, 2), np.nan)
-    ends = [["", ""] for _ in range(k_steps)]
-    brackets = []  # (k, side, a, b, why of b)
-    pending = []  # (k, side, a): every grid point up to the limit is in
+    (lo_lim, lo_why), (hi_lim, hi_why) = _side_limits(pm, r0, limits, spec.bands)
+    walk = _Walk(pm.steps.size, thresh, r0, none, (lo_why, hi_why))
     for k in np.flatnonzero(~none):
         for side, lim in ((0, lo_lim[k]), (1, hi_lim[k])):
             order = (np.flatnonzero((g < r0[k]) & (g > lim))[::-1] if side == 0
@@ -181,28 +246,12 @@ def flat_intervals(pm: PowerMap, fraction: float, extra_power=None, *, optimum_r
                 if not inside[k, j]:
                     why = ("" if feas[k, j] else END_BAND if not allowed[0, j]
                            else UNTRUSTED if np.isfinite(pm.power[k, j]) else NOT_REACHED)
-                    brackets.append((k, side, a, g[j], why, pa, pm.power[k, j]))
+                    walk.brackets.append((k, side, a, g[j], why, pa, pm.power[k, j]))
                     break
                 a, pa = g[j], pm.power[k, j]
             else:
-                pending.append((k, side, a))
-    if pending:  # the limits themselves (and any gap between the map's range and a limit)
-        ks = np.array([t[0] for t in pending])
-        sides = np.array([t[1] for t in pending])
-        lims = np.where(sides == 0, lo_lim[ks], hi_lim[ks])
-        pw, ok, why = points(ks, lims)
-        inside_lim = ok & (pw <= thresh[ks] * (1.0 + 1e-12))
-        for (k, side, a), lim, good, w in zip(pending, lims, inside_lim, why, strict=True):
-            if good:
-                out[k, side] = lim
-                ends[k][side] = (lo_why if side == 0 else hi_why)[k]
-            else:
-                brackets.append((k, side, a, lim, w, np.nan, np.nan))
-    if brackets:
-        _bisect_ends(brackets, points, thresh, out, ends)
-    out = np.c_[np.minimum(out[:, 0], r0), np.maximum(out[:, 1], r0)]  # round-off at a limit
-    out[none] = np.nan
-    return FlatIntervals(rpm=out, ends=[tuple(e) for e in ends], optimum_rpm=r0)
+                walk.pending.append((k, side, a, lim))
+    return walk
 
 
 def band_mask(rpm, bands) -> np.ndarray:
@@ -233,20 +282,24 @@ def _side_limits(pm: PowerMap, r0, limits, bands):
     return (lo, lo_why), (hi, hi_why)
 
 
-def _bisect_ends(brackets, points, thresh, out, ends) -> None:
-    """Shrink every bracket ``(k, side, a in, b out, why b is out, power at a, at b)`` at
-    once to :data:`INTERVAL_XTOL_RPM` and write the last rpm in to ``out``/``ends``. A power
-    crossing between two grid points (both powers known) is first tried on a bracket of
-    :data:`GUESS_HALF_WIDTH_RPM` either side of the linear interpolation (the old estimate;
-    kept where both sides confirm it, which saves most bisection rounds); then bisection."""
+def _bisect_ends(walks: list[_Walk], points) -> None:
+    """Shrink every bracket of ``walks`` at once to :data:`INTERVAL_XTOL_RPM` and write the
+    last rpm in to each walk's ``out``/``ends``. A power crossing between two grid points
+    (both powers known) is first tried on a bracket of :data:`GUESS_HALF_WIDTH_RPM` either
+    side of the linear interpolation (the old estimate; kept where both sides confirm it,
+    which saves most bisection rounds); then bisection."""
+    if not walks:
+        return
+    owner = np.concatenate([np.full(len(w.brackets), i) for i, w in enumerate(walks)])
+    brackets = [t for w in walks for t in w.brackets]
     k = np.array([t[0] for t in brackets])
     side = np.array([t[1] for t in brackets])
     a, b, pa, pb = (np.array([t[j] for t in brackets], dtype=float) for j in (2, 3, 5, 6))
     why = np.array([t[4] or END_POWER for t in brackets], dtype=object)
-    thr = thresh[k]
+    thr = np.array([walks[o].thresh[kk] for o, kk in zip(owner, k, strict=True)])
 
     def probe(idx, rpm):
-        pw, ok, w = points(k[idx], rpm)
+        pw, ok, w = _unique_points(points, k[idx], rpm)
         good = ok & (pw <= thr[idx])
         return good, np.where(np.asarray(w) == "", END_POWER, np.asarray(w))
 
@@ -273,8 +326,9 @@ def _bisect_ends(brackets, points, thresh, out, ends) -> None:
         why[todo[~good]] = w[~good]
         todo = todo[np.abs(b[todo] - a[todo]) > INTERVAL_XTOL_RPM]
     for j in range(k.size):
-        out[k[j], side[j]] = a[j]
-        ends[k[j]][side[j]] = str(why[j])
+        walk = walks[owner[j]]
+        walk.out[k[j], side[j]] = a[j]
+        walk.ends[k[j]][side[j]] = str(why[j])
 
 
 def _map_points(pm: PowerMap):
@@ -355,14 +409,16 @@ def schedule_diagnostics(mission, pm: PowerMap, schedules: dict, tip_rpm, limits
     variants = {"": ((), optimum.get("relaxed"))}
     if bands:
         variants["_bands"] = (bands, optimum.get("bands"))
-    flat, flat_ends = {}, {}
+    keys, specs = [], []
     for suffix, (excluded, opt) in variants.items():
         rpm, power = (None, None) if opt is None else (np.asarray(x)[pm.steps] for x in opt)
         for f in FLAT_FRACTIONS:
-            key = f"within_{round(100 * f)}pct_rpm{suffix}"
-            fi = flat_intervals(pm, f, power, optimum_rpm=rpm, points=points, limits=limits,
-                                bands=excluded)
-            flat[key], flat_ends[f"{key}_ends"] = fi.rpm, [list(e) for e in fi.ends]
+            keys.append(f"within_{round(100 * f)}pct_rpm{suffix}")
+            specs.append(FlatSpec(f, power, rpm, tuple(excluded)))
+    flat, flat_ends = {}, {}
+    for key, fi in zip(keys, flat_intervals_many(pm, specs, points=points, limits=limits),
+                       strict=True):
+        flat[key], flat_ends[f"{key}_ends"] = fi.rpm, [list(e) for e in fi.ends]
     step_no = mission.step
     limits_out = {}
     for name, rpm in schedules.items():
