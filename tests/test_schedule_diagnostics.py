@@ -8,9 +8,12 @@ from schedule_cases import DATA, LIMITS, schedule_propeller, schedule_rotor
 from propsched.bem import Operating, trim_pitch
 from propsched.schedule.branch import Band
 from propsched.schedule.diagnostics import (
+    FlatSpec,
     PowerMap,
+    _map_points,
     crossings,
     flat_intervals,
+    flat_intervals_many,
     limit_flags,
     power_map,
     step_groups,
@@ -52,6 +55,39 @@ def test_flat_interval_of_a_parabola_is_exact():
     assert lo == pytest.approx(1800.0, abs=2.0) and hi == pytest.approx(2200.0, abs=2.0)
     lo3, hi3 = flat_intervals(pm, 0.03).rpm[0]
     assert hi3 - lo3 == pytest.approx(2 * 200 * np.sqrt(3), abs=4.0)
+
+
+def test_flat_intervals_many_is_separate_calls_with_fewer_evaluations():
+    """The batched form (one evaluation per round for every question) gives each question
+    the interval and ends of its own call, with fewer ``points`` calls: three steps (one
+    walking to the rpm limit, one with a band beside its optimum), 1 % and 3 %, with and
+    without the band, the map itself as the evaluator (counted)."""
+    grid = np.linspace(1200.0, 2800.0, 17)
+    centre = np.array([2000.0, 1300.0, 2300.0])
+    curv = np.array([0.01 / 200.0**2, 0.002 / 400.0**2, 0.01 / 150.0**2])
+    power = 1e5 * (1 + curv[:, None] * (grid[None, :] - centre[:, None]) ** 2)
+    feasible = np.ones_like(power, dtype=bool)
+    feasible[2, -2:] = False  # step 3 not reached at the highest rpm
+    pm = PowerMap(steps=np.arange(3), rpm=grid, power=power, feasible=feasible,
+                  tip_rpm=np.array([2900.0, 2900.0, 2750.0]))
+    limits = Limits(rpm_min=1100.0, rpm_max=3000.0)
+    band = Band(2150.0, 2250.0)
+    specs = [FlatSpec(f, None, None, bands) for bands in ((), (band,)) for f in (0.01, 0.03)]
+    calls = []
+    base = _map_points(pm)
+
+    def points(rows, rpm):
+        calls.append(len(rows))
+        return base(rows, rpm)
+
+    many = flat_intervals_many(pm, specs, points=points, limits=limits)
+    n_many, calls[:] = len(calls), []
+    for sp, got in zip(specs, many, strict=True):
+        one = flat_intervals(pm, sp.fraction, points=points, limits=limits, bands=sp.bands)
+        assert np.array_equal(got.rpm, one.rpm, equal_nan=True)
+        assert got.ends == one.ends
+        assert np.array_equal(got.optimum_rpm, one.optimum_rpm)
+    assert 0 < n_many < len(calls)
 
 
 def test_power_map_is_the_exact_trim_and_respects_tip_mach():
