@@ -215,24 +215,30 @@ def main(argv=None) -> int:
                 print(f"      {k + 1:>4}{stat(r['wall'] for r in rs):>10.2f}"
                       f"{stat(r['cpu'] for r in rs):>9.2f}{stat(r['rss'] for r in rs):>16.0f}")
     if args.parts:
-        _print_parts(profiled)
+        _print_parts(profiled, [statistics.median(r["cpu"] for r in rs) if rs else None
+                                for rs in runs])
     print(f"load average after: {' '.join(f'{v:.2f}' for v in os.getloadavg())}")
     return 0 if all(r["rc"] == 0 for rs in (*runs, *profiled) for r in rs) else 1
 
 
-def _print_parts(profiled: list[list[dict]]) -> None:
-    """The parts table: median CPU seconds per part and case (profiled runs, in-process)."""
-    heads = "".join(f"{f'case {k + 1}':>10}" for k in range(len(profiled)))
-    ratio = len(profiled) == 2
+def _print_parts(profiled: list[list[dict]], wall_cpu: list[float | None]) -> None:
+    """The parts table: median CPU seconds per part and case (profiled runs, in-process),
+    and each case over the last one (the ``--old`` checkout, when given)."""
+    n = len(profiled)
+    heads = "".join(f"{f'case {k + 1}':>10}" for k in range(n))
+    ratios = "".join(f"{f'{k + 1}/{n}':>8}" for k in range(n - 1))
     print(f"\nCPU per part [s] (median of the profiled runs; in-process, "
-          f"PROPSCHED_NO_FORK=1):\n{'part':<20}{heads}" + (f"{'1/2':>8}" if ratio else ""))
+          f"PROPSCHED_NO_FORK=1):\n{'part':<20}{heads}{ratios}")
     med = [{part: statistics.median(r["parts"].get(part, 0.0) for r in rs) if rs else 0.0
             for part in PARTS} for rs in profiled]
-    for part in (*PARTS, "total"):
-        vals = [sum(m.values()) if part == "total" else m[part] for m in med]
+    rows = [(part, [m[part] for m in med]) for part in PARTS]
+    rows.append(("total profiled", [sum(m.values()) for m in med]))
+    if all(v is not None for v in wall_cpu):
+        rows.append(("CPU, default run", wall_cpu))
+    for part, vals in rows:
         line = f"{part:<20}" + "".join(f"{v:>10.2f}" for v in vals)
-        if ratio:
-            line += f"{vals[0] / vals[1]:>8.2f}" if vals[1] > 0.005 else f"{'-':>8}"
+        line += "".join(f"{v / vals[-1]:>8.2f}" if vals[-1] > 0.005 else f"{'-':>8}"
+                        for v in vals[:-1])
         print(line)
 
 
