@@ -104,7 +104,7 @@ def main(argv=None) -> int:
     from propsched.schedule.mission import load_mission
     from propsched.schedule.polish import polish
     from propsched.schedule.problem import ModeProblem
-    from propsched.schedule.run import schedule_mission
+    from propsched.schedule.run import solve_mission
     from propsched.schedule.sections import compiled_section_functions
 
     mission = load_mission(args.mission)
@@ -156,7 +156,7 @@ def main(argv=None) -> int:
     bands, source = load_bands(args.nogo, prop, args.propeller,
                                rpm_range=(limits.rpm_min, limits.rpm_max))
     t0 = time.perf_counter()
-    result = schedule_mission(mission, prop, limits, mode="both", bands=bands,
+    result = solve_mission(mission, prop, limits, mode="both", bands=bands,
                               band_source=source, progress=False)
     t_both = time.perf_counter() - t0
     comp = result.comparison()

@@ -16,7 +16,7 @@ from propsched.schedule.assignment import assign_levels, best_assignment
 from propsched.schedule.baselines import at_tip_speed, build_baselines
 from propsched.schedule.limits import Limits
 from propsched.schedule.mission import mission_from_arrays
-from propsched.schedule.run import schedule_mission
+from propsched.schedule.run import solve_mission
 
 
 def _brute_force(E, pinned, k):
@@ -74,7 +74,7 @@ def test_takeoff_the_climb_level_cannot_fly_gets_another_level(paper):
     a = assign_levels(m, rotor, Limits(), prop.twist75_rad)
     assert not math.isfinite(a.default_energy_J)  # takeoff and climb cannot share a level
     assert a.feasible and a.level_of_step[0] != a.level_of_step[1]
-    res = schedule_mission(m, prop, mode="three", progress=False, diagnostics=False)
+    res = solve_mission(m, prop, mode="three", progress=False, diagnostics=False)
     three = res.modes["three"]
     assert "three" not in res.infeasible_baselines
     np.testing.assert_allclose(three.table.thrust, m.thrust_N, rtol=1e-6)
@@ -97,7 +97,7 @@ def test_shared_level_reasons_name_the_binding_pair(paper):
     info = a.infeasible_report(m)
     assert info["steps"] == [1, 2] and info["variables"] == ["climb"]
     with pytest.raises(UserError, match="step 2 \\(climb\\) is capped at 2208 rpm"):
-        schedule_mission(m, prop, mode="three", progress=False, diagnostics=False)
+        solve_mission(m, prop, mode="three", progress=False, diagnostics=False)
 
 
 def test_conventional_preset_at_equal_tip_speed():

@@ -108,7 +108,7 @@ def test_the_graph_is_read_from_the_source():
     # the reader must see what the package really imports, or every check below is empty
     graph = _graph()
     assert "propsched.commands.schedule" in graph
-    assert "propsched.schedule.run" in graph["propsched.commands.schedule"]
+    assert "propsched.schedule.result" in graph["propsched.commands.schedule"]
     assert "propsched.polars" in graph["propsched.geometry"]
     assert _cycle({"a": {"b"}, "b": {"c"}, "c": {"a"}}) == ["a", "b", "c", "a"]
     assert _cycle({"a": {"b"}, "b": set()}) is None

@@ -17,7 +17,7 @@ from propsched.schedule.baselines import (
 )
 from propsched.schedule.branch import Band
 from propsched.schedule.mission import mission_from_arrays
-from propsched.schedule.run import schedule_mission
+from propsched.schedule.run import solve_mission
 
 PHASES = ["takeoff", "climb", "cruise", "descent", "hold"]
 MISSION = {"altitude_m": [0.0, 1200.0, 3048.0, 700.0, 300.0],
@@ -32,7 +32,7 @@ def _mission(**kw):
 
 @lru_cache(maxsize=1)
 def _multi():
-    return schedule_mission(_mission(), schedule_propeller(), LIMITS, mode="multi",
+    return solve_mission(_mission(), schedule_propeller(), LIMITS, mode="multi",
                             progress=False).modes["multi"]
 
 

@@ -21,7 +21,7 @@ from propsched.schedule.limits import Limits
 from propsched.schedule.mission import mission_from_arrays
 from propsched.schedule.problem import ModeProblem
 from propsched.schedule.result import worse_steps
-from propsched.schedule.run import schedule_mission
+from propsched.schedule.run import solve_mission
 from propsched.schedule.verify import MissionJob, check_baselines, random_missions
 
 #: expected figures and constructed cases of these tests were derived with the former polar
@@ -62,7 +62,7 @@ def _trap_first_multi_relaxation(monkeypatch, step=0, rpm=None):
 
 def test_multi_restarts_from_the_baseline_where_it_is_worse(monkeypatch):
     _trap_first_multi_relaxation(monkeypatch)
-    res = schedule_mission(_mission(), load_propeller(None), LIMITS, mode="both",
+    res = solve_mission(_mission(), load_propeller(None), LIMITS, mode="both",
                            progress=False)
     mu, th = res.modes["multi"], res.modes["three"]
     assert res.restarts and 1 in res.restarts[0]["steps"]
@@ -86,7 +86,7 @@ def test_multi_restarts_from_a_fixed_rpm_baseline_where_it_is_worse(monkeypatch,
             Baseline("given", "given", rpm=np.array([2300.0, 2300, 2000, 2000, 1700]),
                      source="test"))
     _trap_first_multi_relaxation(monkeypatch, step=4)  # descent pinned at its tip-Mach rpm
-    res = schedule_mission(m, load_propeller(None), LIMITS, mode="multi", progress=False,
+    res = solve_mission(m, load_propeller(None), LIMITS, mode="multi", progress=False,
                            baselines=[base], diagnostics=False)
     assert res.restarts and res.restarts[0]["from"] == [kind] and 5 in res.restarts[0]["steps"]
     mu, fo = res.modes["multi"], res.baselines[kind]
@@ -100,7 +100,7 @@ def test_a_fixed_baseline_inside_a_band_binds_multi_only_without_bands():
     compared with the schedule without bands only."""
     m = _mission()
     bands = [Band(1650.0, 1750.0, "test band")]
-    res = schedule_mission(m, load_propeller(None), LIMITS, mode="multi", bands=bands,
+    res = solve_mission(m, load_propeller(None), LIMITS, mode="multi", bands=bands,
                            progress=False, diagnostics=False,
                            baselines=[Baseline("levels", "levels", levels=parse_levels(LEVELS))])
     rival = res.rivals()["levels"]
@@ -113,7 +113,7 @@ def test_relaxed_never_costs_more_than_band_enforced(monkeypatch):
     for it: the relaxed outcome becomes that schedule."""
     _trap_first_multi_relaxation(monkeypatch, step=2)
     bands = [Band(2600.0, 2700.0, "test band")]
-    res = schedule_mission(_mission(), load_propeller(None), LIMITS, mode="multi",
+    res = solve_mission(_mission(), load_propeller(None), LIMITS, mode="multi",
                            bands=bands, progress=False)
     oc = res.modes["multi"]
     assert oc.energy("relaxed") <= oc.energy() * (1 + 1e-12)

@@ -100,7 +100,7 @@ def test_intervals_hold_their_optimum_and_end_at_the_binding_limit():
     the per-element Re polars its takeoff thrust is out of reach."""
     from propsched.bem import Rotor
     from propsched.geometry import load_propeller
-    from propsched.schedule.run import schedule_mission
+    from propsched.schedule.run import solve_mission
 
     prop = load_propeller(DESIGNED)
     rotor = Rotor.from_propellers([prop])
@@ -109,7 +109,7 @@ def test_intervals_hold_their_optimum_and_end_at_the_binding_limit():
     m = mission_from_arrays([0.0, 120.0, 3048.0, 700.0], [47.3, 58.0, 114.15, 100.21],
                             [11137.3, 9300.0, 3300.0, 1417.0],
                             phase=["takeoff", "climb", "cruise", "descent"])
-    res = schedule_mission(m, prop, limits, mode="multi", bands=[band], progress=False)
+    res = solve_mission(m, prop, limits, mode="multi", bands=[band], progress=False)
     dg, mu = res.diagnostics, res.modes["multi"]
     steps = np.asarray(res.power_map.steps)
     tip = mu.problem.tip_rpm[steps]

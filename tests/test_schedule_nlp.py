@@ -29,7 +29,7 @@ from propsched.schedule.derivative_check import check_derivatives
 from propsched.schedule.mission import mission_from_arrays
 from propsched.schedule.nlp import twist75
 from propsched.schedule.problem import ModeProblem
-from propsched.schedule.run import schedule_mission
+from propsched.schedule.run import solve_mission
 from propsched.schedule.sections import (
     MACH_FIELDS,
     SECTION,
@@ -258,7 +258,7 @@ def test_step_k_of_the_nlp_uses_row_k_of_the_mission():
 def test_unreachable_thrust_reports_step_required_and_reachable():
     m = mission_from_arrays([0.0, 500.0, 800.0], [60.0, 70.0, 80.0], [8000.0, 60000.0, 5000.0])
     with pytest.raises(UserError) as err:
-        schedule_mission(m, schedule_propeller(), LIMITS, mode="multi", progress=False)
+        solve_mission(m, schedule_propeller(), LIMITS, mode="multi", progress=False)
     msg = str(err.value)
     assert "step 2: required 60000.0 N exceeds the max reachable" in msg
     assert "step 1" not in msg and "step 3" not in msg

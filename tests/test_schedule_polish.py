@@ -25,7 +25,7 @@ from propsched.schedule.branch import Band, band_index
 from propsched.schedule.limits import Limits
 from propsched.schedule.mission import load_mission, mission_from_arrays
 from propsched.schedule.polish import allowed_segments
-from propsched.schedule.run import schedule_mission
+from propsched.schedule.run import solve_mission
 
 #: expected figures and constructed cases of these tests were derived with the former polar
 #: physics (tests/conftest.py); under the default ones (issue 22) they need regenerating
@@ -49,7 +49,7 @@ BANDS = [Band(1495.0, 1545.0), Band(1575.0, 1625.0), Band(2590.0, 2640.0)]
 def _reference(with_bands: bool):
     bands = BANDS if with_bands else []
     m = load_mission(ROOT / "missions" / "reference_103.csv")
-    return schedule_mission(m, _prop(), Limits(), mode="both", bands=bands,
+    return solve_mission(m, _prop(), Limits(), mode="both", bands=bands,
                             progress=False), bands
 
 
@@ -151,7 +151,7 @@ def test_rate_limits_skip_the_polish():
                             [11137.3, 7000.0, 5200.0, 3300.0],
                             phase=["takeoff", "climb", "climb", "cruise"])
     lim = Limits(max_rpm_step=300.0)
-    result = schedule_mission(m, _prop(), lim, mode="multi", progress=False)
+    result = solve_mission(m, _prop(), lim, mode="multi", progress=False)
     oc = result.modes["multi"]
     assert oc.polish.status.startswith("skipped") and not oc.polish.applied
     assert np.array_equal(oc.table.rpm, oc.final.rpm)
@@ -167,7 +167,7 @@ def test_exact_side_check_takes_the_band_side_the_smooth_model_got_wrong():
     lim = Limits()
     m = mission_from_arrays([294.1], [72.94], [1148.3], phase=["descent"])
     band = Band(1125.3, 1251.9)
-    result = schedule_mission(m, load_propeller(None), lim, mode="multi", bands=[band],
+    result = solve_mission(m, load_propeller(None), lim, mode="multi", bands=[band],
                               progress=False)
     oc = result.modes["multi"]
     assert oc.table_nlp.rpm[0] == pytest.approx(band.rpm_min, abs=1e-3)  # smooth: below

@@ -15,7 +15,7 @@ from propsched.geometry import load_propeller
 from propsched.powertrain import MotorMap, Powertrain, load_powertrain
 from propsched.powertrain.files import BUNDLED
 from propsched.schedule.mission import load_mission
-from propsched.schedule.run import schedule_mission
+from propsched.schedule.run import solve_mission
 
 ROOT = Path(__file__).resolve().parents[1]
 #: a Velis-class propeller of the test_aircraft_chain design (tests/data/powertrain/README.md)
@@ -24,7 +24,7 @@ VELIS = ROOT / "missions" / "velis_class.csv"
 
 
 def _velis(mode="multi", **kw):
-    return schedule_mission(load_mission(VELIS), load_propeller(VELIS_PROP), mode=mode,
+    return solve_mission(load_mission(VELIS), load_propeller(VELIS_PROP), mode=mode,
                             progress=False, diagnostics=False, **kw)
 
 

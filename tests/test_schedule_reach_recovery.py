@@ -33,7 +33,7 @@ from propsched.geometry import load_propeller
 from propsched.schedule.limits import Limits
 from propsched.schedule.mission import load_mission
 from propsched.schedule.problem import ModeProblem
-from propsched.schedule.run import schedule_mission
+from propsched.schedule.run import solve_mission
 from propsched.schedule.verify import (
     Envelope,
     MissionJob,
@@ -106,7 +106,7 @@ def test_forced_misses_take_every_restart_and_the_exact_table_flies_the_step(mon
     prop = load_propeller(DESIGNED)
     mission = _edge_mission()
     _miss_step_0(monkeypatch)
-    result = schedule_mission(mission, prop, Limits(), mode="multi", progress=False,
+    result = solve_mission(mission, prop, Limits(), mode="multi", progress=False,
                               diagnostics=False)
     rec = result.modes["multi"].recovery
     assert rec["missed_steps"] == [1]
@@ -152,7 +152,7 @@ def test_an_ipopt_failure_of_the_first_solve_is_no_user_error(monkeypatch):
         return solve(self, *args, **kw)
 
     monkeypatch.setattr(ModeProblem, "solve", first_fails)
-    result = schedule_mission(_edge_mission(), load_propeller(DESIGNED), Limits(), mode="multi",
+    result = solve_mission(_edge_mission(), load_propeller(DESIGNED), Limits(), mode="multi",
                               progress=False, diagnostics=False)
     rec = result.modes["multi"].recovery
     assert rec["first_solve"].startswith("Ipopt failed") and rec["missed_steps"] == [1, 2]

@@ -27,7 +27,7 @@ from propsched.schedule.limits import Limits
 from propsched.schedule.mission import load_mission
 from propsched.schedule.polish import polish
 from propsched.schedule.problem import ModeProblem
-from propsched.schedule.run import schedule_mission
+from propsched.schedule.run import solve_mission
 from propsched.structure.nogo import load_nogo
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -101,7 +101,7 @@ def test_three_speed_levels_equal_brute_force_level_search():
 def test_both_modes_with_the_papers_bands_on_the_reference_mission():
     prop, _, m = _setup()
     bands = bands_from_nogo(load_nogo(ROOT / "missions" / "nogo_paper.json"))
-    result = schedule_mission(m, prop, LIMITS, mode="both", bands=bands, progress=False)
+    result = solve_mission(m, prop, LIMITS, mode="both", bands=bands, progress=False)
     for oc in result.modes.values():
         t = oc.table
         assert np.all(band_index(t.rpm, bands) < 0)
@@ -143,7 +143,7 @@ def _issue12_baseline_table():
     prop = load_propeller(None)
     baselines = [Baseline(f"row{k}", "levels", levels=parse_levels(text), past_tip_mach=past)
                  for k, (text, past, _, _) in enumerate(ISSUE12_ROWS)]
-    result = schedule_mission(mission, prop, LIMITS, mode="both", progress=False,
+    result = solve_mission(mission, prop, LIMITS, mode="both", progress=False,
                               baselines=baselines, diagnostics=False)
     comp = result.comparison()
     assert comp["energy_saving_unconstrained_percent"] == pytest.approx(0.35, abs=0.02)

@@ -360,8 +360,10 @@ def campbell(propeller=None, *, rpm_max: float | None = None, rpm_step: float = 
 
 
 # ------------------------------------------------------------------------------ schedule
-def _bands(bands, prop: Propeller, limits: Limits) -> tuple[list[Band], str]:
-    """Scheduler bands and their source text from what :func:`schedule_mission` accepts."""
+def _bands(bands, prop: Propeller, limits: Limits,
+           band_source: str | None = None) -> tuple[list[Band], str]:
+    """Scheduler bands and their source text from what :func:`schedule_mission` accepts
+    (``band_source``: the text of given bands)."""
     from propsched.schedule.branch import Band, bands_from_nogo, load_bands
 
     if bands is None or isinstance(bands, str | Path):
@@ -371,14 +373,15 @@ def _bands(bands, prop: Propeller, limits: Limits) -> tuple[list[Band], str]:
         return bands_from_nogo(bands.bands), f"campbell of {bands.stations.name}"
     items = list(bands) if hasattr(bands, "__iter__") else [bands]
     if all(isinstance(b, Band) for b in items):
-        return items, "given"
+        return items, band_source or "given"
     if all(isinstance(b, NogoBand) for b in items):
-        return bands_from_nogo(items), "given (load_nogo)"
+        return bands_from_nogo(items), band_source or "given (load_nogo)"
     raise UserError("bands must be 'auto', 'none', a nogo.json path, the list load_nogo "
                     "returns, or a CampbellRun", parameters=("bands",), value=bands)
 
 
-def schedule_mission(mission, propeller=None, *, bands="auto", mode: str = "both",
+def schedule_mission(mission, propeller=None, *, bands="auto", band_source: str | None = None,
+                     mode: str | None = None,
                      limits: Limits | None = None, rpm_range=None, beta75_range_deg=None,
                      tip_mach_max: float | None = None, baselines: Sequence[str] = (),
                      levels: str | None = None, reference_rpm: float | None = None,
@@ -389,11 +392,16 @@ def schedule_mission(mission, propeller=None, *, bands="auto", mode: str = "both
     path) for ``propeller`` (object, JSON path or None = bundled): the CLI's ``schedule``.
 
     ``bands``: "auto" (the propeller's own Campbell analysis, as ``--nogo auto``), "none" /
-    None, a nogo.json path, what :func:`load_nogo` returns, or a :class:`CampbellRun`.
-    ``mode``: "multi", "three" or "both". Limits, as the CLI: ``rpm_range`` (LO, HI) [rpm],
-    ``beta75_range_deg`` (LO, HI) [deg] (either end may be None) and ``tip_mach_max`` where
-    given, else the propeller's operating block, else the built-in defaults (800-3000 rpm,
-    0-75 deg, 0.8; :func:`propsched.schedule.limits.limits_for`); or every limit at once as
+    None, a nogo.json path, what :func:`load_nogo` returns, a list of scheduler bands
+    (:class:`propsched.schedule.branch.Band`), or a :class:`CampbellRun`; ``band_source``:
+    where a given list came from (summary.json ``nogo.source``; default "given").
+    ``mode``: "multi", "three" or "both"; None (default) as the CLI's: "both" unless
+    ``baselines`` are given without "optimal" (then "multi"); "multi" with an "optimal"
+    baseline is "both" (:func:`propsched.schedule.baselines.schedule_modes`). Limits, as
+    the CLI: ``rpm_range`` (LO, HI) [rpm], ``beta75_range_deg`` (LO, HI) [deg] (either end
+    may be None) and ``tip_mach_max`` where given, else the propeller's operating block, else
+    the built-in defaults (800-3000 rpm, 0-75 deg, 0.8;
+    :func:`propsched.schedule.limits.limits_for`); or every limit at once as
     ``limits`` (:class:`Limits`, SI: rpm, rad; taken as given). The result's
     ``limits.source`` says where each came from. ``baselines``: the CLI's ``--baseline`` specs
     ("optimal" = the three mode, "levels[=SPEC]", "given[=FILE.csv]"), ``levels`` its
@@ -401,36 +409,30 @@ def schedule_mission(mission, propeller=None, *, bands="auto", mode: str = "both
     ``diagnostics`` its ``--reference-rpm``, ``--baseline-past-tip-mach`` and (off)
     ``--no-diagnostics``. The result's ``to_dataframe(name)`` is schedule_<name>.csv
     (``multi``, ``three``, each baseline's name, e.g. ``levels``) and ``write(out_dir)``
-    writes the CSVs and summary.json. ``powertrain`` (a
+    writes the CSVs and summary.json; each CSV row's ``source`` names the stages that decided
+    it (:mod:`propsched.schedule.run`). ``powertrain`` (a
     :class:`propsched.powertrain.Powertrain`, a TOML path or a bundled name) and ``objective``
     ("shaft", "fuel", "electric") are the CLI's ``--powertrain`` and ``--objective``
     (docs/guide/powertrain.md)."""
     from propsched.schedule import run as schedule_run
-    from propsched.schedule.baselines import build_baselines
+    from propsched.schedule.baselines import build_baselines, schedule_modes
     from propsched.schedule.mission import Mission, load_mission
 
-    if mode not in ("multi", "three", "both"):
-        raise UserError(f"mode must be multi, three or both, got {mode!r}",
-                        parameters=("mode",), value=mode)
+    mode, specs = schedule_modes(mode, baselines, levels)
     mission = mission if isinstance(mission, Mission) else load_mission(mission)
     prop = _propeller(propeller)
     limits = _limits(prop, limits, rpm_range, beta75_range_deg, tip_mach_max)
-    specs = [baselines] if isinstance(baselines, str) else list(baselines)
-    if levels and "levels" not in specs:
-        specs.append("levels")
     fixed = build_baselines(specs, mission, levels=levels, reference_rpm=reference_rpm,
                             past_tip_mach=past_tip_mach)
-    if mode == "multi" and any(b.kind == "optimal" for b in fixed):
-        mode = "both"
     if powertrain is not None and not hasattr(powertrain, "consumption"):
         from propsched.powertrain import load_powertrain
 
         powertrain = load_powertrain(powertrain)
-    band_list, source = _bands(bands, prop, limits)
-    return schedule_run.schedule_mission(mission, prop, limits, mode=mode, bands=band_list,
-                                         band_source=source, progress=progress,
-                                         baselines=fixed, diagnostics=diagnostics,
-                                         powertrain=powertrain, objective=objective)
+    band_list, source = _bands(bands, prop, limits, band_source)
+    return schedule_run.solve_mission(mission, prop, limits, mode=mode, bands=band_list,
+                                      band_source=source, progress=progress,
+                                      baselines=fixed, diagnostics=diagnostics,
+                                      powertrain=powertrain, objective=objective)
 
 
 def _limits(prop: Propeller, limits, rpm_range, beta75_range_deg, tip_mach_max) -> Limits:

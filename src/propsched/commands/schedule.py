@@ -1,5 +1,5 @@
 """``propsched schedule MISSION.csv ...``: the minimum-energy rpm and pitch schedule of one
-mission (:func:`propsched.schedule.run.schedule_mission`), or of a batch of missions on one
+mission (:func:`propsched.api.schedule_mission`), or of a batch of missions on one
 engine; writes the CSVs, summary.json and figures and prints the headline numbers."""
 
 from __future__ import annotations
@@ -14,6 +14,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
+from propsched.api import schedule_mission
 from propsched.commands.common import (
     add_compressibility_option,
     add_plots_option,
@@ -45,7 +46,6 @@ from propsched.schedule.diagnostics import diagnose, diagnostics_lines
 from propsched.schedule.limits import Limits, limits_for, provenance_line
 from propsched.schedule.mission import load_mission
 from propsched.schedule.result import PAPER, ScheduleResult
-from propsched.schedule.run import schedule_mission
 
 
 def add_arguments(p) -> None:
@@ -184,28 +184,31 @@ class BaselineOptions:
 
 def baseline_options(args: argparse.Namespace) -> tuple[str, BaselineOptions]:
     """``(mode, baseline options)``: ``--baseline`` decides the modes (multi, plus three for
-    ``optimal``); without it ``--mode`` does (default both)."""
-    specs = list(args.baseline or [])
+    ``optimal``); without it ``--mode`` does (default both): the library's rule
+    (:func:`propsched.schedule.baselines.schedule_modes`), given one of the two options."""
     if args.levels is not None and not args.levels.strip():
         raise UserError("--levels is empty; give NAME=RPM|PCT%|OTHER_LEVEL items, e.g. "
                         "climb=2405,cruise=82%,descent=82%,reference=2405")
-    if args.levels and "levels" not in (s.strip() for s in specs):
-        specs.append("levels")
-    opts = BaselineOptions(tuple(specs), args.levels, args.reference_rpm,
-                           args.baseline_past_tip_mach)
-    if not args.baseline:
-        return args.mode or "both", opts
-    if args.mode is not None:
+    if args.baseline and args.mode is not None:
         raise UserError("give either --mode or --baseline (--mode three is --baseline optimal)")
-    return ("both" if "optimal" in (s.strip() for s in specs) else "multi"), opts
+    mode, specs = fixed.schedule_modes(args.mode, args.baseline or [], args.levels)
+    return mode, BaselineOptions(tuple(specs), args.levels, args.reference_rpm,
+                                 args.baseline_past_tip_mach)
 
 
 def build_baselines(opts: BaselineOptions, mission) -> list[fixed.Baseline]:
     """The baselines of the options for one mission (:func:`propsched.schedule.baselines.
-    build_baselines`)."""
+    build_baselines`; the schedule builds them again: called to refuse a bad spec before
+    anything is solved)."""
     return fixed.build_baselines(opts.specs, mission, levels=opts.levels,
                                  reference_rpm=opts.reference_rpm,
                                  past_tip_mach=opts.past_tip_mach)
+
+
+def _baseline_arguments(opts: BaselineOptions) -> dict:
+    """The keyword arguments of :func:`propsched.api.schedule_mission` for the options."""
+    return {"baselines": opts.specs, "levels": opts.levels, "reference_rpm": opts.reference_rpm,
+            "past_tip_mach": opts.past_tip_mach}
 
 
 def default_out_dir(mission_path) -> Path:
@@ -468,9 +471,9 @@ def _schedule_job(job: ScheduleJob) -> dict:
                                        rpm_range=(job.limits.rpm_min, job.limits.rpm_max))
         powertrain = load_powertrain_option(argparse.Namespace(powertrain=job.powertrain,
                                                                objective=job.objective))
-        result = schedule_mission(mission, prop, job.limits, mode=job.mode, bands=bands,
-                                  band_source=source, progress=False,
-                                  baselines=build_baselines(job.baselines, mission),
+        result = schedule_mission(mission, prop, limits=job.limits, mode=job.mode,
+                                  bands=bands, band_source=source, progress=False,
+                                  **_baseline_arguments(job.baselines),
                                   diagnostics=job.diagnostics, powertrain=powertrain,
                                   objective=job.objective)
         if job.out_dir is not None:
@@ -600,7 +603,7 @@ def run(args: argparse.Namespace) -> int:
         return schedule_batch(paths, args)
     mission = load_mission(paths[0])
     mode, bopts = baseline_options(args)
-    baselines = build_baselines(bopts, mission)
+    build_baselines(bopts, mission)  # a bad spec stops the run before the Campbell bands
     prop = load_propeller(args.propeller)
     limits = limits_from_args(args, prop)
     powertrain = load_powertrain_option(args)
@@ -620,10 +623,10 @@ def run(args: argparse.Namespace) -> int:
         with output_lock(out_dir), staged_folder(out_dir) as stage:
             early = _figures_while_waiting(campbell, mission, stage) if plots else ([], [])
             bands, source = campbell.result()
-            result = schedule_mission(mission, prop, limits, mode=mode, bands=bands,
-                                      band_source=source, progress=True, baselines=baselines,
-                                      diagnostics=False, powertrain=powertrain,
-                                      objective=args.objective)
+            result = schedule_mission(mission, prop, limits=limits, mode=mode, bands=bands,
+                                      band_source=source, progress=True,
+                                      **_baseline_arguments(bopts), diagnostics=False,
+                                      powertrain=powertrain, objective=args.objective)
             for oc in result.modes.values():
                 for w in export.check_table(oc.table, mission):
                     print(f"warning ({oc.mode}): {w}")

@@ -6,14 +6,12 @@ Modules: :mod:`.mission` (CSV format), :mod:`.casadi_polars` (smooth polars), :m
 (the NLP) over :mod:`.layout` (its block table), :mod:`.sections` (per-section CasADi
 functions), :mod:`.callbacks` (Ipopt callbacks), :mod:`.derivative_check`; :mod:`.problem`
 (one mode: bounds, starts, retries), :mod:`.branch` (no-go bands), :mod:`.export` (exact-BEM
-tables, files), :mod:`.plots`, :mod:`.run` (library entry point), :mod:`.result` (the
-result and its files).
+tables, files), :mod:`.plots`, :mod:`.run` (the schedule's named stages), :mod:`.result` (the
+result and its files). The entry point is :func:`propsched.schedule_mission`.
 """
 
 from propsched.schedule.limits import Limits
 from propsched.schedule.mission import Mission, load_mission, mission_from_arrays
 from propsched.schedule.result import ScheduleResult
-from propsched.schedule.run import schedule_mission
 
-__all__ = ["Limits", "Mission", "ScheduleResult", "load_mission", "mission_from_arrays",
-           "schedule_mission"]
+__all__ = ["Limits", "Mission", "ScheduleResult", "load_mission", "mission_from_arrays"]

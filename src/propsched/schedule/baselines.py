@@ -207,6 +207,33 @@ class Baseline:
         return f"given rpm schedule ({self.source})"
 
 
+#: The modes a schedule run solves: free rpm per step, the 3-speed mode (the ``optimal``
+#: baseline), or both.
+MODES = ("multi", "three", "both")
+
+
+def schedule_modes(mode: str | None, specs=(), levels: str | None = None
+                   ) -> tuple[str, list[str]]:
+    """The one rule of what a run solves and compares, for the API and the CLI alike:
+    ``(mode, baseline specs)``. ``mode`` None: "both" when no baseline spec is given or one
+    is ``optimal`` (the 3-speed mode), else "multi" (the baselines given are the comparison);
+    a given "multi" becomes "both" with an ``optimal`` baseline. A ``levels`` SPEC adds the
+    ``levels`` baseline unless a spec names it already. ``specs``: ``--baseline`` specs (one
+    string or a sequence)."""
+    specs = [specs] if isinstance(specs, str) else list(specs)
+    if mode is not None and mode not in MODES:
+        raise UserError(f"mode must be multi, three or both, got {mode!r}",
+                        parameters=("mode",), value=mode)
+    optimal = "optimal" in (s.partition("=")[0].strip() for s in specs)
+    if mode is None:
+        mode = "both" if not specs or optimal else "multi"
+    elif mode == "multi" and optimal:
+        mode = "both"
+    if levels and "levels" not in (s.strip() for s in specs):
+        specs.append("levels")
+    return mode, specs
+
+
 def build_baselines(specs, mission: Mission, *, levels: str | None = None,
                     reference_rpm: float | None = None,
                     past_tip_mach: bool = False) -> list[Baseline]:

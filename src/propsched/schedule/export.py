@@ -33,7 +33,7 @@ RETRIM_XTOL_RAD = 1e-10
 #: relative tolerance of the powertrain limit check of the reported schedules (trim noise)
 LIMIT_RTOL = 1e-9
 COLUMNS = ("step", "phase", "altitude_m", "velocity_mps", "thrust_N", "rpm", "beta75_deg",
-           "power_kW", "torque_Nm", "CT", "CP", "J", "eta", "tip_mach", "nogo_side")
+           "power_kW", "torque_Nm", "CT", "CP", "J", "eta", "tip_mach", "nogo_side", "source")
 
 
 
@@ -62,6 +62,9 @@ class StepTable:
     #: bool per step: the re-trim met the thrust (:func:`retrim`); where False the thrust
     #: check of the run (``result.py``, THRUST_RTOL) reports the step
     trim_converged: np.ndarray
+    #: per step, the stages that decided the row (the CSV's ``source`` column:
+    #: :mod:`propsched.schedule.run`, docs/reference/file-formats.md)
+    source: list[str]
 
     def energy(self, dt) -> float:
         """Mission energy sum P_i dt_i [J] (Eq. 21)."""
@@ -110,12 +113,13 @@ def retrim(rotor, mission, rpm, pitch0, rtol: float = 1e-9, first=None):
 
 
 def evaluate(problem, sol, sides=None, rpm=None, pitch0=None,
-             at_nlp: StepTable | None = None) -> StepTable:
+             at_nlp: StepTable | None = None, source=None) -> StepTable:
     """Exact numpy BEM at the NLP solution ``sol`` of ``problem`` (a ModeProblem), or at the
     per-step ``rpm`` (with the pitch re-trimmed from ``pitch0``) that the exact-BEM polish
     (:mod:`propsched.schedule.polish`) found from it; the ``nlp_*`` and
     ``power_at_nlp_pitch`` fields always describe the NLP's own solution (taken from
-    ``at_nlp``, this function's table at ``sol``, when given)."""
+    ``at_nlp``, this function's table at ``sol``, when given). ``source``: per step, where
+    the row came from (default ``nlp``)."""
     m = problem.mission
     at_sol = None if at_nlp is not None else analyze(
         problem.rotor, Operating.flight(m.velocity_mps, sol.rpm, m.altitude_m),
@@ -133,7 +137,8 @@ def evaluate(problem, sol, sides=None, rpm=None, pitch0=None,
         status=res.status[0], alpha_trusted=res.alpha_trusted[0].all(axis=-1),
         nogo_side=[side_var[k] for k in problem.var_of_step], nlp_power=sol.power.copy(),
         nlp_pitch=sol.pitch.copy(), power_at_nlp_pitch=same_power.copy(),
-        nlp_rpm=sol.rpm.copy(), trim_converged=trimmed)
+        nlp_rpm=sol.rpm.copy(), trim_converged=trimmed,
+        source=list(source) if source is not None else ["nlp"] * m.n_steps)
 
 
 def fixed_table(rotor, mission, rpm, pitch0, twist75_rad: float, reachable) -> StepTable:
@@ -158,7 +163,7 @@ def fixed_table(rotor, mission, rpm, pitch0, twist75_rad: float, reachable) -> S
         alpha_trusted=res.alpha_trusted[0].all(axis=-1), nogo_side=["fixed"] * rpm.size,
         nlp_power=res.power[0].copy(), nlp_pitch=pitch.copy(),
         power_at_nlp_pitch=res.power[0].copy(), nlp_rpm=rpm.copy(),
-        trim_converged=trimmed & np.asarray(reachable, dtype=bool))
+        trim_converged=trimmed & np.asarray(reachable, dtype=bool), source=["fixed"] * rpm.size)
 
 
 def table_frame(mission, table: StepTable, rpm_level=None, powertrain=None):
@@ -184,6 +189,7 @@ def table_frame(mission, table: StepTable, rpm_level=None, powertrain=None):
         "eta": np.round(table.eta, 6),
         "tip_mach": np.round(table.tip_mach, 5),
         "nogo_side": table.nogo_side,
+        "source": table.source,
     }, columns=list(COLUMNS))
     if powertrain is not None:
         frame = frame.assign(**powertrain_columns(powertrain, mission, table))

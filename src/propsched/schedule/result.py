@@ -59,7 +59,7 @@ class ModeOutcome:
     polish: exact_polish.PolishResult | None = None
     polish_relaxed: exact_polish.PolishResult | None = None
     sides: list[str] | None = None  # per rpm variable after the exact side check
-    #: how the relaxation was made to meet every reachable thrust (run._relaxation), if the
+    #: how the relaxation was made to meet every reachable thrust (run.relax), if the
     #: first solve missed one; ``defect`` in it: the NLP still misses a reachable step
     recovery: dict | None = None
 
@@ -106,6 +106,7 @@ class Rival:
     enforced: export.StepTable
     usable_relaxed: np.ndarray
     usable_enforced: np.ndarray
+    schedule: str = ""  # its schedule CSV's name (schedule_<name>.csv): three, levels, ...
 
 
 def worse_steps(multi: ModeOutcome, rival: Rival, rtol: float = NO_WORSE_RTOL):
@@ -219,10 +220,10 @@ class ScheduleResult:
         if "three" in self.modes:
             th = self.modes["three"]
             every = np.ones(self.mission.n_steps, dtype=bool)
-            out["3-speed"] = Rival(th.table_relaxed, th.table, every, every)
+            out["3-speed"] = Rival(th.table_relaxed, th.table, every, every, "three")
         if not self.limits.coupled:
             for name, fo in self.baselines.items():
-                out[name] = Rival(fo.table, fo.table, *fo.multi_feasible(self.bands))
+                out[name] = Rival(fo.table, fo.table, *fo.multi_feasible(self.bands), name)
         return out
 
     # ------------------------------------------------------------------ comparisons
@@ -325,6 +326,15 @@ class ScheduleResult:
         out = pd.concat(frames, ignore_index=True)
         return out[["schedule", *[c for c in out.columns if c != "schedule"]]]
 
+    def row_sources(self) -> dict[str, dict[str, int]]:
+        """Per schedule CSV (:meth:`schedule_tables`), how many of its rows each ``source``
+        gave (the stages of :mod:`propsched.schedule.run`; docs/reference/file-formats.md)."""
+        out = {}
+        for name, table in self.schedule_tables().items():
+            values, counts = np.unique(np.asarray(table.source, dtype=str), return_counts=True)
+            out[name] = {str(v): int(c) for v, c in zip(values, counts, strict=True)}
+        return out
+
     # ------------------------------------------------------------------ summary
     def summary(self) -> dict:
         m = self.mission
@@ -401,6 +411,7 @@ class ScheduleResult:
             "paper": PAPER if m.reference == "paper" else None,
             "band_costs": self.band_costs(),
             "baselines": self._baselines_summary(),
+            "row_sources": self.row_sources(),
             "diagnostics": self.diagnostics,
             "wall_s": round(self.wall_s, 3),
             **extra,

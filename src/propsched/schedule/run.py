@@ -2,15 +2,24 @@
 and the conventional 3-speed mode, with the no-go rpm bands of the blade dynamics (paper
 section 6, Eqs. 21-24, Table 4, Figs. 13-24).
 
-Library entry point: :func:`schedule_mission`, returning a
-:class:`~propsched.schedule.result.ScheduleResult` (``python -m propsched schedule`` is
-:mod:`propsched.commands.schedule`).
+The schedule is a list of named stages, each returning a typed result (:func:`solve_mission`
+reads as that list): :func:`build` (the mode's NLP problem; the 3-speed mode's levels from the
+exact-BEM assignment search) -> :func:`relax` (the NLP without bands, recovered from
+exact-BEM feasible points where it misses a reachable thrust) -> :func:`enforce_bands` (the
+no-go band enumeration) -> :func:`polish` (the exact-BEM tables, rpm polished) ->
+:func:`safeguard` (multi no worse than a baseline). Each stage marks the ``source`` of the rows
+it decides (:data:`NLP` ... :data:`BASELINE`), written in the schedule CSVs.
+
+The public entry point is :func:`propsched.schedule_mission` (:mod:`propsched.api`), which
+resolves its inputs and calls :func:`solve_mission`; ``python -m propsched schedule``
+(:mod:`propsched.commands.schedule`) calls it.
 """
 
 from __future__ import annotations
 
 import itertools
 import time
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -23,6 +32,7 @@ from propsched.schedule import polish as exact_polish
 from propsched.schedule.assignment import assign_levels
 from propsched.schedule.branch import (
     Band,
+    BranchResult,
     band_index,
     enumerate_bands,
     nearest_edge_rule,
@@ -53,51 +63,314 @@ class ModeUnreachable(UserError):
         self.mode, self.steps, self.variables = mode, steps, variables
 
 
-def _run_mode(mode, mission, prop, limits, bands, rotor, smooth, progress, start_rpm=None,
-              start=None, powertrain=None, objective="shaft"):
-    """One mode's outcome; the relaxed solve starts at ``start`` (a packed NLP point) or with
-    the rpm variables at ``start_rpm``, else from the problem's own starts. ``powertrain``,
-    ``objective``: what the NLP and the polish minimise (:class:`ModeProblem`)."""
+#: The ``source`` of a schedule row (the schedule CSV's ``source`` column, summary.json
+#: ``row_sources``; docs/reference/file-formats.md): the stage that decided its rpm first,
+#: then each later stage that changed it, joined by ``+``.
+NLP = "nlp"  # the mode's NLP (relaxation, or the band enumeration's final solve)
+EXACT = "exact-bem"  # rpm pinned at an exact-BEM feasible point by the reach recovery
+RESTART = "+restart"  # the NLP re-solved from a baseline's solution at this step
+RECOVERY = "+recovery"  # the NLP re-solved to meet a thrust the first solve missed
+BANDS = "+bands"  # moved out of a no-go band by the band enumeration
+POLISH = "+polish"  # rpm moved by the exact-BEM polish (side check included)
+BASELINE = "baseline:"  # + the schedule's name: the safeguard took a baseline's row
+
+
+@dataclass(frozen=True)
+class Inputs:
+    """What every stage of one mission's schedule reads (SI)."""
+
+    mission: Mission
+    prop: object  # propsched.geometry.Propeller
+    limits: Limits
+    bands: list[Band]
+    rotor: Rotor
+    smooth: SmoothPolars
+    progress: bool = False
+    powertrain: object | None = None  # propsched.powertrain.Powertrain
+    objective: str = "shaft"
+
+
+@dataclass
+class Built:
+    """Stage 1, build: one mode's NLP problem and its start ``x0`` (a packed NLP point, or
+    None: the problem's own starts); ``source`` per step (:data:`NLP`, or ``nlp+restart``
+    where the start is a baseline's solution); ``t0``: when the mode's work began."""
+
+    inputs: Inputs
+    problem: ModeProblem
+    x0: np.ndarray | None
+    source: list[str]
+    t0: float
+
+
+@dataclass
+class Relaxed:
+    """Stage 2, relax: the NLP solution without the no-go bands meeting every reachable
+    thrust, how it was recovered (``recovery``, None: the first solve met them) and the
+    ``source`` of each step."""
+
+    solution: NLPSolution
+    recovery: dict | None
+    source: list[str]
+
+
+@dataclass
+class Enforced:
+    """Stage 3, enforce bands: the band-enforced solution (the relaxed one without bands),
+    the enumeration, the paper's nearest-edge rule (None unless it flies every step), the
+    side of each rpm variable and the ``source`` of each step."""
+
+    solution: NLPSolution
+    branch: BranchResult | None
+    nearest: NLPSolution | None
+    sides: list[str] | None
+    source: list[str]
+
+
+@dataclass
+class Polished:
+    """Stage 4, polish, of one NLP solution: the exact-BEM table at the NLP's rpm
+    (``table_nlp``), the table after the exact-BEM rpm polish, the polish and the sides."""
+
+    table_nlp: export.StepTable
+    table: export.StepTable
+    polish: exact_polish.PolishResult
+    sides: list[str] | None
+
+
+@dataclass
+class Safeguard:
+    """Stage 5, baseline safeguard: the multi outcome to keep and what was done
+    (``record``, an entry of ``ScheduleResult.restarts``; None: no baseline was better)."""
+
+    multi: ModeOutcome | None
+    record: dict | None = None
+
+
+def solve_mission(mission: Mission, prop, limits: Limits | None = None, *, mode: str = "both",
+                  bands: list[Band] | None = None, band_source: str = "none",
+                  progress: bool = True, baselines: list[fixed.Baseline] | None = None,
+                  diagnostics: bool = True, powertrain=None,
+                  objective: str = "shaft") -> ScheduleResult:
+    """The stages of one mission's schedule, on resolved inputs (``mode`` multi, three or
+    both; the public entry point, which resolves them, is :func:`propsched.schedule_mission`):
+    every fixed-rpm baseline of ``baselines`` flown by the exact BEM
+    (:func:`propsched.schedule.baselines.evaluate_fixed`; first, so that a refused level fails
+    before any NLP is solved); per mode :func:`build` -> :func:`relax` ->
+    :func:`enforce_bands` -> :func:`polish`; then :func:`safeguard` (multi no worse than a
+    baseline) and, with ``diagnostics``, the power map and schedule diagnostics
+    (:mod:`propsched.schedule.diagnostics`). With a ``powertrain``
+    (:class:`propsched.powertrain.Powertrain`) its limits hold and ``objective`` "fuel" or
+    "electric" minimises its fuel mass or battery energy instead of the shaft energy; every
+    schedule and baseline is evaluated with it (:mod:`propsched.schedule.powertrain_report`)."""
     t0 = time.perf_counter()
-    problem = ModeProblem(mode, mission, prop, limits, rotor=rotor, smooth=smooth,
-                          powertrain=powertrain, objective=objective)
+    limits = limits if limits is not None else Limits()
+    rotor = Rotor.from_propellers([prop])
+    inputs = Inputs(mission, prop, limits, list(bands or []), rotor,
+                    SmoothPolars(prop.polar_table()), progress, powertrain, objective)
+    result = ScheduleResult(mission=mission, propeller_name=prop.name, limits=limits,
+                            bands=inputs.bands, band_source=band_source,
+                            powertrain=powertrain, objective=objective)
+    _fly_fixed_baselines(inputs, result, baselines or [])
+    if mode in ("multi", "both"):
+        result.modes["multi"] = solve_mode(build(inputs, "multi"))
+    if mode in ("three", "both"):
+        _three_speed(inputs, result)
+    guard = safeguard(inputs, result)
+    if guard.record is not None:
+        result.restarts.append(guard.record)
+        result.modes["multi"] = guard.multi
+    if diagnostics:
+        diag.diagnose(result, prop, rotor)
+    result.wall_s = time.perf_counter() - t0
+    return result
+
+
+def solve_mode(built: Built) -> ModeOutcome:
+    """One mode's schedule: :func:`relax` -> :func:`enforce_bands` -> :func:`polish`."""
+    relaxed = relax(built)
+    enforced = enforce_bands(built, relaxed)
+    return polish(built, relaxed, enforced)
+
+
+def build(inputs: Inputs, mode: str, *, mission: Mission | None = None, start_rpm=None,
+          start=None, restarted=None) -> Built:
+    """Stage 1: the mode's NLP problem (:class:`ModeProblem`, what the NLP and the polish
+    minimise: ``inputs.objective``) on ``mission`` (default the inputs'; the 3-speed mode's
+    has the exact-BEM level assignment's levels), started at ``start`` (a packed NLP point)
+    or with the rpm variables at ``start_rpm`` (the assignment search's levels), else from
+    the problem's own starts. ``restarted`` (N,) bool: the steps whose start is a baseline's
+    solution (:func:`safeguard`)."""
+    t0 = time.perf_counter()
+    m = mission if mission is not None else inputs.mission
+    problem = ModeProblem(mode, m, inputs.prop, inputs.limits, rotor=inputs.rotor,
+                          smooth=inputs.smooth, powertrain=inputs.powertrain,
+                          objective=inputs.objective)
     x0 = start if start is not None else (
         problem.start_at(start_rpm) if start_rpm is not None else None)
-    relaxed, recovery = _relaxation(problem, x0)
-    branch = nearest = None
-    final = relaxed
-    if bands:
-        branch = _enumerate(problem, relaxed, bands, progress)
-        final = branch.solution
-        nearest = nearest_edge_rule(problem, relaxed, bands, label=mode)
-        if nearest is not None and nearest.infeasible_steps().size:
-            nearest = None  # the nearest edge cannot deliver the thrust: no comparison
+    source = [NLP + RESTART if restarted is not None and restarted[i] else NLP
+              for i in range(m.n_steps)]
+    return Built(inputs, problem, x0, source, t0)
+
+
+def relax(built: Built) -> Relaxed:
+    """Stage 2: the NLP without the no-go bands, meeting the thrust of every step the exact
+    BEM reaches (:func:`_relaxation`: restarts from exact-BEM feasible points, a feasibility
+    phase; :class:`ModeUnreachable` for a step out of reach). The steps of the rpm variables
+    it had to recover are ``+recovery``, or :data:`EXACT` where the kept solution pins them
+    at their exact-BEM feasible rpm."""
+    problem = built.problem
+    sol, recovery, recovered, pinned = _relaxation(problem, built.x0)
+    var = problem.var_of_step
+    source = [EXACT if var[i] in pinned else s + RECOVERY if var[i] in recovered else s
+              for i, s in enumerate(built.source)]
+    return Relaxed(sol, recovery, source)
+
+
+def enforce_bands(built: Built, relaxed: Relaxed) -> Enforced:
+    """Stage 3: the no-go band enumeration from the relaxed solution (:func:`_enumerate`;
+    none without bands) and the paper's nearest-edge rule to compare it with. Where the
+    enumeration re-solved, a variable moved out of a band is ``+bands`` and a pinned one is
+    free again (``nlp+recovery``)."""
+    problem, bands = built.problem, built.inputs.bands
+    if not bands:
+        return Enforced(relaxed.solution, None, None, None, relaxed.source)
+    branch = _enumerate(problem, relaxed.solution, bands, built.inputs.progress)
+    nearest = nearest_edge_rule(problem, relaxed.solution, bands, label=problem.mode)
+    if nearest is not None and nearest.infeasible_steps().size:
+        nearest = None  # the nearest edge cannot deliver the thrust: no comparison
+    source = relaxed.source
+    if branch.solution is not relaxed.solution:
+        moved = branch.band_of_var[problem.var_of_step] >= 0
+        source = [(NLP + RECOVERY if s == EXACT else s) + (BANDS if moved[i] else "")
+                  for i, s in enumerate(source)]
+    return Enforced(branch.solution, branch, nearest, branch.side, source)
+
+
+def polish(built: Built, relaxed: Relaxed, enforced: Enforced) -> ModeOutcome:
+    """Stage 4: the exact-BEM tables of the relaxed and band-enforced solutions with the rpm
+    polished (:func:`_polish_solution`), the recovery judged on the exact BEM
+    (:func:`_judge_recovery`), the nearest-edge rule polished with its rpm pinned at the
+    edge; a relaxed schedule costing more than the band-enforced one (feasible for it: a
+    worse local optimum) is replaced by it (relaxed <= enforced)."""
+    problem, bands = built.problem, built.inputs.bands
     problem.release_nlp()  # the mode's last solve: the polish and the outcome need the trim only
-    t_relax0, t_relax, pol_relax, _ = _polished(problem, relaxed, None, [], limits)
-    _judge_recovery(recovery, mission, t_relax)
-    sides = branch.side if branch is not None else None
+    free = _polish_solution(built, relaxed.solution, relaxed.source)
+    _judge_recovery(relaxed.recovery, problem.mission, free.table)
+    final = free
     if bands:
-        known = (t_relax0, t_relax, pol_relax) if final is relaxed else None
-        t_final0, t_final, pol_final, sides = _polished(problem, final, sides, bands, limits,
-                                                        branch=branch, reuse=pol_relax,
-                                                        known=known)
-    else:
-        t_final0, t_final, pol_final = t_relax0, t_relax, pol_relax
+        final = _polish_solution(built, enforced.solution, enforced.source, enforced.sides,
+                                 bands=bands, branch=enforced.branch, reuse=free.polish,
+                                 known=free if enforced.solution is relaxed.solution else None)
     t_near = None
-    if nearest is not None:  # the paper's rule: rpm pinned at the edge, the others polished
-        pinned = np.flatnonzero(band_index(relaxed.rpm_var, bands) >= 0)
-        t_near = _polished(problem, nearest, None, bands, limits, pinned, reuse=pol_final)[1]
-    if bands and _cost(problem, t_final) < _cost(problem, t_relax):
+    if enforced.nearest is not None:  # the paper's rule: rpm pinned at the edge, the others
+        pinned = np.flatnonzero(band_index(relaxed.solution.rpm_var, bands) >= 0)  # polished
+        t_near = _polish_solution(built, enforced.nearest, enforced.source, pinned=pinned,
+                                  reuse=final.polish, bands=bands).table
+    relaxed_sol = relaxed.solution
+    if bands and _cost(problem, final.table) < _cost(problem, free.table):
         # the band-enforced schedule is feasible for the relaxed problem: a relaxed optimum
         # costing more is a worse local optimum, replaced by it (relaxed <= enforced)
-        relaxed, t_relax, t_relax0, pol_relax = final, t_final, t_final0, pol_final
-    oc = ModeOutcome(mode=mode, problem=problem, relaxed=relaxed, final=final,
-                     table_relaxed=t_relax, table=t_final, branch=branch, nearest=nearest,
-                     table_nearest=t_near, table_nlp=t_final0, table_relaxed_nlp=t_relax0,
-                     polish=pol_final, polish_relaxed=pol_relax, sides=sides,
-                     recovery=recovery)
-    oc.wall_s = time.perf_counter() - t0
+        relaxed_sol, free = enforced.solution, final
+    oc = ModeOutcome(mode=problem.mode, problem=problem, relaxed=relaxed_sol,
+                     final=enforced.solution, table_relaxed=free.table, table=final.table,
+                     branch=enforced.branch, nearest=enforced.nearest, table_nearest=t_near,
+                     table_nlp=final.table_nlp, table_relaxed_nlp=free.table_nlp,
+                     polish=final.polish, polish_relaxed=free.polish, sides=final.sides,
+                     recovery=relaxed.recovery)
+    oc.wall_s = time.perf_counter() - built.t0
     return oc
+
+
+def safeguard(inputs: Inputs, result: ScheduleResult) -> Safeguard:
+    """Stage 5: if the one mission NLP landed in a worse local optimum than some baseline at
+    a step where the baseline's solution is a feasible multi step (:meth:`ScheduleResult.
+    rivals`: the 3-speed mode, fixed levels, a given rpm), solve multi again from the
+    baselines' per-step solutions there (:func:`solve_mode`) and keep the lower-cost
+    outcome; where a baseline's exact-BEM step is still lower (steps are independent without
+    rate limits), that row is taken (``source`` ``baseline:<schedule>``)."""
+    mission, multi, rivals = inputs.mission, result.modes.get("multi"), result.rivals()
+    worse = {name: worse_steps(multi, r) for name, r in rivals.items()}
+    worse = {name: w for name, w in worse.items() if w.size}
+    if not worse:
+        return Safeguard(multi)
+    steps = np.unique(np.concatenate(list(worse.values())))
+    start, restarted = _start_from_rivals(multi, list(rivals.values()))
+    again = solve_mode(build(inputs, "multi", start=start, restarted=restarted))
+    again.wall_s += multi.wall_s
+    better = (again.cost() <= multi.cost() and
+              again.cost("relaxed") <= multi.cost("relaxed"))
+    record = {"mode": "multi", "from": sorted(worse),
+              "steps": [int(mission.step[i]) for i in steps],
+              "kept": "restart" if better else "first solve",
+              "energy_first_kWh": export.kwh(multi.energy()),
+              "energy_restart_kWh": export.kwh(again.energy())}
+    mu = again if better else multi
+    if not inputs.limits.coupled:  # steps independent: a baseline's feasible step is a multi step
+        taken, tables = [], {}
+        for name, which in (("table", "enforced"), ("table_relaxed", "relaxed")):
+            rate = mu.problem.table_rate
+            take, rows, who = _lowest_rival(rate(getattr(mu, name)), list(rivals.values()),
+                                            which, rate)
+            if np.any(take):
+                table = export.take_rows(getattr(mu, name), rows, take)
+                tables[name] = replace(table, source=[
+                    BASELINE + w if t else s
+                    for s, t, w in zip(table.source, take, who, strict=True)])
+                taken += [int(mission.step[i]) for i in np.flatnonzero(take)]
+        mu = replace(mu, **tables)
+        record["steps_taken_from_baseline"] = sorted(set(taken))
+    return Safeguard(mu, record)
+
+
+def _fly_fixed_baselines(inputs: Inputs, result: ScheduleResult, baselines) -> None:
+    """Every fixed-rpm baseline (all but ``optimal``, the 3-speed mode) flown by the exact
+    BEM into ``result.baselines``; one that cannot fly the mission is reported
+    (``result.infeasible_baselines``) and the multi schedule goes on."""
+    for b in baselines:
+        if b.kind != "optimal":
+            fo = result.baselines[b.name] = fixed.evaluate_fixed(
+                b, inputs.mission, inputs.prop, inputs.rotor, inputs.limits, inputs.bands)
+            if not fo.reachable.all():
+                result.infeasible_baselines[b.name] = fo.infeasible_report(inputs.mission)
+
+
+def _three_speed(inputs: Inputs, result: ScheduleResult) -> None:
+    """The 3-speed mode: which steps share which level is part of the optimal baseline
+    (the exact-BEM assignment search, :func:`~propsched.schedule.assignment.assign_levels`,
+    issue 21), then its stages from the search's levels (a feasible point). A 3-speed
+    schedule that cannot fly the mission raises :class:`ModeUnreachable` when it is the only
+    schedule asked for, else it is reported (``result.infeasible_baselines["three"]``) and the
+    multi schedule stands."""
+    mission = inputs.mission
+    result.assignment = assign = assign_levels(mission, inputs.rotor, inputs.limits,
+                                               inputs.prop.twist75_rad, inputs.bands)
+    if not assign.feasible:
+        info = assign.infeasible_report(mission)
+        if "multi" not in result.modes:  # the only schedule asked for
+            raise ModeUnreachable(f"{mission.source or mission.name}: 3-speed baseline: "
+                                  f"{info['reason']}", mode="three", steps=info["steps"],
+                                  variables=info["variables"])
+        result.infeasible_baselines["three"] = info
+        return
+    mission3 = mission.with_levels(assign.level_of_step)
+    _, used = mission3.level_index()  # start at the search's levels (a feasible point)
+    rpm = assign.level_rpm
+    start = np.array([rpm[lev] for lev in used]) if rpm else None
+    try:
+        result.modes["three"] = solve_mode(build(inputs, "three", mission=mission3,
+                                                 start_rpm=start))
+    except UserError as exc:
+        if "multi" not in result.modes:  # the only schedule asked for
+            raise
+        # a baseline that cannot fly the mission does not stop the multi-rpm schedule
+        info = result.infeasible_baselines["three"] = _infeasible("three", exc)
+        if rpm:  # the exact-BEM search flew every step: the NLP missed a feasible point
+            levels = ", ".join(f"{k} {v:.0f}" for k, v in rpm.items())
+            info["reason"] = (f"the 3-speed NLP failed although the assignment search "
+                              f"flies every step at levels {levels} rpm (exact BEM): a "
+                              f"propsched defect, please report; the NLP said: "
+                              f"{info['reason']}")
 
 
 def _unreachable(problem, steps, message: str) -> ModeUnreachable:
@@ -108,10 +381,17 @@ def _unreachable(problem, steps, message: str) -> ModeUnreachable:
                                              for i in steps}))
 
 
-def _relaxation(problem: ModeProblem, x0) -> tuple[NLPSolution, dict | None]:
+#: the recovery's feasibility phase: the missed steps' rpm variables pinned at their exact-BEM
+#: feasible rpm
+PINNED = "feasibility phase (missed variables pinned)"
+
+
+def _relaxation(problem: ModeProblem, x0) -> tuple[NLPSolution, dict | None, np.ndarray,
+                                                    np.ndarray]:
     """The relaxed (no bands) NLP solution, meeting the thrust of every step that the
-    exact-BEM reach search (:func:`~propsched.schedule.reach.thrust_reach`) reaches, and the
-    record of how (None: the first solve met every thrust).
+    exact-BEM reach search (:func:`~propsched.schedule.reach.thrust_reach`) reaches, the
+    record of how (None: the first solve met every thrust), the rpm variables it recovered
+    and those the kept solution pins at their exact-BEM feasible rpm.
 
     Out of reach is decided on the exact BEM only, never by the NLP: a missed step that an
     exact-BEM grid point flies (:func:`~propsched.schedule.reach.feasible_points`, cheap) is
@@ -132,7 +412,7 @@ def _relaxation(problem: ModeProblem, x0) -> tuple[NLPSolution, dict | None]:
     except UserError as exc:  # Ipopt's failure is not a verdict on the mission
         sol, missed, how = None, np.arange(m.n_steps), " ".join(str(exc).split())
     if sol is not None and not missed.size:
-        return sol, None
+        return sol, None, np.zeros(0, dtype=int), np.zeros(0, dtype=int)
     variables = np.unique(problem.var_of_step[missed])
     pts = feasible_points(problem, variables)
     # a feasible grid point proves a step reachable; the search decides the others
@@ -158,7 +438,7 @@ def _relaxation(problem: ModeProblem, x0) -> tuple[NLPSolution, dict | None]:
                               zip(pts.variables, pts.rpm, strict=True)}
     record["attempts"] = []
     start = _start_at_points(problem, sol, pts)
-    tried = []
+    tried, solved = [], {}
 
     def attempt(how, **kw):
         try:
@@ -169,6 +449,7 @@ def _relaxation(problem: ModeProblem, x0) -> tuple[NLPSolution, dict | None]:
         bad = s.infeasible_steps() if s.success else np.arange(m.n_steps)
         record["attempts"].append({"start": how, "status": s.status,
                                    "missed_steps": [int(m.step[i]) for i in bad]})
+        solved[how] = s
         tried.append((bad.size, len(tried), s))
         return s if s.success and not bad.size else None
 
@@ -178,8 +459,7 @@ def _relaxation(problem: ModeProblem, x0) -> tuple[NLPSolution, dict | None]:
         lb, ub = problem.rpm_lb0.copy(), problem.rpm_ub0.copy()
         pin = pts.variables[pts.found]
         lb[pin] = ub[pin] = pts.rpm[pts.found]
-        pinned = attempt("feasibility phase (missed variables pinned)", rpm_lb=lb, rpm_ub=ub,
-                         x0=start)
+        pinned = attempt(PINNED, rpm_lb=lb, rpm_ub=ub, x0=start)
         if pinned is not None:
             done = attempt("from the pinned solution", warm=pinned)
             kept = "freed from the pinned solution"
@@ -210,7 +490,9 @@ def _relaxation(problem: ModeProblem, x0) -> tuple[NLPSolution, dict | None]:
             done.shortfall[still] = done.excess[still] = 0.0
             record["nlp_slack_cleared"] = True
     record["kept"] = kept
-    return done, record
+    none = np.zeros(0, dtype=int)
+    pins = pts.variables[pts.found] if done is solved.get(PINNED, False) else none
+    return done, record, (variables if done is not sol else none), pins
 
 
 def _enumerate(problem: ModeProblem, relaxed: NLPSolution, bands, progress):
@@ -334,11 +616,13 @@ def _cost(problem, table) -> float:
 
 def _lowest_rival(power, rivals, which: str, rate=None):
     """Per step, the rival whose usable step needs less power than ``power`` and least of
-    all: ``(take mask, rival table rows to take)`` for ``which`` = "relaxed" or
-    "enforced"; ``None`` rows where no rival is lower. ``rate``: what is compared per step
-    of a table (default its power; a powertrain objective's consumption)."""
+    all: ``(take mask, rival table rows to take, rival schedule name per step)`` for
+    ``which`` = "relaxed" or "enforced"; ``None`` rows and "" names where no rival is
+    lower. ``rate``: what is compared per step of a table (default its power; a powertrain
+    objective's consumption)."""
     rate = rate if rate is not None else (lambda t: t.power)
     best, table, take = power.copy(), None, np.zeros(power.size, dtype=bool)
+    who = np.full(power.size, "", dtype=object)
     for r in rivals:
         t, usable = getattr(r, which), getattr(r, f"usable_{which}")
         lower = usable & (rate(t) < best)
@@ -346,15 +630,17 @@ def _lowest_rival(power, rivals, which: str, rate=None):
             table = t if table is None else export.take_rows(table, t, lower)
             best = np.where(lower, rate(t), best)
             take |= lower
-    return take, table
+            who[lower] = r.schedule
+    return take, table, who
 
 
-def _start_from_rivals(multi: ModeOutcome, rivals) -> np.ndarray:
+def _start_from_rivals(multi: ModeOutcome, rivals) -> tuple[np.ndarray, np.ndarray]:
     """A multi NLP start taking, at each step where a baseline's solution is a feasible
     multi step needing less power, that rpm with the pitch and inflow re-trimmed there
-    (numpy BEM); the first solve's point elsewhere."""
+    (numpy BEM); the first solve's point elsewhere. Returns the packed start and the (N,)
+    mask of the steps started from a baseline."""
     sol, problem = multi.relaxed, multi.problem
-    take, rows = _lowest_rival(problem.table_rate(multi.table_relaxed), rivals, "relaxed",
+    take, rows, _ = _lowest_rival(problem.table_rate(multi.table_relaxed), rivals, "relaxed",
                                problem.table_rate)
     rpm, pitch, phi = sol.rpm.copy(), sol.pitch.copy(), sol.phi.copy()
     steps = np.flatnonzero(take)
@@ -362,25 +648,29 @@ def _start_from_rivals(multi: ModeOutcome, rivals) -> np.ndarray:
         p, f, _, ok, _ = problem.trim(steps, rows.rpm[steps])
         steps, p, f = steps[ok], p[ok], f[ok]
         rpm[steps], pitch[steps], phi[steps] = rows.rpm[steps], p, f
-    return problem.nlp.pack(rpm, pitch, phi)
+    return problem.nlp.pack(rpm, pitch, phi), np.isin(np.arange(rpm.size), steps)
 
 
-def _polished(problem, sol, sides, bands, limits, pinned=None, branch=None, reuse=None,
-              known=None):
-    """``(exact table at the NLP rpm, exact table after the rpm polish, PolishResult, sides)``.
-    The polish keeps every rpm variable on its side of every band, except that with a
-    ``branch`` result the other side of each band the enumeration decided is polished too and
-    taken where its exact energy is lower (:func:`~propsched.schedule.polish.side_check`;
-    ``sides`` then follow); it is skipped with rate limits (:data:`COUPLED_NO_POLISH`).
-    ``reuse``: an earlier polish of the problem whose variables are kept where the NLP left
-    them where they were (:func:`~propsched.schedule.polish.polish`). ``known``: the
-    ``(table at the NLP rpm, polished table, PolishResult)`` of an earlier call on the same
-    solution ``sol`` without bands, every variable free of them (no relaxed rpm inside a
-    band); its tables are returned again where the polish ends at the same rpm and pitch (the
-    exact BEM would only repeat them; a side moved across a band moves the rpm)."""
-    t_nlp = known[0] if known is not None else export.evaluate(problem, sol, sides)
-    if limits.coupled:
-        return t_nlp, t_nlp, exact_polish.skipped(sol, COUPLED_NO_POLISH), sides
+def _polish_solution(built: Built, sol: NLPSolution, source: list[str], sides=None, *,
+                     pinned=None, branch: BranchResult | None = None, reuse=None,
+                     known: Polished | None = None, bands=()) -> Polished:
+    """The exact-BEM tables of ``sol`` before and after the rpm polish; the rows whose rpm it
+    moves get ``+polish`` on their ``source``. The polish keeps every rpm variable on its side
+    of every band of ``bands``, except that with a ``branch`` result the other side of each band the
+    enumeration decided is polished too and taken where its exact energy is lower
+    (:func:`~propsched.schedule.polish.side_check`; ``sides`` then follow); ``pinned``
+    variables stay at the NLP's rpm; it is skipped with rate limits
+    (:data:`COUPLED_NO_POLISH`). ``reuse``: an earlier polish of the problem whose variables
+    are kept where the NLP left them where they were (:func:`~propsched.schedule.polish.
+    polish`). ``known``: the stage's result for the same solution ``sol`` without bands,
+    every variable free of them (no relaxed rpm inside a band); its tables are returned again
+    where the polish ends at the same rpm and pitch (the exact BEM would only repeat them; a
+    side moved across a band moves the rpm)."""
+    problem = built.problem
+    t_nlp = known.table_nlp if known is not None else export.evaluate(problem, sol, sides,
+                                                                      source=source)
+    if built.inputs.limits.coupled:
+        return Polished(t_nlp, t_nlp, exact_polish.skipped(sol, COUPLED_NO_POLISH), sides)
     lo, hi = exact_polish.allowed_segments(problem, sol.rpm_var, bands)
     if pinned is not None and len(pinned):
         lo[pinned] = hi[pinned] = sol.rpm_var[pinned]
@@ -393,51 +683,14 @@ def _polished(problem, sol, sides, bands, limits, pinned=None, branch=None, reus
                 b = bands[pol.side_band[k]]
                 sides[k] = "below" if pol.rpm_var[k] <= b.rpm_min + 1e-3 else "above"
     if not pol.applied:
-        return t_nlp, t_nlp, pol, sides
-    if (known is not None and np.array_equal(pol.rpm, known[2].rpm)
-            and np.array_equal(pol.pitch, known[2].pitch)):
-        return t_nlp, known[1], pol, sides
-    return (t_nlp, export.evaluate(problem, sol, sides, rpm=pol.rpm, pitch0=pol.pitch,
-                                   at_nlp=t_nlp), pol, sides)
-
-
-def _no_worse_than_baselines(result, mission, prop, limits, bands, rotor, smooth, progress,
-                             **objective):
-    """If the one mission NLP landed in a worse local optimum than some baseline at a step
-    where the baseline's solution is a feasible multi step (:meth:`ScheduleResult.rivals`:
-    the 3-speed mode, fixed levels, a given rpm), solve multi again from the baselines'
-    per-step solutions there and keep the lower-energy outcome; where a baseline's exact-BEM
-    step is still lower (steps are independent without rate limits), that step is taken.
-    Recorded in ``result.restarts``."""
-    multi, rivals = result.modes.get("multi"), result.rivals()
-    worse = {name: worse_steps(multi, r) for name, r in rivals.items()}
-    worse = {name: w for name, w in worse.items() if w.size}
-    if not worse:
-        return
-    steps = np.unique(np.concatenate(list(worse.values())))
-    again = _run_mode("multi", mission, prop, limits, bands, rotor, smooth, progress,
-                      start=_start_from_rivals(multi, list(rivals.values())), **objective)
-    again.wall_s += multi.wall_s
-    better = (again.cost() <= multi.cost() and
-              again.cost("relaxed") <= multi.cost("relaxed"))
-    result.restarts.append({"mode": "multi", "from": sorted(worse),
-                            "steps": [int(mission.step[i]) for i in steps],
-                            "kept": "restart" if better else "first solve",
-                            "energy_first_kWh": export.kwh(multi.energy()),
-                            "energy_restart_kWh": export.kwh(again.energy())})
-    if better:
-        result.modes["multi"] = again
-    if not limits.coupled:  # steps independent: a baseline's feasible step is a multi step
-        mu = result.modes["multi"]
-        taken = []
-        for name, which in (("table", "enforced"), ("table_relaxed", "relaxed")):
-            rate = mu.problem.table_rate
-            take, rows = _lowest_rival(rate(getattr(mu, name)), list(rivals.values()), which,
-                                       rate)
-            if np.any(take):
-                setattr(mu, name, export.take_rows(getattr(mu, name), rows, take))
-                taken += [int(mission.step[i]) for i in np.flatnonzero(take)]
-        result.restarts[-1]["steps_taken_from_baseline"] = sorted(set(taken))
+        return Polished(t_nlp, t_nlp, pol, sides)
+    if (known is not None and np.array_equal(pol.rpm, known.polish.rpm)
+            and np.array_equal(pol.pitch, known.polish.pitch)):
+        return Polished(t_nlp, known.table, pol, sides)
+    moved = pol.rpm != sol.rpm
+    return Polished(t_nlp, export.evaluate(
+        problem, sol, sides, rpm=pol.rpm, pitch0=pol.pitch, at_nlp=t_nlp,
+        source=[s + POLISH if moved[i] else s for i, s in enumerate(source)]), pol, sides)
 
 
 def _infeasible(mode: str, exc: UserError) -> dict:
@@ -453,71 +706,3 @@ def _infeasible(mode: str, exc: UserError) -> dict:
            "unaffected")
     return {"feasible": False, "steps": steps, "variables": variables, "reason": text,
             "fix": fix}
-
-
-def schedule_mission(mission: Mission, prop, limits: Limits | None = None, *, mode: str = "both",
-                     bands: list[Band] | None = None, band_source: str = "none",
-                     progress: bool = True, baselines: list[fixed.Baseline] | None = None,
-                     diagnostics: bool = True, powertrain=None,
-                     objective: str = "shaft") -> ScheduleResult:
-    """Minimum-energy schedules of ``mission`` for ``prop`` (modes multi, three or both; the
-    "three" mode is the ``optimal`` baseline), every fixed-rpm baseline of ``baselines``
-    flown by the exact BEM (:func:`propsched.schedule.baselines.evaluate_fixed`) and, with
-    ``diagnostics``, the power map and schedule diagnostics
-    (:mod:`propsched.schedule.diagnostics`). With a ``powertrain``
-    (:class:`propsched.powertrain.Powertrain`) its limits hold and ``objective`` "fuel" or
-    "electric" minimises its fuel mass or battery energy instead of the shaft energy; every
-    schedule and baseline is evaluated with it (:mod:`propsched.schedule.powertrain_report`)."""
-    pt_kw = {"powertrain": powertrain, "objective": objective}
-    t0 = time.perf_counter()
-    limits = limits if limits is not None else Limits()
-    bands = list(bands or [])
-    rotor = Rotor.from_propellers([prop])
-    smooth = SmoothPolars(prop.polar_table())
-    result = ScheduleResult(mission=mission, propeller_name=prop.name, limits=limits,
-                            bands=bands, band_source=band_source, **pt_kw)
-    for b in baselines or []:  # first: a refused level fails before any NLP is solved
-        if b.kind != "optimal":
-            fo = result.baselines[b.name] = fixed.evaluate_fixed(b, mission, prop, rotor,
-                                                                 limits, bands)
-            if not fo.reachable.all():  # reported; the multi schedule goes on
-                result.infeasible_baselines[b.name] = fo.infeasible_report(mission)
-    if mode in ("multi", "both"):
-        result.modes["multi"] = _run_mode("multi", mission, prop, limits, bands, rotor, smooth,
-                                          progress, **pt_kw)
-    if mode in ("three", "both"):
-        # which steps share which level is part of the optimal baseline (issue 21)
-        result.assignment = assign = assign_levels(mission, rotor, limits, prop.twist75_rad,
-                                                   bands)
-        if not assign.feasible:
-            info = assign.infeasible_report(mission)
-            if "multi" not in result.modes:  # the only schedule asked for
-                raise ModeUnreachable(f"{mission.source or mission.name}: 3-speed baseline: "
-                                      f"{info['reason']}", mode="three", steps=info["steps"],
-                                      variables=info["variables"])
-            result.infeasible_baselines["three"] = info
-    if mode in ("three", "both") and result.assignment.feasible:
-        mission3 = mission.with_levels(result.assignment.level_of_step)
-        _, used = mission3.level_index()  # start at the search's levels (a feasible point)
-        rpm = result.assignment.level_rpm
-        start = np.array([rpm[lev] for lev in used]) if rpm else None
-        try:
-            result.modes["three"] = _run_mode("three", mission3, prop, limits, bands, rotor,
-                                              smooth, progress, start_rpm=start, **pt_kw)
-        except UserError as exc:
-            if "multi" not in result.modes:  # the only schedule asked for
-                raise
-            # a baseline that cannot fly the mission does not stop the multi-rpm schedule
-            info = result.infeasible_baselines["three"] = _infeasible("three", exc)
-            if rpm:  # the exact-BEM search flew every step: the NLP missed a feasible point
-                levels = ", ".join(f"{k} {v:.0f}" for k, v in rpm.items())
-                info["reason"] = (f"the 3-speed NLP failed although the assignment search "
-                                  f"flies every step at levels {levels} rpm (exact BEM): a "
-                                  f"propsched defect, please report; the NLP said: "
-                                  f"{info['reason']}")
-    _no_worse_than_baselines(result, mission, prop, limits, bands, rotor, smooth, progress,
-                             **pt_kw)
-    if diagnostics:
-        diag.diagnose(result, prop, rotor)
-    result.wall_s = time.perf_counter() - t0
-    return result

@@ -39,7 +39,7 @@ from propsched.schedule.mission import mission_from_arrays
 from propsched.schedule.nlp import twist75
 from propsched.schedule.problem import ModeProblem
 from propsched.schedule.reach import Reach, thrust_reach
-from propsched.schedule.run import schedule_mission
+from propsched.schedule.run import solve_mission
 
 #: Phase names of random missions (each contains a keyword of the 3-speed level mapping).
 PHASES = ("takeoff", "climb", "cruise", "descent", "approach", "hold", "loiter", "go_around",
@@ -245,7 +245,7 @@ def check_refusals(job: MissionJob) -> dict:
            "out_of_reach_steps": [int(s) for s in mission.step[outside]], "failures": []}
     t0 = time.perf_counter()
     try:
-        res = schedule_mission(mission, ctx.prop, job.limits, mode="both", progress=False,
+        res = solve_mission(mission, ctx.prop, job.limits, mode="both", progress=False,
                                diagnostics=False)
     except ModeUnreachable as exc:
         out["refused_steps"] = list(exc.steps)
@@ -358,7 +358,7 @@ def _solve(mission, ctx, limits, bands):
     """Schedule powers per step, or the failure message."""
     t0 = time.perf_counter()
     try:
-        res = schedule_mission(mission, ctx.prop, limits, mode="multi", bands=bands,
+        res = solve_mission(mission, ctx.prop, limits, mode="multi", bands=bands,
                                progress=False)
     except Exception as exc:  # noqa: BLE001 - every failure is reported, none hidden
         msg = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
@@ -437,7 +437,7 @@ def check_baselines(job: MissionJob) -> dict:
     out = {"name": job.name, "steps": mission.n_steps,
            "bands": [[b.rpm_min, b.rpm_max] for b in bands]}
     try:
-        res = schedule_mission(mission, ctx.prop, job.limits, mode="both", bands=bands,
+        res = solve_mission(mission, ctx.prop, job.limits, mode="both", bands=bands,
                                progress=False)
     except Exception as exc:  # noqa: BLE001 - every failure is reported, none hidden
         return {**out, "failures": [f"{type(exc).__name__}: {str(exc).splitlines()[0]}"],
