@@ -1,7 +1,7 @@
 """Where the memory of ``propsched schedule`` goes (``python scripts/bench_memory.py --help``).
 
 Runs ``python -m propsched schedule MISSION ...`` in this process with the phases of
-:func:`propsched.schedule.run.schedule_mission` wrapped: building each mode's problem (the NLP
+:func:`propsched.schedule.run.solve_mission` wrapped: building each mode's problem (the NLP
 layout, the CasADi section maps, the Ipopt solver), every Ipopt solve, the no-go enumeration,
 the exact-BEM polish, the baseline restart, the diagnostics and the output writing. For every
 phase it prints the resident set size (``VmRSS`` of ``/proc/self/status``) before and after and
@@ -193,11 +193,11 @@ def install(phases: Phases) -> list[str]:
     phases.wrap(nlp_mod.MissionNLP, "solve", lambda self, *a, **k: f"Ipopt solve "
                 f"({self.n_u} rpm variables)")
     phases.wrap(prob_mod.ModeProblem, "trim", "numpy trim")
-    phases.wrap(run, "_run_mode", lambda mode, *a, **k: f"mode {mode}")
+    phases.wrap(run, "solve_mode", lambda built: f"mode {built.problem.mode}")
     phases.wrap(run, "enumerate_bands", "no-go enumeration")
     phases.wrap(run, "nearest_edge_rule", "nearest-edge rule")
-    phases.wrap(run, "_polished", "exact-BEM evaluate + polish")
-    phases.wrap(run, "_no_worse_than_baselines", "baseline restart check")
+    phases.wrap(run, "_polish_solution", "exact-BEM evaluate + polish")
+    phases.wrap(run, "safeguard", "baseline restart check")
     phases.wrap(diag_mod, "diagnose", "diagnostics (power map)")  # called by run.py
     if hasattr(cmd, "diagnose"):  # the command's own call (beside the figure child)
         phases.wrap(cmd, "diagnose", "diagnostics (power map)")
