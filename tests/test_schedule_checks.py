@@ -176,7 +176,10 @@ def test_an_infeasible_baseline_does_not_break_the_chain(tmp_path, capsys):
     # the binding pair: step 1 forces the shared level up, step 2's tip Mach caps it
     assert "step 1 (go_around) needs >=" in info["reason"]
     assert "step 2 (go_around) is capped at" in info["reason"] and "tip Mach 0.8" in info["reason"]
-    assert "--tip-mach-max" in info["fix"]
+    # summary.json is the library's record (the API writes the same file): parameter names;
+    # the printout restates them with the flags the user types
+    assert "tip_mach_max" in info["fix"]
+    assert "fix: raise the capping limit named (e.g. --tip-mach-max)" in captured.out
     assert "3-speed baseline: NOT FEASIBLE at step(s) 1, 2 (climb)" in captured.out
 
 
