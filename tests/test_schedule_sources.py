@@ -17,6 +17,7 @@ summary.json ``row_sources``.
 
 import json
 from pathlib import Path
+from types import SimpleNamespace
 
 import numpy as np
 import pandas as pd
@@ -156,3 +157,24 @@ def test_one_rule_of_modes_and_baselines(mode, specs, levels, expected):
 def test_a_bad_mode_is_refused():
     with pytest.raises(UserError, match="mode must be multi, three or both"):
         schedule_modes("four")
+
+
+def test_a_rival_equal_to_within_trim_noise_leaves_the_row_the_modes_own():
+    """The safeguard takes a baseline's row only where it is lower by more than
+    ``NO_WORSE_RTOL`` (the rule that found the step worse): on the Velis-class mission the
+    3-speed rows were lower than multi's by 2e-10-2e-9 relative (the exact trim's noise) and
+    21 of 22 multi rows used to read ``baseline:three``."""
+    from propsched.schedule.result import NO_WORSE_RTOL
+
+    class Rival:
+        schedule = "three"
+
+        def __init__(self, power):
+            self.enforced = SimpleNamespace(power=np.asarray(power, dtype=float))
+            self.usable_enforced = np.ones(len(power), dtype=bool)
+
+    own = np.array([1.0e5, 2.0e5, 3.0e5])
+    noise = own * np.array([1 - 2e-9, 1 - 0.5 * NO_WORSE_RTOL, 1 - 3 * NO_WORSE_RTOL])
+    take, _, who = run_module._lowest_rival(own, [Rival(noise)], "enforced")
+    assert take.tolist() == [False, False, True]
+    assert who.tolist() == ["", "", "three"]

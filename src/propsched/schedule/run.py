@@ -48,7 +48,13 @@ from propsched.schedule.reach import (
     out_of_reach_message,
     thrust_reach,
 )
-from propsched.schedule.result import THRUST_RTOL, ModeOutcome, ScheduleResult, worse_steps
+from propsched.schedule.result import (
+    NO_WORSE_RTOL,
+    THRUST_RTOL,
+    ModeOutcome,
+    ScheduleResult,
+    worse_steps,
+)
 
 #: Why the exact-BEM polish is skipped with rate limits (see :mod:`propsched.schedule.polish`).
 COUPLED_NO_POLISH = ("max_rpm_step/max_pitch_step_rad couple consecutive steps; a per-variable "
@@ -619,13 +625,16 @@ def _lowest_rival(power, rivals, which: str, rate=None):
     all: ``(take mask, rival table rows to take, rival schedule name per step)`` for
     ``which`` = "relaxed" or "enforced"; ``None`` rows and "" names where no rival is
     lower. ``rate``: what is compared per step of a table (default its power; a powertrain
-    objective's consumption)."""
+    objective's consumption). Lower means lower by more than :data:`NO_WORSE_RTOL` of the
+    step's own value, the rule of :func:`worse_steps`: a rival equal to within the exact
+    trim's noise (~1e-9) leaves the step the mode's own."""
     rate = rate if rate is not None else (lambda t: t.power)
     best, table, take = power.copy(), None, np.zeros(power.size, dtype=bool)
+    margin = NO_WORSE_RTOL * np.abs(power)
     who = np.full(power.size, "", dtype=object)
     for r in rivals:
         t, usable = getattr(r, which), getattr(r, f"usable_{which}")
-        lower = usable & (rate(t) < best)
+        lower = usable & (rate(t) < best - margin)
         if np.any(lower):
             table = t if table is None else export.take_rows(table, t, lower)
             best = np.where(lower, rate(t), best)
