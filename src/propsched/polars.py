@@ -538,14 +538,20 @@ def _pack_rows(cl: np.ndarray, cd: np.ndarray, log_re: np.ndarray | None) -> np.
     cols = [cl, cd]
     if log_re is not None:
         cols += [pchip_slopes(log_re, cl, -2), pchip_slopes(log_re, cd, -2)]
-    out = []
-    for c in cols:
-        c = np.asarray(c, dtype=float)
-        step = np.concatenate([np.diff(c, axis=-1), np.zeros((*c.shape[:-1], 1))], axis=-1)
-        if log_re is not None:  # angle-major, level-minor
-            c, step = (np.swapaxes(a, -1, -2) for a in (c, step))
-        out += [np.ascontiguousarray(c).reshape(-1), np.ascontiguousarray(step).reshape(-1)]
-    return np.stack(out, axis=1)
+    cols = [np.asarray(c, dtype=float) for c in cols]
+    if log_re is not None:  # angle-major, level-minor
+        cols = [np.swapaxes(c, -1, -2) for c in cols]
+    # written in place into the packed array (one pass per column, no temporaries): the
+    # angle axis is -1 for Re-less tables, -2 (before the level axis) otherwise
+    out = np.empty((*cols[0].shape, 2 * len(cols)))
+    lev = (slice(None),) if log_re is not None else ()
+    for k, c in enumerate(cols):
+        out[..., 2 * k] = c
+        step = out[..., 2 * k + 1]
+        np.subtract(c[(..., slice(1, None), *lev)], c[(..., slice(0, -1), *lev)],
+                    out=step[(..., slice(0, -1), *lev)])
+        step[(..., -1, *lev)] = 0.0
+    return out.reshape(-1, out.shape[-1])
 
 
 def stall_stats(cl: np.ndarray, trusted_min, trusted_max) -> np.ndarray:

@@ -74,10 +74,11 @@ class DesignPointPolars:
         at = (np.arange(n)[:, None, None, None, None], np.arange(k_st)[None, None, :, None, None],
               np.arange(n_lev)[None, None, None, :, None], cols)
         # (N, S, L, 2): the sections' lift and drag at the two angles, their ln-Re slopes
-        self._cl = np.einsum("sk,nskla->nsla", weights, cl[at])
-        self._cd = np.einsum("sk,nskla->nsla", weights, cd[at])
-        self._mcl = pchip_slopes(log_re, self._cl, -2)
-        self._mcd = pchip_slopes(log_re, self._cd, -2)
+        sec_cl = np.einsum("sk,nskla->nsla", weights, cl[at])
+        sec_cd = np.einsum("sk,nskla->nsla", weights, cd[at])
+        # (N, S, L, 2, 4): (cl, m_cl, cd, m_cd) at the two angles, one gather per level
+        self._rows = np.stack([sec_cl, pchip_slopes(log_re, sec_cl, -2), sec_cd,
+                               pchip_slopes(log_re, sec_cd, -2)], axis=-1)
         used = (weights > 1e-12)[:, None, :]  # (S, 1, K)
         self.log_re = log_re
         lo = np.max(np.where(used, trusted_min[..., None, :, :], -np.inf), axis=-1)  # (N, S, L)
@@ -94,7 +95,7 @@ class DesignPointPolars:
     def take(self, k) -> DesignPointPolars:
         """The polars of designs ``k`` (a view-like copy of their rows)."""
         out = copy.copy(self)
-        for name in ("alpha", "_frac", "_cl", "_cd", "_mcl", "_mcd"):
+        for name in ("alpha", "_frac", "_rows"):
             setattr(out, name, getattr(self, name)[k])
         if self.section_mach is not None:
             m = self.section_mach
@@ -112,19 +113,21 @@ class DesignPointPolars:
         if not np.array_equal(np.broadcast_to(alpha, self._frac.shape), self.alpha[:, None]):
             raise ValueError("DesignPointPolars holds the polars at its design angles only")
         pos = locate(self.log_re, re)
-        j = pos.j[..., 0, :, None, None]  # (N, S, 1, 1)
-        w0, w1, v0, v1 = hermite_weights(pos)
-        f = self._frac
+        j = pos.j[:, 0, :]  # (N, S)
+        w0, w1, v0, v1 = (w[:, 0, :] for w in hermite_weights(pos))
+        f = self._frac[:, 0, :, None]
+        n, s = j.shape
+        rows = self._rows.reshape(n * s, *self._rows.shape[2:])  # (N S, L, 2, 4)
+        flat = np.arange(n * s).reshape(n, s)
 
-        def at(table, level):  # (N, 1, S): linear between the two angles at a level
-            t = np.take_along_axis(table, level, axis=2)[:, :, 0, :]  # (N, S, 2)
-            return (t[..., 0] + f[:, 0, :] * (t[..., 1] - t[..., 0]))[:, None, :]
+        def at(level):  # (N, S, 4): linear between the two angles at a level
+            t = rows[flat, level]  # (N, S, 2, 4)
+            return t[..., 0, :] + f * (t[..., 1, :] - t[..., 0, :])
 
-        def mixed(table, slopes):
-            return (w0 * at(table, j) + w1 * at(table, j + 1) + v0 * at(slopes, j)
-                    + v1 * at(slopes, j + 1))
-
-        cl, cd = mixed(self._cl, self._mcl), np.maximum(mixed(self._cd, self._mcd), 1e-6)
+        lo, hi = at(j), at(j + 1)
+        cl = (w0 * lo[..., 0] + w1 * hi[..., 0] + v0 * lo[..., 1] + v1 * hi[..., 1])[:, None]
+        cd = np.maximum(w0 * lo[..., 2] + w1 * hi[..., 2] + v0 * lo[..., 3] + v1 * hi[..., 3],
+                        1e-6)[:, None]
         if mach is None or self.section_mach is None:
             return cl, cd
         stall = level_values(self.log_re, self._stall[:, :, None], re)
