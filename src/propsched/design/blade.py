@@ -89,7 +89,9 @@ class DesignPointPolars:
 
             self.section_mach = SectionMach(*(np.asarray(a, dtype=float)[:, None, :] for a in (
                 section_mach.thickness, section_mach.kappa, section_mach.mach_ref)))
-            self._stall = stall_stats(np.einsum("sk,nkla->nsla", weights, cl), lo, hi)
+            # (N, S, L, 4): the stall data of each level, gathered like the polars
+            self._stall = np.moveaxis(stall_stats(np.einsum("sk,nkla->nsla", weights, cl), lo,
+                                                  hi), 0, -1).copy()
         self.compressibility = compressibility
 
     def take(self, k) -> DesignPointPolars:
@@ -100,15 +102,14 @@ class DesignPointPolars:
         if self.section_mach is not None:
             m = self.section_mach
             out.section_mach = type(m)(m.thickness[k], m.kappa[k], m.mach_ref[k])
-            out._stall = self._stall[:, k]
+            out._stall = self._stall[k]
         return out
 
     def __call__(self, alpha, mach=None, re=None):
         """``(cl, cd)`` (N, 1, S) at the design angles ``alpha`` (N, 1, S) (a ValueError for
         other angles), element Mach ``mach`` and Reynolds numbers ``re`` (N, 1, S)."""
         from propsched.compressibility import compressible
-        from propsched.polars import level_values
-        from propsched.reynolds import hermite_weights, locate
+        from propsched.reynolds import hermite_weights, linear_weights, locate
 
         if not np.array_equal(np.broadcast_to(alpha, self._frac.shape), self.alpha[:, None]):
             raise ValueError("DesignPointPolars holds the polars at its design angles only")
@@ -130,7 +131,12 @@ class DesignPointPolars:
                         1e-6)[:, None]
         if mach is None or self.section_mach is None:
             return cl, cd
-        stall = level_values(self.log_re, self._stall[:, :, None], re)
+        # the stall data linear in ln Re at the same levels (as polars.level_values)
+        lo, hi = (self._stall.reshape(n * s, *self._stall.shape[2:])[flat, lev]
+                  for lev in (j, j + 1))  # (N, S, 4)
+        w0, w1 = linear_weights(pos)
+        stall = list(np.moveaxis(w0[:, 0, :, None] * lo + w1[:, 0, :, None] * hi, -1, 0)[
+            :, :, None, :])
         return compressible(cl, cd, mach, self.section_mach, model=self.compressibility,
                             stall=(alpha, *stall))
 
