@@ -384,14 +384,16 @@ def blend_levels(levels: list[PolarLevels], weights: np.ndarray,
 
 
 def mix_levels(weights, cl, cd, data_min, data_max, trusted_min, trusted_max,
-               section_mach: SectionMach | None, re_grid, model: str) -> PolarTable:
+               section_mach: SectionMach | None, re_grid, model: str,
+               stall=None) -> PolarTable:
     """The Reynolds-dependent section table of :func:`blend_levels` from K station polars on
     common Re levels ``re_grid`` (L,): ``cl, cd`` (..., K, L, n_alpha), data ranges
     (..., K), trusted ranges (..., L, K), the leading axes (designs) kept: sections are the
     ``weights`` (S, K) mix per level, data and trusted ranges the intersection over the
     mixed stations. ``section_mach``: the sections' Mach data (or None), ``model`` the
-    compressibility model. Used by :meth:`Propeller.polar_table` and, for a population at
-    once, by the design loop (:mod:`propsched.design.problem`)."""
+    compressibility model, ``stall`` the sections' stall data if already known (the
+    table's :attr:`PolarTable.stall`). Used by :meth:`Propeller.polar_table` and, for a
+    population at once, by the design loop (:mod:`propsched.design.problem`)."""
     used = weights > 1e-12  # (S, K)
     trusted_min, trusted_max = np.asarray(trusted_min), np.asarray(trusted_max)
     return PolarTable(
@@ -402,7 +404,7 @@ def mix_levels(weights, cl, cd, data_min, data_max, trusted_min, trusted_max,
         _intersect(used[:, None, :], trusted_min[..., None, :, :], np.max),  # (..., S, L)
         _intersect(used[:, None, :], trusted_max[..., None, :, :], np.min),
         section_mach, log_re=log_levels(re_grid),
-        compressibility=model if model != "off" else "karman-tsien")
+        compressibility=model if model != "off" else "karman-tsien", stall=stall)
 
 
 def paper_station_positions(hub_ratio: float) -> np.ndarray:

@@ -766,7 +766,8 @@ class PolarTable(TabulatedPolars):
 
     def __init__(self, cl: np.ndarray, cd: np.ndarray, alpha_data_min, alpha_data_max,
                  alpha_trusted_min, alpha_trusted_max, section_mach: SectionMach | None = None,
-                 log_re: np.ndarray | None = None, compressibility: str = "karman-tsien"):
+                 log_re: np.ndarray | None = None, compressibility: str = "karman-tsien",
+                 stall: np.ndarray | None = None):
         self.cl = np.ascontiguousarray(cl, dtype=float)
         self.cd = np.ascontiguousarray(cd, dtype=float)
         self.log_re = None if log_re is None else np.asarray(log_re, dtype=float)
@@ -775,8 +776,9 @@ class PolarTable(TabulatedPolars):
         self.alpha_data_max = np.asarray(alpha_data_max, dtype=float)
         tmin = np.asarray(alpha_trusted_min, dtype=float)
         tmax = np.asarray(alpha_trusted_max, dtype=float)
-        #: (4, ..., n_sections[, L]) stall angles and lift extremes (:func:`stall_stats`)
-        self.stall = stall_stats(self.cl, tmin, tmax)
+        #: (4, ..., n_sections[, L]) stall angles and lift extremes (:func:`stall_stats`;
+        #: ``stall``: those values if the caller knows them already)
+        self.stall = stall_stats(self.cl, tmin, tmax) if stall is None else stall
         if self.log_re is not None:
             self.level_trusted_min, self.level_trusted_max = tmin, tmax
             tmin, tmax = tmin.max(axis=-1), tmax.min(axis=-1)

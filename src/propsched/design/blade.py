@@ -57,10 +57,11 @@ class DesignPointPolars:
     reynolds_dependent = True
 
     def __init__(self, weights, cl, cd, trusted_min, trusted_max, alpha, log_re,
-                 section_mach=None, compressibility="karman-tsien"):
+                 section_mach=None, compressibility="karman-tsien", stall=None):
         """``weights`` (S, K); station tables ``cl, cd`` (N, K, L, n_alpha); station trusted
-        ranges (N, L, K); ``alpha`` (N, S); ``section_mach``: (N, S) SectionMach or None."""
-        from propsched.polars import ALPHA_GRID_RAD, stall_stats
+        ranges (N, L, K); ``alpha`` (N, S); ``section_mach``: (N, S) SectionMach or None;
+        ``stall``: the sections' :func:`section_stall` (4, N, S, L) if already known."""
+        from propsched.polars import ALPHA_GRID_RAD
         from propsched.reynolds import pchip_slopes
 
         grid = ALPHA_GRID_RAD
@@ -79,10 +80,7 @@ class DesignPointPolars:
         # (N, S, L, 2, 4): (cl, m_cl, cd, m_cd) at the two angles, one gather per level
         self._rows = np.stack([sec_cl, pchip_slopes(log_re, sec_cl, -2), sec_cd,
                                pchip_slopes(log_re, sec_cd, -2)], axis=-1)
-        used = (weights > 1e-12)[:, None, :]  # (S, 1, K)
         self.log_re = log_re
-        lo = np.max(np.where(used, trusted_min[..., None, :, :], -np.inf), axis=-1)  # (N, S, L)
-        hi = np.min(np.where(used, trusted_max[..., None, :, :], np.inf), axis=-1)
         self.section_mach = None
         if section_mach is not None:
             from propsched.compressibility import SectionMach
@@ -90,8 +88,9 @@ class DesignPointPolars:
             self.section_mach = SectionMach(*(np.asarray(a, dtype=float)[:, None, :] for a in (
                 section_mach.thickness, section_mach.kappa, section_mach.mach_ref)))
             # (N, S, L, 4): the stall data of each level, gathered like the polars
-            self._stall = np.moveaxis(stall_stats(np.einsum("sk,nkla->nsla", weights, cl), lo,
-                                                  hi), 0, -1).copy()
+            if stall is None:
+                stall = section_stall(weights, cl, trusted_min, trusted_max)
+            self._stall = np.moveaxis(stall, 0, -1).copy()
         self.compressibility = compressibility
 
     def take(self, k) -> DesignPointPolars:
@@ -139,6 +138,18 @@ class DesignPointPolars:
             :, :, None, :])
         return compressible(cl, cd, mach, self.section_mach, model=self.compressibility,
                             stall=(alpha, *stall))
+
+
+def section_stall(weights, cl, trusted_min, trusted_max) -> np.ndarray:
+    """Stall data (4, N, S, L) (:func:`propsched.polars.stall_stats`) of the sections mixed
+    by ``weights`` (S, K) from station tables ``cl`` (N, K, L, n_alpha) at every Re level,
+    within the intersection of the mixed stations' trusted ranges (N, L, K)."""
+    from propsched.polars import stall_stats
+
+    used = (weights > 1e-12)[:, None, :]  # (S, 1, K)
+    lo = np.max(np.where(used, trusted_min[..., None, :, :], -np.inf), axis=-1)  # (N, S, L)
+    hi = np.min(np.where(used, trusted_max[..., None, :, :], np.inf), axis=-1)
+    return stall_stats(np.einsum("sk,nkla->nsla", weights, cl), lo, hi)
 
 
 def chord_peak(c_over_R: np.ndarray, *, variation_tol: float = PEAK_VARIATION_TOL,

@@ -87,6 +87,7 @@ from propsched.design.blade import (
     SectionPolars,
     chord_peak,
     reynolds_cells,
+    section_stall,
 )
 from propsched.design.mil import design_mil, max_ld_alpha
 from propsched.design.requirements import Requirements, load_requirements
@@ -114,6 +115,8 @@ MIL_MAXITER = 60
 #: most designs evaluated at once with Reynolds-dependent polars
 #: (:meth:`DesignProblem.design_blocks`): ~5 MB each, ~10 MB at the peak of building them
 DESIGN_BLOCK = 25
+#: airfoil combinations whose section stall data a problem keeps (DesignProblem.section_stall)
+STALL_CACHE = 4096
 
 #: objective value given to pymoo where an objective cannot be computed (the design is then
 #: infeasible, so constraint-dominance never compares it by objectives) [W or J]
@@ -292,6 +295,7 @@ class DesignProblem(Problem):
         self.atm_design = isa(self.dp.altitude)
         self.record = record
         self.records: list[Evaluation] = []
+        self._stall_cache: dict[bytes, np.ndarray] = {}  # section_stall per airfoil combination
 
     def _candidate_rows(self, station: int, airfoils) -> np.ndarray:
         return candidate_rows(self.req, self.db, station, airfoils)
@@ -394,11 +398,32 @@ class DesignProblem(Problem):
         lv = database_levels(self.db)
         af = self.db.polar_airfoil[polar_index]
         rows = lv.rows[af]  # (N, 4, L)
+        mach = self._station_mach(af, model)
         return DesignPointPolars(self.weights, lv.cl[rows], lv.cd[rows],
                                  np.swapaxes(lv.trusted_min[rows], -1, -2),
                                  np.swapaxes(lv.trusted_max[rows], -1, -2), alpha,
-                                 log_levels(lv.re), self._station_mach(af, model),
-                                 model if model != "off" else "karman-tsien")
+                                 log_levels(lv.re), mach,
+                                 model if model != "off" else "karman-tsien",
+                                 stall=None if mach is None else self.section_stall(af))
+
+    def section_stall(self, af) -> np.ndarray:
+        """Stall data (4, N, S, L) of the Reynolds-dependent sections of station airfoils
+        ``af`` (N, 4) (:func:`propsched.design.blade.section_stall`): they depend on the
+        airfoils alone, which the Reynolds repair keeps, so each combination is computed once
+        (kept for the last :data:`STALL_CACHE` combinations, ~8 kB each)."""
+        lv = database_levels(self.db)
+        keys = [row.tobytes() for row in np.ascontiguousarray(af, dtype=np.int64)]
+        cache = self._stall_cache
+        new = [k for k in dict.fromkeys(keys) if k not in cache]
+        if new:
+            if len(cache) + len(new) > STALL_CACHE:
+                cache.clear()
+            rows = lv.rows[np.array([np.frombuffer(k, dtype=np.int64) for k in new])]
+            stall = section_stall(self.weights, lv.cl[rows],
+                                  np.swapaxes(lv.trusted_min[rows], -1, -2),
+                                  np.swapaxes(lv.trusted_max[rows], -1, -2))
+            cache.update((k, stall[:, i]) for i, k in enumerate(new))
+        return np.stack([cache[k] for k in keys], axis=1)
 
     def _build_level_table(self, af, model: str) -> PolarTable:
         lv = database_levels(self.db)
@@ -408,7 +433,8 @@ class DesignProblem(Problem):
         grid = np.full((n, 4), ALPHA_GRID_RAD[0]), np.full((n, 4), ALPHA_GRID_RAD[-1])
         return mix_levels(self.weights, lv.cl[rows], lv.cd[rows], *grid,
                           np.swapaxes(lv.trusted_min[rows], -1, -2),
-                          np.swapaxes(lv.trusted_max[rows], -1, -2), mach, lv.re, model)
+                          np.swapaxes(lv.trusted_max[rows], -1, -2), mach, lv.re, model,
+                          stall=self.section_stall(af))
 
     # ------------------------------------------------------------------ evaluation
     def mil_batch(self, X, design_point_only: bool = False):
