@@ -89,7 +89,7 @@ from propsched.design.blade import (
     reynolds_cells,
     section_stall,
 )
-from propsched.design.mil import design_mil, max_ld_alpha
+from propsched.design.mil import MILResult, design_mil, max_ld_alpha
 from propsched.design.requirements import Requirements, load_requirements
 from propsched.errors import UserError
 from propsched.geometry import N_SECTIONS, blend_weights, mix_levels
@@ -115,6 +115,11 @@ MIL_MAXITER = 60
 #: most designs evaluated at once with Reynolds-dependent polars
 #: (:meth:`DesignProblem.design_blocks`): ~5 MB each, ~10 MB at the peak of building them
 DESIGN_BLOCK = 25
+#: the per-design arrays of a MIL result (all but the batch's iteration count and extras)
+MIL_ROW_FIELDS = tuple(f.name for f in fields(MILResult) if f.name not in ("iterations",
+                                                                             "extra"))
+#: designs whose MIL result a problem keeps for the evaluation after the Reynolds repair
+MIL_KEPT = 4096
 #: airfoil combinations whose section stall data a problem keeps (DesignProblem.section_stall)
 STALL_CACHE = 4096
 
@@ -296,6 +301,7 @@ class DesignProblem(Problem):
         self.record = record
         self.records: list[Evaluation] = []
         self._stall_cache: dict[bytes, np.ndarray] = {}  # section_stall per airfoil combination
+        self._mil_kept: dict = {}  # run configuration -> design -> kept MIL result (mil_batch)
 
     def _candidate_rows(self, station: int, airfoils) -> np.ndarray:
         return candidate_rows(self.req, self.db, station, airfoils)
@@ -437,19 +443,53 @@ class DesignProblem(Problem):
                           stall=self.section_stall(af))
 
     # ------------------------------------------------------------------ evaluation
-    def mil_batch(self, X, design_point_only: bool = False):
+    def mil_batch(self, X, design_point_only: bool = False, keep: bool = False):
         """The MIL designs of a batch at the design point: ``(decoded, geometry, table, mil,
         mil_ok, station_re)`` (station_re (N, 4), nan where no MIL blade).
         ``design_point_only``: with Reynolds-dependent polars the table is the polars at the
         design angles only (:class:`DesignPointPolars`), which is all the MIL design
         evaluates (the Reynolds repair, and the evaluation, which builds the whole table for
-        the designs with a MIL blade only)."""
+        the designs with a MIL blade only). ``keep``: with Reynolds-dependent polars the
+        designs' MIL results are kept for the next call without ``keep`` on the same designs
+        under the same run configuration, which takes them and returns ``table`` None (the
+        Reynolds repair's last pass designs the designs the evaluation designs again; a
+        design's MIL result is a function of that design and the configuration only, and the
+        evaluation reads ``table`` only for its type)."""
+        cfg = current_config()
+        if not (design_point_only and cfg.reynolds == "flight"):
+            return self._mil_batch(X, design_point_only)
+        keys = [row.tobytes() for row in np.asarray(np.rint(X), dtype=np.int64)]
+        kept = self._mil_kept.setdefault(cfg, {})
+        if not keep and keys and all(k in kept for k in keys):
+            rows = [kept.pop(k) for k in keys]
+            mil = MILResult(**{f: np.stack([r[0][f] for r in rows]) for f in MIL_ROW_FIELDS},
+                            iterations=max(r[0]["iterations"] for r in rows))
+            return (*self._layout(X), None, mil, np.array([r[1] for r in rows]),
+                    np.stack([r[2] for r in rows]))
+        out = self._mil_batch(X, design_point_only)
+        if keep:
+            if sum(map(len, self._mil_kept.values())) + len(keys) > MIL_KEPT:
+                self._mil_kept.clear()
+                kept = self._mil_kept.setdefault(cfg, {})
+            mil, mil_ok, st_re = out[3:]
+            for i, k in enumerate(keys):
+                row = {f: getattr(mil, f)[i] for f in MIL_ROW_FIELDS}
+                row["iterations"] = mil.iterations
+                kept[k] = (row, mil_ok[i], st_re[i])
+        return out
+
+    def _layout(self, X):
+        """Decoded variables ``(idx, D, B, h, rpm)`` and blade layout ``(R, r/R, r, dr)``."""
         idx, D, B, h, rpm = self.decode(X)
         S = self.n_sections
         R = 0.5 * D
         r_over_R = h[:, None] + (1.0 - h[:, None]) * self.t[None, :]
         r = R[:, None] * r_over_R
         dr = (R * (1.0 - h) / S)[:, None] * np.ones(S)
+        return (idx, D, B, h, rpm), (R, r_over_R, r, dr)
+
+    def _mil_batch(self, X, design_point_only: bool):
+        (idx, D, B, h, rpm), (R, r_over_R, r, dr) = self._layout(X)
         alpha_d = self.alpha_design[idx] @ self.weights.T  # (N, S)
         cfg = current_config()
         if design_point_only and cfg.reynolds == "flight":
@@ -657,7 +697,7 @@ class DesignProblem(Problem):
         other points) as a rotor polar: the batch's table rows, or with Reynolds-dependent
         polars (whose MIL design needed the design angles only, :class:`DesignPointPolars`)
         the whole Reynolds-dependent table of those designs alone."""
-        if isinstance(table, DesignPointPolars):
+        if table is None or isinstance(table, DesignPointPolars):
             full = self.section_table(idx[ok_i])
             return case_polars(full, np.arange(ok_i.size))
         return case_polars(table, ok_i)
@@ -717,7 +757,7 @@ class DesignProblem(Problem):
             return np.concatenate([self.snap_reynolds(X[b], n_iter) for b in blocks])
         db = self.db
         for _ in range(n_iter):
-            *_, mil_ok, st_re = self.mil_batch(X, design_point_only=True)
+            *_, mil_ok, st_re = self.mil_batch(X, design_point_only=True, keep=True)
             idx = self.polar_rows(X)
             with np.errstate(invalid="ignore", divide="ignore"):
                 want = np.argmin(np.abs(np.log(st_re[..., None] / self.re_sorted)), axis=-1)
