@@ -87,3 +87,23 @@ def test_cached_section_stall_is_the_tables_own(problem):
     m = rng.uniform(0.1, 0.8, re.shape)
     for g, w in zip(given(alpha, m, re), own(alpha, m, re), strict=True):
         np.testing.assert_allclose(g, w, rtol=1e-14, atol=1e-15)
+
+
+def test_evaluation_after_the_repair_equals_a_fresh_one(problem):
+    """The evaluation takes the MIL results the Reynolds repair kept (mil_batch keep=True):
+    its objectives and constraints equal those of a problem that designs again (exact: a
+    design's MIL result depends on that design alone)."""
+    rng = np.random.default_rng(10)
+    X = problem.on_grid(np.array([rng.integers(problem.xl, problem.xu + 1) for _ in range(6)]))
+    X = problem.snap_reynolds(X)
+    problem.mil_batch(X, design_point_only=True, keep=True)
+    taken = problem.mil_batch(X, design_point_only=True)
+    assert taken[2] is None  # the kept results: no design-point table rebuilt
+    fresh = problem._mil_batch(X, True)
+    for name in ("chord", "twist", "power", "re", "tc_ratio", "converged"):
+        np.testing.assert_array_equal(getattr(taken[3], name), getattr(fresh[3], name))
+    problem.mil_batch(X, design_point_only=True, keep=True)
+    kept = problem.evaluate_batch(X)
+    again = problem.evaluate_batch(X)  # nothing kept now: designed afresh
+    np.testing.assert_array_equal(kept.F, again.F)
+    np.testing.assert_array_equal(kept.G, again.G)
