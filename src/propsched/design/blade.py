@@ -57,10 +57,11 @@ class DesignPointPolars:
     reynolds_dependent = True
 
     def __init__(self, weights, cl, cd, trusted_min, trusted_max, alpha, log_re,
-                 section_mach=None, compressibility="karman-tsien"):
+                 section_mach=None, compressibility="karman-tsien", stall=None):
         """``weights`` (S, K); station tables ``cl, cd`` (N, K, L, n_alpha); station trusted
-        ranges (N, L, K); ``alpha`` (N, S); ``section_mach``: (N, S) SectionMach or None."""
-        from propsched.polars import ALPHA_GRID_RAD, stall_stats
+        ranges (N, L, K); ``alpha`` (N, S); ``section_mach``: (N, S) SectionMach or None;
+        ``stall``: the sections' :func:`section_stall` (4, N, S, L) if already known."""
+        from propsched.polars import ALPHA_GRID_RAD
         from propsched.reynolds import pchip_slopes
 
         grid = ALPHA_GRID_RAD
@@ -74,62 +75,81 @@ class DesignPointPolars:
         at = (np.arange(n)[:, None, None, None, None], np.arange(k_st)[None, None, :, None, None],
               np.arange(n_lev)[None, None, None, :, None], cols)
         # (N, S, L, 2): the sections' lift and drag at the two angles, their ln-Re slopes
-        self._cl = np.einsum("sk,nskla->nsla", weights, cl[at])
-        self._cd = np.einsum("sk,nskla->nsla", weights, cd[at])
-        self._mcl = pchip_slopes(log_re, self._cl, -2)
-        self._mcd = pchip_slopes(log_re, self._cd, -2)
-        used = (weights > 1e-12)[:, None, :]  # (S, 1, K)
+        sec_cl = np.einsum("sk,nskla->nsla", weights, cl[at])
+        sec_cd = np.einsum("sk,nskla->nsla", weights, cd[at])
+        # (N, S, L, 2, 4): (cl, m_cl, cd, m_cd) at the two angles, one gather per level
+        self._rows = np.stack([sec_cl, pchip_slopes(log_re, sec_cl, -2), sec_cd,
+                               pchip_slopes(log_re, sec_cd, -2)], axis=-1)
         self.log_re = log_re
-        lo = np.max(np.where(used, trusted_min[..., None, :, :], -np.inf), axis=-1)  # (N, S, L)
-        hi = np.min(np.where(used, trusted_max[..., None, :, :], np.inf), axis=-1)
         self.section_mach = None
         if section_mach is not None:
             from propsched.compressibility import SectionMach
 
             self.section_mach = SectionMach(*(np.asarray(a, dtype=float)[:, None, :] for a in (
                 section_mach.thickness, section_mach.kappa, section_mach.mach_ref)))
-            self._stall = stall_stats(np.einsum("sk,nkla->nsla", weights, cl), lo, hi)
+            # (N, S, L, 4): the stall data of each level, gathered like the polars
+            if stall is None:
+                stall = section_stall(weights, cl, trusted_min, trusted_max)
+            self._stall = np.moveaxis(stall, 0, -1).copy()
         self.compressibility = compressibility
 
     def take(self, k) -> DesignPointPolars:
         """The polars of designs ``k`` (a view-like copy of their rows)."""
         out = copy.copy(self)
-        for name in ("alpha", "_frac", "_cl", "_cd", "_mcl", "_mcd"):
+        for name in ("alpha", "_frac", "_rows"):
             setattr(out, name, getattr(self, name)[k])
         if self.section_mach is not None:
             m = self.section_mach
             out.section_mach = type(m)(m.thickness[k], m.kappa[k], m.mach_ref[k])
-            out._stall = self._stall[:, k]
+            out._stall = self._stall[k]
         return out
 
     def __call__(self, alpha, mach=None, re=None):
         """``(cl, cd)`` (N, 1, S) at the design angles ``alpha`` (N, 1, S) (a ValueError for
         other angles), element Mach ``mach`` and Reynolds numbers ``re`` (N, 1, S)."""
         from propsched.compressibility import compressible
-        from propsched.polars import level_values
-        from propsched.reynolds import hermite_weights, locate
+        from propsched.reynolds import hermite_weights, linear_weights, locate
 
         if not np.array_equal(np.broadcast_to(alpha, self._frac.shape), self.alpha[:, None]):
             raise ValueError("DesignPointPolars holds the polars at its design angles only")
         pos = locate(self.log_re, re)
-        j = pos.j[..., 0, :, None, None]  # (N, S, 1, 1)
-        w0, w1, v0, v1 = hermite_weights(pos)
-        f = self._frac
+        j = pos.j[:, 0, :]  # (N, S)
+        w0, w1, v0, v1 = (w[:, 0, :] for w in hermite_weights(pos))
+        f = self._frac[:, 0, :, None]
+        n, s = j.shape
+        rows = self._rows.reshape(n * s, *self._rows.shape[2:])  # (N S, L, 2, 4)
+        flat = np.arange(n * s).reshape(n, s)
 
-        def at(table, level):  # (N, 1, S): linear between the two angles at a level
-            t = np.take_along_axis(table, level, axis=2)[:, :, 0, :]  # (N, S, 2)
-            return (t[..., 0] + f[:, 0, :] * (t[..., 1] - t[..., 0]))[:, None, :]
+        def at(level):  # (N, S, 4): linear between the two angles at a level
+            t = rows[flat, level]  # (N, S, 2, 4)
+            return t[..., 0, :] + f * (t[..., 1, :] - t[..., 0, :])
 
-        def mixed(table, slopes):
-            return (w0 * at(table, j) + w1 * at(table, j + 1) + v0 * at(slopes, j)
-                    + v1 * at(slopes, j + 1))
-
-        cl, cd = mixed(self._cl, self._mcl), np.maximum(mixed(self._cd, self._mcd), 1e-6)
+        lo, hi = at(j), at(j + 1)
+        cl = (w0 * lo[..., 0] + w1 * hi[..., 0] + v0 * lo[..., 1] + v1 * hi[..., 1])[:, None]
+        cd = np.maximum(w0 * lo[..., 2] + w1 * hi[..., 2] + v0 * lo[..., 3] + v1 * hi[..., 3],
+                        1e-6)[:, None]
         if mach is None or self.section_mach is None:
             return cl, cd
-        stall = level_values(self.log_re, self._stall[:, :, None], re)
+        # the stall data linear in ln Re at the same levels (as polars.level_values)
+        lo, hi = (self._stall.reshape(n * s, *self._stall.shape[2:])[flat, lev]
+                  for lev in (j, j + 1))  # (N, S, 4)
+        w0, w1 = linear_weights(pos)
+        stall = list(np.moveaxis(w0[:, 0, :, None] * lo + w1[:, 0, :, None] * hi, -1, 0)[
+            :, :, None, :])
         return compressible(cl, cd, mach, self.section_mach, model=self.compressibility,
                             stall=(alpha, *stall))
+
+
+def section_stall(weights, cl, trusted_min, trusted_max) -> np.ndarray:
+    """Stall data (4, N, S, L) (:func:`propsched.polars.stall_stats`) of the sections mixed
+    by ``weights`` (S, K) from station tables ``cl`` (N, K, L, n_alpha) at every Re level,
+    within the intersection of the mixed stations' trusted ranges (N, L, K)."""
+    from propsched.polars import stall_stats
+
+    used = (weights > 1e-12)[:, None, :]  # (S, 1, K)
+    lo = np.max(np.where(used, trusted_min[..., None, :, :], -np.inf), axis=-1)  # (N, S, L)
+    hi = np.min(np.where(used, trusted_max[..., None, :, :], np.inf), axis=-1)
+    return stall_stats(np.einsum("sk,nkla->nsla", weights, cl), lo, hi)
 
 
 def chord_peak(c_over_R: np.ndarray, *, variation_tol: float = PEAK_VARIATION_TOL,
