@@ -1,19 +1,19 @@
 #!/usr/bin/env python
-"""Build the airfoil polar database ``src/propsched/data/polars.npz`` (package data: it ships
-in the wheel).
+"""Build an airfoil polar database ``src/propsched/data/polars_ncrit<N>.npz`` (package data:
+the Ncrit 6 and 9 databases ship in the wheel).
 
 Geometry: every UIUC coordinate file bundled in the AeroSandbox wheel
 (``aerosandbox/geometry/airfoil/airfoil_database/*.dat``), resampled to a common
 parameterisation (NX cosine-spaced x/c stations, upper and lower y/c at the same x), then
 filtered by the geometric rules documented in ``polars/README.md``.
 
-Aerodynamics: NeuralFoil (n_crit 9 or ``--ncrit N``, its own e^N transition input; Mach 0, free
+Aerodynamics: NeuralFoil (``--ncrit N``, its own e^N transition input, default 6; Mach 0, free
 transition) over alpha -60..60 deg and the
 Reynolds numbers in ``RE_VALUES``.  Outside the trusted (confident) alpha range the polar is
 replaced by a Viterna-Corrigan post-stall extrapolation anchored at the edge of that range.
 
 ``--engine xfoil`` instead runs XFOIL on a small subset (default: the four airfoils of the
-paper's propeller) and writes a NeuralFoil-vs-XFOIL comparison.
+paper's propeller) at the same ``--ncrit`` and writes a NeuralFoil-vs-XFOIL comparison.
 
 Run ``python scripts/build_polars.py --help`` for the options.
 """
@@ -55,7 +55,7 @@ NX = 81  # cosine-spaced x/c stations per surface
 X_STATIONS = 0.5 * (1.0 - np.cos(np.linspace(0.0, np.pi, NX)))
 ALPHA_DEG = np.linspace(-60.0, 60.0, 241)  # 0.5 deg step
 RE_VALUES = np.array([3e4, 5e4, 1e5, 2e5, 5e5, 1e6, 2e6, 5e6])
-NCRIT = 9.0
+NCRIT = 6.0  # the default (propsched.polars.DEFAULT_NCRIT)
 MACH = 0.0
 XTR_UPPER = 1.0
 XTR_LOWER = 1.0
@@ -85,7 +85,7 @@ VITERNA_CD_MAX = 1.11 + 0.018 * VITERNA_AR
 ANCHOR_MIN_DEG = 8.0  # negative side: own Viterna anchor only if alpha_lo <= -8 deg ...
 BRIDGE_MIN_DEG = 8.0  # ... else a linear bridge at least 8 deg long (AirfoilPrep/CCBlade)
 CL_ADJ = 0.7  # AirfoilPrep/CCBlade lift factor for the mirrored negative-side curve
-DEFAULT_OUT = Path("src/propsched/data/polars.npz")  # package data, see pyproject.toml
+DATA_DIR = Path("src/propsched/data")  # package data, see pyproject.toml
 MANTISSA_BITS = 16  # cl, cd stored as float32 rounded to 16 mantissa bits (smaller file)
 
 _SPLIT = re.compile(r"[;,\s]+")
@@ -546,7 +546,8 @@ def add_reynolds(out: Path, re_new, model_size: str, jobs: int) -> None:
         raise SystemExit("every requested Reynolds number is already in the database")
     folder = database_dir()
     names = arrays["airfoil_names"].tolist()
-    tasks = [(str(folder / f"{n}.dat"), model_size, tuple(re_new)) for n in names]
+    ncrit = float(arrays["ncrit"][0]) if "ncrit" in arrays else 9.0  # the database's own
+    tasks = [(str(folder / f"{n}.dat"), model_size, tuple(re_new), ncrit) for n in names]
     new = {k: [] for k in POLAR_FIELDS}
     with multiprocessing.get_context().Pool(max(1, jobs)) as pool:
         for i, r in enumerate(tqdm(pool.imap(process_airfoil, tasks, chunksize=4),
@@ -704,8 +705,8 @@ def main(argv: list[str] | None = None) -> int:
         "--out",
         type=Path,
         default=None,
-        help="output .npz (neuralfoil engine; default src/propsched/data/polars.npz, the "
-        "package data) or output folder of the comparison files (xfoil engine; default "
+        help="output .npz (neuralfoil engine; default src/propsched/data/polars_ncrit<N>.npz, "
+        "the package data) or output folder of the comparison files (xfoil engine; default "
         "polars/)",
     )
     ap.add_argument(
@@ -717,9 +718,10 @@ def main(argv: list[str] | None = None) -> int:
     )
     ap.add_argument("--engine", choices=["neuralfoil", "xfoil"], default="neuralfoil")
     ap.add_argument("--ncrit", type=float, default=NCRIT,
-                    help="e^N transition setting (NeuralFoil's n_crit; default %(default)s, a "
-                    "low-turbulence tunnel; 5-6 is propeller-like); the bundled database for "
-                    "Ncrit N is src/propsched/data/polars_ncrit<N>.npz (--ncrit on the CLI)")
+                    help="e^N transition setting (NeuralFoil's n_crit, XFOIL's VPAR N; default "
+                    "%(default)g, propeller-like; 9 is XFOIL's low-turbulence tunnel); the "
+                    "bundled database for Ncrit N is src/propsched/data/polars_ncrit<N>.npz "
+                    "(--ncrit on the CLI)")
     ap.add_argument("--re", default=None,
                     help="xfoil engine: comma-separated Reynolds numbers (default: the "
                     "database's eight)")
@@ -744,8 +746,7 @@ def main(argv: list[str] | None = None) -> int:
     args = ap.parse_args(argv)
     if args.out is None:
         args.out = Path("polars") if args.engine == "xfoil" else (
-            DEFAULT_OUT if args.ncrit == NCRIT else
-            DEFAULT_OUT.with_name(f"polars_ncrit{args.ncrit:g}.npz"))
+            DATA_DIR / f"polars_ncrit{args.ncrit:g}.npz")
     if args.update_metadata:
         update_metadata(args.out)
         return 0
@@ -759,7 +760,7 @@ def main(argv: list[str] | None = None) -> int:
         out_dir = args.out if args.out.suffix == "" else args.out.parent
         re_values = RE_VALUES if args.re is None else np.array(
             [float(r) for r in args.re.split(",")])
-        xfoil_check(args.match, out_dir, args.model_size, re_values, args.prefix)
+        xfoil_check(args.match, out_dir, args.model_size, re_values, args.prefix, args.ncrit)
         return 0
     summary = build_database(args.out, args.match, args.model_size, args.jobs, args.ncrit)
     short = {

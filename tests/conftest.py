@@ -226,8 +226,9 @@ def no_leaked_run_configuration():
 
 
 #: the polar physics before issue 22 (the paper's station Re, Prandtl-Glauert on the whole
-#: table): the setting some tests' constructed cases and expected figures were derived with
-FORMER_POLARS = RunConfig(reynolds="station", compressibility="prandtl-glauert")
+#: table, the Ncrit-9 database): the setting some tests' constructed cases and expected
+#: figures were derived with
+FORMER_POLARS = RunConfig(reynolds="station", compressibility="prandtl-glauert", ncrit=9.0)
 
 
 @pytest.fixture

@@ -23,3 +23,17 @@ def test_polars_show_unknown_airfoil_suggests_names(capsys):
     assert main(["polars", "show", "naca65321"]) == 2
     err = capsys.readouterr().err
     assert "unknown airfoil" in err and "did you mean" in err
+
+
+def test_polars_list_names_the_transition_setting_and_how_to_build_another(capsys):
+    """Both bundled transition settings are browsable; an unbundled one is a user error that
+    names the bundled ones and the build command."""
+    assert main(["polars", "list", "--match", "naca4412"]) == 0
+    out = capsys.readouterr().out
+    assert "polars_ncrit6.npz (Ncrit 6," in out and "--ncrit 6 (default) or 9" in out
+    assert main(["polars", "list", "--match", "naca4412", "--ncrit", "9"]) == 0
+    assert "polars_ncrit9.npz (Ncrit 9," in capsys.readouterr().out
+    assert main(["polars", "list", "--ncrit", "5"]) == 2
+    err = capsys.readouterr().err
+    assert "no bundled polar database for Ncrit 5" in err and "Ncrit 6 and 9" in err
+    assert "scripts/build_polars.py --ncrit 5" in err

@@ -1,5 +1,6 @@
-"""Checks of the committed airfoil polar database ``src/propsched/data/polars.npz`` (the
-package data the installed propsched opens).
+"""Checks of the committed airfoil polar databases ``src/propsched/data/polars_ncrit6.npz``
+(the default) and ``polars_ncrit9.npz`` (the package data the installed propsched opens);
+every check runs on both.
 
 Needs only numpy and the committed file (no AeroSandbox / NeuralFoil).  The physical checks
 compare against independent references (thin-airfoil theory, symmetry, flat-plate / post-stall
@@ -11,16 +12,20 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from propsched.polars import bundled_database_path
+from propsched.polars import BUNDLED_NCRITS, bundled_database_path
 
-DB = bundled_database_path()
 PAPER_AIRFOILS = ("fx74cl6140", "nplx", "naca653218", "m5")
 RE_VALUES = (3e4, 5e4, 1e5, 2e5, 5e5, 1e6, 2e6, 5e6)
 
 
+@pytest.fixture(scope="module", params=BUNDLED_NCRITS, ids=lambda n: f"ncrit{n:g}")
+def ncrit(request):
+    return request.param
+
+
 @pytest.fixture(scope="module")
-def db():
-    with np.load(DB, allow_pickle=False) as z:  # must not need pickle
+def db(ncrit):
+    with np.load(bundled_database_path(ncrit), allow_pickle=False) as z:  # no pickle needed
         return {k: z[k] for k in z.files}  # materialise every array
 
 
@@ -32,13 +37,13 @@ def _polar(db, name, re):
     return int(ip[0])
 
 
-def test_file_small_and_no_object_arrays(db):
-    assert DB.stat().st_size < 30e6
+def test_file_small_and_no_object_arrays(db, ncrit):
+    assert bundled_database_path(ncrit).stat().st_size < 30e6
     for k, v in db.items():
         assert v.dtype != object, k
         assert v.dtype.kind in "fiuU", (k, v.dtype)
     assert int(db["format_version"][0]) == 1
-    assert float(db["ncrit"][0]) == 9.0
+    assert float(db["ncrit"][0]) == ncrit
 
 
 def test_shapes_consistent(db):

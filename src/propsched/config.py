@@ -48,8 +48,10 @@ class RunConfig:
     """Physics choices of a run (see the module docstring).
 
     ``polars``: a polar database file (None: the bundled one for ``ncrit``); ``ncrit``: the
-    e^N transition setting of the bundled database to use (None: the default database, Ncrit
-    9); ``compressibility``: one of :data:`COMPRESSIBILITY_MODELS`; ``reynolds``: one of
+    e^N transition setting of the bundled database to use (None: the default, Ncrit 6,
+    "propeller-like", chosen from the measured-propeller comparison; 9: XFOIL's
+    low-turbulence tunnel; both ship, :data:`propsched.polars.BUNDLED_NCRITS`);
+    ``compressibility``: one of :data:`COMPRESSIBILITY_MODELS`; ``reynolds``: one of
     :data:`REYNOLDS_MODES`.
 
     Numerics and resources of the mission NLP (results do not depend on them): ``jit``
@@ -85,8 +87,9 @@ class RunConfig:
         return replace(self, **changes)
 
 
-#: the paper's physics: Mach-0 polars at each station's fixed Reynolds number
-PAPER = RunConfig(compressibility="off", reynolds="station")
+#: the paper's physics: Mach-0 polars at each station's fixed Reynolds number, from the
+#: Ncrit-9 database the bundled propeller (``paper_propeller.json``) was designed with
+PAPER = RunConfig(compressibility="off", reynolds="station", ncrit=9.0)
 
 _PROCESS = [RunConfig()]
 _CURRENT: ContextVar[RunConfig | None] = ContextVar("propsched_run_config", default=None)

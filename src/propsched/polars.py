@@ -1,6 +1,6 @@
-"""Airfoil polars: the shipped database (package data ``propsched/data/polars.npz``, found
-through :mod:`importlib.resources`), user polar CSVs, and the tabulated section polars the BEM
-evaluates.
+"""Airfoil polars: the shipped databases (package data ``propsched/data/polars_ncrit6.npz``,
+the default, and ``polars_ncrit9.npz``, found through :mod:`importlib.resources`), user polar
+CSVs, and the tabulated section polars the BEM evaluates.
 
 Every polar lives on one uniform angle-of-attack grid (the database grid, -60..60 deg in
 0.5 deg steps), so that the polars of many sections and many designs can be stacked into one
@@ -46,19 +46,24 @@ from propsched.reynolds import (
 ALPHA_GRID_DEG = np.linspace(-60.0, 60.0, 241)
 ALPHA_GRID_RAD = np.radians(ALPHA_GRID_DEG)
 
-#: file name of the database shipped as package data in ``propsched/data/`` (Ncrit 9)
-BUNDLED_DATABASE = "polars.npz"
-#: Ncrit of :data:`BUNDLED_DATABASE`
-BUNDLED_NCRIT = 9.0
+#: transition settings (e^N Ncrit) whose full database ships as package data in
+#: ``propsched/data/`` (:func:`bundled_database_name`): 6 "propeller-like" (free-stream and
+#: blade-wake turbulence; the setting that reproduces measured propellers,
+#: docs/theory/polars.md "Transition setting") and 9, XFOIL's standard low-turbulence tunnel
+BUNDLED_NCRITS = (6.0, 9.0)
+#: the transition setting of a run that names none (``RunConfig.ncrit`` None)
+DEFAULT_NCRIT = 6.0
+#: how to build a database for another transition setting (error messages, ``polars`` help)
+BUILD_HINT = ("from a propsched source checkout, `python scripts/build_polars.py --ncrit {n:g} "
+              "--out polars_ncrit{n:g}.npz` (needs the 'polars' extra: neuralfoil, "
+              "aerosandbox), then give it as polars=polars_ncrit{n:g}.npz")
 
 
 def bundled_database_name(ncrit: float | None = None) -> str:
-    """File name of the bundled database for transition setting ``ncrit`` (None or 9: the
-    default ``polars.npz``; else ``polars_ncrit<N>.npz``, built by ``scripts/build_polars.py
-    --ncrit N``)."""
-    if ncrit is None or ncrit == BUNDLED_NCRIT:
-        return BUNDLED_DATABASE
-    return f"polars_ncrit{ncrit:g}.npz"
+    """File name of the bundled database for transition setting ``ncrit`` (None: the
+    default :data:`DEFAULT_NCRIT`): ``polars_ncrit<N>.npz``, built by
+    ``scripts/build_polars.py --ncrit N``."""
+    return f"polars_ncrit{(DEFAULT_NCRIT if ncrit is None else ncrit):g}.npz"
 
 
 def bundled_database_path(ncrit: float | None = None) -> Path:
@@ -89,11 +94,12 @@ def resolve_database_path(path: str | os.PathLike | None = None,
     found = Path(path) if path is not None else default_database_path(cfg)
     if found.is_file():
         return found
-    if not given and cfg.ncrit not in (None, BUNDLED_NCRIT):
-        raise UserError(f"no bundled polar database for Ncrit {cfg.ncrit:g} ({found.name}); "
-                        f"build it with `python scripts/build_polars.py --ncrit {cfg.ncrit:g} "
-                        f"--out {found}` or give a database as polars=FILE",
-                        parameters=("polars",))
+    if not given and cfg.ncrit not in (None, *BUNDLED_NCRITS):
+        bundled = " and ".join(f"{n:g}" for n in BUNDLED_NCRITS)
+        raise UserError(f"no bundled polar database for Ncrit {cfg.ncrit:g} (propsched ships "
+                        f"Ncrit {bundled}); use ncrit {bundled.replace(' and ', ' or ')}, "
+                        f"or build one: {BUILD_HINT.format(n=cfg.ncrit)}",
+                        parameters=("ncrit", "polars"))
     if not given:
         raise UserError(f"the polar database shipped with propsched is missing ({found}); "
                         "reinstall propsched, or give a database as polars=FILE "
@@ -133,6 +139,8 @@ class AirfoilCatalogue:
     airfoil_camber: np.ndarray
     polar_airfoil: np.ndarray
     polar_re: np.ndarray
+    #: the e^N transition setting the database was built with
+    ncrit: float = 9.0
 
     @property
     def n_polars(self) -> int:
@@ -148,6 +156,8 @@ def load_catalogue(path: str | os.PathLike | None = None) -> AirfoilCatalogue:
     try:
         with open_polar_database(found) as data:  # members are read (and checked) on access
             arrays = {k: data[k] for k in names}
+            if "ncrit" in data.files:
+                arrays["ncrit"] = float(data["ncrit"][0])
     except (OSError, ValueError, KeyError) as exc:
         raise UserError(f"{found}: not a readable polar database ({exc})") from None
     return AirfoilCatalogue(path=found, **arrays)
@@ -405,7 +415,8 @@ class PolarDatabase:
             self.cl_max = data["cl_max"].astype(float)
             self.re_values = np.unique(data["re_values"].astype(float))
             #: the e^N transition setting the database was built with
-            self.ncrit = float(data["ncrit"][0]) if "ncrit" in data.files else BUNDLED_NCRIT
+            self.ncrit = float(data["ncrit"][0]) if "ncrit" in data.files else 9.0  # before
+            # the key existed every database was built at NeuralFoil's default n_crit 9
             alpha = data["alpha_deg"].astype(float)
             n_af = self.airfoil_names.size
             self.airfoil_korn_kappa = (data["airfoil_korn_kappa"].astype(float)

@@ -96,9 +96,11 @@ def add_compressibility_option(p: argparse.ArgumentParser) -> None:
                         "station = the paper's fixed 're' of each station in the propeller "
                         "file")
     p.add_argument("--ncrit", type=number, default=None,
-                   help="transition setting (e^N Ncrit) of the bundled polar database: 9 "
-                        "(default, low-turbulence tunnel) or a database built with "
-                        "scripts/build_polars.py --ncrit N (docs/theory/polars.md)")
+                   help="transition setting (e^N Ncrit) of the bundled polar database: 6 "
+                        "(default, propeller-like: matches measured propellers) or 9 "
+                        "(XFOIL's low-turbulence tunnel); another N: build its database with "
+                        "scripts/build_polars.py --ncrit N and give it with --polars "
+                        "(docs/theory/polars.md)")
 
 
 def number_list(text: str) -> list[float]:

@@ -37,7 +37,7 @@ FLAGS = {
     "past_tip_mach": "--baseline-past-tip-mach", "bands": "--nogo", "mode": "--mode",
     "objective": "--objective", "powertrain": "--powertrain",
     # the run's physics and resources (config.RunConfig)
-    "compressibility": "--compressibility", "polars": "--polars",
+    "compressibility": "--compressibility", "polars": "--polars", "ncrit": "--ncrit",
 }
 
 

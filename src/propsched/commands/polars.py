@@ -22,6 +22,7 @@ def add_arguments(p) -> None:
     q.add_argument("--match", default=None,
                    help="only airfoils whose name or title contains this text, any case "
                         "(default: all)")
+    _add_ncrit_option(q)
     q.set_defaults(func=run_list)
     q = psub.add_parser("show", help="print (and plot) the polars of one airfoil",
                         formatter_class=HelpFormatter,
@@ -30,7 +31,28 @@ def add_arguments(p) -> None:
     q.add_argument("name", help="airfoil name, any case, e.g. naca653218")
     q.add_argument("--plot", default=None,
                    help="save a cl/cd/L-D plot to this PNG (default: no plot)")
+    _add_ncrit_option(q)
     q.set_defaults(func=run_show)
+
+
+def _ncrit(text: str) -> float:
+    """argparse type of ``--ncrit`` (a finite number; commands.common.number imports
+    pandas, which ``polars list`` does not need)."""
+    try:
+        value = float(text)
+    except ValueError:
+        value = math.nan
+    if not math.isfinite(value):
+        raise argparse.ArgumentTypeError(f"expected a finite number, got {text!r}")
+    return value
+
+
+def _add_ncrit_option(q) -> None:
+    q.add_argument("--ncrit", type=_ncrit, default=None,
+                   help="transition setting of the bundled database to browse: 6 (default, "
+                        "propeller-like) or 9 (low-turbulence tunnel); for another N build a "
+                        "database with scripts/build_polars.py --ncrit N and give it with "
+                        "--polars FILE")
 
 
 def run_list(args: argparse.Namespace) -> int:
@@ -52,7 +74,9 @@ def run_list(args: argparse.Namespace) -> int:
         count += 1
     if count == 0:
         raise UserError(f"no airfoil matches {args.match!r}")
-    print(f"{count} airfoil(s); database: {db.path} ({db.n_polars} polars)")
+    print(f"{count} airfoil(s); database: {db.path} (Ncrit {db.ncrit:g}, {db.n_polars} "
+          "polars); bundled: --ncrit 6 (default) or 9; another Ncrit: scripts/build_polars.py "
+          "--ncrit N, then --polars FILE")
     return 0
 
 
@@ -67,7 +91,7 @@ def run_show(args: argparse.Namespace) -> int:
     rows = np.flatnonzero(db.polar_airfoil == i)
     rows = rows[np.argsort(db.polar_re[rows])]
     print(f"{args.name}: {db.airfoil_title[i]}  t/c={db.airfoil_thickness[i]:.4f} "
-          f"camber={db.airfoil_camber[i]:.4f}")
+          f"camber={db.airfoil_camber[i]:.4f}  (Ncrit {db.ncrit:g}: {db.path.name})")
     print(f"{'Re':>10} {'trusted alpha [deg]':>22} {'alpha(L/D max)':>15} {'cl_max':>7} "
           f"{'cl(0)':>7} {'cd_min':>8}")
     zero = int(np.argmin(np.abs(ALPHA_GRID_DEG)))
