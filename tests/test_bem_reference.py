@@ -1,7 +1,10 @@
 """BEM against independent references: CCBlade's analytic propeller (code verification) and
-the UIUC wind-tunnel measurement of the APC Thin Electric 10x5 (validation)."""
+the UIUC wind-tunnel measurements of APC Thin Electric propellers (validation), with the
+measured-propeller polar and with the shipped polar database at the default settings."""
 
 import math
+import sys
+from pathlib import Path
 
 import numpy as np
 import pandas as pd
@@ -9,6 +12,12 @@ import pytest
 from bem_cases import DATA, apc_10x5_rotor, ccblade_rotor, sea_level_ops
 
 from propsched.bem import LossModel, analyze
+from propsched.config import RunConfig
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "scripts"))
+import compare_measured_props as measured_props
+
+sys.path.pop(0)
 
 NO_LOSS = LossModel(tip=False, hub=False)
 CASE = DATA / "ccblade_analytic_prop"
@@ -67,3 +76,46 @@ def test_bem_follows_apc_10x5_measurement_within_stated_error():
     # 5.5 % (CT) and 7.3 % (CP) and assert that level with a small margin
     assert ct_rms < 0.07
     assert cp_rms < 0.09
+
+
+def _default_and_measured_polar_errors(case):
+    """(CT, CP) RMS errors of one UIUC sweep with the measured-propeller polar (its one Re) and
+    with the shipped database at the default run settings (Ncrit 6, each element at its own
+    Re, Karman-Tsien)."""
+    sweep = case.measurements()
+    prop = case.propeller()
+    ref = measured_props.rms_errors(prop, sweep, case.rpm, RunConfig(reynolds="station"))
+    db_prop = measured_props.with_database_airfoil(prop, "naca4412", 5e4)
+    return ref, measured_props.rms_errors(db_prop, sweep, case.rpm, RunConfig()), db_prop, sweep
+
+
+def test_default_polars_meet_the_measured_polar_bar_on_the_apc_10x5():
+    """Issue 22's bar on the APC Thin Electric 10x5 at 5400 rpm: with the shipped database at
+    the default settings, CT and CP RMS errors within 1.5x those with the measured-propeller
+    polar (measured: CT 5.00 % against 5.09 %, CP 6.45 % against 6.51 %: 0.98x / 0.99x). The
+    low-turbulence Ncrit-9 database is not (CT 19.3 %, 3.8x: laminar separation at Re 5e4-1e5
+    that the propeller does not see), which is why it is not the default."""
+    case = measured_props.PROPELLERS[0]
+    assert case.name == "APC Thin Electric 10x5"
+    (ref_ct, ref_cp), (ct, cp), db_prop, sweep = _default_and_measured_polar_errors(case)
+    assert ct <= 1.5 * ref_ct and cp <= 1.5 * ref_cp
+    ct9, _ = measured_props.rms_errors(db_prop, sweep, case.rpm, RunConfig(ncrit=9.0))
+    assert ct9 > 1.5 * ref_ct
+
+
+#: the one sweep where the default misses the bar: the measured polar is exceptionally close in
+#: CT there (2.0 %), the default gives 4.3 % (2.1x); no Ncrit from 5 to 9 meets it
+_MISSES = {("APC Thin Electric 11x10", 5007.0)}
+
+
+@pytest.mark.parametrize("case", [
+    pytest.param(c, marks=pytest.mark.xfail(strict=True, reason="CT 2.1x: see _MISSES"))
+    if (c.name, c.rpm) in _MISSES else c for c in measured_props.PROPELLERS[1:]],
+    ids=lambda c: f"{c.name.split()[-1]}@{c.rpm:g}")
+def test_default_polars_against_the_other_uiuc_apc_sweeps(case):
+    """The same bar on the four other UIUC APC Thin Electric propellers (9x4.5, 9x6, 11x7,
+    11x10, two rpm each; tests/data/bem/uiuc_apc; NACA 4412 sections assumed as for the 10x5).
+    Measured ratios default / measured polar: CT 0.56-1.29x, CP 0.67-1.35x on the eight sweeps
+    that pass (docs/validation/measured.md)."""
+    (ref_ct, ref_cp), (ct, cp), _, _ = _default_and_measured_polar_errors(case)
+    assert ct <= 1.5 * ref_ct and cp <= 1.5 * ref_cp

@@ -214,27 +214,3 @@ def test_station_mode_interpolates_the_station_re_without_jumps():
     np.testing.assert_array_equal(at_level.cl, ref.cl)
     t = blend_polars([a], np.ones((1, 1)))
     assert isinstance(t, PolarTable) and t.log_re is None
-
-
-def test_propeller_like_transition_database_meets_the_measured_polar_error():
-    """APC Thin Electric 10x5 at 5400 rpm (UIUC sweep, tests/data/bem): with the shipped
-    Ncrit-6 database (each element at its Re) CT and CP RMS errors are within 1.5x those with
-    the measured-propeller polar (the issue's bar; measured 0.98x / 0.99x); the default Ncrit-9
-    database is not (3.7x / 1.9x: low-turbulence transition at propeller Re)."""
-    import sys
-    from pathlib import Path
-
-    sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "scripts"))
-    import compare_measured_props as cmp
-
-    _, path, sweep_csv, rpm = cmp.PROPELLERS[0]
-    import pandas as pd
-
-    sweep = pd.read_csv(sweep_csv)
-    measured = load_propeller(path)
-    ref_ct, ref_cp = cmp.rms_errors(measured, sweep, rpm, MACH0.replace(reynolds="station"))
-    db_prop = cmp.with_database_airfoil(measured, "naca4412", 5e4)
-    ct6, cp6 = cmp.rms_errors(db_prop, sweep, rpm, MACH0.replace(ncrit=6.0))
-    ct9, _ = cmp.rms_errors(db_prop, sweep, rpm, MACH0)
-    assert ct6 <= 1.5 * ref_ct and cp6 <= 1.5 * ref_cp
-    assert ct9 > 1.5 * ref_ct  # why Ncrit is a choice
