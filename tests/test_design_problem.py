@@ -54,7 +54,10 @@ def _paper_mach0():
 
 @pytest.fixture(scope="module")
 def problem():
-    return DesignProblem()
+    """Built under PAPER too: a module fixture is set up before the autouse one above, and the
+    problem keeps the database of its construction (the Ncrit-9 one of the paper design)."""
+    with use(PAPER_PHYSICS):
+        return DesignProblem()
 
 
 def takeoff_power(rotor):
