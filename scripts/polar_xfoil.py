@@ -59,8 +59,10 @@ def _xfoil_runner(workdir: Path) -> tuple[list[str], dict, bool]:
     raise SystemExit("xfoil needs either gcc (for the FPE shim) or xvfb-run")
 
 
-def run_xfoil(coords: np.ndarray, re_: float, runner, workdir: Path) -> np.ndarray:
-    """XFOIL viscous polar (alpha, cl, cd) for one Reynolds number, converged points only."""
+def run_xfoil(coords: np.ndarray, re_: float, runner, workdir: Path,
+              ncrit: float = 9.0) -> np.ndarray:
+    """XFOIL viscous polar (alpha, cl, cd) for one Reynolds number and e^N transition setting
+    ``ncrit`` (XFOIL's ``VPAR N``; 9 is its default), converged points only."""
     argv, env, graphics_off = runner
     run = Path(tempfile.mkdtemp(dir=workdir))
     np.savetxt(run / "af.dat", coords, fmt="%.7f", header="af", comments="")
@@ -73,6 +75,9 @@ def run_xfoil(coords: np.ndarray, re_: float, runner, workdir: Path) -> np.ndarr
         "PANE",
         "OPER",
         f"VISC {re_:.6g}",
+        "VPAR",
+        f"N {ncrit:g}",
+        "",
         "ITER 100",
         "PACC",
         "pol.txt",
@@ -121,9 +126,10 @@ def _in_range(xf: np.ndarray) -> np.ndarray:
 
 
 def xfoil_check(match: str | None, out_dir: Path, model_size: str,
-                re_values=RE_VALUES, prefix: str = "xfoil") -> None:
+                re_values=RE_VALUES, prefix: str = "xfoil", ncrit: float = 9.0) -> None:
     """XFOIL vs NeuralFoil on the airfoils whose stem contains one of the comma-separated
-    ``match`` texts (default: the paper's four) at ``re_values``; writes
+    ``match`` texts (default: the paper's four) at ``re_values``, both at transition setting
+    ``ncrit``; writes
     ``{prefix}_comparison.md/.json`` and ``{prefix}_polars.csv`` into ``out_dir``."""
     if match:
         files = sorted({f for m in match.split(",") for f in select_files(m.strip())})
@@ -139,13 +145,13 @@ def xfoil_check(match: str | None, out_dir: Path, model_size: str,
             _, raw = parse_dat(f)
             geo = resample(raw)
             kaf, _ = kulfan_fit(geo["coords"])
-            cl_nf, cd_nf, conf_nf = neuralfoil_polars(kaf, model_size, re_values)
+            cl_nf, cd_nf, conf_nf = neuralfoil_polars(kaf, model_size, re_values, ncrit)
             # the CST (Kulfan) shape NeuralFoil actually sees, to separate geometry-fit error
             # from network error
             cst_coords = kaf.to_airfoil(n_coordinates_per_side=120).coordinates
             for j, re_ in enumerate(re_values):
-                xf = _in_range(run_xfoil(geo["coords"], float(re_), runner, workdir))
-                xc = _in_range(run_xfoil(cst_coords, float(re_), runner, workdir))
+                xf = _in_range(run_xfoil(geo["coords"], float(re_), runner, workdir, ncrit))
+                xc = _in_range(run_xfoil(cst_coords, float(re_), runner, workdir, ncrit))
                 raw_rows += [[f.stem, "resampled", re_, *r] for r in xf]
                 raw_rows += [[f.stem, "cst", re_, *r] for r in xc]
                 row = {"airfoil": f.stem, "re": float(re_), "n_conv": len(xf)}
