@@ -83,13 +83,15 @@ def test_analyze_sweeps_ranges_rpm_and_J_and_plots(tmp_path):
 
 def test_analyze_trims_the_schedule_takeoff_point_and_names_the_binding_bound():
     """The schedule's takeoff point (2725 rpm, 47.3 m/s, 11 137.3 N, blade angle 25.68 deg at
-    75 % radius in schedule_multi.csv with Mach-0 polars at the paper's station Reynolds numbers,
+    75 % radius in schedule_multi.csv with Mach-0 polars at the paper's station Reynolds numbers
+    from the Ncrit-9 database,
 which the old -15..60 deg offset range
     could not reach) is trimmed over the schedule's blade-angle range 0..75
     deg; an out-of-reach thrust names the bound (or stall) that binds; --pitch-deg is refused
     with the new option names."""
     out = run("analyze", "--rpm", "2725", "--velocity", "47.3", "--thrust-N", "11137.3",
-              "--compressibility", "off", "--reynolds", "station")  # Mach-0, station-Re polars
+              "--compressibility", "off", "--reynolds", "station",
+              "--ncrit", "9")  # Mach-0, station-Re polars of the Ncrit-9 database
     assert out.returncode == 0, out.stderr
     row = out.stdout.strip().splitlines()[-1].split()
     assert abs(float(row[4]) - 25.68) < 0.05  # beta75_deg

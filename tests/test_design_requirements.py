@@ -19,8 +19,8 @@ BASELINE = "tests/data/design_p20g5s3/pareto.csv"
 STUDY = ["--pop", "20", "--gen", "5", "--seeds", "1", "--algorithms", "nsga2,agemoea",
          "--seed", "3"]
 #: the polar physics the stored front was made with (before issue 22: station Re,
-#: Prandtl-Glauert on the whole table)
-FORMER_POLARS = ["--reynolds", "station", "--compressibility", "prandtl-glauert"]
+#: Prandtl-Glauert on the whole table, the Ncrit-9 database)
+FORMER_POLARS = ["--reynolds", "station", "--compressibility", "prandtl-glauert", "--ncrit", "9"]
 
 MINIMAL = """
 [aircraft]
