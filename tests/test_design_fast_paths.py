@@ -107,3 +107,15 @@ def test_evaluation_after_the_repair_equals_a_fresh_one(problem):
     again = problem.evaluate_batch(X)  # nothing kept now: designed afresh
     np.testing.assert_array_equal(kept.F, again.F)
     np.testing.assert_array_equal(kept.G, again.G)
+
+
+def test_section_stall_of_an_empty_batch_has_the_batch_axis_empty(problem):
+    """A block where no design reaches the stall data (every member infeasible earlier) gets
+    an empty (4, 0, S, L) array, the shape a non-empty batch has with N = 0 (the CLI's small
+    study crashed on ``np.stack`` of nothing)."""
+    rng = np.random.default_rng(3)
+    X = problem.on_grid(np.array([rng.integers(problem.xl, problem.xu + 1)]))
+    af = problem.db.polar_airfoil[problem.polar_rows(X)]
+    one = problem.section_stall(af)
+    empty = problem.section_stall(af[:0])
+    assert empty.shape == (one.shape[0], 0, *one.shape[2:])

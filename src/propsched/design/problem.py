@@ -418,6 +418,11 @@ class DesignProblem(Problem):
         airfoils alone, which the Reynolds repair keeps, so each combination is computed once
         (kept for the last :data:`STALL_CACHE` combinations, ~8 kB each)."""
         lv = database_levels(self.db)
+        if len(af) == 0:  # no design of the batch reaches this point: (4, 0, S, L)
+            rows = lv.rows[af]
+            return section_stall(self.weights, lv.cl[rows],
+                                 np.swapaxes(lv.trusted_min[rows], -1, -2),
+                                 np.swapaxes(lv.trusted_max[rows], -1, -2))
         keys = [row.tobytes() for row in np.ascontiguousarray(af, dtype=np.int64)]
         cache = self._stall_cache
         new = [k for k in dict.fromkeys(keys) if k not in cache]
