@@ -319,15 +319,9 @@ def test_three_mode_kkt_has_no_dense_column():
     assert np.all(np.count_nonzero(jac[ties], axis=1) == 2)
 
 
-def test_tip_rpm_derivatives_under_default_physics(tmp_path, monkeypatch):
-    """Default physics (element Re from the flight, Karman-Tsien with stall limits): the
-    assembled derivatives of the BEM residuals and thrust in the rpm and pitch of every step
-    and in the tip sections' unknowns match central differences, at the tip sections too,
-    where the compressible stall data move with the element Re (and so with the rpm).
-    Before the stall data carried their ln-Re slopes into the NLP this was 3.8e-5 relative
-    off at section 29 of the Velis-class blade; the check's 1e-5 (round-off and truncation
-    of h = 1e-7 are ~1e-7) separates the two. The same check with the slopes dropped must
-    fail: the case exercises the Re-dependence of the stall data."""
+def _velis_takeoff_nlp(tmp_path):
+    """The NLP of the first five steps of the Velis-class mission flown by the powertrain
+    tests' propeller, under the active run configuration, at its start point."""
     from propsched.schedule.limits import Limits
     from propsched.schedule.mission import load_mission
 
@@ -337,24 +331,48 @@ def test_tip_rpm_derivatives_under_default_physics(tmp_path, monkeypatch):
     (tmp_path / "m.csv").write_text("\n".join(lines[header:header + 6]) + "\n")
     prop = load_propeller(root / "tests" / "data" / "powertrain" / "velis_p16g3.json")
     problem = ModeProblem("multi", load_mission(tmp_path / "m.csv"), prop, Limits())
-    nlp = problem.nlp
-    assert nlp.reynolds and nlp.compressible  # the default physics
-    x = problem.start()
-    S = nlp.n_sections
-    cols = nlp.layout.x["rpm"]
-    tip_rows = nlp.layout.g["bem_residual"].reshape(-1, S)[:, -3:]
-    tip_alpha = nlp.layout.x["alpha"].reshape(-1, S)[:, -3:].ravel()
-    assert check_derivatives(nlp, x, cols=np.r_[cols, nlp.layout.x["pitch"], tip_alpha]) == []
-    jac = nlp.jacobian(x)[np.ix_(tip_rows.ravel(), cols)]
-    assert np.abs(jac).max() > 1e-3  # the tip residuals do depend on the rpm
-    full = nlp.smooth.stall_model
+    return problem.nlp, problem.start()
 
-    def without_slopes(re):
-        model = list(full(re))
-        model[1::2] = [np.zeros_like(v) for v in model[1::2]]
-        return tuple(model)
 
-    monkeypatch.setattr(nlp.smooth, "stall_model", without_slopes)
-    nlp._cache_key = None
-    bad = check_derivatives(nlp, x, cols=cols)
+@pytest.mark.parametrize("ncrit", [None, 9])
+def test_tip_rpm_derivatives_under_default_physics(tmp_path, ncrit):
+    """Default physics (element Re from the flight, Karman-Tsien with stall limits), on the
+    default Ncrit 6 database and on the Ncrit 9 one: the assembled derivatives of the BEM
+    residuals and thrust in the rpm and pitch of every step and in the tip sections'
+    unknowns match central differences, at the tip sections too, where the compressible
+    stall data move with the element Re (and so with the rpm). Before the stall data
+    carried their ln-Re slopes into the NLP this was 3.8e-5 relative off at section 29 of
+    the Velis-class blade (Ncrit 9); the check's 1e-5 (round-off and truncation of h = 1e-7
+    are ~1e-7) separates the two."""
+    with use(RunConfig(ncrit=ncrit)):
+        nlp, x = _velis_takeoff_nlp(tmp_path)
+        assert nlp.reynolds and nlp.compressible  # the default physics
+        S = nlp.n_sections
+        cols = nlp.layout.x["rpm"]
+        tip_rows = nlp.layout.g["bem_residual"].reshape(-1, S)[:, -3:]
+        tip_alpha = nlp.layout.x["alpha"].reshape(-1, S)[:, -3:].ravel()
+        assert check_derivatives(nlp, x, cols=np.r_[cols, nlp.layout.x["pitch"], tip_alpha]) == []
+        jac = nlp.jacobian(x)[np.ix_(tip_rows.ravel(), cols)]
+        assert np.abs(jac).max() > 1e-3  # the tip residuals do depend on the rpm
+
+
+def test_tip_derivative_check_fails_without_the_stall_data_slopes(tmp_path, monkeypatch):
+    """The case above exercises the Re-dependence of the stall data: on the Ncrit 9 database
+    (where the tip sections' stall data move with Re over these steps) the same check with the
+    ln-Re slopes of the stall data dropped fails at the tip. (On the Ncrit 6 database the
+    stall data of these steps do not move with Re where the blade sits: dropping the slopes
+    changes no derivative there, measured, so that database cannot show the defect.)"""
+    with use(RunConfig(ncrit=9)):
+        nlp, x = _velis_takeoff_nlp(tmp_path)
+        S = nlp.n_sections
+        full = nlp.smooth.stall_model
+
+        def without_slopes(re):
+            model = list(full(re))
+            model[1::2] = [np.zeros_like(v) for v in model[1::2]]
+            return tuple(model)
+
+        monkeypatch.setattr(nlp.smooth, "stall_model", without_slopes)
+        nlp._cache_key = None
+        bad = check_derivatives(nlp, x, cols=nlp.layout.x["rpm"])
     assert any(b.row.block == "bem_residual" and b.row.section >= S - 3 for b in bad)
