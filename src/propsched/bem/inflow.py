@@ -288,33 +288,45 @@ def _solve(rotor: Rotor, op: Operating, pitch, loss: LossModel, xtol: float = PH
 def solve_inflow_near(rotor: Rotor, op: Operating, pitch, pred, inner, outer,
                       loss: LossModel):
     """Inflow angle (K, 1, S) of a case problem at ``pitch`` (K, 1) near a predicted root
-    ``pred``: the residual is evaluated at ``pred -+ inner`` and ``pred -+ outer`` (one call),
-    Illinois refines the innermost interval with a sign change until two estimates agree to
-    :data:`PHI_XTOL_FAST`; elements without a sign change there get the full search of
-    :func:`solve_elements`. Returns ``(phi, region)`` (region as in :func:`solve_elements`)."""
+    ``pred``: the residual is evaluated at ``pred -+ inner`` and, only for the elements
+    without a sign change there, at ``pred -+ outer``; Illinois refines the innermost
+    interval with a sign change until two estimates agree to :data:`PHI_XTOL_FAST`;
+    elements without a sign change in ``[pred - outer, pred + outer]`` get the full search
+    of :func:`solve_elements`. Returns ``(phi, region)`` (region as in
+    :func:`solve_elements`)."""
     theta = rotor.twist + pitch[..., None]
     f = ElementResidual(rotor, op, theta, loss)
     every = np.arange(f.size)
     pred = np.broadcast_to(pred, f.shape).reshape(-1)
-    pts = np.clip(np.stack([pred - np.broadcast_to(outer, f.shape).reshape(-1),
-                            pred - np.broadcast_to(inner, f.shape).reshape(-1),
-                            pred + np.broadcast_to(inner, f.shape).reshape(-1),
-                            pred + np.broadcast_to(outer, f.shape).reshape(-1)]),
-                  PHI_EPS, 0.5 * math.pi)
-    vals = f(pts, every)
-    sg = np.sign(vals)
-    change = (sg[:-1] * sg[1:] <= 0) & (pts[1:] > pts[:-1])  # (3, n): left, inner, right
-    pick = np.where(change[1], 1, np.where(change[0], 0, 2))
-    ok = np.flatnonzero(change.any(axis=0))
 
-    def take(arr, k):
-        return np.take_along_axis(arr[:, ok], k[ok][None], 0)[0]
+    def around(width, idx):
+        w = np.broadcast_to(width, f.shape).reshape(-1)[idx]
+        return np.clip(np.stack([pred[idx] - w, pred[idx] + w]), PHI_EPS, 0.5 * math.pi)
 
+    def crosses(pts, vals):
+        return (np.sign(vals[0]) * np.sign(vals[1]) <= 0) & (pts[1] > pts[0])
+
+    # the inner interval first: with a good prediction it brackets nearly every element
+    a, b = around(inner, every)
+    fa, fb = f(np.stack([a, b]), every)
+    ok = crosses((a, b), (fa, fb))
+    wide = np.flatnonzero(~ok)
+    if wide.size:  # the outer points, left interval preferred (as one 4-point scan would)
+        lo, hi = around(outer, wide)
+        flo, fhi = f(np.stack([lo, hi]), wide)
+        left = crosses((lo, a[wide]), (flo, fa[wide]))
+        right = ~left & crosses((b[wide], hi), (fb[wide], fhi))
+        ai, bi, fai, fbi = a[wide], b[wide], fa[wide], fb[wide]
+        a[wide] = np.where(left, lo, np.where(right, bi, ai))
+        fa[wide] = np.where(left, flo, np.where(right, fbi, fai))
+        b[wide] = np.where(left, ai, np.where(right, hi, bi))
+        fb[wide] = np.where(left, fai, np.where(right, fhi, fbi))
+        ok[wide] = left | right
+    ok = np.flatnonzero(ok)
     phi = np.zeros(f.size)
     conv = np.zeros(f.size, dtype=bool)
-    phi[ok], conv[ok], _ = illinois(f, take(pts, pick), take(pts, pick + 1), take(vals, pick),
-                                    take(vals, pick + 1), xtol=PHI_XTOL_FAST, maxiter=33,
-                                    until="step", idx=ok)
+    phi[ok], conv[ok], _ = illinois(f, a[ok], b[ok], fa[ok], fb[ok], xtol=PHI_XTOL_FAST,
+                                    maxiter=33, until="step", idx=ok)
     region = np.zeros(f.size, dtype=np.int8)
     bad = np.flatnonzero(~conv)
     if bad.size:

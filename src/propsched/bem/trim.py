@@ -14,7 +14,7 @@ changing the equations that are solved:
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, fields
 
 import numpy as np
 
@@ -23,7 +23,7 @@ from propsched.bem.cases import Cases
 from propsched.bem.equations import LossModel
 from propsched.bem.inflow import analyze, element_re, rotor_loads, solve_inflow_near
 from propsched.bem.numerics import secant_root
-from propsched.bem.types import Operating, Rotor, TrimResult
+from propsched.bem.types import BEMResult, Operating, Rotor, TrimResult
 from propsched.polars import ALPHA_GRID_RAD
 
 
@@ -283,10 +283,23 @@ def trim_pitch(rotor: Rotor, op: Operating, thrust_required, *,
         reachable.reshape(-1)[redo] = r_s[:, 0]
         converged.reshape(-1)[redo] = c_s[:, 0]
         max_thrust.reshape(-1)[redo] = np.maximum(max_thrust.reshape(-1)[redo], mt_s[:, 0])
-        result = analyze(rotor, op, pitch, loss)
+        # the other cases are already analysed at their pitch (element by element: the same)
+        result = _replace_cases(result, redo, analyze(sub.rotor, sub.op, p_s, loss))
     slope = fast.slope.reshape(shape).copy()
     slope.reshape(-1)[redo] = np.nan
     return TrimResult(pitch=pitch, result=result, reachable=reachable, converged=converged,
                       max_thrust=np.where(np.isfinite(max_thrust), max_thrust, 0.0),
                       slope=slope)
 
+
+
+def _replace_cases(result: BEMResult, idx, sub: BEMResult) -> BEMResult:
+    """``result`` (D, P, ...) with its flat cases ``idx`` (over D x P) taken from ``sub``
+    (K, 1, ...), the analysis of those cases alone."""
+    def merged(whole, part):
+        out = np.array(whole)
+        out.reshape(-1, *out.shape[2:])[idx] = np.reshape(part, (len(idx), *out.shape[2:]))
+        return out
+
+    return BEMResult(**{f.name: merged(getattr(result, f.name), getattr(sub, f.name))
+                        for f in fields(result)})
