@@ -266,16 +266,28 @@ def trim_pitch(rotor: Rotor, op: Operating, thrust_required, *,
     fast = trim_cases(cases, target.ravel(), lo_b.ravel(), hi_b.ravel(), loss, pitch0=guess,
                        phi0=phi0, rtol=rtol, first_step=first_step, first_slope=slope0)
     pitch = fast.pitch.reshape(shape).copy()
-    result = analyze(rotor, op, pitch, loss)
-    good = fast.converged.reshape(shape) & (np.abs(result.thrust - target)
-                                            <= 10 * rtol * np.abs(target))
+    # the re-analysis of the cases the fast path trimmed (the others go to the scan)
+    tried = np.flatnonzero(fast.converged)
+    if tried.size == fast.pitch.size:
+        done = analyze(rotor, op, pitch, loss)
+    else:
+        sub = cases.take(tried)
+        done = analyze(sub.rotor, sub.op, fast.pitch[tried][:, None], loss)
+    good_flat = np.zeros(fast.pitch.size, dtype=bool)
+    thrust_flat = np.full(fast.pitch.size, -np.inf)
+    thrust_flat[tried] = done.thrust.reshape(-1)
+    flat_target = target.ravel()
+    good_flat[tried] = (np.abs(thrust_flat[tried] - flat_target[tried])
+                        <= 10 * rtol * np.abs(flat_target[tried]))
+    good = good_flat.reshape(shape)
     reachable, converged = good.copy(), good.copy()
     max_thrust = np.maximum(fast.max_thrust.reshape(shape),
-                            np.where(good, result.thrust, -np.inf))
-    redo = np.flatnonzero(~good.ravel())
+                            np.where(good, thrust_flat.reshape(shape), -np.inf))
+    parts = [(tried, done)]
+    redo = np.flatnonzero(~good_flat)
     if redo.size:
         sub = cases.take(redo)
-        p_s, r_s, mt_s, c_s = trim_scan(sub.rotor, sub.op, target.ravel()[redo][:, None],
+        p_s, r_s, mt_s, c_s = trim_scan(sub.rotor, sub.op, flat_target[redo][:, None],
                                          (lo_b.ravel()[redo][:, None],
                                           hi_b.ravel()[redo][:, None]), n_scan, loss, xtol,
                                          rtol)
@@ -283,8 +295,11 @@ def trim_pitch(rotor: Rotor, op: Operating, thrust_required, *,
         reachable.reshape(-1)[redo] = r_s[:, 0]
         converged.reshape(-1)[redo] = c_s[:, 0]
         max_thrust.reshape(-1)[redo] = np.maximum(max_thrust.reshape(-1)[redo], mt_s[:, 0])
-        # the other cases are already analysed at their pitch (element by element: the same)
-        result = _replace_cases(result, redo, analyze(sub.rotor, sub.op, p_s, loss))
+        parts.append((redo, analyze(sub.rotor, sub.op, p_s, loss)))
+    # every case analysed once at its final pitch (element by element the same as one
+    # analysis of the whole batch)
+    result = done if len(parts) == 1 and tried.size == fast.pitch.size else _assemble(shape,
+                                                                                       parts)
     slope = fast.slope.reshape(shape).copy()
     slope.reshape(-1)[redo] = np.nan
     return TrimResult(pitch=pitch, result=result, reachable=reachable, converged=converged,
@@ -292,14 +307,16 @@ def trim_pitch(rotor: Rotor, op: Operating, thrust_required, *,
                       slope=slope)
 
 
+def _assemble(shape, parts) -> BEMResult:
+    """The analysis (leading axes ``shape`` = (D, P)) of all flat cases from ``parts``, a
+    list of ``(idx, result)``: the analysis of the flat cases ``idx`` alone (any leading
+    axes of ``len(idx)`` points), later parts replacing earlier ones."""
+    def merged(name):
+        arrays = [(idx, np.asarray(getattr(res, name))) for idx, res in parts]
+        trailing = arrays[0][1].shape[2:]
+        out = np.empty((int(np.prod(shape)), *trailing), dtype=arrays[0][1].dtype)
+        for idx, arr in arrays:
+            out[idx] = arr.reshape(len(idx), *trailing)
+        return out.reshape(*shape, *trailing)
 
-def _replace_cases(result: BEMResult, idx, sub: BEMResult) -> BEMResult:
-    """``result`` (D, P, ...) with its flat cases ``idx`` (over D x P) taken from ``sub``
-    (K, 1, ...), the analysis of those cases alone."""
-    def merged(whole, part):
-        out = np.array(whole)
-        out.reshape(-1, *out.shape[2:])[idx] = np.reshape(part, (len(idx), *out.shape[2:]))
-        return out
-
-    return BEMResult(**{f.name: merged(getattr(result, f.name), getattr(sub, f.name))
-                        for f in fields(result)})
+    return BEMResult(**{f.name: merged(f.name) for f in fields(BEMResult)})
