@@ -14,7 +14,7 @@ changing the equations that are solved:
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, fields
 
 import numpy as np
 
@@ -23,7 +23,7 @@ from propsched.bem.cases import Cases
 from propsched.bem.equations import LossModel
 from propsched.bem.inflow import analyze, element_re, rotor_loads, solve_inflow_near
 from propsched.bem.numerics import secant_root
-from propsched.bem.types import Operating, Rotor, TrimResult
+from propsched.bem.types import BEMResult, Operating, Rotor, TrimResult
 from propsched.polars import ALPHA_GRID_RAD
 
 
@@ -266,16 +266,28 @@ def trim_pitch(rotor: Rotor, op: Operating, thrust_required, *,
     fast = trim_cases(cases, target.ravel(), lo_b.ravel(), hi_b.ravel(), loss, pitch0=guess,
                        phi0=phi0, rtol=rtol, first_step=first_step, first_slope=slope0)
     pitch = fast.pitch.reshape(shape).copy()
-    result = analyze(rotor, op, pitch, loss)
-    good = fast.converged.reshape(shape) & (np.abs(result.thrust - target)
-                                            <= 10 * rtol * np.abs(target))
+    # the re-analysis of the cases the fast path trimmed (the others go to the scan)
+    tried = np.flatnonzero(fast.converged)
+    if tried.size == fast.pitch.size:
+        done = analyze(rotor, op, pitch, loss)
+    else:
+        sub = cases.take(tried)
+        done = analyze(sub.rotor, sub.op, fast.pitch[tried][:, None], loss)
+    good_flat = np.zeros(fast.pitch.size, dtype=bool)
+    thrust_flat = np.full(fast.pitch.size, -np.inf)
+    thrust_flat[tried] = done.thrust.reshape(-1)
+    flat_target = target.ravel()
+    good_flat[tried] = (np.abs(thrust_flat[tried] - flat_target[tried])
+                        <= 10 * rtol * np.abs(flat_target[tried]))
+    good = good_flat.reshape(shape)
     reachable, converged = good.copy(), good.copy()
     max_thrust = np.maximum(fast.max_thrust.reshape(shape),
-                            np.where(good, result.thrust, -np.inf))
-    redo = np.flatnonzero(~good.ravel())
+                            np.where(good, thrust_flat.reshape(shape), -np.inf))
+    parts = [(tried, done)]
+    redo = np.flatnonzero(~good_flat)
     if redo.size:
         sub = cases.take(redo)
-        p_s, r_s, mt_s, c_s = trim_scan(sub.rotor, sub.op, target.ravel()[redo][:, None],
+        p_s, r_s, mt_s, c_s = trim_scan(sub.rotor, sub.op, flat_target[redo][:, None],
                                          (lo_b.ravel()[redo][:, None],
                                           hi_b.ravel()[redo][:, None]), n_scan, loss, xtol,
                                          rtol)
@@ -283,10 +295,28 @@ def trim_pitch(rotor: Rotor, op: Operating, thrust_required, *,
         reachable.reshape(-1)[redo] = r_s[:, 0]
         converged.reshape(-1)[redo] = c_s[:, 0]
         max_thrust.reshape(-1)[redo] = np.maximum(max_thrust.reshape(-1)[redo], mt_s[:, 0])
-        result = analyze(rotor, op, pitch, loss)
+        parts.append((redo, analyze(sub.rotor, sub.op, p_s, loss)))
+    # every case analysed once at its final pitch (element by element the same as one
+    # analysis of the whole batch)
+    result = done if len(parts) == 1 and tried.size == fast.pitch.size else _assemble(shape,
+                                                                                       parts)
     slope = fast.slope.reshape(shape).copy()
     slope.reshape(-1)[redo] = np.nan
     return TrimResult(pitch=pitch, result=result, reachable=reachable, converged=converged,
                       max_thrust=np.where(np.isfinite(max_thrust), max_thrust, 0.0),
                       slope=slope)
 
+
+def _assemble(shape, parts) -> BEMResult:
+    """The analysis (leading axes ``shape`` = (D, P)) of all flat cases from ``parts``, a
+    list of ``(idx, result)``: the analysis of the flat cases ``idx`` alone (any leading
+    axes of ``len(idx)`` points), later parts replacing earlier ones."""
+    def merged(name):
+        arrays = [(idx, np.asarray(getattr(res, name))) for idx, res in parts]
+        trailing = arrays[0][1].shape[2:]
+        out = np.empty((int(np.prod(shape)), *trailing), dtype=arrays[0][1].dtype)
+        for idx, arr in arrays:
+            out[idx] = arr.reshape(len(idx), *trailing)
+        return out.reshape(*shape, *trailing)
+
+    return BEMResult(**{f.name: merged(f.name) for f in fields(BEMResult)})
