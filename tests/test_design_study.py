@@ -195,6 +195,8 @@ def test_cli_small_study(tmp_path, capsys):
                  "fig11_chord.png", "fig12_blade.png"):
         assert (out / name).exists(), name
     assert "designs on the merged front" in capsys.readouterr().out
+    # the transition setting of the study's polars travels with the propeller (the default)
+    assert json.loads((out / "design.json").read_text())["polars"] == {"ncrit": 6.0}
 
 
 @pytest.mark.parametrize("pick", ["abc", "9999", "-1", "1.5"])

@@ -16,6 +16,8 @@ JSON schema (``format_version`` 1) — see README "Propeller JSON"::
      "structure": {"shank": {...}},          (optional, see :class:`Shank`)
      "operating": {"rpm": [800, 1250], ...}, (optional: the aircraft's envelope,
                                               :mod:`propsched.envelope`)
+     "polars": {"ncrit": 6},                 (optional: the transition setting the
+                                              propeller was designed with)
      "design": {...free-form provenance...}}
 """
 
@@ -140,6 +142,9 @@ class Propeller:
     #: the rest of the JSON ``structure`` block (material, construction, sizing: read by
     #: propsched.structure; kept as JSON here)
     structure_info: dict = field(default_factory=dict)
+    #: the e^N transition setting of the polars the propeller was designed with (JSON
+    #: ``"polars": {"ncrit": N}``): the later stages' default (:func:`propeller_ncrit`)
+    ncrit: float | None = None
 
     @property
     def radius_m(self) -> float:
@@ -262,6 +267,7 @@ class Propeller:
                               **self.structure_info}}
                if self.shank or self.structure_info else {}),
             **({"operating": self.operating.to_json()} if self.operating else {}),
+            **({"polars": {"ncrit": self.ncrit}} if self.ncrit is not None else {}),
             "design": self.design,
         }
 
@@ -523,7 +529,38 @@ def propeller_from_json(data, where: str = "propeller JSON", base_dir: str = "."
                      stations=tuple(stations), r_over_R=r, chord_m=arrays["chord_m"],
                      twist_rad=np.radians(arrays["twist_deg"]),
                      design=design if isinstance(design, dict) else {}, base_dir=base_dir,
-                     shank=shank, operating=operating, structure_info=info)
+                     shank=shank, operating=operating, structure_info=info,
+                     ncrit=_ncrit_from_json(data.get("polars"), where))
+
+
+def _ncrit_from_json(block, where: str) -> float | None:
+    """The optional ``polars`` block of a propeller JSON: ``{"ncrit": N}``, N in (0, 14]."""
+    if block is None:
+        return None
+    if not isinstance(block, dict) or set(block) - {"ncrit"}:
+        raise UserError(f"{where}: 'polars' must be an object with the one key 'ncrit', e.g. "
+                        "{\"ncrit\": 6}", parameters=("polars",))
+    n = block.get("ncrit")
+    if n is None:
+        return None
+    if isinstance(n, bool) or not isinstance(n, (int, float)) or not (
+            math.isfinite(n) and 0 < n <= 14):
+        raise UserError(f"{where}: polars.ncrit must be a number in (0, 14], got "
+                        f"{excerpt(n)}", parameters=("ncrit",))
+    return float(n)
+
+
+def propeller_ncrit(path: str | os.PathLike | None) -> float | None:
+    """The transition setting a propeller file names (``"polars": {"ncrit": N}``), None for
+    the bundled propeller or a file that names none; the commands layer makes it the run's
+    default (:class:`propsched.config.RunConfig` ``ncrit``) unless ``--ncrit``,
+    ``$PROPSCHED_NCRIT`` or ``--polars`` choose."""
+    if path is None:
+        return None
+    data = read_json(Path(path), "propeller")
+    if not isinstance(data, dict):
+        return None  # load_propeller reports the malformed file
+    return _ncrit_from_json(data.get("polars"), str(path))
 
 
 #: the fields of a propeller JSON's ``structure`` block

@@ -169,7 +169,9 @@ def check_environment(args: argparse.Namespace) -> None:
 
 def run_config(args) -> RunConfig:
     """The run's :class:`~propsched.config.RunConfig`: the ``PROPSCHED_*`` environment, then
-    the command-line options ``--polars``, ``--compressibility``, ``--reynolds``, ``--ncrit``."""
+    the command-line options ``--polars``, ``--compressibility``, ``--reynolds``, ``--ncrit``;
+    where none of them chose the database, the transition setting the input file names
+    (:func:`_ncrit_named_by_input`), else the default."""
     from propsched.polars import resolve_database_path  # numpy: not for --help
 
     cfg = from_environment(os.environ)
@@ -183,8 +185,27 @@ def run_config(args) -> RunConfig:
     if getattr(args, "polars", None) is not None:
         changes["polars"] = str(resolve_database_path(args.polars).resolve())
     cfg = cfg.replace(**changes)
+    if cfg.ncrit is None and cfg.polars is None:  # neither option nor environment chose
+        named = _ncrit_named_by_input(args)
+        if named is not None:
+            cfg = cfg.replace(ncrit=named)
     resolve_database_path(None, cfg)  # a missing database fails here, with its message
     return cfg
+
+
+def _ncrit_named_by_input(args) -> float | None:
+    """The transition setting the command's input names: the requirements' ``[polars]
+    ncrit`` (``design``) or the propeller file's ``"polars": {"ncrit": N}`` (``analyze``,
+    ``schedule``: a designed propeller is flown on the polars it was designed with)."""
+    if getattr(args, "requirements", None) is not None:
+        from propsched.design.requirements import load_requirements
+
+        return load_requirements(args.requirements).ncrit
+    if getattr(args, "propeller", None) is not None:
+        from propsched.geometry import propeller_ncrit
+
+        return propeller_ncrit(args.propeller)
+    return None
 
 
 def use_run_config(cfg: RunConfig) -> None:

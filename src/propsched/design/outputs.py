@@ -192,7 +192,9 @@ def write_outputs(runs: list[RunResult], out: Path, *, pick: str | None = None,
     prop, _ = propeller_from_row(problem, front.iloc[row], "propsched design study selection",
                                  {"selection": rule, "pareto_row": row})
     # the aircraft's envelope travels with the propeller (campbell and schedule defaults)
-    prop = replace(prop, operating=envelope_from_requirements(problem.req))
+    # ... and so does the transition setting of the polars it was designed with
+    prop = replace(prop, operating=envelope_from_requirements(problem.req),
+                   ncrit=problem.db.ncrit)
     prop = with_structure(problem.req, prop)  # every design.json carries its structure
     prop.save(out / "design.json")
     summary = {

@@ -162,6 +162,7 @@ class Requirements:
     operating: Envelope | None = None  # the [operating] table (propsched.design.operating)
     study: dict = field(default_factory=dict)
     conventional: ConventionalLevels | None = None
+    ncrit: float | None = None  # [polars] ncrit: the transition setting of the study's polars
     source: str = ""
 
     @property
@@ -321,6 +322,7 @@ def parse_requirements(data: dict, where: str, folder: Path | None) -> Requireme
     operating = _operating(top)
     study = _study(top)
     conventional = _conventional(top)
+    ncrit = _polar_setting(top)
     top.done()
     if not any(p.objective for p in points) and (mission is None):
         raise UserError(f"{where}: no objective; give a point role = \"objective\" or "
@@ -331,7 +333,8 @@ def parse_requirements(data: dict, where: str, folder: Path | None) -> Requireme
         hub_step_permille=round(hub_step * 1000), airfoils=airfoils, tip_mach=tip_mach,
         c_over_R=c_r, alpha_mode=alpha[0], alpha_scale_deg=alpha[1], alpha_cap_deg=alpha[2],
         reynolds=re_rule, loss=loss, mission=mission, structure=structure, blade=blade,
-        operating=operating, study=study, source=where, conventional=conventional)
+        operating=operating, study=study, source=where, conventional=conventional,
+        ncrit=ncrit)
 
 
 def _constraints_and_points(top: _Table, n_prop: int):
@@ -542,6 +545,18 @@ def _material(s: _Table) -> Material:
                    allowable_Pa=base.allowable_Pa if allow is None else allow * 1e6,
                    source=base.source + ("; " if base.source else "")
                    + "values overridden in the requirements")
+
+
+def _polar_setting(top: _Table) -> float | None:
+    """The optional ``[polars]`` table: ``ncrit``, the e^N transition setting of the bundled
+    polar database the study uses (:class:`propsched.config.RunConfig` ``ncrit``; the
+    command line's ``--ncrit`` or ``$PROPSCHED_NCRIT`` override it)."""
+    t = top.table("polars")
+    if t is None:
+        return None
+    ncrit = t.number("ncrit", None, positive=True, hi=14.0)
+    t.done()
+    return ncrit
 
 
 def _operating(top: _Table) -> Envelope | None:
