@@ -92,6 +92,9 @@ E2E: dict[str, tuple[str, ...]] = {
         "test_the_child_dies_with_its_parent",
         "test_the_schedule_command_writes_the_same_files_with_and_without_fork",
     ),
+    "test_polar_setting_files": (
+        "test_a_schedule_records_the_physics_it_was_solved_with",
+    ),
     "test_fuzz_inputs": (
         "test_bad_options_fail_cleanly",
         "test_corrupted_mission_csv_fails_cleanly",

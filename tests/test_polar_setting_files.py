@@ -116,3 +116,23 @@ def test_the_run_takes_the_files_setting_unless_an_option_or_the_environment_cho
     assert run_config(Namespace(propeller=str(prop), ncrit=6.0)).ncrit == 6.0
     monkeypatch.setenv(NCRIT_ENV, "6")
     assert run_config(Namespace(propeller=str(prop))).ncrit == 6.0
+
+
+def test_a_schedule_records_the_physics_it_was_solved_with(tmp_path):
+    """summary.json's ``physics`` block names the database, its Ncrit (read from the file),
+    the compressibility model and the Reynolds rule: here a propeller naming Ncrit 9 flown
+    with ``--compressibility off``."""
+    prop = load_propeller(None)
+    from dataclasses import replace
+
+    replace(prop, ncrit=9.0).save(tmp_path / "p.json")
+    (tmp_path / "m.csv").write_text("step,phase,altitude_m,velocity_mps,thrust_N\n"
+                                    "1,cruise,3048,114.15,3300\n")
+    out = tmp_path / "out"
+    code = main(["schedule", str(tmp_path / "m.csv"), "--propeller", str(tmp_path / "p.json"),
+                 "--nogo", "none", "--mode", "multi", "--compressibility", "off",
+                 "--no-diagnostics", "--plots", "none", "--out", str(out)])
+    assert code == 0
+    physics = json.loads((out / "summary.json").read_text())["physics"]
+    assert physics == {"polar_database": "polars_ncrit9.npz", "ncrit": 9.0,
+                       "compressibility": "off", "reynolds": "flight"}

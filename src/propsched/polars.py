@@ -520,6 +520,17 @@ def load_database(path: str | os.PathLike | None = None) -> PolarDatabase:
     return _load_cached(resolve_database_path(path).resolve())
 
 
+def physics_record(config: RunConfig | None = None) -> dict:
+    """The polar physics a result was computed with (``config``, default the active one), for
+    the ``physics`` block of a summary.json: the database file's name and its transition
+    setting (read from the file, so a ``--polars`` database reports its own), the
+    compressibility model and the Reynolds-number rule."""
+    cfg = config if config is not None else current_config()
+    path = resolve_database_path(None, cfg)
+    return {"polar_database": path.name, "ncrit": _load_cached(path.resolve()).ncrit,
+            "compressibility": cfg.compressibility, "reynolds": cfg.reynolds}
+
+
 @lru_cache(maxsize=4)
 def _load_cached(path: Path) -> PolarDatabase:
     return PolarDatabase(path)

@@ -13,6 +13,7 @@ import numpy as np
 
 from propsched.errors import UserError
 from propsched.io import write_json_atomic
+from propsched.polars import physics_record
 from propsched.schedule import baselines as fixed
 from propsched.schedule import export
 from propsched.schedule import polish as exact_polish
@@ -173,6 +174,8 @@ class ScheduleResult:
     restarts: list[dict] = field(default_factory=list)  # multi re-solved from a baseline
     #: baselines that cannot fly the mission (mode -> steps, levels, reason, fix)
     infeasible_baselines: dict[str, dict] = field(default_factory=dict)
+    #: the polar physics the schedule was solved with (taken when the result is made)
+    physics: dict = field(default_factory=physics_record)
 
     def check_failures(self) -> list[str]:
         """What must hold of every schedule and does not (empty when all is well): the exact
@@ -393,6 +396,7 @@ class ScheduleResult:
                         f"equal steps (Eq. 24), {m.duration_s[0]:g} s each for kWh",
                         "total_time_s": float(np.sum(m.duration_s))},
             "propeller": self.propeller_name,
+            "physics": self.physics,
             "checks": {"failures": self.check_failures(), "multi_restarts": self.restarts},
             "infeasible_baselines": self.infeasible_baselines,
             "limits": {"rpm_min": lim.rpm_min, "rpm_max": lim.rpm_max,
