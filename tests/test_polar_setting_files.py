@@ -136,3 +136,24 @@ def test_a_schedule_records_the_physics_it_was_solved_with(tmp_path):
     physics = json.loads((out / "summary.json").read_text())["physics"]
     assert physics == {"polar_database": "polars_ncrit9.npz", "ncrit": 9.0,
                        "compressibility": "off", "reynolds": "flight"}
+
+
+def test_the_api_flies_a_propeller_on_its_own_ncrit_unless_given_a_config(tmp_path):
+    """:func:`propsched.analyze` without ``config``: the propeller's named Ncrit (as the CLI);
+    with ``config``: that configuration, whatever the file says."""
+    import propsched
+    from propsched.config import RunConfig
+
+    named = load_propeller(_with_ncrit(tmp_path, 9))
+    kw = {"rpm": 5400, "velocity_mps": [2, 5, 8]}
+
+    def ct(prop, **extra):
+        return propsched.analyze(prop, **kw, **extra).to_dataframe()["CT"].to_numpy()
+
+    plain = load_propeller(_with_ncrit(tmp_path))
+    nine, six = ct(plain, config=RunConfig(ncrit=9)), ct(plain)
+    assert (ct(named) == nine).all()
+    assert (ct(named, config=RunConfig()) == six).all()
+    assert abs(nine / six - 1).max() > 0.01
+    point = propsched.analyze_point(named, rpm=5400, velocity_mps=5)
+    assert point["CT"] == nine[1]

@@ -33,6 +33,8 @@ import pandas as pd
 from propsched import runtime
 from propsched.analysis import COLUMNS, performance_columns, performance_table
 from propsched.bem import LossModel
+from propsched.config import RunConfig, use
+from propsched.config import current as current_config
 from propsched.envelope import Envelope, resolve
 from propsched.errors import UserError
 from propsched.geometry import Propeller, load_propeller
@@ -96,6 +98,20 @@ def _propeller(propeller) -> Propeller:
     return load_propeller(None if propeller is None else str(propeller))
 
 
+def _run_config(config: RunConfig | None, prop: Propeller | None = None) -> RunConfig:
+    """The physics a call runs under: ``config`` when given; else the active configuration
+    (:func:`propsched.config.current`) with, where it names no database (``ncrit`` and
+    ``polars`` unset), the transition setting the propeller names (``Propeller.ncrit``, from
+    its JSON's ``"polars"`` block: a designed propeller flies on the polars it was designed
+    with, as on the command line)."""
+    if config is not None:
+        return config
+    cfg = current_config()
+    if prop is not None and prop.ncrit is not None and cfg.ncrit is None and not cfg.polars:
+        cfg = cfg.replace(ncrit=prop.ncrit)
+    return cfg
+
+
 def load_mission(path) -> Mission:
     """Read and check a mission CSV (format: missions/README.md)."""
     from propsched.schedule.mission import load_mission as load
@@ -129,17 +145,19 @@ class Analysis:
 def analyze(propeller=None, *, rpm, velocity_mps=None, J=None, altitude_m: float = 0.0,
             beta75_deg=None, pitch_offset_deg=None, thrust_N: float | None = None,
             beta75_range_deg=None, tip_loss: bool = True,
-            hub_loss: bool = True) -> Analysis:
+            hub_loss: bool = True, config: RunConfig | None = None) -> Analysis:
     """The propeller (object, JSON path or None = bundled) at every combination of ``rpm``
     and the flight speeds ``velocity_mps`` [m/s] (or advance ratios ``J``), at blade
     angle(s) ``beta75_deg``, collective offset(s) ``pitch_offset_deg`` (default offset 0) or
     trimmed to ``thrust_N`` within ``beta75_range_deg`` (default: the propeller's operating
     block, else 0-75 deg; either end may be None) (the CLI's ``analyze``; numbers or
-    sequences)."""
+    sequences). ``config``: the physics (:class:`~propsched.config.RunConfig`; default the
+    active one with the propeller's own Ncrit, :func:`_run_config`)."""
     prop = _propeller(propeller)
-    table = performance_table(prop, _floats(rpm, "rpm"), **_sweep(
-        prop, velocity_mps, J, altitude_m, beta75_deg, pitch_offset_deg, thrust_N,
-        beta75_range_deg, tip_loss, hub_loss))
+    with use(_run_config(config, prop)):
+        table = performance_table(prop, _floats(rpm, "rpm"), **_sweep(
+            prop, velocity_mps, J, altitude_m, beta75_deg, pitch_offset_deg, thrust_N,
+            beta75_range_deg, tip_loss, hub_loss))
     return Analysis(prop, table)
 
 
@@ -147,17 +165,19 @@ def analyze_point(propeller=None, *, rpm: float, velocity_mps: float | None = No
                   J: float | None = None, altitude_m: float = 0.0,
                   beta75_deg: float | None = None, pitch_offset_deg: float | None = None,
                   thrust_N: float | None = None, beta75_range_deg=None, tip_loss: bool = True,
-                  hub_loss: bool = True) -> dict:
+                  hub_loss: bool = True, config: RunConfig | None = None) -> dict:
     """One operating point of :func:`analyze` (same arguments, one number each) as a dict
     of its table row (the columns of ``analyze --out``: ``thrust_N``, ``power_kW``, ``eta``,
     ``status``, ...), without building a table: for calling point after point. The
     propeller's BEM arrays are built once per propeller content, polar database and
     compressibility setting (:func:`propsched.analysis.prepared_rotor`); pass a
-    :class:`Propeller` object (a path is read again on every call)."""
+    :class:`Propeller` object (a path is read again on every call). ``config`` as
+    :func:`analyze`."""
     prop = _propeller(propeller)
-    columns, _ = performance_columns(prop, _floats(rpm, "rpm"), **_sweep(
-        prop, velocity_mps, J, altitude_m, beta75_deg, pitch_offset_deg, thrust_N,
-        beta75_range_deg, tip_loss, hub_loss))
+    with use(_run_config(config, prop)):
+        columns, _ = performance_columns(prop, _floats(rpm, "rpm"), **_sweep(
+            prop, velocity_mps, J, altitude_m, beta75_deg, pitch_offset_deg, thrust_N,
+            beta75_range_deg, tip_loss, hub_loss))
     if columns["rpm"].size != 1:
         raise UserError("analyze_point takes one rpm, one speed and one blade setting; use "
                         "analyze for sweeps")
@@ -247,10 +267,13 @@ class DesignStudy:
 def design_propeller(*, algorithms: Sequence[str] = ("nsga2", "agemoea", "smsemoa"),
                      seeds: int = 5, pop: int = 100, gen: int = 100, seed: int = 0,
                      workers: int = 1, scheduler: str | None = None, pick: str | None = None,
-                     out=None, progress: bool = False) -> DesignStudy:
+                     out=None, progress: bool = False,
+                     config: RunConfig | None = None) -> DesignStudy:
     """Run the multi-objective design study (paper Eq. 1; the CLI's ``design``). With ``out``
     the checkpoints and output files stay in that folder (as the CLI's ``--out``, without
-    figures); without it they live in a temporary folder that is removed afterwards."""
+    figures); without it they live in a temporary folder that is removed afterwards.
+    ``config``: the physics of the study (default: the active configuration); the written
+    design.json records its Ncrit."""
     from propsched.design.outputs import DesignSettings, run_design, write_outputs
 
     settings = DesignSettings(algorithms=tuple(algorithms), seeds=seeds, pop=pop, gen=gen,
@@ -258,7 +281,7 @@ def design_propeller(*, algorithms: Sequence[str] = ("nsga2", "agemoea", "smsemo
     from propsched.design.requirements import load_requirements
 
     settings.check_pick(load_requirements(None).objective_names)  # before, not after, the runs
-    with tempfile.TemporaryDirectory(prefix="propsched-design-") as tmp:
+    with use(_run_config(config)), tempfile.TemporaryDirectory(prefix="propsched-design-") as tmp:
         folder = Path(out) if out is not None else Path(tmp)
         runs, wall = run_design(settings, folder, show_progress=progress)
         outputs = write_outputs(runs, folder, pick=pick, wall_seconds=wall, settings=settings)
@@ -387,7 +410,8 @@ def schedule_mission(mission, propeller=None, *, bands="auto", band_source: str 
                      levels: str | None = None, reference_rpm: float | None = None,
                      past_tip_mach: bool = False, diagnostics: bool = True,
                      progress: bool = False, powertrain=None,
-                     objective: str = "shaft") -> ScheduleResult:
+                     objective: str = "shaft",
+                     config: RunConfig | None = None) -> ScheduleResult:
     """Minimum-energy rpm and pitch schedule of ``mission`` (a Mission or a mission CSV
     path) for ``propeller`` (object, JSON path or None = bundled): the CLI's ``schedule``.
 
@@ -413,7 +437,9 @@ def schedule_mission(mission, propeller=None, *, bands="auto", band_source: str 
     it (:mod:`propsched.schedule.run`). ``powertrain`` (a
     :class:`propsched.powertrain.Powertrain`, a TOML path or a bundled name) and ``objective``
     ("shaft", "fuel", "electric") are the CLI's ``--powertrain`` and ``--objective``
-    (docs/guide/powertrain.md)."""
+    (docs/guide/powertrain.md). ``config``: the physics (:class:`~propsched.config.RunConfig`;
+    default the active one with the propeller's own Ncrit, as :func:`analyze`; the result's
+    summary records it)."""
     from propsched.schedule import run as schedule_run
     from propsched.schedule.baselines import build_baselines, schedule_modes
     from propsched.schedule.mission import Mission, load_mission
@@ -429,10 +455,11 @@ def schedule_mission(mission, propeller=None, *, bands="auto", band_source: str 
 
         powertrain = load_powertrain(powertrain)
     band_list, source = _bands(bands, prop, limits, band_source)
-    return schedule_run.solve_mission(mission, prop, limits, mode=mode, bands=band_list,
-                                      band_source=source, progress=progress,
-                                      baselines=fixed, diagnostics=diagnostics,
-                                      powertrain=powertrain, objective=objective)
+    with use(_run_config(config, prop)):
+        return schedule_run.solve_mission(mission, prop, limits, mode=mode, bands=band_list,
+                                          band_source=source, progress=progress,
+                                          baselines=fixed, diagnostics=diagnostics,
+                                          powertrain=powertrain, objective=objective)
 
 
 def _limits(prop: Propeller, limits, rpm_range, beta75_range_deg, tip_mach_max) -> Limits:
