@@ -34,6 +34,7 @@ from propsched.errors import UserError
 from propsched.io import check_size, csv_data_line_numbers, found_columns_text
 from propsched.io.validate import excerpt, open_polar_database
 from propsched.reynolds import (
+    ReynoldsPosition,
     hermite_weights,
     interpolate_levels,
     linear_weights,
@@ -541,14 +542,24 @@ class ElementReynolds:
     """Per-element Reynolds data of a Reynolds-dependent table (flat, like the element
     offsets): ``offsets`` into the table at the element's lower level, the Hermite
     weights (4, n) of :func:`propsched.reynolds.hermite_weights`, the linear weights (2, n)
-    of its trusted range and ``in_range`` (False: clamped to the database's Re range)."""
+    of its trusted range and ``in_range`` (False: clamped to the database's Re range);
+    ``position``: the elements' :class:`~propsched.reynolds.ReynoldsPosition` (flat) for
+    the stall data and trusted range at the same Re (None: not kept)."""
 
     offsets: np.ndarray
     weights: np.ndarray
     in_range: np.ndarray
+    position: ReynoldsPosition | None = None
 
     def take(self, idx) -> ElementReynolds:
         return ElementReynolds(self.offsets[idx], self.weights[:, idx], self.in_range[idx])
+
+    def position_as(self, shape) -> ReynoldsPosition | None:
+        """:attr:`position` reshaped to ``shape`` (the elements' array shape)."""
+        p = self.position
+        return None if p is None else ReynoldsPosition(
+            p.j.reshape(shape), p.t.reshape(shape), p.h.reshape(shape),
+            p.in_range.reshape(shape))
 
 
 def _pack_rows(cl: np.ndarray, cd: np.ndarray, log_re: np.ndarray | None) -> np.ndarray:
@@ -617,7 +628,7 @@ def lookup(table: TableRows, offsets, alpha, weights=None):
     and the same Re rule with cubic B-splines in alpha, is
     :class:`propsched.schedule.casadi_polars.SmoothPolars`."""
     x = (np.asarray(alpha) - ALPHA_GRID_RAD[0]) * (1.0 / (ALPHA_GRID_RAD[1] - ALPHA_GRID_RAD[0]))
-    x = np.clip(x, 0.0, ALPHA_GRID_RAD.size - 1.000001)
+    x = np.minimum(np.maximum(x, 0.0), ALPHA_GRID_RAD.size - 1.000001)  # np.clip, cheaper
     i = x.astype(np.intp)
     frac = x - i
     if table.plain is not None:
@@ -721,11 +732,12 @@ class TabulatedPolars:
         stall = None if self.stall is None else (alpha, *self.stall_data(re))
         return compressible(cl, cd, mach, self._mach, model=self.compressibility, stall=stall)
 
-    def stall_data(self, re=None):
+    def stall_data(self, re=None, pos: ReynoldsPosition | None = None):
         """:func:`stall_stats` at the element Reynolds numbers ``re`` (..., n_points,
-        n_sections), linear in ln Re between levels (a Re-less table: (..., 1, n_sections))."""
+        n_sections), linear in ln Re between levels (a Re-less table: (..., 1, n_sections));
+        ``pos``: :func:`~propsched.reynolds.locate` of ``re`` when already known."""
         return level_values(self.log_re, self.stall[..., None, :, :] if self.log_re is not None
-                            else self.stall[..., None, :], re)
+                            else self.stall[..., None, :], re, pos)
 
     def element_offsets(self, shape) -> np.ndarray:
         """Flat table offsets of every element of an ``alpha`` array of ``shape`` (for
@@ -737,16 +749,16 @@ class TabulatedPolars:
         flat Reynolds numbers ``re_flat``."""
         pos = locate(self.log_re, re_flat)
         return ElementReynolds(self.element_offsets(shape) + pos.j,
-                               np.stack(hermite_weights(pos)), pos.in_range)
+                               np.stack(hermite_weights(pos)), pos.in_range, pos)
 
-    def trusted_range(self, re=None):
+    def trusted_range(self, re=None, pos: ReynoldsPosition | None = None):
         """Trusted alpha range ``(lo, hi)`` at the element Reynolds numbers ``re`` (shape
-        (..., n_points, n_sections)); a Re-less table returns its (..., 1, n_sections)
-        range."""
+        (..., n_points, n_sections); ``pos``: their :func:`~propsched.reynolds.locate` when
+        already known); a Re-less table returns its (..., 1, n_sections) range."""
         if self.log_re is None or re is None:
             return self.alpha_trusted_min[..., None, :], self.alpha_trusted_max[..., None, :]
         return level_trusted(self.log_re, self.level_trusted_min[..., None, :, :],
-                             self.level_trusted_max[..., None, :, :], re)
+                             self.level_trusted_max[..., None, :, :], re, pos)
 
     def element_mach_data(self, shape) -> SectionMach | None:
         """The Mach-correction data of every element of an ``alpha`` array of ``shape``, flat
@@ -850,22 +862,23 @@ class PolarTable(TabulatedPolars):
                    tmin, tmax, mach, first.log_re, first.compressibility)
 
 
-def level_values(log_re, levels, re):
+def level_values(log_re, levels, re, pos: ReynoldsPosition | None = None):
     """Per-level values ``levels`` (k, ..., L) at Reynolds numbers ``re`` (linear in ln Re,
-    clamped beyond the levels): a list of k arrays; a Re-less table (``log_re`` None) returns
-    its k arrays as they are."""
+    clamped beyond the levels; ``pos``: :func:`~propsched.reynolds.locate` of ``re`` when
+    already known): a list of k arrays; a Re-less table (``log_re`` None) returns its k
+    arrays as they are."""
     if log_re is None or re is None:
         return list(levels if log_re is None else levels[..., -1])
     shape = np.broadcast_shapes(np.shape(re), levels.shape[1:-1])
-    return list(_linear_in_levels(locate(log_re, re), levels, shape))
+    return list(_linear_in_levels(locate(log_re, re) if pos is None else pos, levels, shape))
 
 
-def level_trusted(log_re, level_min, level_max, re):
+def level_trusted(log_re, level_min, level_max, re, pos: ReynoldsPosition | None = None):
     """The trusted range ``(lo, hi)`` at Reynolds numbers ``re`` from per-level ranges
     ``level_min/max`` (..., L) broadcasting against ``re`` (...,): linear in ``ln Re``,
-    clamped beyond the levels."""
+    clamped beyond the levels (``pos``: as in :func:`level_values`)."""
     shape = np.broadcast_shapes(np.shape(re), level_min.shape[:-1])
-    lo, hi = _linear_in_levels(locate(log_re, re),
+    lo, hi = _linear_in_levels(locate(log_re, re) if pos is None else pos,
                                np.stack(np.broadcast_arrays(level_min, level_max)), shape)
     return lo, hi
 

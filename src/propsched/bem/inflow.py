@@ -128,8 +128,7 @@ class ElementResidual:
             self._mach = flat(element_mach(v, w, rotor.r, op.speed_of_sound[..., None]))
             if self._table is not None:
                 self._mach_data = self._table.element_mach_data(self.shape)
-                stall = self._table.stall_data(
-                    None if self._re is None else self._re.reshape(self.shape))
+                stall = self._table.stall_data(*self._shaped_reynolds())
                 self._stall = np.stack([flat(x) for x in stall])
         self._model = getattr(pol, "compressibility", "karman-tsien")
         if self._mach_data is not None:  # the angle-independent part of the correction
@@ -223,6 +222,27 @@ class ElementResidual:
         op = self.op
         return element_mach(op.velocity[..., None], op.omega[..., None], self.rotor.r,
                             op.speed_of_sound[..., None])
+
+    def _shaped_reynolds(self):
+        """``(re, pos)``: the element Reynolds numbers (shape :attr:`shape`, None for a
+        Re-less polar) and, for a tabulated Reynolds-dependent one, their
+        :class:`~propsched.reynolds.ReynoldsPosition` (one locate shared by the Hermite
+        weights, the stall data and the trusted range; else None)."""
+        re = None if self._re is None else self._re.reshape(self.shape)
+        pos = None if self._reynolds is None else self._reynolds.position_as(self.shape)
+        return re, pos
+
+    def trusted_range(self):
+        """The rotor polar's trusted alpha range ``(lo, hi)`` at the element Reynolds
+        numbers (:meth:`propsched.polars.RotorPolar.trusted_range`; a polar without it: its
+        ``alpha_trusted_min/max``)."""
+        pol = self.rotor.polars
+        if getattr(pol, "trusted_range", None) is None:
+            return pol.alpha_trusted_min[:, None, :], pol.alpha_trusted_max[:, None, :]
+        re, pos = self._shaped_reynolds()
+        if pos is not None:
+            return pol.trusted_range(re, pos)
+        return pol.trusted_range(re if getattr(pol, "reynolds_dependent", False) else None)
 
     def re_in_range(self):
         """Elements (shape :attr:`shape`) whose Reynolds number lies within the polar's
@@ -378,11 +398,7 @@ def analyze(rotor: Rotor, op: Operating, pitch=0.0, loss: LossModel = LossModel(
     tip_speed = op.omega * rotor.r_tip[..., 0]
     re = f.element_re()
     mach = f.element_mach()
-    trusted = getattr(pol, "trusted_range", None)
-    if trusted is not None:
-        lo, hi = trusted(re if getattr(pol, "reynolds_dependent", False) else None)
-    else:
-        lo, hi = pol.alpha_trusted_min[:, None, :], pol.alpha_trusted_max[:, None, :]
+    lo, hi = f.trusted_range()
     re_ok = f.re_in_range()
     return BEMResult(
         thrust=thrust, torque=torque, power=power, CT=CT, CQ=CQ, CP=CP, J=J, eta=eta,
