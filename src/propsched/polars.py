@@ -15,7 +15,7 @@ from __future__ import annotations
 import math
 import os
 from dataclasses import dataclass
-from functools import lru_cache
+from functools import cached_property, lru_cache
 from importlib import resources
 from pathlib import Path
 from typing import Protocol
@@ -46,6 +46,10 @@ from propsched.reynolds import (
 #: Common angle-of-attack grid of every polar [deg].
 ALPHA_GRID_DEG = np.linspace(-60.0, 60.0, 241)
 ALPHA_GRID_RAD = np.radians(ALPHA_GRID_DEG)
+# the grid as Python floats for :func:`lookup` (numpy scalars cost more per operation)
+_ALPHA_FIRST = float(ALPHA_GRID_RAD[0])
+_PER_ALPHA_STEP = 1.0 / float(ALPHA_GRID_RAD[1] - ALPHA_GRID_RAD[0])
+_ALPHA_LAST_CELL = ALPHA_GRID_RAD.size - 1.000001
 
 #: transition settings (e^N Ncrit) whose full database ships as package data in
 #: ``propsched/data/`` (:func:`bundled_database_name`): 6 "propeller-like" (free-stream and
@@ -607,11 +611,21 @@ class TableRows:
     :func:`_pack_rows` (value and step to the next angle side by side: one gather per
     element and level), or for Re-less tables that are evaluated too few times to repay the
     packing (a design batch's blends) the ``plain`` flat ``(cl, cd)`` arrays (two gathers
-    per element). ``n_levels``: Reynolds levels per (design, section) row (packed only)."""
+    per element). ``n_levels``: Reynolds levels per (design, section) row (packed only).
+    :attr:`pairs` views the packed rows of a Reynolds-dependent table two at a time."""
 
     packed: np.ndarray | None = None
     plain: tuple[np.ndarray, np.ndarray] | None = None
     n_levels: int = 1
+
+    @cached_property
+    def pairs(self) -> np.ndarray:
+        """Row ``k`` of the packed rows followed by row ``k + 1`` (a read-only (N - 1, 8)
+        view, no copy): an element's two bracketing Re levels in one gather."""
+        rows = np.ascontiguousarray(self.packed)
+        n, width = rows.shape
+        return np.lib.stride_tricks.as_strided(rows, shape=(n - 1, 2 * width),
+                                               strides=rows.strides, writeable=False)
 
     @classmethod
     def pack(cls, cl: np.ndarray, cd: np.ndarray, log_re: np.ndarray | None) -> TableRows:
@@ -627,8 +641,8 @@ def lookup(table: TableRows, offsets, alpha, weights=None):
     (:mod:`propsched.reynolds`). Its smooth counterpart for the mission NLP, the same data
     and the same Re rule with cubic B-splines in alpha, is
     :class:`propsched.schedule.casadi_polars.SmoothPolars`."""
-    x = (np.asarray(alpha) - ALPHA_GRID_RAD[0]) * (1.0 / (ALPHA_GRID_RAD[1] - ALPHA_GRID_RAD[0]))
-    x = np.minimum(np.maximum(x, 0.0), ALPHA_GRID_RAD.size - 1.000001)  # np.clip, cheaper
+    x = (np.asarray(alpha) - _ALPHA_FIRST) * _PER_ALPHA_STEP
+    x = np.minimum(np.maximum(x, 0.0), _ALPHA_LAST_CELL)  # np.clip, cheaper on small arrays
     i = x.astype(np.intp)
     frac = x - i
     if table.plain is not None:
@@ -640,14 +654,11 @@ def lookup(table: TableRows, offsets, alpha, weights=None):
     if weights is None:
         g = np.take(rows, offsets + i, axis=0)
         return g[..., 0] + frac * g[..., 1], g[..., 2] + frac * g[..., 3]
-    k = offsets + i * table.n_levels
-    v0 = np.take(rows, k, axis=0)  # level j
-    v1 = np.take(rows, k + 1, axis=0)  # level j + 1: the next row
-    v0 = v0[..., 0::2] + frac[..., None] * v0[..., 1::2]  # (cl, cd, m_cl, m_cd)
-    v1 = v1[..., 0::2] + frac[..., None] * v1[..., 1::2]
+    g = table.pairs[offsets + i * table.n_levels]  # levels j and j + 1 (np.take would copy)
+    v = g[..., 0::2] + frac[..., None] * g[..., 1::2]  # (cl, cd, m_cl, m_cd) at j, at j + 1
     w = weights
-    cl = w[0] * v0[..., 0] + w[1] * v1[..., 0] + w[2] * v0[..., 2] + w[3] * v1[..., 2]
-    cd = w[0] * v0[..., 1] + w[1] * v1[..., 1] + w[2] * v0[..., 3] + w[3] * v1[..., 3]
+    cl = w[0] * v[..., 0] + w[1] * v[..., 4] + w[2] * v[..., 2] + w[3] * v[..., 6]
+    cd = w[0] * v[..., 1] + w[1] * v[..., 5] + w[2] * v[..., 3] + w[3] * v[..., 7]
     return cl, np.maximum(cd, 1e-6)
 
 
