@@ -154,3 +154,50 @@ def test_level_data_at_the_element_re_is_linear_in_ln_re():
         assert hi[i, j, m] == pytest.approx(want[1], rel=1e-12, abs=1e-15)
         for got, w in zip(vals, want, strict=True):
             assert got[i, j, m] == pytest.approx(w, rel=1e-12, abs=1e-15)
+
+
+def test_lookup_of_both_re_levels_in_one_gather_against_scipy_pchip():
+    """The Reynolds-dependent lookup (both bracketing levels from one gather of paired rows)
+    against scipy's PchipInterpolator in ln Re at grid angles (where the alpha interpolation
+    is exact), linear in alpha between them; the shared Re position gives the trusted range
+    and stall data of a fresh locate, bit for bit."""
+    from scipy.interpolate import PchipInterpolator
+
+    from propsched.polars import ALPHA_GRID_RAD, PolarTable
+
+    rng = np.random.default_rng(11)
+    s, n_lev, n_a = 3, 5, ALPHA_GRID_RAD.size
+    log_re = np.log([5e4, 1e5, 3e5, 1e6, 3e6])
+    cl = rng.uniform(-1.0, 1.5, (s, n_lev, n_a))
+    cd = rng.uniform(0.01, 0.2, (s, n_lev, n_a))
+    tmin, tmax = rng.uniform(-0.3, -0.1, (s, n_lev)), rng.uniform(0.1, 0.3, (s, n_lev))
+    table = PolarTable(cl, cd, np.full(s, ALPHA_GRID_RAD[0]), np.full(s, ALPHA_GRID_RAD[-1]),
+                       tmin, tmax, log_re=log_re)
+    p = 40
+    re = np.exp(rng.uniform(log_re[0], log_re[-1], (p, s)))
+    node = rng.integers(10, n_a - 10, (p, s))
+    got_cl, got_cd = table(ALPHA_GRID_RAD[node], re=re)
+    for i, j in np.ndindex(p, s):
+        x = np.log(re[i, j])
+        want_cl = PchipInterpolator(log_re, cl[j, :, node[i, j]])(x)
+        want_cd = PchipInterpolator(log_re, cd[j, :, node[i, j]])(x)
+        # 1e-10: scipy evaluates the same cubic in its power basis, the kernel in the
+        # Hermite basis (random data: slopes of a few units per ln Re, rounding ~1e-12)
+        assert got_cl[i, j] == pytest.approx(want_cl, rel=1e-10, abs=1e-10)
+        assert got_cd[i, j] == pytest.approx(max(want_cd, 1e-6), rel=1e-10, abs=1e-10)
+    frac = rng.uniform(0.0, 1.0, (p, s))
+    mid_cl, mid_cd = table(ALPHA_GRID_RAD[node] + frac * (ALPHA_GRID_RAD[1] - ALPHA_GRID_RAD[0]),
+                           re=re)
+    next_cl, next_cd = table(ALPHA_GRID_RAD[node + 1], re=re)
+    np.testing.assert_allclose(mid_cl, got_cl + frac * (next_cl - got_cl), rtol=1e-10,
+                               atol=1e-12)
+    np.testing.assert_allclose(mid_cd, got_cd + frac * (next_cd - got_cd), rtol=1e-10,
+                               atol=1e-12)
+    shape = re.shape
+    el = table.element_reynolds(shape, re.reshape(-1))
+    pos = el.position_as(shape)
+    for shared, fresh in zip(table.trusted_range(re, pos), table.trusted_range(re),
+                             strict=True):
+        np.testing.assert_array_equal(shared, fresh)
+    for shared, fresh in zip(table.stall_data(re, pos), table.stall_data(re), strict=True):
+        np.testing.assert_array_equal(shared, fresh)
