@@ -15,7 +15,7 @@ from __future__ import annotations
 import math
 import os
 from dataclasses import dataclass
-from functools import lru_cache
+from functools import cached_property, lru_cache
 from importlib import resources
 from pathlib import Path
 from typing import Protocol
@@ -34,6 +34,7 @@ from propsched.errors import UserError
 from propsched.io import check_size, csv_data_line_numbers, found_columns_text
 from propsched.io.validate import excerpt, open_polar_database
 from propsched.reynolds import (
+    ReynoldsPosition,
     hermite_weights,
     interpolate_levels,
     linear_weights,
@@ -45,6 +46,10 @@ from propsched.reynolds import (
 #: Common angle-of-attack grid of every polar [deg].
 ALPHA_GRID_DEG = np.linspace(-60.0, 60.0, 241)
 ALPHA_GRID_RAD = np.radians(ALPHA_GRID_DEG)
+# the grid as Python floats for :func:`lookup` (numpy scalars cost more per operation)
+_ALPHA_FIRST = float(ALPHA_GRID_RAD[0])
+_PER_ALPHA_STEP = 1.0 / float(ALPHA_GRID_RAD[1] - ALPHA_GRID_RAD[0])
+_ALPHA_LAST_CELL = ALPHA_GRID_RAD.size - 1.000001
 
 #: transition settings (e^N Ncrit) whose full database ships as package data in
 #: ``propsched/data/`` (:func:`bundled_database_name`): 6 "propeller-like" (free-stream and
@@ -541,14 +546,24 @@ class ElementReynolds:
     """Per-element Reynolds data of a Reynolds-dependent table (flat, like the element
     offsets): ``offsets`` into the table at the element's lower level, the Hermite
     weights (4, n) of :func:`propsched.reynolds.hermite_weights`, the linear weights (2, n)
-    of its trusted range and ``in_range`` (False: clamped to the database's Re range)."""
+    of its trusted range and ``in_range`` (False: clamped to the database's Re range);
+    ``position``: the elements' :class:`~propsched.reynolds.ReynoldsPosition` (flat) for
+    the stall data and trusted range at the same Re (None: not kept)."""
 
     offsets: np.ndarray
     weights: np.ndarray
     in_range: np.ndarray
+    position: ReynoldsPosition | None = None
 
     def take(self, idx) -> ElementReynolds:
         return ElementReynolds(self.offsets[idx], self.weights[:, idx], self.in_range[idx])
+
+    def position_as(self, shape) -> ReynoldsPosition | None:
+        """:attr:`position` reshaped to ``shape`` (the elements' array shape)."""
+        p = self.position
+        return None if p is None else ReynoldsPosition(
+            p.j.reshape(shape), p.t.reshape(shape), p.h.reshape(shape),
+            p.in_range.reshape(shape))
 
 
 def _pack_rows(cl: np.ndarray, cd: np.ndarray, log_re: np.ndarray | None) -> np.ndarray:
@@ -596,11 +611,21 @@ class TableRows:
     :func:`_pack_rows` (value and step to the next angle side by side: one gather per
     element and level), or for Re-less tables that are evaluated too few times to repay the
     packing (a design batch's blends) the ``plain`` flat ``(cl, cd)`` arrays (two gathers
-    per element). ``n_levels``: Reynolds levels per (design, section) row (packed only)."""
+    per element). ``n_levels``: Reynolds levels per (design, section) row (packed only).
+    :attr:`pairs` views the packed rows of a Reynolds-dependent table two at a time."""
 
     packed: np.ndarray | None = None
     plain: tuple[np.ndarray, np.ndarray] | None = None
     n_levels: int = 1
+
+    @cached_property
+    def pairs(self) -> np.ndarray:
+        """Row ``k`` of the packed rows followed by row ``k + 1`` (a read-only (N - 1, 8)
+        view, no copy): an element's two bracketing Re levels in one gather."""
+        rows = np.ascontiguousarray(self.packed)
+        n, width = rows.shape
+        return np.lib.stride_tricks.as_strided(rows, shape=(n - 1, 2 * width),
+                                               strides=rows.strides, writeable=False)
 
     @classmethod
     def pack(cls, cl: np.ndarray, cd: np.ndarray, log_re: np.ndarray | None) -> TableRows:
@@ -616,8 +641,8 @@ def lookup(table: TableRows, offsets, alpha, weights=None):
     (:mod:`propsched.reynolds`). Its smooth counterpart for the mission NLP, the same data
     and the same Re rule with cubic B-splines in alpha, is
     :class:`propsched.schedule.casadi_polars.SmoothPolars`."""
-    x = (np.asarray(alpha) - ALPHA_GRID_RAD[0]) * (1.0 / (ALPHA_GRID_RAD[1] - ALPHA_GRID_RAD[0]))
-    x = np.clip(x, 0.0, ALPHA_GRID_RAD.size - 1.000001)
+    x = (np.asarray(alpha) - _ALPHA_FIRST) * _PER_ALPHA_STEP
+    x = np.minimum(np.maximum(x, 0.0), _ALPHA_LAST_CELL)  # np.clip, cheaper on small arrays
     i = x.astype(np.intp)
     frac = x - i
     if table.plain is not None:
@@ -629,14 +654,11 @@ def lookup(table: TableRows, offsets, alpha, weights=None):
     if weights is None:
         g = np.take(rows, offsets + i, axis=0)
         return g[..., 0] + frac * g[..., 1], g[..., 2] + frac * g[..., 3]
-    k = offsets + i * table.n_levels
-    v0 = np.take(rows, k, axis=0)  # level j
-    v1 = np.take(rows, k + 1, axis=0)  # level j + 1: the next row
-    v0 = v0[..., 0::2] + frac[..., None] * v0[..., 1::2]  # (cl, cd, m_cl, m_cd)
-    v1 = v1[..., 0::2] + frac[..., None] * v1[..., 1::2]
+    g = table.pairs[offsets + i * table.n_levels]  # levels j and j + 1 (np.take would copy)
+    v = g[..., 0::2] + frac[..., None] * g[..., 1::2]  # (cl, cd, m_cl, m_cd) at j, at j + 1
     w = weights
-    cl = w[0] * v0[..., 0] + w[1] * v1[..., 0] + w[2] * v0[..., 2] + w[3] * v1[..., 2]
-    cd = w[0] * v0[..., 1] + w[1] * v1[..., 1] + w[2] * v0[..., 3] + w[3] * v1[..., 3]
+    cl = w[0] * v[..., 0] + w[1] * v[..., 4] + w[2] * v[..., 2] + w[3] * v[..., 6]
+    cd = w[0] * v[..., 1] + w[1] * v[..., 5] + w[2] * v[..., 3] + w[3] * v[..., 7]
     return cl, np.maximum(cd, 1e-6)
 
 
@@ -721,11 +743,12 @@ class TabulatedPolars:
         stall = None if self.stall is None else (alpha, *self.stall_data(re))
         return compressible(cl, cd, mach, self._mach, model=self.compressibility, stall=stall)
 
-    def stall_data(self, re=None):
+    def stall_data(self, re=None, pos: ReynoldsPosition | None = None):
         """:func:`stall_stats` at the element Reynolds numbers ``re`` (..., n_points,
-        n_sections), linear in ln Re between levels (a Re-less table: (..., 1, n_sections))."""
+        n_sections), linear in ln Re between levels (a Re-less table: (..., 1, n_sections));
+        ``pos``: :func:`~propsched.reynolds.locate` of ``re`` when already known."""
         return level_values(self.log_re, self.stall[..., None, :, :] if self.log_re is not None
-                            else self.stall[..., None, :], re)
+                            else self.stall[..., None, :], re, pos)
 
     def element_offsets(self, shape) -> np.ndarray:
         """Flat table offsets of every element of an ``alpha`` array of ``shape`` (for
@@ -737,16 +760,16 @@ class TabulatedPolars:
         flat Reynolds numbers ``re_flat``."""
         pos = locate(self.log_re, re_flat)
         return ElementReynolds(self.element_offsets(shape) + pos.j,
-                               np.stack(hermite_weights(pos)), pos.in_range)
+                               np.stack(hermite_weights(pos)), pos.in_range, pos)
 
-    def trusted_range(self, re=None):
+    def trusted_range(self, re=None, pos: ReynoldsPosition | None = None):
         """Trusted alpha range ``(lo, hi)`` at the element Reynolds numbers ``re`` (shape
-        (..., n_points, n_sections)); a Re-less table returns its (..., 1, n_sections)
-        range."""
+        (..., n_points, n_sections); ``pos``: their :func:`~propsched.reynolds.locate` when
+        already known); a Re-less table returns its (..., 1, n_sections) range."""
         if self.log_re is None or re is None:
             return self.alpha_trusted_min[..., None, :], self.alpha_trusted_max[..., None, :]
         return level_trusted(self.log_re, self.level_trusted_min[..., None, :, :],
-                             self.level_trusted_max[..., None, :, :], re)
+                             self.level_trusted_max[..., None, :, :], re, pos)
 
     def element_mach_data(self, shape) -> SectionMach | None:
         """The Mach-correction data of every element of an ``alpha`` array of ``shape``, flat
@@ -850,22 +873,23 @@ class PolarTable(TabulatedPolars):
                    tmin, tmax, mach, first.log_re, first.compressibility)
 
 
-def level_values(log_re, levels, re):
+def level_values(log_re, levels, re, pos: ReynoldsPosition | None = None):
     """Per-level values ``levels`` (k, ..., L) at Reynolds numbers ``re`` (linear in ln Re,
-    clamped beyond the levels): a list of k arrays; a Re-less table (``log_re`` None) returns
-    its k arrays as they are."""
+    clamped beyond the levels; ``pos``: :func:`~propsched.reynolds.locate` of ``re`` when
+    already known): a list of k arrays; a Re-less table (``log_re`` None) returns its k
+    arrays as they are."""
     if log_re is None or re is None:
         return list(levels if log_re is None else levels[..., -1])
     shape = np.broadcast_shapes(np.shape(re), levels.shape[1:-1])
-    return list(_linear_in_levels(locate(log_re, re), levels, shape))
+    return list(_linear_in_levels(locate(log_re, re) if pos is None else pos, levels, shape))
 
 
-def level_trusted(log_re, level_min, level_max, re):
+def level_trusted(log_re, level_min, level_max, re, pos: ReynoldsPosition | None = None):
     """The trusted range ``(lo, hi)`` at Reynolds numbers ``re`` from per-level ranges
     ``level_min/max`` (..., L) broadcasting against ``re`` (...,): linear in ``ln Re``,
-    clamped beyond the levels."""
+    clamped beyond the levels (``pos``: as in :func:`level_values`)."""
     shape = np.broadcast_shapes(np.shape(re), level_min.shape[:-1])
-    lo, hi = _linear_in_levels(locate(log_re, re),
+    lo, hi = _linear_in_levels(locate(log_re, re) if pos is None else pos,
                                np.stack(np.broadcast_arrays(level_min, level_max)), shape)
     return lo, hi
 
