@@ -131,7 +131,7 @@ def _unit(text: str) -> float:
 
 def run_check(check: Check, readme: str, out: Path) -> list[str]:
     """The differences of one check (empty: it agrees)."""
-    quoted = re.search(check.readme, readme)
+    quoted = re.search(check.readme, " ".join(readme.split()))  # line breaks are spaces
     if quoted is None:
         return [f"README text not found: {check.readme!r}"]
     cmd = [sys.executable, "-m", "propsched",
