@@ -95,6 +95,17 @@ E2E: dict[str, tuple[str, ...]] = {
     "test_polar_setting_files": (
         "test_a_schedule_records_the_physics_it_was_solved_with",
     ),
+    "test_schedule_powertrain": (
+        "test_cli_fuel_objective_reports_shaft_and_fuel_savings_vs_each_baseline",
+        "test_motor_limits_hold_at_every_step",
+    ),
+    "test_schedule_reach_recovery": (
+        "test_edge_missions_reached_by_the_search_are_never_refused",
+        "test_designed_propeller_takeoff_is_flown_not_refused",
+    ),
+    "test_design_mission_pick": (
+        "test_points_search_visits_the_paper_designs_and_picks_no_worse",
+    ),
     "test_fuzz_inputs": (
         "test_bad_options_fail_cleanly",
         "test_corrupted_mission_csv_fails_cleanly",
@@ -107,7 +118,14 @@ E2E: dict[str, tuple[str, ...]] = {
         "test_starting_a_light_subcommand_loads_no_heavy_library",
         "test_the_graph_is_read_from_the_source",
     ),
+    "test_envelope": (
+        "test_schedule_takes_its_limits_from_the_propeller_file_unless_an_option_is_given",
+    ),
+    "test_assignment": (
+        "test_takeoff_the_climb_level_cannot_fly_gets_another_level",
+    ),
     "test_output_folders": (
+        "test_a_full_disk_is_one_line_exit_2_and_no_partial_output",
         "test_a_failed_run_leaves_no_folder_made_for_its_lock",
         "test_a_rerun_replaces_the_files_of_an_existing_folder",
         "test_a_second_run_on_the_same_folder_is_refused",
@@ -154,6 +172,8 @@ E2E: dict[str, tuple[str, ...]] = {
         "test_per_step_nlp_optimum_equals_brute_force_within_0p1_percent",
     ),
     "test_schedule_polish": (
+        "test_polish_lowers_the_exact_energy_and_is_recorded",
+        "test_verification_still_compares_the_nlps_own_solution",
         "test_exact_side_check_takes_the_band_side_the_smooth_model_got_wrong",
         "test_multi_needs_no_more_power_than_three_at_any_step",
     ),
@@ -193,12 +213,19 @@ E2E: dict[str, tuple[str, ...]] = {
 }
 
 
+#: (test module, module-scoped fixture): every test using the fixture is in the e2e tier (the
+#: fixture runs whole commands or studies: a design study, a design + schedule + report)
+E2E_FIXTURES = {("test_design_study", "small_runs"), ("test_report", "run_dir"),
+                ("test_schedule_savings", "run")}
+
+
 def pytest_collection_modifyitems(config, items):
     mark = pytest.mark.e2e
     for item in items:
         module = item.path.stem
         name = getattr(item, "originalname", None) or item.name.split("[")[0]
-        if name in E2E.get(module, ()):
+        if name in E2E.get(module, ()) or any(
+                (module, f) in E2E_FIXTURES for f in getattr(item, "fixturenames", ())):
             item.add_marker(mark)
 
 
