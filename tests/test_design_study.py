@@ -127,10 +127,19 @@ def test_a_failing_run_stops_the_runs_beside_it():
     assert 0 < sum(a == "smsemoa" for a, _ in seen) < GEN
 
 
-def test_agemoea_compiled_functions_are_disk_cached():
+def test_agemoea_compiled_functions_are_disk_cached(monkeypatch):
+    """Configured as the commands layer configures the process (``runtime.configure``: numba
+    caching on; the C-library calls are not needed here), the AGE-MOEA algorithm keeps its
+    numba functions in the on-disk cache. (Unconfigured, the library leaves pymoo alone:
+    tests/test_runtime.py; this test passed before only if another test had configured the
+    process.)"""
     from numba.core.caching import NullCache
     from pymoo.algorithms.moo import age
 
+    from propsched import runtime
+
+    monkeypatch.setattr(runtime, "_settings", runtime.Settings(
+        share_malloc_arena=False, trim_before_solve=False, numba_cache=True))
     make_algorithm("agemoea", 8)
     for fn in (age.find_corner_solutions, age.point_2_line_distance,
                age.AGEMOEASurvival.minkowski_distances):
