@@ -1,7 +1,8 @@
 """CT and CP of measured propellers (UIUC wind-tunnel sweeps) against the BEM with the shipped
 polar databases and with the measured-propeller polar, as RMS errors of the mean measured value.
 
-    python scripts/compare_measured_props.py [--ncrit-db N=FILE ...] [--csv OUT.csv]
+    python scripts/compare_measured_props.py [--ncrit-db N=FILE ...] [--polar-csv LABEL=FILE ...]
+        [--csv OUT.csv]
 
 Propellers (:data:`PROPELLERS`): the APC Thin Electric 10x5 at 5400 rpm (tests/data/bem/
 apc_thin_electric_10x5, the CCBlade.jl tutorial's case) and the APC Thin Electric 9x4.5, 9x6,
@@ -120,7 +121,15 @@ def with_database_airfoil(prop, airfoil: str, re: float | None):
                                         for s in prop.stations))
 
 
-def sweep_rows(case: MeasuredSweep, ncrit_dbs=()) -> list[tuple]:
+def with_polar_csv(prop, path: Path, re: float | None = None, thickness: float = 0.12):
+    """``prop`` with every station the polar CSV ``path`` (station Re ``re``, for the
+    ``station`` Reynolds rule; NACA 4412 t/c by default)."""
+    return replace(prop, stations=tuple(
+        AirfoilStation(s.r_over_R, re=re, polar_csv=str(Path(path).resolve()),
+                       thickness=thickness) for s in prop.stations))
+
+
+def sweep_rows(case: MeasuredSweep, ncrit_dbs=(), polar_csvs=()) -> list[tuple]:
     """(propeller, rpm, polars, CT RMS, CP RMS) of every polar source for one sweep."""
     sweep = case.measurements()
     measured = case.propeller()
@@ -131,16 +140,20 @@ def sweep_rows(case: MeasuredSweep, ncrit_dbs=()) -> list[tuple]:
                ("database (default: Ncrit 6)", db_prop, default),
                ("database Ncrit 9", db_prop, default.replace(ncrit=9.0)),
                ("database Ncrit 9, station Re 5e4", db_prop,
-                default.replace(ncrit=9.0, reynolds="station"))]
+                default.replace(ncrit=9.0, reynolds="station")),
+               ("database Ncrit 6, station Re 5e4", db_prop,
+                default.replace(ncrit=6.0, reynolds="station"))]
     sources += [(f"database Ncrit {n}", db_prop, default.replace(polars=str(f)))
                 for n, f in ncrit_dbs]
+    sources += [(f"CSV {label}", with_polar_csv(measured, f), default)
+                for label, f in polar_csvs]
     return [(case.name, case.rpm, label, *rms_errors(prop, sweep, case.rpm, cfg))
             for label, prop, cfg in sources]
 
 
-def comparison_table(ncrit_dbs=()) -> pd.DataFrame:
+def comparison_table(ncrit_dbs=(), polar_csvs=()) -> pd.DataFrame:
     """Every sweep x polar source, with the ratios to the measured-polar error and the bar."""
-    rows = [r for case in PROPELLERS for r in sweep_rows(case, ncrit_dbs)]
+    rows = [r for case in PROPELLERS for r in sweep_rows(case, ncrit_dbs, polar_csvs)]
     table = pd.DataFrame(rows, columns=["propeller", "rpm", "polars", "CT_rms", "CP_rms"])
     first = table.groupby(["propeller", "rpm"])
     table["CT_ratio"] = table.CT_rms / first.CT_rms.transform("first")
@@ -182,10 +195,13 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--ncrit-db", action="append", default=[], metavar="N=FILE",
                     help="a polar database built at Ncrit N (repeatable)")
+    ap.add_argument("--polar-csv", action="append", default=[], metavar="LABEL=FILE",
+                    help="a multi-Re polar CSV flown at every station (repeatable)")
     ap.add_argument("--csv", type=Path, default=None, help="write the table here")
     args = ap.parse_args()
     dbs = [tuple(spec.split("=", 1)) for spec in args.ncrit_db]
-    table = comparison_table(dbs)
+    csvs = [tuple(spec.split("=", 1)) for spec in args.polar_csv]
+    table = comparison_table(dbs, csvs)
     with pd.option_context("display.width", 200, "display.max_rows", 500,
                            "display.float_format", "{:.4f}".format):
         print(table.to_string(index=False))

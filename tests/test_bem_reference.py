@@ -12,7 +12,8 @@ import pytest
 from bem_cases import DATA, apc_10x5_rotor, ccblade_rotor, sea_level_ops
 
 from propsched.bem import LossModel, analyze
-from propsched.config import RunConfig
+from propsched.config import RunConfig, use
+from propsched.polars import ALPHA_GRID_DEG, load_database
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "scripts"))
 import compare_measured_props as measured_props
@@ -103,13 +104,19 @@ def test_default_polars_meet_the_measured_polar_bar_on_the_apc_10x5():
     assert ct9 > 1.5 * ref_ct
 
 
-#: the one sweep where the default misses the bar: the measured polar is exceptionally close in
-#: CT there (2.0 %), the default gives 4.3 % (2.1x); no Ncrit from 5 to 9 meets it
+#: the one sweep where the default misses the bar (CT 4.3 % against 2.0 %, 2.1x; no Ncrit from
+#: 5 to 9 meets it). Diagnosed (docs/validation/measured.md, "The APC 11x10 at 5007 rpm"): the
+#: thrust-carrying elements sit at Re 6-7.3e4, above the measured polar's one Re 5e4, where NACA
+#: 4412 lifts more (XFOIL and the database agree there); XFOIL polars at the element Re miss the
+#: bar too, frozen at Re 5e4 they meet it. Not the surrogate: the assumed airfoil (APC does not
+#: publish it) or physics the BEM lacks, which cannot be settled with the data at hand.
 _MISSES = {("APC Thin Electric 11x10", 5007.0)}
+_MISS_REASON = ("CT 2.1x: element Re 6-7e4 vs the measured polar frozen at Re 5e4; XFOIL at the "
+                "element Re misses too (1.69x), so not the surrogate; the APC airfoil is unknown")
 
 
 @pytest.mark.parametrize("case", [
-    pytest.param(c, marks=pytest.mark.xfail(strict=True, reason="CT 2.1x: see _MISSES"))
+    pytest.param(c, marks=pytest.mark.xfail(strict=True, reason=_MISS_REASON))
     if (c.name, c.rpm) in _MISSES else c for c in measured_props.PROPELLERS[1:]],
     ids=lambda c: f"{c.name.split()[-1]}@{c.rpm:g}")
 def test_default_polars_against_the_other_uiuc_apc_sweeps(case):
@@ -119,3 +126,48 @@ def test_default_polars_against_the_other_uiuc_apc_sweeps(case):
     that pass (docs/validation/measured.md)."""
     (ref_ct, ref_cp), (ct, cp), _, _ = _default_and_measured_polar_errors(case)
     assert ct <= 1.5 * ref_ct and cp <= 1.5 * ref_cp
+
+
+XFOIL_NACA4412_NCRIT6 = DATA / "uiuc_apc" / "naca4412_xfoil_ncrit6.csv"
+
+
+def test_database_follows_xfoil_between_its_levels_at_small_propeller_reynolds_numbers():
+    """The shipped NACA 4412 polars (Ncrit 6, NeuralFoil at the levels 3e4, 5e4, 1e5, 2e5,
+    Hermite in ln Re between them) against XFOIL 6.99 at Ncrit 6 at Re 5e4-1e5, where the
+    elements of the UIUC propellers at 5000-6000 rpm sit, including the Re 6e4, 7e4, 8e4 that
+    only the interpolation gives (tests/data/bem/uiuc_apc/naca4412_xfoil_ncrit6.csv, written by
+    scripts/xfoil_polar_levels.py). Over -4..12 deg we measure |cl| within 0.011 and cd within
+    2.7 %; asserted 0.02 and 5 % (a tenth of the Re 5e4 -> 1e5 change of cl0, 0.12, and of
+    the minimum cd, 45 %), so the surrogate is not what separates the database from the
+    measured-propeller polar on the 11x10 at 5007 rpm."""
+    xfoil = pd.read_csv(XFOIL_NACA4412_NCRIT6, comment="#")
+    with use(RunConfig(ncrit=6.0)):
+        levels = load_database().airfoil_levels("naca4412")
+    band = (ALPHA_GRID_DEG >= -4.0) & (ALPHA_GRID_DEG <= 12.0)
+    for re in (5e4, 6e4, 7e4, 8e4, 1e5):
+        ref = xfoil[xfoil.Re == re].sort_values("alpha_deg")
+        assert np.array_equal(ref.alpha_deg.to_numpy(), ALPHA_GRID_DEG)
+        polar = levels.at(re)
+        assert np.abs(polar.cl - ref.cl.to_numpy())[band].max() < 0.02, re
+        assert np.abs(polar.cd / ref.cd.to_numpy() - 1.0)[band].max() < 0.05, re
+
+
+def test_the_11x10_at_5007_rpm_miss_follows_the_reynolds_number_not_the_surrogate():
+    """Why the strict xfail above stays: on the APC 11x10 at 5007 rpm (measured sweep), XFOIL
+    Ncrit-6 polars flown exactly like the database (each element at its own Re) give CT RMS
+    3.44 % against the measured polar's 2.04 % (1.69x: the bar is missed without the
+    surrogate too, and within 1 point of the database's 4.32 %), while the same XFOIL polars
+    frozen at the measured polar's Re 5e4 give 2.02 % (0.99x) and the database frozen there
+    2.75 % (1.35x). Asserted: the bar's 1.5x on either side, and the 1-point agreement."""
+    case = next(c for c in measured_props.PROPELLERS
+                if (c.name, c.rpm) == ("APC Thin Electric 11x10", 5007.0))
+    (ref_ct, _), (db_ct, _), db_prop, sweep = _default_and_measured_polar_errors(case)
+    xfoil_prop = measured_props.with_polar_csv(case.propeller(), XFOIL_NACA4412_NCRIT6)
+    xf_ct, _ = measured_props.rms_errors(xfoil_prop, sweep, case.rpm, RunConfig())
+    assert xf_ct > 1.5 * ref_ct
+    assert abs(xf_ct - db_ct) < 0.01
+    frozen = RunConfig(reynolds="station")
+    frozen_xf = measured_props.with_polar_csv(case.propeller(), XFOIL_NACA4412_NCRIT6, re=5e4)
+    assert measured_props.rms_errors(frozen_xf, sweep, case.rpm, frozen)[0] <= 1.5 * ref_ct
+    assert measured_props.rms_errors(db_prop, sweep, case.rpm,
+                                     frozen.replace(ncrit=6.0))[0] <= 1.5 * ref_ct
