@@ -755,11 +755,14 @@ class TabulatedPolars:
         :meth:`at`)."""
         return np.broadcast_to(self._offset, shape).reshape(-1)
 
-    def element_reynolds(self, shape, re_flat) -> ElementReynolds:
+    def element_reynolds(self, shape, re_flat, offsets=None) -> ElementReynolds:
         """:class:`ElementReynolds` of the elements of an ``alpha`` array of ``shape`` at the
-        flat Reynolds numbers ``re_flat``."""
+        flat Reynolds numbers ``re_flat`` (``offsets``: their :meth:`element_offsets` when
+        already known)."""
         pos = locate(self.log_re, re_flat)
-        return ElementReynolds(self.element_offsets(shape) + pos.j,
+        if offsets is None:
+            offsets = self.element_offsets(shape)
+        return ElementReynolds(offsets + pos.j,
                                np.stack(hermite_weights(pos)), pos.in_range, pos)
 
     def trusted_range(self, re=None, pos: ReynoldsPosition | None = None):

@@ -10,6 +10,8 @@ out as soon as it has converged. No Python loop runs over sections or points.
 from __future__ import annotations
 
 import math
+import weakref
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -79,6 +81,51 @@ def element_re(rotor: Rotor, op: Operating):
                             op.nu[..., None])
 
 
+@dataclass(frozen=True)
+class RotorElements:
+    """The operating-point independent data of a rotor's blade elements laid out flat for
+    an element array of one shape (:class:`ElementResidual`): the :class:`ElementGeometry`
+    rows (r, r_hub, sigma, tip, hub) (5, n), the chords (n,), and for tabulated polars the
+    table offsets and Mach-correction data of every element."""
+
+    rotor: weakref.ref
+    geometry: np.ndarray
+    chord: np.ndarray
+    offsets: np.ndarray | None
+    mach_data: object
+
+
+#: (id(rotor), shape) -> RotorElements of the last few rotors (:func:`rotor_elements`)
+_ROTOR_ELEMENTS: dict[tuple, RotorElements] = {}
+ROTOR_ELEMENTS_CACHE_SIZE = 8
+
+
+def rotor_elements(rotor: Rotor, shape) -> RotorElements:
+    """The :class:`RotorElements` of ``rotor`` for element arrays of ``shape``, built once
+    and kept for the last :data:`ROTOR_ELEMENTS_CACHE_SIZE` (rotor, shape) pairs (a rotor is
+    immutable, its arrays read only: :class:`propsched.analysis.PreparedRotor`; an entry
+    holds the rotor weakly and is used only while it is the same object). A point after
+    the first of the same rotor skips this set-up (issue #26 item 3)."""
+    key = (id(rotor), shape)
+    found = _ROTOR_ELEMENTS.get(key)
+    if found is not None and found.rotor() is rotor:
+        return found
+    g = element_geometry(rotor.r, rotor.chord, rotor.blades, rotor.r_tip, rotor.r_hub)
+    geometry = np.stack([_flat(x, shape) for x in (g.r, g.r_hub, g.sigma, g.tip, g.hub)])
+    pol = rotor.polars
+    offsets = mach_data = None
+    if tabulated(pol):
+        offsets = pol.element_offsets(shape)
+        mach_data = pol.element_mach_data(shape)
+    found = RotorElements(weakref.ref(rotor), geometry, _flat(rotor.chord, shape), offsets,
+                          mach_data)
+    _ROTOR_ELEMENTS.pop(key, None)
+    _ROTOR_ELEMENTS[key] = found
+    while len(_ROTOR_ELEMENTS) > ROTOR_ELEMENTS_CACHE_SIZE:
+        _ROTOR_ELEMENTS.pop(next(iter(_ROTOR_ELEMENTS)))
+    return found
+
+
 class ElementResidual:
     """``sin(phi) R(phi)`` of individual blade elements of a (D, P, S) problem at blade angles
     ``theta``, called as ``f(phi, idx)`` for the flat elements ``idx``.
@@ -97,39 +144,49 @@ class ElementResidual:
         self.loss = loss
         self.rotor, self.op = rotor, op
         self._every = np.arange(self.size)
-
-        def flat(x):
-            return _flat(x, self.shape)
+        shape, n = self.shape, self.size
+        const = rotor_elements(rotor, shape)
 
         # per-element inputs (phi-independent factors computed once) packed as rows of one
-        # array: one gather per evaluation
-        g = element_geometry(rotor.r, rotor.chord, rotor.blades, rotor.r_tip, rotor.r_hub)
-        rows = [flat(x) for x in (theta, g.r, g.r_hub, g.sigma, g.tip, g.hub, v, w)]
-        rows.append(rows[6] / (rows[7] * rows[1]))  # V / (Omega r) of state_residual
-        self._packed = np.stack(rows)
+        # array: one gather per evaluation; rows (theta, r, r_hub, sigma, tip, hub, V,
+        # Omega, V / (Omega r)), the geometry rows from the rotor's cached element data
+        packed = np.empty((9, n))
+        packed[0].reshape(shape)[...] = theta
+        packed[1:6] = const.geometry
+        packed[6].reshape(shape)[...] = v
+        packed[7].reshape(shape)[...] = w
+        np.divide(packed[6], packed[7] * packed[1], out=packed[8])  # of state_residual
+        self._packed = packed
         pol = rotor.polars
         if tabulated(pol):  # PolarTable or CasePolars: per-element views
             self._table = pol
+            self._offsets = const.offsets
         else:
             self._table, self._polar = None, pol
+        reynolds = getattr(pol, "reynolds_dependent", False)
+        section_mach = getattr(pol, "section_mach", None) is not None
+        # the speed of the undisturbed relative flow, shared by the element Reynolds and
+        # Mach numbers (element_re, element_mach: the same operations, the same bits)
+        speed = None
+        if reynolds or section_mach:
+            speed = np.sqrt(packed[6] * packed[6] + (packed[7] * packed[1]) ** 2)
         # Reynolds-dependent polars: the (phi-independent) element Reynolds numbers and their
         # level offsets and weights, computed once
         self._re = self._reynolds = None
-        if getattr(pol, "reynolds_dependent", False):
-            self._re = flat(element_re(rotor, op))
+        if reynolds:
+            self._re = const.chord * speed / _flat(op.nu[..., None], shape)
             if self._table is not None:
-                self._reynolds = self._table.element_reynolds(self.shape, self._re)
-        if self._table is not None:
-            self._offsets = self._table.element_offsets(self.shape)
+                self._reynolds = self._table.element_reynolds(shape, self._re,
+                                                              offsets=const.offsets)
         # Mach-corrected polars: the (phi-independent) element Mach numbers, computed once,
         # and the trusted range that bounds the attached-flow lift correction
         self._mach = self._mach_data = None
-        if getattr(pol, "section_mach", None) is not None:
-            self._mach = flat(element_mach(v, w, rotor.r, op.speed_of_sound[..., None]))
+        if section_mach:
+            self._mach = speed / _flat(op.speed_of_sound[..., None], shape)
             if self._table is not None:
-                self._mach_data = self._table.element_mach_data(self.shape)
+                self._mach_data = const.mach_data
                 stall = self._table.stall_data(*self._shaped_reynolds())
-                self._stall = np.stack([flat(x) for x in stall])
+                self._stall = np.stack([_flat(x, shape) for x in stall])
         self._model = getattr(pol, "compressibility", "karman-tsien")
         if self._mach_data is not None:  # the angle-independent part of the correction
             self._mach_state = element_mach_state(self._mach, self._mach_data,
