@@ -545,7 +545,7 @@ def _load_cached(path: Path) -> PolarDatabase:
 class ElementReynolds:
     """Per-element Reynolds data of a Reynolds-dependent table (flat, like the element
     offsets): ``offsets`` into the table at the element's lower level, the Hermite
-    weights (4, n) of :func:`propsched.reynolds.hermite_weights`, the linear weights (2, n)
+    weights (n, 4) of :func:`mix_weights`, the linear weights (2, n)
     of its trusted range and ``in_range`` (False: clamped to the database's Re range);
     ``position``: the elements' :class:`~propsched.reynolds.ReynoldsPosition` (flat) for
     the stall data and trusted range at the same Re (None: not kept)."""
@@ -556,7 +556,7 @@ class ElementReynolds:
     position: ReynoldsPosition | None = None
 
     def take(self, idx) -> ElementReynolds:
-        return ElementReynolds(self.offsets[idx], self.weights[:, idx], self.in_range[idx])
+        return ElementReynolds(self.offsets[idx], self.weights[idx], self.in_range[idx])
 
     def position_as(self, shape) -> ReynoldsPosition | None:
         """:attr:`position` reshaped to ``shape`` (the elements' array shape)."""
@@ -633,12 +633,22 @@ class TableRows:
                    n_levels=1 if log_re is None else int(np.size(log_re)))
 
 
+def mix_weights(pos: ReynoldsPosition) -> np.ndarray:
+    """The Hermite weights of :func:`propsched.reynolds.hermite_weights` at ``pos`` as
+    :func:`lookup` reads them: (..., 4), ordered like the value and ``ln Re`` slope of the
+    lower level, then of the upper level, in a row pair of :attr:`TableRows.pairs`."""
+    w0, w1, v0, v1 = hermite_weights(pos)
+    return np.stack([w0, v0, w1, v1], axis=-1)
+
+
 def lookup(table: TableRows, offsets, alpha, weights=None):
     """The one tabulated-polar kernel: ``(cl, cd)`` at ``alpha`` of the table rows
     ``offsets + i`` (linear in alpha on the common grid, clamped at its ends), and with the
-    Hermite ``weights`` (4, ...) of a Reynolds-dependent table (packed ``table``, ``offsets``
-    at the element's lower level) the mix of the element's two bracketing Re levels
-    (:mod:`propsched.reynolds`). Its smooth counterpart for the mission NLP, the same data
+    Hermite ``weights`` (..., 4) of :func:`mix_weights` of a Reynolds-dependent table
+    (packed ``table``, ``offsets`` at the element's lower level) the mix of the element's
+    two bracketing Re levels (:mod:`propsched.reynolds`): the weights applied to the value
+    and step columns of the two levels' rows in one contraction, then the step scaled by
+    the position in the alpha cell. Its smooth counterpart for the mission NLP, the same data
     and the same Re rule with cubic B-splines in alpha, is
     :class:`propsched.schedule.casadi_polars.SmoothPolars`."""
     x = (np.asarray(alpha) - _ALPHA_FIRST) * _PER_ALPHA_STEP
@@ -655,11 +665,10 @@ def lookup(table: TableRows, offsets, alpha, weights=None):
         g = np.take(rows, offsets + i, axis=0)
         return g[..., 0] + frac * g[..., 1], g[..., 2] + frac * g[..., 3]
     g = table.pairs[offsets + i * table.n_levels]  # levels j and j + 1 (np.take would copy)
-    v = g[..., 0::2] + frac[..., None] * g[..., 1::2]  # (cl, cd, m_cl, m_cd) at j, at j + 1
-    w = weights
-    cl = w[0] * v[..., 0] + w[1] * v[..., 4] + w[2] * v[..., 2] + w[3] * v[..., 6]
-    cd = w[0] * v[..., 1] + w[1] * v[..., 5] + w[2] * v[..., 3] + w[3] * v[..., 7]
-    return cl, np.maximum(cd, 1e-6)
+    # g (..., 16) as (..., 4, 4): (value at j, slope at j, value at j+1, slope at j+1) x
+    # (cl, its alpha step, cd, its alpha step); h: the four columns mixed in ln Re
+    h = np.einsum("...k,...kc->...c", weights, g.reshape(*g.shape[:-1], 4, 4))
+    return h[..., 0] + frac * h[..., 1], np.maximum(h[..., 2] + frac * h[..., 3], 1e-6)
 
 
 class RotorPolar(Protocol):
@@ -737,7 +746,7 @@ class TabulatedPolars:
             shape = np.broadcast_shapes(np.shape(alpha), np.shape(re), self._offset.shape)
             el = self.element_reynolds(shape, np.broadcast_to(re, shape).reshape(-1))
             cl, cd = lookup(self._table, el.offsets.reshape(shape), alpha,
-                            el.weights.reshape(4, *shape))
+                            el.weights.reshape(*shape, 4))
         if mach is None or self._mach is None:
             return cl, cd
         stall = None if self.stall is None else (alpha, *self.stall_data(re))
@@ -762,8 +771,7 @@ class TabulatedPolars:
         pos = locate(self.log_re, re_flat)
         if offsets is None:
             offsets = self.element_offsets(shape)
-        return ElementReynolds(offsets + pos.j,
-                               np.stack(hermite_weights(pos)), pos.in_range, pos)
+        return ElementReynolds(offsets + pos.j, mix_weights(pos), pos.in_range, pos)
 
     def trusted_range(self, re=None, pos: ReynoldsPosition | None = None):
         """Trusted alpha range ``(lo, hi)`` at the element Reynolds numbers ``re`` (shape

@@ -16,9 +16,10 @@ from propsched.polars import (
     PolarTable,
     TableRows,
     TabulatedPolars,
+    mix_weights,
     stall_stats,
 )
-from propsched.reynolds import hermite_weights, locate
+from propsched.reynolds import locate
 
 
 class CasePolars(TabulatedPolars):
@@ -98,8 +99,7 @@ class CasePolars(TabulatedPolars):
         if self.log_re is None:
             return self.at(off)
         pos = locate(self.log_re, re)
-        el = ElementReynolds(off + pos.j, np.stack(hermite_weights(pos)),
-                             pos.in_range)
+        el = ElementReynolds(off + pos.j, mix_weights(pos), pos.in_range)
         return self.at(el.offsets, el)
 
 

@@ -343,7 +343,7 @@ def solve_elements(f: ElementResidual, idx, xtol: float = PHI_XTOL):
     conv = np.zeros(n, dtype=bool)
     got = np.flatnonzero(region >= 0)
     phi[got], conv[got] = illinois(f, a[got], b[got], fa[got], fb[got], xtol=xtol,
-                                   idx=idx[got])
+                                   idx=idx[got], compact=f.size > SMALL_PROBLEM)
     return phi, conv, region
 
 
@@ -403,7 +403,8 @@ def solve_inflow_near(rotor: Rotor, op: Operating, pitch, pred, inner, outer,
     phi = np.zeros(f.size)
     conv = np.zeros(f.size, dtype=bool)
     phi[ok], conv[ok], _ = illinois(f, a[ok], b[ok], fa[ok], fb[ok], xtol=PHI_XTOL_FAST,
-                                    maxiter=33, until="step", idx=ok)
+                                    maxiter=33, until="step", idx=ok,
+                                    compact=f.size > SMALL_PROBLEM)
     region = np.zeros(f.size, dtype=np.int8)
     bad = np.flatnonzero(~conv)
     if bad.size:

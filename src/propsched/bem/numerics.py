@@ -71,7 +71,7 @@ def _first_bracket_at_once(f, lo, hi, n_scan, idx, step):
 
 
 def illinois(f, a, b, fa, fb, *, xtol: float, maxiter: int = 60, until: str = "bracket",
-             idx=None):
+             idx=None, compact: bool = True):
     """Refine brackets ``[a, b]`` (flat, ``fa * fb <= 0``) of the problems ``idx``.
 
     Regula falsi with the Illinois modification (the retained end's value is halved when the
@@ -84,6 +84,12 @@ def illinois(f, a, b, fa, fb, *, xtol: float, maxiter: int = 60, until: str = "b
     * ``until="step"``: two successive estimates agree to ``xtol`` (or the bracket is narrower
       than ``xtol``): one or two steps on tight, warm-started brackets; returns
       ``(x, done, (a, b, fa, fb))`` so that a caller can continue with more iterations.
+
+    ``compact``: stopped problems leave the working arrays (the calls of ``f`` shrink with
+    them); False keeps every problem in every call (a stopped one's further iterates are
+    discarded: the same results), which costs fewer numpy calls per iteration when a call
+    of ``f`` costs the same whatever its size (a small problem, :data:`propsched.bem.inflow.
+    SMALL_PROBLEM`).
     """
     if until not in ("bracket", "step"):
         raise ValueError(f"illinois: until must be 'bracket' or 'step', got {until!r}")
@@ -94,10 +100,11 @@ def illinois(f, a, b, fa, fb, *, xtol: float, maxiter: int = 60, until: str = "b
     x = np.where(np.abs(fa) < np.abs(fb), a, b)
     done = np.abs(b - a) < xtol
     # the iterating problems' state, compacted as problems drop out (written back on exit)
-    act = np.flatnonzero(~done)
+    act = np.flatnonzero(~done) if compact else np.arange(a.size)
     aa, bb, faa, fbb, xa, gi = a[act], b[act], fa[act], fb[act], x[act], idx[act]
+    left = ~done  # not compact: the problems still iterating, among all of act
     for _ in range(maxiter):
-        if act.size == 0:
+        if act.size == 0 or not (compact or left.any()):
             break
         with np.errstate(divide="ignore", invalid="ignore"):
             c = bb - fbb * (bb - aa) / (fbb - faa)
@@ -114,14 +121,21 @@ def illinois(f, a, b, fa, fb, *, xtol: float, maxiter: int = 60, until: str = "b
         else:
             stop = (np.abs(c - xa) < xtol) | (fc == 0) | (np.abs(c - aa) < xtol)
         bb, fbb, xa = c, fc, c
+        if not compact:
+            stop &= left
         if not stop.any():
             continue
         out = act[stop]
         a[out], fa[out], b[out], fb[out], x[out] = (aa[stop], faa[stop], bb[stop], fbb[stop],
                                                     xa[stop])
         done[out] = True
+        if not compact:
+            left &= ~stop
+            continue
         go = ~stop
         act, aa, bb, faa, fbb, xa, gi = (v[go] for v in (act, aa, bb, faa, fbb, xa, gi))
+    if not compact:  # maxiter reached: the problems still iterating
+        act, aa, bb, faa, fbb, xa = (v[left] for v in (act, aa, bb, faa, fbb, xa))
     a[act], fa[act], b[act], fb[act], x[act] = aa, faa, bb, fbb, xa  # maxiter reached
     if bracket_mode:
         x = np.where(np.abs(fa) < np.abs(fb), a, b)
