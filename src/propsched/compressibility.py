@@ -236,13 +236,18 @@ class ElementMach:
     factors: MachFactors
     limit: object  # stall_lift_limit, Karman-Tsien model only (None for Prandtl-Glauert)
     ref: MachFactors | None  # factors at section.mach_ref, None where every M_ref is 0
+    #: numpy Karman-Tsien only: the per-element constants of :func:`_karman_tsien_numpy`
+    #: (3, ...): the thickness suction ``-2 t/c``, ``-cl_lim`` and ``m - (kappa - t/c -
+    #: (0.1/80)^(1/3))`` (``m - M_crit`` at zero lift); None: the general expressions
+    terms: np.ndarray | None = None
 
     def take(self, index) -> ElementMach:
         """The elements ``index`` (numpy fancy index on flat arrays)."""
         return ElementMach(self.mach[index], self.section.take(index),
                            self.factors.take(index),
                            None if self.limit is None else self.limit[index],
-                           None if self.ref is None else self.ref.take(index))
+                           None if self.ref is None else self.ref.take(index),
+                           None if self.terms is None else self.terms[:, index])
 
 
 def element_mach_state(mach, section: SectionMach, ops=np,
@@ -255,7 +260,12 @@ def element_mach_state(mach, section: SectionMach, ops=np,
     ref = None
     if not (ops is np and not np.any(section.mach_ref)):  # Mach-0 tables: nothing to remove
         ref = mach_factors(section.mach_ref, ops)
-    return ElementMach(mach, section, factors, limit, ref)
+    terms = None
+    if ops is np and limit is not None:
+        terms = np.array(np.broadcast_arrays(
+            -(THICKNESS_SUCTION * section.thickness), -limit,
+            factors.m - (section.kappa - section.thickness - LOCK_DMACH)))
+    return ElementMach(mach, section, factors, limit, ref, terms)
 
 
 def compressible(cl_ref, cd_ref, mach, section: SectionMach, ops=np,
@@ -277,6 +287,9 @@ def compressible_at(cl_ref, cd_ref, state: ElementMach, ops=np, smoothing: float
                     model: str = "karman-tsien", stall=None):
     """:func:`compressible` of elements whose angle-of-attack independent part ``state``
     (:func:`element_mach_state`, with the same ``model``) is already known."""
+    if (state.terms is not None and ops is np and smoothing <= 0 and model == "karman-tsien"
+            and stall is not None):
+        return _karman_tsien_numpy(cl_ref, cd_ref, state, stall)
     mach, section, factors = state.mach, state.section, state.factors
     cl0 = cl_ref
     rise = compressible_lift(cl0, mach, section.thickness, model, ops, factors) - cl_ref
@@ -311,6 +324,33 @@ def compressible_at(cl_ref, cd_ref, state: ElementMach, ops=np, smoothing: float
                                   state.ref)
     crit_ref = critical_mach(cl_at_ref, section.thickness, section.kappa, ops, smoothing)
     return cl, cd - wave_drag(section.mach_ref, crit_ref, ops, state.ref.m)
+
+
+def _karman_tsien_numpy(cl_ref, cd_ref, state: ElementMach, stall):
+    """:func:`compressible_at` for numpy, Karman-Tsien, no smoothing, with stall data: the
+    same expressions on the per-element constants ``state.terms`` (fewer numpy calls per
+    evaluation: the BEM inflow solve evaluates it ~10 times per element)."""
+    f = state.factors
+    suction, lo, excess0 = state.terms
+    half = 0.5 * cl_ref
+    lower, upper = suction + half, suction - half  # two-surface pressures Cp_0
+    rise = (lower / np.maximum(f.beta + f.kt_half * lower, f.beta_half)
+            - upper / np.maximum(f.beta + f.kt_half * upper, f.beta_half) - cl_ref)
+    alpha, a_min, a_max, cl_min, cl_max = stall
+    rise *= attached_weight(alpha, a_min, a_max)
+    lo = np.maximum(lo, np.minimum(cl_min, cl_ref))
+    hi = np.minimum(state.limit, np.maximum(cl_max, cl_ref))
+    cl = np.minimum(np.maximum(cl_ref + rise, lo), hi)
+    excess = np.maximum(excess0 + 0.1 * np.abs(cl), 0.0)  # m - M_crit (Korn), Lock's law
+    excess *= excess
+    cd = cd_ref + LOCK_FACTOR * (excess * excess)
+    if state.ref is None:  # Mach-0 tables: no wave drag to remove
+        return cl, cd
+    section = state.section
+    cl_at_ref = compressible_lift(cl_ref, section.mach_ref, section.thickness, "karman-tsien",
+                                  np, state.ref)
+    crit_ref = critical_mach(cl_at_ref, section.thickness, section.kappa, np)
+    return cl, cd - wave_drag(section.mach_ref, crit_ref, np, state.ref.m)
 
 
 def drag_divergence_mach(cl, thickness, kappa=KORN_KAPPA_CONVENTIONAL):

@@ -26,6 +26,8 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+import numpy as np
+
 from propsched.bem.backend import NUMPY, smooth_abs, smooth_max
 from propsched.reynolds import element_reynolds
 
@@ -47,20 +49,26 @@ class LossModel:
 class ElementGeometry:
     """The phi-independent factors of blade elements: radius ``r``, hub radius, local solidity
     ``sigma' = B c / (2 pi r)`` and the numerators ``B/2 (R - r)``, ``B/2 (r - R_hub)`` of the
-    Prandtl exponents (computed once per element by a solver that evaluates it many times)."""
+    Prandtl exponents (computed once per element by a solver that evaluates it many times),
+    and the exponents' factors ``-B/2 (R - r) / r`` and ``-B/2 (r - R_hub) / R_hub`` (the
+    exponents are these over ``|sin phi|``; the numpy evaluation of :func:`prandtl_factor`
+    uses them; with them ``tip`` and ``hub`` may be None)."""
 
     r: object
     r_hub: object
     sigma: object
     tip: object
     hub: object
+    tip_exponent: object = None
+    hub_exponent: object = None
 
 
 def element_geometry(r, chord, blades, r_tip, r_hub) -> ElementGeometry:
     """:class:`ElementGeometry` of elements (``chord`` None: no solidity, Prandtl use only)."""
     sigma = None if chord is None else blades * chord / (2.0 * math.pi * r)
-    return ElementGeometry(r=r, r_hub=r_hub, sigma=sigma, tip=blades / 2.0 * (r_tip - r),
-                           hub=blades / 2.0 * (r - r_hub))
+    tip, hub = blades / 2.0 * (r_tip - r), blades / 2.0 * (r - r_hub)
+    return ElementGeometry(r=r, r_hub=r_hub, sigma=sigma, tip=tip, hub=hub,
+                           tip_exponent=-(tip / r), hub_exponent=-(hub / r_hub))
 
 
 def prandtl_loss(phi, r, r_tip, r_hub, blades, loss: LossModel, ops=NUMPY, sphi=None):
@@ -75,20 +83,38 @@ def prandtl_loss(phi, r, r_tip, r_hub, blades, loss: LossModel, ops=NUMPY, sphi=
 
 def prandtl_factor(g: ElementGeometry, sphi, loss: LossModel, ops=NUMPY):
     """:func:`prandtl_loss` from the element geometry and ``sin(phi)``."""
+    if ops is NUMPY and loss.smoothing <= 0 and g.tip_exponent is not None:
+        return _prandtl_numpy(g, sphi, loss)
     sphi = smooth_abs(ops, sphi, loss.smoothing)
     sphi = smooth_max(ops, sphi, 1e-9, loss.smoothing * 1e-3)
     factor = 1.0
     if loss.tip:
-        f_tip = g.tip / (g.r * sphi)
+        f_tip = g.tip / (g.r * sphi) if g.tip is not None else -g.tip_exponent / sphi
         f_tip = smooth_max(ops, f_tip, 0.0, loss.smoothing * 1e-3)
         factor = factor * (2.0 / math.pi) * ops.arccos(ops.exp(-f_tip))
     if loss.hub:
-        f_hub = g.hub / (g.r_hub * sphi)
+        f_hub = g.hub / (g.r_hub * sphi) if g.hub is not None else -g.hub_exponent / sphi
         f_hub = smooth_max(ops, f_hub, 0.0, loss.smoothing * 1e-3)
         factor = factor * (2.0 / math.pi) * ops.arccos(ops.exp(-f_hub))
     if not (loss.tip or loss.hub):
         return 1.0
     return smooth_max(ops, factor, F_FLOOR, loss.smoothing * 1e-4)
+
+
+def _prandtl_numpy(g: ElementGeometry, sphi, loss: LossModel):
+    """:func:`prandtl_factor` on numpy arrays without smoothing, from the precomputed
+    exponent factors of ``g`` (the same expressions, fewer numpy calls: the BEM inflow solve
+    evaluates it ~10 times per element)."""
+    if not (loss.tip or loss.hub):
+        return 1.0
+    inv = 1.0 / np.maximum(np.abs(sphi), 1e-9)
+    factor = None
+    for on, exponent in ((loss.tip, g.tip_exponent), (loss.hub, g.hub_exponent)):
+        if on:  # 2/pi acos(exp(-f)), f = B/2 (..) / (.. |sin phi|) floored at 0
+            part = np.arccos(np.exp(np.minimum(exponent * inv, 0.0)))
+            factor = part if factor is None else factor * part
+    scale = (2.0 / math.pi) ** (2 if loss.tip and loss.hub else 1)
+    return np.maximum(scale * factor, F_FLOOR)
 
 
 def force_coefficients(cl, cd, sphi, cphi):

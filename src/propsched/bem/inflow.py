@@ -85,8 +85,8 @@ def element_re(rotor: Rotor, op: Operating):
 class RotorElements:
     """The operating-point independent data of a rotor's blade elements laid out flat for
     an element array of one shape (:class:`ElementResidual`): the :class:`ElementGeometry`
-    rows (r, r_hub, sigma, tip, hub) (5, n), the chords (n,), and for tabulated polars the
-    table offsets and Mach-correction data of every element."""
+    rows (r, r_hub, sigma, tip_exponent, hub_exponent) (5, n), the chords (n,), and for
+    tabulated polars the table offsets and Mach-correction data of every element."""
 
     rotor: weakref.ref
     geometry: np.ndarray
@@ -111,7 +111,8 @@ def rotor_elements(rotor: Rotor, shape) -> RotorElements:
     if found is not None and found.rotor() is rotor:
         return found
     g = element_geometry(rotor.r, rotor.chord, rotor.blades, rotor.r_tip, rotor.r_hub)
-    geometry = np.stack([_flat(x, shape) for x in (g.r, g.r_hub, g.sigma, g.tip, g.hub)])
+    geometry = np.stack([_flat(x, shape) for x in (g.r, g.r_hub, g.sigma, g.tip_exponent,
+                                                    g.hub_exponent)])
     pol = rotor.polars
     offsets = mach_data = None
     if tabulated(pol):
@@ -148,7 +149,8 @@ class ElementResidual:
         const = rotor_elements(rotor, shape)
 
         # per-element inputs (phi-independent factors computed once) packed as rows of one
-        # array: one gather per evaluation; rows (theta, r, r_hub, sigma, tip, hub, V,
+        # array: one gather per evaluation; rows (theta, r, r_hub, sigma, tip and hub
+        # exponent factors, V,
         # Omega, V / (Omega r)), the geometry rows from the rotor's cached element data
         packed = np.empty((9, n))
         packed[0].reshape(shape)[...] = theta
@@ -235,9 +237,9 @@ class ElementResidual:
             every = np.full((*np.shape(phi)[:-1], self.size), IDLE_PHI)
             every[..., idx] = phi
             return self(every, self._every)[..., idx]
-        theta, r, r_hub, sigma, tip, hub, v, w, lam = self._inputs(idx)
+        theta, r, r_hub, sigma, tip_e, hub_e, v, w, lam = self._inputs(idx)
         st = element_state(phi, theta=theta, polar=self.polar(idx), loss=self.loss,
-                           geometry=ElementGeometry(r, r_hub, sigma, tip, hub))
+                           geometry=ElementGeometry(r, r_hub, sigma, None, None, tip_e, hub_e))
         return st.sphi * state_residual(st, r=r, velocity=v, omega=w, lam=lam)
 
     def no_induction_phi(self, idx):
@@ -249,7 +251,7 @@ class ElementResidual:
         """:func:`~propsched.bem.equations.section_loads` of every element (shape
         :attr:`shape`) at inflow angles ``phi``, on the element polars, Mach and Reynolds
         numbers this residual has prepared (the values the rotor polar gives there)."""
-        theta, r, r_hub, sigma, tip, hub, v, w, _ = self._packed
+        theta, r, r_hub, sigma, tip_e, hub_e, v, w, _ = self._packed
         rotor, shape = self.rotor, self.shape
 
         def flat(x):
@@ -259,7 +261,8 @@ class ElementResidual:
                           blades=flat(rotor.blades), r_tip=None, r_hub=r_hub, velocity=v,
                           omega=w, rho=flat(self.op.rho[..., None]),
                           polar=self.polar(np.arange(self.size)), loss=self.loss,
-                          geometry=ElementGeometry(r, r_hub, sigma, tip, hub))
+                          geometry=ElementGeometry(r, r_hub, sigma, None, None, tip_e,
+                                                   hub_e))
         return SectionLoads(*(x.reshape(shape) for x in (s.alpha, s.cl, s.cd, s.a, s.ap, s.W,
                                                           s.dT_dr, s.dQ_dr)),
                             F=s.F if np.ndim(s.F) == 0 else s.F.reshape(shape))
