@@ -111,8 +111,8 @@ def illinois(f, a, b, fa, fb, *, xtol: float, maxiter: int = 60, until: str = "b
         if bracket_mode:
             tiny = np.abs(c - bb) < 0.5 * xtol
             c = np.where(tiny, bb + np.sign(aa - bb) * 0.5 * xtol, c)
-        bad = ~np.isfinite(c) | (c <= np.minimum(aa, bb)) | (c >= np.maximum(aa, bb))
-        c = np.where(bad, 0.5 * (aa + bb), c)
+        inside = (c - aa) * (c - bb) < 0.0  # strictly inside (NaN, inf: not); else bisect
+        c = np.where(inside, c, 0.5 * (aa + bb))
         fc = f(c, gi)
         aa, faa, _ = illinois_update(aa, faa, bb, fbb, fc)
         if bracket_mode:
