@@ -262,9 +262,10 @@ def element_mach_state(mach, section: SectionMach, ops=np,
         ref = mach_factors(section.mach_ref, ops)
     terms = None
     if ops is np and limit is not None:
-        terms = np.array(np.broadcast_arrays(
-            -(THICKNESS_SUCTION * section.thickness), -limit,
-            factors.m - (section.kappa - section.thickness - LOCK_DMACH)))
+        terms = np.empty((3, *np.broadcast_shapes(np.shape(limit), np.shape(factors.m))))
+        terms[0] = -(THICKNESS_SUCTION * section.thickness)
+        terms[1] = -limit
+        terms[2] = factors.m - (section.kappa - section.thickness - LOCK_DMACH)
     return ElementMach(mach, section, factors, limit, ref, terms)
 
 
