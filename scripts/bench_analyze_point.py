@@ -19,7 +19,11 @@ alternating the variants point by point, and checks that every variant gives the
 numbers (to 1e-12 relative). Prints the medians and the speed-up of ``point`` over
 ``rebuild``.
 
-    PYTHONPATH=src python scripts/bench_analyze_point.py [--points 200] [--thrust]
+    PYTHONPATH=src python scripts/bench_analyze_point.py [--points 200] [--thrust] [--count]
+
+``--count``: also the residual evaluations (calls of the element residual, each evaluating
+every element of the point at one or more trial angles) per BEM solve, counted in a separate
+pass after the timings.
 """
 
 from __future__ import annotations
@@ -32,7 +36,7 @@ import numpy as np
 
 from propsched import api
 from propsched.analysis import clear_prepared, prepared_rotor
-from propsched.bem import LossModel, Operating, analyze
+from propsched.bem import LossModel, Operating, analyze, inflow
 from propsched.geometry import load_propeller
 
 BUNDLED = Path(__file__).resolve().parents[1] / "src" / "propsched" / "data" / \
@@ -46,6 +50,8 @@ def main() -> None:
     ap.add_argument("--thrust", action="store_true",
                     help="trim each point to a thrust instead of a given blade angle")
     ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--count", action="store_true",
+                    help="also count residual evaluations per BEM solve")
     args = ap.parse_args()
     rng = np.random.default_rng(args.seed)
     rpm = rng.uniform(1200.0, 2200.0, args.points)
@@ -105,6 +111,35 @@ def main() -> None:
         print(f"  {name:<10} {ms:7.3f} ms")
     print(f"  point vs rebuild: {med['rebuild'] / med['point']:.2f}x faster; "
           "identical to 1e-12 (checked)")
+    if args.count:
+        calls = count_evaluations(point if args.thrust else solve, args.points)
+        print(f"  residual evaluations per {'point' if args.thrust else 'BEM solve'}: "
+              f"{calls:.2f}")
+
+
+def count_evaluations(run, n_points: int) -> float:
+    """Mean calls of :class:`propsched.bem.inflow.ElementResidual` per ``run(i)`` (outer
+    calls only: a small problem's call for some elements evaluates all of them in one inner
+    call)."""
+    calls, depth = 0, 0
+    plain = inflow.ElementResidual.__call__
+
+    def counted(self, phi, idx):
+        nonlocal calls, depth
+        calls += depth == 0
+        depth += 1
+        try:
+            return plain(self, phi, idx)
+        finally:
+            depth -= 1
+
+    inflow.ElementResidual.__call__ = counted
+    try:
+        for i in range(n_points):
+            run(i)
+    finally:
+        inflow.ElementResidual.__call__ = plain
+    return calls / n_points
 
 
 if __name__ == "__main__":
