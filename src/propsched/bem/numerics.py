@@ -109,8 +109,8 @@ def illinois(f, a, b, fa, fb, *, xtol: float, maxiter: int = 60, until: str = "b
         with np.errstate(divide="ignore", invalid="ignore"):
             c = bb - fbb * (bb - aa) / (fbb - faa)
         if bracket_mode:
-            tiny = np.abs(c - bb) < 0.5 * xtol
-            c = np.where(tiny, bb + np.sign(aa - bb) * 0.5 * xtol, c)
+            tiny = np.abs(c - bb) < 0.5 * xtol  # a bracket end: the minimum step (aa != bb)
+            c = np.where(tiny, bb + np.copysign(0.5 * xtol, aa - bb), c)
         inside = (c - aa) * (c - bb) < 0.0  # strictly inside (NaN, inf: not); else bisect
         c = np.where(inside, c, 0.5 * (aa + bb))
         fc = f(c, gi)
@@ -121,17 +121,20 @@ def illinois(f, a, b, fa, fb, *, xtol: float, maxiter: int = 60, until: str = "b
         else:
             stop = (np.abs(c - xa) < xtol) | (fc == 0) | (np.abs(c - aa) < xtol)
         bb, fbb, xa = c, fc, c
-        if not compact:
+        if not compact:  # act is every problem: masked writes
             stop &= left
+            if stop.any():
+                for dst, src in ((a, aa), (fa, faa), (b, bb), (fb, fbb), (x, xa)):
+                    np.copyto(dst, src, where=stop)
+                done |= stop
+                left &= ~stop
+            continue
         if not stop.any():
             continue
         out = act[stop]
         a[out], fa[out], b[out], fb[out], x[out] = (aa[stop], faa[stop], bb[stop], fbb[stop],
                                                     xa[stop])
         done[out] = True
-        if not compact:
-            left &= ~stop
-            continue
         go = ~stop
         act, aa, bb, faa, fbb, xa, gi = (v[go] for v in (act, aa, bb, faa, fbb, xa, gi))
     if not compact:  # maxiter reached: the problems still iterating
@@ -148,7 +151,9 @@ def illinois_update(a, fa, b, fb, fc, bracketed=True):
     where ``fc`` has the sign of ``fb`` the root stays between ``a`` and ``c`` and ``fa`` is
     halved (Illinois); otherwise, or where not ``bracketed`` (a plain secant step), ``b``
     becomes the retained end. Returns ``(a, fa, kept)``, ``kept`` where ``a`` stayed."""
-    kept = bracketed & (np.sign(fc) == np.sign(fb))
+    kept = np.sign(fc) == np.sign(fb)
+    if bracketed is not True:
+        kept &= bracketed
     return np.where(kept, a, b), np.where(kept, 0.5 * fa, fb), kept
 
 
