@@ -30,6 +30,7 @@ from functools import lru_cache
 import numpy as np
 import pandas as pd
 
+from propsched.atmosphere import isa
 from propsched.bem import OK, STATUS_TEXT, LossModel, Operating, Rotor, analyze, trim_pitch
 from propsched.config import RunConfig
 from propsched.config import current as current_config
@@ -194,7 +195,7 @@ def performance_columns(prop: Propeller, rpm, *, velocity_mps=None, J=None,
             res = _trimmed(rotor, vp, rp, float(altitude_m), t75, float(thrust_N),
                            beta75_range_deg, loss)
         else:
-            op = Operating.flight(vp, rp, np.full(vp.size, float(altitude_m)))
+            op = _flight(vp, rp, float(altitude_m))
             res = analyze(rotor, op, p[None, part], loss)
         pitch = res.pitch[0]
         frames.append({
@@ -233,6 +234,23 @@ def stall_status(res, polars) -> np.ndarray:
     return text
 
 
+@lru_cache(maxsize=64)
+def _air(altitude_m: float) -> tuple[float, float, float]:
+    """Density, speed of sound and kinematic viscosity of the ISA at one altitude [m] (a
+    :class:`UserError` outside the model's range, not cached)."""
+    atm = isa(np.array([altitude_m]))
+    return (float(atm.density_kgpm3[0]), float(atm.speed_of_sound_mps[0]),
+            float(atm.kinematic_viscosity_m2ps[0]))
+
+
+def _flight(velocity, rpm, altitude_m: float) -> Operating:
+    """``Operating.flight(velocity, rpm, altitude_m)`` for points (P,) at one altitude, the
+    ISA state computed once per altitude (the same numbers: one point after another)."""
+    v = np.asarray(velocity, dtype=float).reshape(1, -1)
+    n = np.asarray(rpm, dtype=float).reshape(1, -1)
+    return Operating(v, n * math.pi / 30.0, *(np.full(v.shape, x) for x in _air(altitude_m)))
+
+
 def _trimmed(rotor, velocity, rpm, altitude_m, t75, thrust_N, beta75_range_deg, loss):
     """BEM result with the pitch trimmed to ``thrust_N``; a :class:`UserError` naming the
     binding bound where the thrust is out of reach (``t75``: the twist at 75 % radius)."""
@@ -245,7 +263,7 @@ def _trimmed(rotor, velocity, rpm, altitude_m, t75, thrust_N, beta75_range_deg, 
                         "finite and increasing", parameters=("beta75_range_deg",),
                         value=beta75_range_deg)
     bounds = (math.radians(lo_deg) - t75, math.radians(hi_deg) - t75)
-    op = Operating.flight(velocity, rpm, np.full(velocity.size, altitude_m))
+    op = _flight(velocity, rpm, altitude_m)
     trim = trim_pitch(rotor, op, thrust_N, pitch_bounds=bounds, loss=loss)
     bad = np.flatnonzero(~trim.reachable[0])
     if bad.size == 0:
