@@ -121,8 +121,8 @@ def test_numpy_karman_tsien_is_the_general_expression(mach_ref):
 
 def test_rotor_element_cache_follows_the_rotor_object():
     """The cached element data belong to one rotor object: a point on another rotor (other
-    chords) is solved on its own data, and a point after clearing the cache gives the same
-    bits as the cached one."""
+    chords) is solved on its own data, a point after clearing the cache gives the same bits
+    as the cached one, and only small problems are kept."""
     clear_prepared()
     prop = load_propeller(None)
     rotor = prepared_rotor(prop).rotor
@@ -136,4 +136,8 @@ def test_rotor_element_cache_follows_the_rotor_object():
     again = analyze(rotor, op, pitch, LossModel())
     for f in dataclasses.fields(first):
         np.testing.assert_array_equal(getattr(again, f.name), getattr(first, f.name))
+    # a large batch is not kept (its element rows would hold memory)
+    many = Operating.flight(np.linspace(0.0, 80.0, 20), np.full(20, 1900.0), np.zeros(20))
+    analyze(rotor, many, np.full((1, 20), pitch.item()), LossModel())
+    assert all(shape == (1, 1, 31) for _, shape in inflow._ROTOR_ELEMENTS)
     clear_prepared()

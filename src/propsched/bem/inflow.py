@@ -102,10 +102,12 @@ ROTOR_ELEMENTS_CACHE_SIZE = 8
 
 def rotor_elements(rotor: Rotor, shape) -> RotorElements:
     """The :class:`RotorElements` of ``rotor`` for element arrays of ``shape``, built once
-    and kept for the last :data:`ROTOR_ELEMENTS_CACHE_SIZE` (rotor, shape) pairs (a rotor is
+    and, for small problems (:data:`SMALL_PROBLEM` elements at most: a few KB each), kept
+    for the last :data:`ROTOR_ELEMENTS_CACHE_SIZE` (rotor, shape) pairs (a rotor is
     immutable, its arrays read only: :class:`propsched.analysis.PreparedRotor`; an entry
     holds the rotor weakly and is used only while it is the same object). A point after
-    the first of the same rotor skips this set-up (issue #26 item 3)."""
+    the first of the same rotor skips this set-up (issue #26 item 3); a large batch, whose
+    set-up is a small part of its solve, is not kept (its rows would hold memory)."""
     key = (id(rotor), shape)
     found = _ROTOR_ELEMENTS.get(key)
     if found is not None and found.rotor() is rotor:
@@ -120,10 +122,15 @@ def rotor_elements(rotor: Rotor, shape) -> RotorElements:
         mach_data = pol.element_mach_data(shape)
     found = RotorElements(weakref.ref(rotor), geometry, _flat(rotor.chord, shape), offsets,
                           mach_data)
+    if geometry.shape[1] > SMALL_PROBLEM:
+        return found
     _ROTOR_ELEMENTS.pop(key, None)
     _ROTOR_ELEMENTS[key] = found
-    while len(_ROTOR_ELEMENTS) > ROTOR_ELEMENTS_CACHE_SIZE:
-        _ROTOR_ELEMENTS.pop(next(iter(_ROTOR_ELEMENTS)))
+    while len(_ROTOR_ELEMENTS) > ROTOR_ELEMENTS_CACHE_SIZE:  # blocks may run on threads
+        try:
+            _ROTOR_ELEMENTS.pop(next(iter(_ROTOR_ELEMENTS)), None)
+        except (StopIteration, RuntimeError):
+            break
     return found
 
 
