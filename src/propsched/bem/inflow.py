@@ -10,6 +10,8 @@ out as soon as it has converged. No Python loop runs over sections or points.
 from __future__ import annotations
 
 import math
+import weakref
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -79,6 +81,59 @@ def element_re(rotor: Rotor, op: Operating):
                             op.nu[..., None])
 
 
+@dataclass(frozen=True)
+class RotorElements:
+    """The operating-point independent data of a rotor's blade elements laid out flat for
+    an element array of one shape (:class:`ElementResidual`): the :class:`ElementGeometry`
+    rows (r, r_hub, sigma, tip_exponent, hub_exponent) (5, n), the chords (n,), and for
+    tabulated polars the table offsets and Mach-correction data of every element."""
+
+    rotor: weakref.ref
+    geometry: np.ndarray
+    chord: np.ndarray
+    offsets: np.ndarray | None
+    mach_data: object
+
+
+#: (id(rotor), shape) -> RotorElements of the last few rotors (:func:`rotor_elements`)
+_ROTOR_ELEMENTS: dict[tuple, RotorElements] = {}
+ROTOR_ELEMENTS_CACHE_SIZE = 8
+
+
+def rotor_elements(rotor: Rotor, shape) -> RotorElements:
+    """The :class:`RotorElements` of ``rotor`` for element arrays of ``shape``, built once
+    and, for small problems (:data:`SMALL_PROBLEM` elements at most: a few KB each), kept
+    for the last :data:`ROTOR_ELEMENTS_CACHE_SIZE` (rotor, shape) pairs (a rotor is
+    immutable, its arrays read only: :class:`propsched.analysis.PreparedRotor`; an entry
+    holds the rotor weakly and is used only while it is the same object). A point after
+    the first of the same rotor skips this set-up (issue #26 item 3); a large batch, whose
+    set-up is a small part of its solve, is not kept (its rows would hold memory)."""
+    key = (id(rotor), shape)
+    found = _ROTOR_ELEMENTS.get(key)
+    if found is not None and found.rotor() is rotor:
+        return found
+    g = element_geometry(rotor.r, rotor.chord, rotor.blades, rotor.r_tip, rotor.r_hub)
+    geometry = np.stack([_flat(x, shape) for x in (g.r, g.r_hub, g.sigma, g.tip_exponent,
+                                                    g.hub_exponent)])
+    pol = rotor.polars
+    offsets = mach_data = None
+    if tabulated(pol):
+        offsets = pol.element_offsets(shape)
+        mach_data = pol.element_mach_data(shape)
+    found = RotorElements(weakref.ref(rotor), geometry, _flat(rotor.chord, shape), offsets,
+                          mach_data)
+    if geometry.shape[1] > SMALL_PROBLEM:
+        return found
+    _ROTOR_ELEMENTS.pop(key, None)
+    _ROTOR_ELEMENTS[key] = found
+    while len(_ROTOR_ELEMENTS) > ROTOR_ELEMENTS_CACHE_SIZE:  # blocks may run on threads
+        try:
+            _ROTOR_ELEMENTS.pop(next(iter(_ROTOR_ELEMENTS)), None)
+        except (StopIteration, RuntimeError):
+            break
+    return found
+
+
 class ElementResidual:
     """``sin(phi) R(phi)`` of individual blade elements of a (D, P, S) problem at blade angles
     ``theta``, called as ``f(phi, idx)`` for the flat elements ``idx``.
@@ -97,39 +152,50 @@ class ElementResidual:
         self.loss = loss
         self.rotor, self.op = rotor, op
         self._every = np.arange(self.size)
-
-        def flat(x):
-            return _flat(x, self.shape)
+        shape, n = self.shape, self.size
+        const = rotor_elements(rotor, shape)
 
         # per-element inputs (phi-independent factors computed once) packed as rows of one
-        # array: one gather per evaluation
-        g = element_geometry(rotor.r, rotor.chord, rotor.blades, rotor.r_tip, rotor.r_hub)
-        rows = [flat(x) for x in (theta, g.r, g.r_hub, g.sigma, g.tip, g.hub, v, w)]
-        rows.append(rows[6] / (rows[7] * rows[1]))  # V / (Omega r) of state_residual
-        self._packed = np.stack(rows)
+        # array: one gather per evaluation; rows (theta, r, r_hub, sigma, tip and hub
+        # exponent factors, V,
+        # Omega, V / (Omega r)), the geometry rows from the rotor's cached element data
+        packed = np.empty((9, n))
+        packed[0].reshape(shape)[...] = theta
+        packed[1:6] = const.geometry
+        packed[6].reshape(shape)[...] = v
+        packed[7].reshape(shape)[...] = w
+        np.divide(packed[6], packed[7] * packed[1], out=packed[8])  # of state_residual
+        self._packed = packed
         pol = rotor.polars
         if tabulated(pol):  # PolarTable or CasePolars: per-element views
             self._table = pol
+            self._offsets = const.offsets
         else:
             self._table, self._polar = None, pol
+        reynolds = getattr(pol, "reynolds_dependent", False)
+        section_mach = getattr(pol, "section_mach", None) is not None
+        # the speed of the undisturbed relative flow, shared by the element Reynolds and
+        # Mach numbers (element_re, element_mach: the same operations, the same bits)
+        speed = None
+        if reynolds or section_mach:
+            speed = np.sqrt(packed[6] * packed[6] + (packed[7] * packed[1]) ** 2)
         # Reynolds-dependent polars: the (phi-independent) element Reynolds numbers and their
         # level offsets and weights, computed once
         self._re = self._reynolds = None
-        if getattr(pol, "reynolds_dependent", False):
-            self._re = flat(element_re(rotor, op))
+        if reynolds:
+            self._re = const.chord * speed / _flat(op.nu[..., None], shape)
             if self._table is not None:
-                self._reynolds = self._table.element_reynolds(self.shape, self._re)
-        if self._table is not None:
-            self._offsets = self._table.element_offsets(self.shape)
+                self._reynolds = self._table.element_reynolds(shape, self._re,
+                                                              offsets=const.offsets)
         # Mach-corrected polars: the (phi-independent) element Mach numbers, computed once,
         # and the trusted range that bounds the attached-flow lift correction
         self._mach = self._mach_data = None
-        if getattr(pol, "section_mach", None) is not None:
-            self._mach = flat(element_mach(v, w, rotor.r, op.speed_of_sound[..., None]))
+        if section_mach:
+            self._mach = speed / _flat(op.speed_of_sound[..., None], shape)
             if self._table is not None:
-                self._mach_data = self._table.element_mach_data(self.shape)
+                self._mach_data = const.mach_data
                 stall = self._table.stall_data(*self._shaped_reynolds())
-                self._stall = np.stack([flat(x) for x in stall])
+                self._stall = np.stack([_flat(x, shape) for x in stall])
         self._model = getattr(pol, "compressibility", "karman-tsien")
         if self._mach_data is not None:  # the angle-independent part of the correction
             self._mach_state = element_mach_state(self._mach, self._mach_data,
@@ -178,9 +244,9 @@ class ElementResidual:
             every = np.full((*np.shape(phi)[:-1], self.size), IDLE_PHI)
             every[..., idx] = phi
             return self(every, self._every)[..., idx]
-        theta, r, r_hub, sigma, tip, hub, v, w, lam = self._inputs(idx)
+        theta, r, r_hub, sigma, tip_e, hub_e, v, w, lam = self._inputs(idx)
         st = element_state(phi, theta=theta, polar=self.polar(idx), loss=self.loss,
-                           geometry=ElementGeometry(r, r_hub, sigma, tip, hub))
+                           geometry=ElementGeometry(r, r_hub, sigma, None, None, tip_e, hub_e))
         return st.sphi * state_residual(st, r=r, velocity=v, omega=w, lam=lam)
 
     def no_induction_phi(self, idx):
@@ -192,7 +258,7 @@ class ElementResidual:
         """:func:`~propsched.bem.equations.section_loads` of every element (shape
         :attr:`shape`) at inflow angles ``phi``, on the element polars, Mach and Reynolds
         numbers this residual has prepared (the values the rotor polar gives there)."""
-        theta, r, r_hub, sigma, tip, hub, v, w, _ = self._packed
+        theta, r, r_hub, sigma, tip_e, hub_e, v, w, _ = self._packed
         rotor, shape = self.rotor, self.shape
 
         def flat(x):
@@ -202,7 +268,8 @@ class ElementResidual:
                           blades=flat(rotor.blades), r_tip=None, r_hub=r_hub, velocity=v,
                           omega=w, rho=flat(self.op.rho[..., None]),
                           polar=self.polar(np.arange(self.size)), loss=self.loss,
-                          geometry=ElementGeometry(r, r_hub, sigma, tip, hub))
+                          geometry=ElementGeometry(r, r_hub, sigma, None, None, tip_e,
+                                                   hub_e))
         return SectionLoads(*(x.reshape(shape) for x in (s.alpha, s.cl, s.cd, s.a, s.ap, s.W,
                                                           s.dT_dr, s.dQ_dr)),
                             F=s.F if np.ndim(s.F) == 0 else s.F.reshape(shape))
@@ -286,7 +353,7 @@ def solve_elements(f: ElementResidual, idx, xtol: float = PHI_XTOL):
     conv = np.zeros(n, dtype=bool)
     got = np.flatnonzero(region >= 0)
     phi[got], conv[got] = illinois(f, a[got], b[got], fa[got], fb[got], xtol=xtol,
-                                   idx=idx[got])
+                                   idx=idx[got], compact=f.size > SMALL_PROBLEM)
     return phi, conv, region
 
 
@@ -346,7 +413,8 @@ def solve_inflow_near(rotor: Rotor, op: Operating, pitch, pred, inner, outer,
     phi = np.zeros(f.size)
     conv = np.zeros(f.size, dtype=bool)
     phi[ok], conv[ok], _ = illinois(f, a[ok], b[ok], fa[ok], fb[ok], xtol=PHI_XTOL_FAST,
-                                    maxiter=33, until="step", idx=ok)
+                                    maxiter=33, until="step", idx=ok,
+                                    compact=f.size > SMALL_PROBLEM)
     region = np.zeros(f.size, dtype=np.int8)
     bad = np.flatnonzero(~conv)
     if bad.size:

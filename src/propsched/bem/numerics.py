@@ -71,7 +71,7 @@ def _first_bracket_at_once(f, lo, hi, n_scan, idx, step):
 
 
 def illinois(f, a, b, fa, fb, *, xtol: float, maxiter: int = 60, until: str = "bracket",
-             idx=None):
+             idx=None, compact: bool = True):
     """Refine brackets ``[a, b]`` (flat, ``fa * fb <= 0``) of the problems ``idx``.
 
     Regula falsi with the Illinois modification (the retained end's value is halved when the
@@ -84,6 +84,12 @@ def illinois(f, a, b, fa, fb, *, xtol: float, maxiter: int = 60, until: str = "b
     * ``until="step"``: two successive estimates agree to ``xtol`` (or the bracket is narrower
       than ``xtol``): one or two steps on tight, warm-started brackets; returns
       ``(x, done, (a, b, fa, fb))`` so that a caller can continue with more iterations.
+
+    ``compact``: stopped problems leave the working arrays (the calls of ``f`` shrink with
+    them); False keeps every problem in every call (a stopped one's further iterates are
+    discarded: the same results), which costs fewer numpy calls per iteration when a call
+    of ``f`` costs the same whatever its size (a small problem, :data:`propsched.bem.inflow.
+    SMALL_PROBLEM`).
     """
     if until not in ("bracket", "step"):
         raise ValueError(f"illinois: until must be 'bracket' or 'step', got {until!r}")
@@ -94,18 +100,19 @@ def illinois(f, a, b, fa, fb, *, xtol: float, maxiter: int = 60, until: str = "b
     x = np.where(np.abs(fa) < np.abs(fb), a, b)
     done = np.abs(b - a) < xtol
     # the iterating problems' state, compacted as problems drop out (written back on exit)
-    act = np.flatnonzero(~done)
+    act = np.flatnonzero(~done) if compact else np.arange(a.size)
     aa, bb, faa, fbb, xa, gi = a[act], b[act], fa[act], fb[act], x[act], idx[act]
+    left = ~done  # not compact: the problems still iterating, among all of act
     for _ in range(maxiter):
-        if act.size == 0:
+        if act.size == 0 or not (compact or left.any()):
             break
         with np.errstate(divide="ignore", invalid="ignore"):
             c = bb - fbb * (bb - aa) / (fbb - faa)
         if bracket_mode:
-            tiny = np.abs(c - bb) < 0.5 * xtol
-            c = np.where(tiny, bb + np.sign(aa - bb) * 0.5 * xtol, c)
-        bad = ~np.isfinite(c) | (c <= np.minimum(aa, bb)) | (c >= np.maximum(aa, bb))
-        c = np.where(bad, 0.5 * (aa + bb), c)
+            tiny = np.abs(c - bb) < 0.5 * xtol  # a bracket end: the minimum step (aa != bb)
+            c = np.where(tiny, bb + np.copysign(0.5 * xtol, aa - bb), c)
+        inside = (c - aa) * (c - bb) < 0.0  # strictly inside (NaN, inf: not); else bisect
+        c = np.where(inside, c, 0.5 * (aa + bb))
         fc = f(c, gi)
         aa, faa, _ = illinois_update(aa, faa, bb, fbb, fc)
         if bracket_mode:
@@ -114,6 +121,14 @@ def illinois(f, a, b, fa, fb, *, xtol: float, maxiter: int = 60, until: str = "b
         else:
             stop = (np.abs(c - xa) < xtol) | (fc == 0) | (np.abs(c - aa) < xtol)
         bb, fbb, xa = c, fc, c
+        if not compact:  # act is every problem: masked writes
+            stop &= left
+            if stop.any():
+                for dst, src in ((a, aa), (fa, faa), (b, bb), (fb, fbb), (x, xa)):
+                    np.copyto(dst, src, where=stop)
+                done |= stop
+                left &= ~stop
+            continue
         if not stop.any():
             continue
         out = act[stop]
@@ -122,6 +137,8 @@ def illinois(f, a, b, fa, fb, *, xtol: float, maxiter: int = 60, until: str = "b
         done[out] = True
         go = ~stop
         act, aa, bb, faa, fbb, xa, gi = (v[go] for v in (act, aa, bb, faa, fbb, xa, gi))
+    if not compact:  # maxiter reached: the problems still iterating
+        act, aa, bb, faa, fbb, xa = (v[left] for v in (act, aa, bb, faa, fbb, xa))
     a[act], fa[act], b[act], fb[act], x[act] = aa, faa, bb, fbb, xa  # maxiter reached
     if bracket_mode:
         x = np.where(np.abs(fa) < np.abs(fb), a, b)
@@ -134,7 +151,9 @@ def illinois_update(a, fa, b, fb, fc, bracketed=True):
     where ``fc`` has the sign of ``fb`` the root stays between ``a`` and ``c`` and ``fa`` is
     halved (Illinois); otherwise, or where not ``bracketed`` (a plain secant step), ``b``
     becomes the retained end. Returns ``(a, fa, kept)``, ``kept`` where ``a`` stayed."""
-    kept = bracketed & (np.sign(fc) == np.sign(fb))
+    kept = np.sign(fc) == np.sign(fb)
+    if bracketed is not True:
+        kept &= bracketed
     return np.where(kept, a, b), np.where(kept, 0.5 * fa, fb), kept
 
 
