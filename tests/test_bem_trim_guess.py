@@ -48,3 +48,23 @@ def test_a_bad_guess_falls_back_to_the_cold_root(offset_deg, slope):
     _same_root(_trim(RPM, pitch_guess=np.clip(cold.pitch + math.radians(offset_deg), *BOUNDS),
                      slope_guess=None if slope is None else np.full((1, 4), slope),
                      first_step=math.radians(0.5)), cold)
+
+
+def test_the_max_ld_angle_of_the_guess_is_the_whole_grid_argmax():
+    """``pitch_guess`` looks the 3/4-radius polar up only at the grid angles inside the
+    widest trusted range: the angle is the argmax over the whole grid (the reference form),
+    also for a case whose range holds no grid angle, and for a NaN range."""
+    from propsched.bem.trim import _max_ld_alpha
+    from propsched.polars import ALPHA_GRID_RAD
+
+    def polar(alpha):  # a smooth cl/cd with its best angle inside each case's range
+        return 0.1 + 5.7 * np.sin(alpha), 0.01 + 0.5 * (alpha - 0.05) ** 2
+
+    lo = np.radians([-5.0, 2.0, 10.1, 3.0, np.nan])
+    hi = np.radians([12.0, 4.0, 10.2, 3.0, 8.0])
+    g = ALPHA_GRID_RAD[:, None]
+    cl, cd = polar(g + np.zeros((1, lo.size)))
+    ld = np.where((g >= lo) & (g <= hi), cl / np.maximum(cd, 1e-6), -np.inf)
+    reference = ALPHA_GRID_RAD[np.argmax(ld, axis=0)]
+    np.testing.assert_array_equal(_max_ld_alpha(polar, lo, hi, lo.size), reference)
+    assert reference[2] == ALPHA_GRID_RAD[0]  # no grid angle in [10.1, 10.2] deg

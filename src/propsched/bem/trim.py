@@ -45,15 +45,34 @@ def pitch_guess(rotor: Rotor, op: Operating, thrust):
     if getattr(pol, "reynolds_dependent", False):
         re75 = element_re(rotor, op)[rows, 0, i75]
         lo, hi = (x[rows, 0, i75] for x in pol.trusted_range(element_re(rotor, op)))
-    cl, cd = pol.rows(rows, i75, re75)(ALPHA_GRID_RAD[:, None] + np.zeros((1, r.shape[0])))
-    grid = ALPHA_GRID_RAD[:, None]
-    ld = np.where((grid >= lo) & (grid <= hi), cl / np.maximum(cd, 1e-6), -np.inf)
-    alpha = ALPHA_GRID_RAD[np.argmax(ld, axis=0)][:, None]
+    alpha = _max_ld_alpha(pol.rows(rows, i75, re75), lo, hi, r.shape[0])[:, None]
     area = math.pi * (rotor.r_tip[:, 0, :] ** 2 - rotor.r_hub[:, 0, :] ** 2)
     v = op.velocity
     vi = 0.5 * (np.sqrt(v * v + 2.0 * np.maximum(thrust, 0.0) / (op.rho * area)) - v)
     phi = np.arctan2((v + vi)[..., None], op.omega[..., None] * rotor.r)
     return np.arctan2(v + vi, op.omega * r75) + alpha - twist75, phi
+
+
+def _max_ld_alpha(polar, lo, hi, n: int) -> np.ndarray:
+    """(n,) the angle of :data:`~propsched.polars.ALPHA_GRID_RAD` of highest cl/cd within
+    each case's trusted range ``[lo, hi]`` (n,) of ``polar`` (``alpha (G, n) -> (cl, cd)``),
+    the grid's first angle where the range holds no grid angle. Only the grid angles inside
+    the widest range are looked up (the others are never taken): the same angle as the
+    argmax over the whole grid."""
+    g = ALPHA_GRID_RAD
+    lo_b, hi_b = np.broadcast_to(lo, (n,)), np.broadcast_to(hi, (n,))
+    some = ~(np.isnan(lo_b) | np.isnan(hi_b))
+    if not some.any():
+        return np.full(n, g[0])
+    i0 = int(np.searchsorted(g, np.min(lo_b[some]), side="left"))
+    i1 = int(np.searchsorted(g, np.max(hi_b[some]), side="right"))
+    if i1 <= i0:
+        return np.full(n, g[0])
+    grid = g[i0:i1, None]
+    cl, cd = polar(grid + np.zeros((1, n)))
+    inside = (grid >= lo_b) & (grid <= hi_b)
+    ld = np.where(inside, cl / np.maximum(cd, 1e-6), -np.inf)
+    return np.where(inside.any(axis=0), grid[np.argmax(ld, axis=0), 0], g[0])
 
 
 @dataclass
