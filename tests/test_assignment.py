@@ -141,3 +141,48 @@ def test_bad_conventional_table_is_one_line_naming_the_key(tmp_path, block, mess
     p.write_text(PAPER_REQUIREMENTS_FILE.read_text()
                  + '\n[conventional]\nlevels = "climb=90%"\nreference_rpm = 2000\n')
     assert load_requirements(p).conventional.reference_rpm == 2000.0
+
+
+def test_unit_edges_trim_the_edge_steps_first_and_find_the_all_steps_edges(monkeypatch):
+    """``_unit_edges`` trims the steps infeasible at an edge's bad side first and the others
+    only where those all fly: the same edges as bisecting with every step trimmed each
+    round (the definition, written out here), with fewer (step, rpm) trims. A synthetic
+    feasibility: step i flies on [lo_i, hi_i] (three units of four steps)."""
+    from propsched.schedule import assignment as asg
+
+    rng = np.random.default_rng(3)
+    lo = rng.uniform(1000.0, 1600.0, 12)
+    hi = rng.uniform(2200.0, 2900.0, 12)
+    lo[5] = 1000.0  # one step with no lower edge
+    trims = []
+
+    def fake(rotor, mission, limits, twist75, steps, rpm):
+        steps, rpm = np.asarray(steps), np.asarray(rpm, dtype=float)
+        trims.append(steps.size)
+        cause = np.where((rpm >= lo[steps]) & (rpm <= hi[steps]), asg.FEASIBLE,
+                         asg.UNTRUSTED)
+        z = np.zeros(steps.size)
+        return z, cause, z.astype(int), z
+
+    monkeypatch.setattr(asg, "_evaluate", fake)
+    unit = np.repeat(np.arange(3), 4)
+    cand = np.linspace(1000.0, 3000.0, 25)
+    feasible = fake(None, None, None, 0.0, np.repeat(np.arange(12), 25),
+                    np.tile(cand, 12))[1].reshape(12, 25) == asg.FEASIBLE
+    trims.clear()
+    got = asg._unit_edges(None, None, None, 0.0, unit, cand, feasible)
+    n_new = sum(trims)
+
+    fu = np.array([feasible[unit == u].all(axis=0) for u in range(3)])
+    uu, jj = np.nonzero(fu[:, :-1] != fu[:, 1:])
+    ok = np.where(fu[uu, jj], cand[jj], cand[jj + 1])
+    bad = np.where(fu[uu, jj], cand[jj + 1], cand[jj])
+    n_all = 0
+    for _ in range(asg.EDGE_BISECTIONS):  # every step of the unit at every mid
+        mid = 0.5 * (ok + bad)
+        flies = np.array([np.all((m >= lo[unit == u]) & (m <= hi[unit == u]))
+                          for u, m in zip(uu, mid, strict=True)])
+        n_all += sum(np.count_nonzero(unit == u) for u in uu)
+        ok, bad = np.where(flies, mid, ok), np.where(flies, bad, mid)
+    np.testing.assert_array_equal(got, ok)
+    assert uu.size >= 5 and n_new < n_all

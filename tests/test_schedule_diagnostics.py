@@ -176,3 +176,54 @@ def test_intervals_hold_their_optimum_and_end_at_the_binding_limit():
                     else:
                         assert why == "trusted alpha range" and not ok_out, (key, k, why)
     assert {"tip Mach", "rpm limit", "band edge", "power"} <= seen
+
+
+def test_power_crossing_ends_are_found_to_tolerance_in_few_exact_points():
+    """A non-quadratic exact power (``points`` analytic, counted): each interval end is an
+    rpm whose power is within the threshold, within ``INTERVAL_XTOL_RPM`` of the analytic
+    crossing, and the quadratic estimate from the map's grid finds it with at most 4
+    evaluated points per end (bisection from a 50-rpm grid bracket needs 8)."""
+    from propsched.schedule.diagnostics import INTERVAL_XTOL_RPM
+
+    grid = np.linspace(1000.0, 3000.0, 41)
+    centre = np.array([1900.0, 2100.0, 2400.0])
+    width = np.array([300.0, 250.0, 400.0])
+
+    def exact(rows, rpm):
+        x = (np.asarray(rpm) - centre[rows]) / width[rows]
+        return 1e5 * (1.0 + 0.01 * x**2 + 0.004 * x**3 + 0.001 * x**4)
+
+    pm = PowerMap(steps=np.arange(3), rpm=grid, power=exact(np.repeat(np.arange(3), 41)
+                                                            .reshape(3, 41), grid[None, :]),
+                  feasible=np.ones((3, 41), dtype=bool), tip_rpm=np.full(3, 3100.0))
+    probed = []
+
+    def points(rows, rpm):
+        probed.extend(zip(rows.tolist(), np.asarray(rpm).tolist(), strict=True))
+        p = exact(rows, rpm)
+        return p, np.ones(p.shape, dtype=bool), np.full(p.shape, "", dtype=object)
+
+    fi = flat_intervals(pm, 0.01, points=points,
+                        limits=Limits(rpm_min=1000.0, rpm_max=3000.0))
+    fine = np.linspace(1000.0, 3000.0, 2_000_001)
+    for k in range(3):
+        thr = 1.01 * exact(np.full(1, k), pm.rpm[np.argmin(pm.power[k])])[0]
+        inside = fine[exact(np.full(fine.size, k), fine) <= thr]
+        for end, true in zip(fi.rpm[k], (inside.min(), inside.max()), strict=True):
+            assert exact(np.array([k]), end)[0] <= thr
+            assert abs(end - true) <= INTERVAL_XTOL_RPM
+        assert fi.ends[k] == ("power", "power")
+    assert len(probed) <= 4 * 6
+
+
+def test_crossing_estimate_is_exact_for_a_quadratic_and_nan_without_a_crossing():
+    from propsched.schedule.diagnostics import _crossing_estimate
+
+    r3 = np.array([[1900.0, 1950.0, 2000.0]] * 3)
+    p3 = 1.0 + 1e-6 * (r3 - 1700.0) ** 2  # rises through 1.04 at 1900, 1.09 at 2000
+    thr = np.array([1.0 + 1e-6 * 210.0**2, 1.0 + 1e-6 * 210.0**2, 5.0])
+    a = np.array([1900.0, 2000.0, 1900.0])  # second: going down, where power falls
+    b = np.array([2000.0, 1900.0, 2000.0])
+    x = _crossing_estimate(r3, p3, thr, a, b)
+    assert x[0] == pytest.approx(1910.0, abs=1e-9)
+    assert np.isnan(x[1]) and np.isnan(x[2])

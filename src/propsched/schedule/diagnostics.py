@@ -115,8 +115,11 @@ def exact_points(mission, rotor, limits: Limits, twist75_rad: float, steps, rpm)
 
 #: rpm tolerance of a flat-interval end found by bisection [rpm]
 INTERVAL_XTOL_RPM = 0.25
-#: half width of the first bracket tried around a power crossing's linear interpolation [rpm]
-GUESS_HALF_WIDTH_RPM = 0.5
+#: half width of the bracket tried around a power crossing's estimate [rpm] (both sides in
+#: and out: the end is found to :data:`INTERVAL_XTOL_RPM`)
+CONFIRM_HALF_WIDTH_RPM = 0.45 * INTERVAL_XTOL_RPM
+#: rounds of estimate-and-confirm before a power crossing's bracket is bisected
+CROSSING_ROUNDS = 2
 
 
 @dataclass
@@ -184,7 +187,7 @@ def flat_intervals_many(pm: PowerMap, specs, *, points=None,
                 w.out[k, side] = lim
                 w.ends[k][side] = w.limit_why[side][k]
             else:
-                w.brackets.append((k, side, a, lim, wy, np.nan, np.nan))
+                w.brackets.append((k, side, a, lim, wy, np.nan, np.nan, None))
     _bisect_ends([w for w in walks if w.brackets], points)
     return [w.finish() for w in walks]
 
@@ -202,7 +205,7 @@ class _Walk:
     """The grid walk of one :class:`FlatSpec` (:func:`flat_intervals`): the ends found on the
     grid (``out``, ``ends``), the limit points still to check (``pending``: (k, side, last
     rpm in, limit)) and the brackets still to bisect (``brackets``: (k, side, a in, b out, why
-    b is out, power at a, at b))."""
+    b is out, power at a, at b, the map's samples around b or None))."""
 
     def __init__(self, k_steps, thresh, r0, none, limit_why):
         self.thresh, self.r0, self.none, self.limit_why = thresh, r0, none, limit_why
@@ -246,12 +249,27 @@ def _walk_grid(pm: PowerMap, spec: FlatSpec, limits: Limits | None) -> _Walk:
                 if not inside[k, j]:
                     why = ("" if feas[k, j] else END_BAND if not allowed[0, j]
                            else UNTRUSTED if np.isfinite(pm.power[k, j]) else NOT_REACHED)
-                    walk.brackets.append((k, side, a, g[j], why, pa, pm.power[k, j]))
+                    walk.brackets.append((k, side, a, g[j], why, pa, pm.power[k, j],
+                                          _three_grid_points(pm, k, j)))
                     break
                 a, pa = g[j], pm.power[k, j]
             else:
                 walk.pending.append((k, side, a, lim))
     return walk
+
+
+def _three_grid_points(pm: PowerMap, k: int, j: int):
+    """``(rpm (3,), power (3,))`` of map row ``k`` at grid points ``j - 1, j, j + 1`` (moved
+    inside the grid), nan powers where one is not known: the samples of the quadratic
+    crossing estimate of :func:`_bisect_ends`."""
+    jj = np.clip(np.arange(j - 1, j + 2), 0, pm.rpm.size - 1)
+    if jj[0] == jj[1]:
+        jj = jj + 1
+    elif jj[1] == jj[2]:
+        jj = jj - 1
+    if pm.rpm.size < 3:
+        return np.full(3, np.nan), np.full(3, np.nan)
+    return pm.rpm[jj].astype(float), pm.power[k, jj].astype(float)
 
 
 def band_mask(rpm, bands) -> np.ndarray:
@@ -284,43 +302,64 @@ def _side_limits(pm: PowerMap, r0, limits, bands):
 
 def _bisect_ends(walks: list[_Walk], points) -> None:
     """Shrink every bracket of ``walks`` at once to :data:`INTERVAL_XTOL_RPM` and write the
-    last rpm in to each walk's ``out``/``ends``. A power crossing between two grid points
-    (both powers known) is first tried on a bracket of :data:`GUESS_HALF_WIDTH_RPM` either
-    side of the linear interpolation (the old estimate; kept where both sides confirm it,
-    which saves most bisection rounds); then bisection."""
+    last rpm in to each walk's ``out``/``ends``. A power crossing (the rpm out beyond the
+    bracket is feasible, its power above the threshold) is first estimated by the quadratic
+    through the three known powers nearest the bracket (the map's grid points, then the
+    probes) and tried on a bracket of :data:`CONFIRM_HALF_WIDTH_RPM` either side of the
+    estimate: kept where both sides confirm it (the end is then found to the tolerance in
+    one round), narrowed to the side that holds the crossing where not, for at most
+    :data:`CROSSING_ROUNDS` rounds; then bisection (every other end, e.g. where the next
+    rpm is not feasible). Every point is the exact trim of ``points``: the end is an rpm
+    found in, within the tolerance of the first rpm found out."""
     if not walks:
         return
     owner = np.concatenate([np.full(len(w.brackets), i) for i, w in enumerate(walks)])
     brackets = [t for w in walks for t in w.brackets]
     k = np.array([t[0] for t in brackets])
     side = np.array([t[1] for t in brackets])
-    a, b, pa, pb = (np.array([t[j] for t in brackets], dtype=float) for j in (2, 3, 5, 6))
+    a, b = (np.array([t[j] for t in brackets], dtype=float) for j in (2, 3))
     why = np.array([t[4] or END_POWER for t in brackets], dtype=object)
     thr = np.array([walks[o].thresh[kk] for o, kk in zip(owner, k, strict=True)])
+    none3 = np.full(3, np.nan)
+    known_r = np.array([none3 if t[7] is None else t[7][0] for t in brackets]).reshape(-1, 3)
+    known_p = np.array([none3 if t[7] is None else t[7][1] for t in brackets]).reshape(-1, 3)
 
     def probe(idx, rpm):
         pw, ok, w = _unique_points(points, k[idx], rpm)
         good = ok & (pw <= thr[idx])
-        return good, np.where(np.asarray(w) == "", END_POWER, np.asarray(w))
+        return good, np.where(np.asarray(w) == "", END_POWER, np.asarray(w)), pw
 
-    guess = np.flatnonzero(np.isfinite(pa) & np.isfinite(pb) & (why == END_POWER)
-                           & (np.abs(b - a) > 4 * GUESS_HALF_WIDTH_RPM))
-    if guess.size:
-        x = a[guess] + (thr[guess] - pa[guess]) / (pb[guess] - pa[guess]) * (b[guess]
-                                                                              - a[guess])
-        step = np.sign(b[guess] - a[guess]) * GUESS_HALF_WIDTH_RPM
-        lo, hi = x - step, x + step  # the side of a, the side of b
-        both = np.r_[guess, guess]
-        good, w = probe(both, np.r_[lo, hi])
-        n = guess.size
-        a[guess] = np.where(good[:n], lo, a[guess])
-        out_hi = ~good[n:]
-        b[guess] = np.where(out_hi, hi, b[guess])
-        why[guess] = np.where(out_hi, w[n:], why[guess])
+    for _ in range(CROSSING_ROUNDS):
+        cand = np.flatnonzero((why == END_POWER) & (np.abs(b - a) > INTERVAL_XTOL_RPM))
+        x = _crossing_estimate(known_r[cand], known_p[cand], thr[cand], a[cand], b[cand])
+        use = np.isfinite(x)
+        idx, x = cand[use], x[use]
+        if not idx.size:
+            break
+        d = np.sign(b[idx] - a[idx])
+        lo = x - d * CONFIRM_HALF_WIDTH_RPM  # the side of a
+        hi = x + d * CONFIRM_HALF_WIDTH_RPM  # the side of b
+        good, w, pw = probe(np.r_[idx, idx], np.r_[lo, hi])
+        n = idx.size
+        lo_in, hi_in = good[:n], good[n:]
+        # the crossing lies beyond hi (both in), between lo and hi, or before lo (lo out)
+        a[idx] = np.where(lo_in, np.where(hi_in, hi, lo), a[idx])
+        b_new = np.where(~lo_in, lo, np.where(hi_in, b[idx], hi))
+        why[idx] = np.where(~lo_in, w[:n], np.where(hi_in, why[idx], w[n:]))
+        b[idx] = b_new
+        # the next estimate: the three known powers nearest the new bracket
+        r5 = np.c_[known_r[idx], lo, hi]
+        p5 = np.c_[known_p[idx], pw[:n], pw[n:]]
+        mid = 0.5 * (a[idx] + b[idx])
+        dist = np.where(np.isfinite(p5), np.abs(r5 - mid[:, None]), np.inf)
+        near = np.argsort(dist, axis=1, kind="stable")[:, :3]
+        known_r[idx] = np.take_along_axis(r5, near, axis=1)
+        known_p[idx] = np.where(np.isfinite(np.take_along_axis(dist, near, axis=1)),
+                                np.take_along_axis(p5, near, axis=1), np.nan)
     todo = np.flatnonzero(np.abs(b - a) > INTERVAL_XTOL_RPM)
     while todo.size:
         mid = 0.5 * (a[todo] + b[todo])
-        good, w = probe(todo, mid)
+        good, w, _ = probe(todo, mid)
         a[todo[good]] = mid[good]
         b[todo[~good]] = mid[~good]
         why[todo[~good]] = w[~good]
@@ -329,6 +368,35 @@ def _bisect_ends(walks: list[_Walk], points) -> None:
         walk = walks[owner[j]]
         walk.out[k[j], side[j]] = a[j]
         walk.ends[k[j]][side[j]] = str(why[j])
+
+
+def _crossing_estimate(r3, p3, thr, a, b) -> np.ndarray:
+    """(n,) rpm in the bracket ``[a, b]`` (either order) where the quadratic through the
+    points ``(r3, p3)`` (n, 3) rises through ``thr`` (n,) going from ``a`` to ``b``
+    (Newton's divided differences); nan where the points are not three distinct finite
+    ones or the quadratic has no such crossing in the bracket."""
+    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+        r0, r1, r2 = r3.T
+        p0, p1, p2 = p3.T
+        f01 = (p1 - p0) / (r1 - r0)
+        f12 = (p2 - p1) / (r2 - r1)
+        f012 = (f12 - f01) / (r2 - r0)
+        m = 0.5 * (a + b)
+        e0, e1 = r0 - m, r1 - m
+        c2 = f012
+        c1 = f01 - f012 * (e0 + e1)
+        c0 = p0 - f01 * e0 + f012 * e0 * e1 - thr
+        disc = np.sqrt(c1 * c1 - 4.0 * c2 * c0)
+        q = -0.5 * (c1 + np.where(c1 < 0, -disc, disc))  # stable roots q / c2, c0 / q
+        roots = np.stack([q / c2, c0 / q, -c0 / c1])  # the last: the linear case
+        d = np.sign(b - a)
+        rising = (2.0 * c2 * roots + c1) * d > 0
+        half = 0.5 * np.abs(b - a)
+        inside = np.isfinite(roots) & (np.abs(roots) < half) & rising
+        inside[2] &= ~np.isfinite(roots[0]) & ~np.isfinite(roots[1])
+        pick = np.argmax(inside, axis=0)
+        u = np.take_along_axis(roots, pick[None], 0)[0]
+        return np.where(inside.any(axis=0), m + u, np.nan)
 
 
 def _map_points(pm: PowerMap):
