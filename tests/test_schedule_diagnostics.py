@@ -227,3 +227,13 @@ def test_crossing_estimate_is_exact_for_a_quadratic_and_nan_without_a_crossing()
     x = _crossing_estimate(r3, p3, thr, a, b)
     assert x[0] == pytest.approx(1910.0, abs=1e-9)
     assert np.isnan(x[1]) and np.isnan(x[2])
+
+
+def test_crossing_estimate_is_the_line_where_one_sample_is_unknown():
+    from propsched.schedule.diagnostics import _crossing_estimate
+
+    r3 = np.array([[2400.0, 2450.0, 2500.0], [2400.0, 2450.0, 2500.0]])
+    p3 = np.array([[1.0, 2.0, np.nan], [np.nan, np.nan, 2.0]])
+    x = _crossing_estimate(r3, p3, np.array([1.5, 1.5]), np.array([2400.0, 2400.0]),
+                           np.array([2450.0, 2450.0]))
+    assert x[0] == pytest.approx(2425.0) and np.isnan(x[1])

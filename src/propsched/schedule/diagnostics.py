@@ -187,7 +187,8 @@ def flat_intervals_many(pm: PowerMap, specs, *, points=None,
                 w.out[k, side] = lim
                 w.ends[k][side] = w.limit_why[side][k]
             else:
-                w.brackets.append((k, side, a, lim, wy, np.nan, np.nan, None))
+                w.brackets.append((k, side, a, lim, wy, np.nan, p,
+                                   _samples_at_limit(pm, k, lim, p)))
     _bisect_ends([w for w in walks if w.brackets], points)
     return [w.finish() for w in walks]
 
@@ -258,17 +259,25 @@ def _walk_grid(pm: PowerMap, spec: FlatSpec, limits: Limits | None) -> _Walk:
     return walk
 
 
+def _samples_at_limit(pm: PowerMap, k: int, lim: float, p: float):
+    """The samples of a bracket ending on a limit found out (power ``p`` there): the map's
+    three grid points nearest the limit, the farthest of them replaced by the limit."""
+    r3, p3 = _three_grid_points(pm, k, int(np.argmin(np.abs(pm.rpm - lim))))
+    if np.isfinite(p) and not np.any(r3 == lim):
+        far = int(np.argmax(np.abs(r3 - lim)))
+        r3, p3 = r3.copy(), p3.copy()
+        r3[far], p3[far] = lim, p
+    return r3, p3
+
+
 def _three_grid_points(pm: PowerMap, k: int, j: int):
     """``(rpm (3,), power (3,))`` of map row ``k`` at grid points ``j - 1, j, j + 1`` (moved
     inside the grid), nan powers where one is not known: the samples of the quadratic
     crossing estimate of :func:`_bisect_ends`."""
-    jj = np.clip(np.arange(j - 1, j + 2), 0, pm.rpm.size - 1)
-    if jj[0] == jj[1]:
-        jj = jj + 1
-    elif jj[1] == jj[2]:
-        jj = jj - 1
     if pm.rpm.size < 3:
         return np.full(3, np.nan), np.full(3, np.nan)
+    centre = min(max(j, 1), pm.rpm.size - 2)
+    jj = np.arange(centre - 1, centre + 2)
     return pm.rpm[jj].astype(float), pm.power[k, jj].astype(float)
 
 
@@ -373,14 +382,24 @@ def _bisect_ends(walks: list[_Walk], points) -> None:
 def _crossing_estimate(r3, p3, thr, a, b) -> np.ndarray:
     """(n,) rpm in the bracket ``[a, b]`` (either order) where the quadratic through the
     points ``(r3, p3)`` (n, 3) rises through ``thr`` (n,) going from ``a`` to ``b``
-    (Newton's divided differences); nan where the points are not three distinct finite
-    ones or the quadratic has no such crossing in the bracket."""
+    (Newton's divided differences; the line through the two finite points where one power
+    is nan, e.g. a grid point past the tip-Mach limit); nan where there are not enough
+    distinct finite points or no such crossing in the bracket."""
+    finite = np.isfinite(p3)
+    two = finite.sum(axis=1) == 2
+    if np.any(two):  # the unknown sample replaced by a copy of a known one: a line
+        r3, p3 = r3.copy(), p3.copy()
+        order = np.argsort(~finite, axis=1, kind="stable")  # the finite ones first
+        fr = np.take_along_axis(r3, order, axis=1)
+        fp = np.take_along_axis(p3, order, axis=1)
+        r3[two] = np.c_[fr[two, :2], fr[two, :1]]
+        p3[two] = np.c_[fp[two, :2], fp[two, :1]]
     with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
         r0, r1, r2 = r3.T
         p0, p1, p2 = p3.T
         f01 = (p1 - p0) / (r1 - r0)
         f12 = (p2 - p1) / (r2 - r1)
-        f012 = (f12 - f01) / (r2 - r0)
+        f012 = np.where(two, 0.0, (f12 - f01) / (r2 - r0))
         m = 0.5 * (a + b)
         e0, e1 = r0 - m, r1 - m
         c2 = f012
