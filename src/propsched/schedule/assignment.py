@@ -198,12 +198,7 @@ def power_curves(mission: Mission, rotor, limits: Limits, twist75: float, unit,
 
 def _unit_edges(mission, rotor, limits, twist75, unit, cand, feasible) -> np.ndarray:
     """rpm where each unit's feasibility (every step of it feasible) changes between two
-    neighbouring candidates, bisected to the feasible side (vectorised over all edges).
-
-    A unit is infeasible at a trial rpm as soon as one of its steps is, so each round first
-    trims the steps that are infeasible at the edge's infeasible side (where the edge comes
-    from) and the other steps only of the edges those all fly: the same answer as trimming
-    every step (a point's trim does not depend on its batch) for fewer trims."""
+    neighbouring candidates, bisected to the feasible side (vectorised over all edges)."""
     n_units = unit.max() + 1
     fu = np.array([feasible[unit == u].all(axis=0) for u in range(n_units)])  # (U, C)
     uu, jj = np.nonzero(fu[:, :-1] != fu[:, 1:])
@@ -213,24 +208,16 @@ def _unit_edges(mission, rotor, limits, twist75, unit, cand, feasible) -> np.nda
     a, b = cand[jj].astype(float), cand[jj + 1].astype(float)  # a feasible side kept in `ok`
     ok_side = np.where(good_low, a, b)
     bad_side = np.where(good_low, b, a)
-    steps = np.concatenate([np.flatnonzero(unit == u) for u in uu])
-    owner = np.repeat(np.arange(uu.size), [np.count_nonzero(unit == u) for u in uu])
-    # per (edge, member): infeasible at the edge's infeasible side
-    culprit = ~feasible[steps, np.where(good_low, jj + 1, jj)[owner]]
+    members = [np.flatnonzero(unit == u) for u in range(n_units)]
     for _ in range(EDGE_BISECTIONS):
         mid = 0.5 * (ok_side + bad_side)
+        steps = np.concatenate([members[u] for u in uu])
+        owner = np.repeat(np.arange(uu.size), [members[u].size for u in uu])
+        _, cause, _, _ = _evaluate(rotor, mission, limits, twist75, steps, mid[owner])
         bad = np.zeros(uu.size, dtype=bool)
-        out = np.zeros(steps.size, dtype=bool)
-        for first in (True, False):
-            pick = np.flatnonzero((culprit == first) & ~bad[owner])
-            if pick.size:
-                _, cause, _, _ = _evaluate(rotor, mission, limits, twist75, steps[pick],
-                                           mid[owner[pick]])
-                out[pick] = cause != FEASIBLE
-                np.logical_or.at(bad, owner[pick], out[pick])
+        np.logical_or.at(bad, owner, cause != FEASIBLE)
         ok_side = np.where(bad, ok_side, mid)
         bad_side = np.where(bad, mid, bad_side)
-        culprit = np.where(bad[owner], out, culprit)
     return ok_side
 
 
