@@ -147,8 +147,10 @@ def flat_intervals(pm: PowerMap, fraction: float, extra_power=None, *, optimum_r
     feasible) or to the hard limit of that side: the tip-Mach rpm and ``--rpm-max`` above,
     ``--rpm-min`` below (from ``limits``; without them the map's range) and the nearest band
     edges. A side whose grid points are all in ends exactly at the limit if the limit itself
-    is in; otherwise the end is bisected between the last point in and the first point out to
-    :data:`INTERVAL_XTOL_RPM` by ``points(rows, rpm) -> (power, feasible, why)`` (the exact
+    is in; otherwise the end is found between the last point in and the first point out to
+    :data:`INTERVAL_XTOL_RPM` (a power crossing estimated from the nearest known powers and
+    confirmed, else bisection: :func:`_bisect_ends`) by
+    ``points(rows, rpm) -> (power, feasible, why)`` (the exact
     trim of :func:`exact_points`; default: the map linearly interpolated, feasible where both
     neighbours are). The end is the last rpm found in, so the interval holds only rpm within
     the tolerance, and it ends at a limit to round-off when the limit binds. Between the last
@@ -172,7 +174,7 @@ def flat_intervals_many(pm: PowerMap, specs, *, points=None,
                         limits: Limits | None = None) -> list[FlatIntervals]:
     """:func:`flat_intervals` of each :class:`FlatSpec` of ``specs`` on one map, their exact
     evaluations shared: the limit points of all of them in one ``points`` call (each distinct
-    (step, rpm) once) and their interval ends bisected together, one ``points`` call per
+    (step, rpm) once) and their interval ends refined together, one ``points`` call per
     round (the same rpm are probed as by separate calls; each point's trim does not depend
     on the others of its batch, so the results are those of separate calls)."""
     points = points if points is not None else _map_points(pm)
