@@ -6,7 +6,7 @@ import math
 from types import SimpleNamespace
 
 import numpy as np
-from schedule_cases import schedule_rotor
+from schedule_cases import schedule_propeller, schedule_rotor
 
 from propsched.bem import LossModel, Operating, analyze, trim_pitch
 from propsched.bem.cases import Cases
@@ -85,3 +85,28 @@ def test_refine_on_analysis_corrects_a_pitch_in_two_secant_steps():
     thrust = analyze(rotor, op, root.x[None, :]).thrust[0]
     np.testing.assert_allclose(thrust, THRUST[:4], rtol=1e-6)
     np.testing.assert_allclose(root.x, tr.pitch[0], atol=1e-6)
+
+
+
+def test_the_scan_analyses_all_its_pitches_in_one_batch_bit_for_bit():
+    """``trim_scan`` analyses its pitches as one batch of repeated points: the thrust of each
+    (pitch, design, point) equals that point's own analysis at that pitch, bit for bit (two
+    designs, per-design pitch bounds)."""
+    from propsched.bem import Rotor
+    from propsched.bem.trim import _scan_thrust
+
+    one_rotor = schedule_rotor()
+    prop = schedule_propeller()
+    rotor = Rotor.from_propellers([prop, prop])
+    op = Operating.flight(V[:4], RPM[:4], ALT[:4])
+    lo = np.array([[math.radians(-20.0)], [math.radians(-10.0)]]) + np.zeros((2, 4))
+    hi = lo + math.radians(40.0)
+    scan = lo + np.linspace(0.0, 1.0, 5)[:, None, None] * (hi - lo)
+    got = _scan_thrust(rotor, op, scan, (2, 4), LossModel())
+    assert got.shape == (5, 2, 4)
+    for i, p in enumerate(scan):
+        for d in range(2):
+            for j in range(4):
+                alone = analyze(one_rotor, Operating.flight(V[j], RPM[j], ALT[j]),
+                                np.array([[p[d, j]]]))
+                assert got[i, d, j] == alone.thrust[0, 0]

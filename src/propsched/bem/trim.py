@@ -175,7 +175,7 @@ def trim_scan(rotor: Rotor, op: Operating, target, pitch_bounds, n_scan: int, lo
     hi_b = np.broadcast_to(pitch_bounds[1], shape)
     t = np.linspace(0.0, 1.0, n_scan)
     scan = lo_b + t[:, None, None] * (hi_b - lo_b)
-    thrust_scan = np.stack([analyze(rotor, op, p, loss).thrust for p in scan])
+    thrust_scan = _scan_thrust(rotor, op, scan, shape, loss)
     excess = thrust_scan - target
     ok_sign = (excess[:-1] <= 0) & (excess[1:] > 0)
     reachable = ok_sign.any(axis=0)
@@ -200,6 +200,22 @@ def trim_scan(rotor: Rotor, op: Operating, target, pitch_bounds, n_scan: int, lo
         pitch[idx], converged[idx] = root.x, root.converged
     return (pitch.reshape(shape), reachable, thrust_scan.max(axis=0),
             converged.reshape(shape))
+
+
+def _scan_thrust(rotor: Rotor, op: Operating, scan, shape, loss: LossModel) -> np.ndarray:
+    """Thrust (n_scan, D, P) of :func:`analyze` at every scan pitch ``scan`` (n_scan, D, P):
+    one analysis of the points repeated once per pitch (a point's analysis does not depend on
+    its batch), so a call costs one analysis' sequence of iterations, not ``n_scan`` of them."""
+    n_scan = scan.shape[0]
+
+    def repeated(x):
+        return np.tile(np.broadcast_to(x, shape), (1, n_scan))
+
+    ops = Operating(*(repeated(x) for x in (op.velocity, op.omega, op.rho, op.speed_of_sound,
+                                            op.nu)))
+    pitch = np.moveaxis(scan, 0, 1).reshape(shape[0], n_scan * shape[1])
+    thrust = analyze(rotor, ops, pitch, loss).thrust.reshape(shape[0], n_scan, shape[1])
+    return np.moveaxis(thrust, 1, 0)
 
 
 def refine_on_analysis(cases: Cases | None, target, loss: LossModel, a, fa, b, fb, lo, hi, *,
