@@ -348,8 +348,10 @@ def _bisect_ends(walks: list[_Walk], points) -> None:
         if not idx.size:
             break
         d = np.sign(b[idx] - a[idx])
-        lo = x - d * CONFIRM_HALF_WIDTH_RPM  # the side of a
-        hi = x + d * CONFIRM_HALF_WIDTH_RPM  # the side of b
+        inner, outer = np.minimum(a[idx], b[idx]), np.maximum(a[idx], b[idx])
+        # the side of a and the side of b, inside the bracket (never past a limit)
+        lo = np.clip(x - d * CONFIRM_HALF_WIDTH_RPM, inner, outer)
+        hi = np.clip(x + d * CONFIRM_HALF_WIDTH_RPM, inner, outer)
         good, w, pw = probe(np.r_[idx, idx], np.r_[lo, hi])
         n = idx.size
         lo_in, hi_in = good[:n], good[n:]
