@@ -237,3 +237,27 @@ def test_crossing_estimate_is_the_line_where_one_sample_is_unknown():
     x = _crossing_estimate(r3, p3, np.array([1.5, 1.5]), np.array([2400.0, 2400.0]),
                            np.array([2450.0, 2450.0]))
     assert x[0] == pytest.approx(2425.0) and np.isnan(x[1])
+
+
+def test_an_interval_end_never_passes_its_limit():
+    """A crossing estimated right below the tip-Mach limit: the confirming probes stay
+    inside the bracket, so an exact power that dips back in past the limit (hostile) does
+    not move the end past it."""
+    grid = np.linspace(1450.0, 2660.0, 12)  # 2000 on the grid, 2550 in, 2660 past the limit
+    c = 0.01 / 600.05**2  # 1 % at 2000 +- 600.05 rpm
+    tip = 2600.1
+
+    def smooth(rpm):
+        return 1e5 * (1.0 + c * (np.asarray(rpm) - 2000.0) ** 2)
+
+    def points(rows, rpm):
+        rpm = np.asarray(rpm, dtype=float)
+        p = np.where(rpm > tip, 1e5, smooth(rpm))  # back in past the limit
+        return p, np.ones(rpm.shape, dtype=bool), np.full(rpm.shape, "", dtype=object)
+
+    pm = PowerMap(steps=np.array([0]), rpm=grid, power=smooth(grid)[None, :],
+                  feasible=np.ones((1, grid.size), dtype=bool), tip_rpm=np.array([tip]))
+    fi = flat_intervals(pm, 0.01, points=points, limits=Limits(rpm_min=1000.0,
+                                                               rpm_max=3000.0))
+    assert fi.rpm[0, 1] <= tip
+    assert fi.rpm[0, 1] == pytest.approx(2600.05, abs=0.25)
