@@ -95,6 +95,9 @@ E2E: dict[str, tuple[str, ...]] = {
     "test_polar_setting_files": (
         "test_a_schedule_records_the_physics_it_was_solved_with",
     ),
+    "test_schedule_parallel_modes": (
+        "test_both_modes_at_once_equal_the_serial_result",
+    ),
     "test_schedule_powertrain": (
         "test_cli_fuel_objective_reports_shaft_and_fuel_savings_vs_each_baseline",
         "test_motor_limits_hold_at_every_step",

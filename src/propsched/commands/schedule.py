@@ -14,11 +14,12 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
+from propsched import runtime
 from propsched.api import schedule_mission
 from propsched.commands.common import print_table
 from propsched.commands.flags import in_cli_terms, restate
 from propsched.commands.fleet import BATCH_TOTALS, batch_totals
-from propsched.commands.forked import Forked, Ready, SharedQueue
+from propsched.commands.forked import Forked, Ready, SharedQueue, can_fork
 from propsched.commands.schedule_options import RENAMED_OPTIONS
 from propsched.compressibility import check_tip_mach_limit
 from propsched.config import RunConfig, use
@@ -508,7 +509,8 @@ def run(args: argparse.Namespace) -> int:
     """Load, schedule, write outputs, print the headline numbers (several missions or a
     folder: :func:`schedule_batch`). With figures, the work runs on two processes
     (:mod:`propsched.commands.forked`): the ``--nogo auto`` Campbell bands beside the import
-    of matplotlib, the figures shared out beside the diagnostics; the results are the same."""
+    of matplotlib, the two modes at once (:attr:`propsched.runtime.Settings.parallel_modes`),
+    the figures shared out beside the diagnostics; the results are the same."""
     paths = mission_paths(args.mission)
     if len(paths) > 1 or args.scheduler or args.summary_only:
         return schedule_batch(paths, args)
@@ -534,10 +536,11 @@ def run(args: argparse.Namespace) -> int:
         with output_lock(out_dir), staged_folder(out_dir) as stage:
             early = _figures_while_waiting(campbell, mission, stage) if plots else ([], [])
             bands, source = campbell.result()
-            result = schedule_mission(mission, prop, limits=limits, mode=mode, bands=bands,
-                                      band_source=source, progress=True,
-                                      **_baseline_arguments(bopts), diagnostics=False,
-                                      powertrain=powertrain, objective=args.objective)
+            with runtime.configured(parallel_modes=can_fork()):  # both modes at once
+                result = schedule_mission(mission, prop, limits=limits, mode=mode,
+                                          bands=bands, band_source=source, progress=True,
+                                          **_baseline_arguments(bopts), diagnostics=False,
+                                          powertrain=powertrain, objective=args.objective)
             for oc in result.modes.values():
                 for w in export.check_table(oc.table, mission):
                     print(f"warning ({oc.mode}): {w}")

@@ -458,6 +458,7 @@ class MissionNLP:
     def unpack(self, x):
         """``(u per step, pitch, phi (N, S), s+, s-)`` of ``x`` (``phi = twist + pitch -
         alpha``)."""
+        self._check_layout("unpacked")
         v = self.layout.unpack(x)
         alpha = v["alpha"].reshape(self.n_steps, self.n_sections)
         if self.reynolds:
@@ -467,6 +468,7 @@ class MissionNLP:
 
     def pack(self, rpm_var, pitch, phi, sp=None, sm=None) -> np.ndarray:
         """``x`` from the rpm variables (n_u,) [rpm], per-step pitch, phi and slacks."""
+        self._check_layout("packed")
         u = np.asarray(rpm_var, dtype=float)[self.var_of_step] / RPM_SCALE
         alpha = self.alpha(pitch, phi)
         if self.reynolds:
@@ -627,6 +629,20 @@ class MissionNLP:
         self._cache = self._cache_key = None
         self.layout.release_derivatives()
         self.jac_sp = self.hess_sp = None
+
+    def __getstate__(self) -> dict:
+        """A released NLP pickles without its layout (its blocks' bound and value rules are
+        closures): what a mode's outcome sent from another process needs
+        (:func:`propsched.schedule.run.solve_mission` with both modes at once) is its
+        numbers, not ``pack``/``unpack``, which then raise an :class:`InternalError`."""
+        if not self.released:
+            raise TypeError("a MissionNLP pickles only once released (MissionNLP.release)")
+        return {**self.__dict__, "layout": None, "_consumption": None}
+
+    def _check_layout(self, what: str) -> None:
+        if self.layout is None:
+            raise InternalError(f"the mission NLP ({self.n_steps} steps) came from another "
+                                f"process without its layout and cannot be {what}")
 
     def _released_message(self, what: str) -> str:
         return (f"the mission NLP ({self.n_steps} steps, {self.n_u} rpm variables) was released "

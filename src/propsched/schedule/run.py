@@ -23,6 +23,7 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
+from propsched import runtime
 from propsched.bem import OK, Rotor
 from propsched.errors import InternalError, UserError
 from propsched.schedule import baselines as fixed
@@ -168,7 +169,9 @@ def solve_mission(mission: Mission, prop, limits: Limits | None = None, *, mode:
     (:mod:`propsched.schedule.diagnostics`). With a ``powertrain``
     (:class:`propsched.powertrain.Powertrain`) its limits hold and ``objective`` "fuel" or
     "electric" minimises its fuel mass or battery energy instead of the shaft energy; every
-    schedule and baseline is evaluated with it (:mod:`propsched.schedule.powertrain_report`)."""
+    schedule and baseline is evaluated with it (:mod:`propsched.schedule.powertrain_report`).
+    With both modes and :func:`propsched.runtime.parallel_modes` configured, the two modes
+    are solved at once on two processes (:func:`_both_modes_at_once`; the same result)."""
     t0 = time.perf_counter()
     limits = limits if limits is not None else Limits()
     rotor = Rotor.from_propellers([prop])
@@ -178,10 +181,13 @@ def solve_mission(mission: Mission, prop, limits: Limits | None = None, *, mode:
                             bands=inputs.bands, band_source=band_source,
                             powertrain=powertrain, objective=objective)
     _fly_fixed_baselines(inputs, result, baselines or [])
-    if mode in ("multi", "both"):
-        result.modes["multi"] = solve_mode(build(inputs, "multi"))
-    if mode in ("three", "both"):
-        _three_speed(inputs, result)
+    if mode == "both" and runtime.parallel_modes():
+        _both_modes_at_once(inputs, result)
+    else:
+        if mode in ("multi", "both"):
+            result.modes["multi"] = solve_mode(build(inputs, "multi"))
+        if mode in ("three", "both"):
+            _keep_three_speed(result, _three_speed(inputs, alone=mode == "three"))
     guard = safeguard(inputs, result)
     if guard.record is not None:
         result.restarts.append(guard.record)
@@ -341,42 +347,78 @@ def _fly_fixed_baselines(inputs: Inputs, result: ScheduleResult, baselines) -> N
                 result.infeasible_baselines[b.name] = fo.infeasible_report(inputs.mission)
 
 
-def _three_speed(inputs: Inputs, result: ScheduleResult) -> None:
+def _both_modes_at_once(inputs: Inputs, result: ScheduleResult) -> None:
+    """Both modes at once (``mode="both"``): the 3-speed mode (:func:`_three_speed`) in a
+    forked child (:class:`propsched.runtime.Forked`, one BEM and one BLAS thread per
+    process while both run), the multi mode here. The modes share nothing until the
+    safeguard, and a mode's work does not depend on what ran before it in the process, so
+    the result is the serial one (``tests/test_schedule_parallel_modes.py``); the child sends
+    back its part of the result, the objects of ``inputs`` by reference. An error of the
+    multi mode stops the child and is raised, as in the serial order, where the 3-speed
+    mode would not have started."""
+    shared = [inputs, inputs.mission, inputs.prop, inputs.limits, inputs.rotor, inputs.smooth,
+              inputs.powertrain, *inputs.bands]
+    # the child draws no progress bar (two bars would overwrite each other's line)
+    with runtime.Forked(_three_speed, replace(inputs, progress=False), False,
+                        shared=shared) as three:
+        result.modes["multi"] = solve_mode(build(inputs, "multi"))
+        _keep_three_speed(result, three.result())
+
+
+@dataclass
+class ThreeSpeed:
+    """What the 3-speed mode adds to a :class:`ScheduleResult`: the level assignment, the
+    mode's outcome (None: it cannot fly the mission) and then why (``infeasible``)."""
+
+    assignment: object  # propsched.schedule.assignment.Assignment
+    outcome: ModeOutcome | None = None
+    infeasible: dict | None = None
+
+
+def _keep_three_speed(result: ScheduleResult, three: ThreeSpeed) -> None:
+    result.assignment = three.assignment
+    if three.outcome is not None:
+        result.modes["three"] = three.outcome
+    if three.infeasible is not None:
+        result.infeasible_baselines["three"] = three.infeasible
+
+
+def _three_speed(inputs: Inputs, alone: bool) -> ThreeSpeed:
     """The 3-speed mode: which steps share which level is part of the optimal baseline
     (the exact-BEM assignment search, :func:`~propsched.schedule.assignment.assign_levels`,
     issue 21), then its stages from the search's levels (a feasible point). A 3-speed
     schedule that cannot fly the mission raises :class:`ModeUnreachable` when it is the only
-    schedule asked for, else it is reported (``result.infeasible_baselines["three"]``) and the
-    multi schedule stands."""
+    schedule asked for (``alone``), else it is reported (``infeasible``) and the multi
+    schedule stands."""
     mission = inputs.mission
-    result.assignment = assign = assign_levels(mission, inputs.rotor, inputs.limits,
-                                               inputs.prop.twist75_rad, inputs.bands)
+    assign = assign_levels(mission, inputs.rotor, inputs.limits, inputs.prop.twist75_rad,
+                           inputs.bands)
     if not assign.feasible:
         info = assign.infeasible_report(mission)
-        if "multi" not in result.modes:  # the only schedule asked for
+        if alone:
             raise ModeUnreachable(f"{mission.source or mission.name}: 3-speed baseline: "
                                   f"{info['reason']}", mode="three", steps=info["steps"],
                                   variables=info["variables"])
-        result.infeasible_baselines["three"] = info
-        return
+        return ThreeSpeed(assign, infeasible=info)
     mission3 = mission.with_levels(assign.level_of_step)
     _, used = mission3.level_index()  # start at the search's levels (a feasible point)
     rpm = assign.level_rpm
     start = np.array([rpm[lev] for lev in used]) if rpm else None
     try:
-        result.modes["three"] = solve_mode(build(inputs, "three", mission=mission3,
-                                                 start_rpm=start))
+        return ThreeSpeed(assign, solve_mode(build(inputs, "three", mission=mission3,
+                                                   start_rpm=start)))
     except UserError as exc:
-        if "multi" not in result.modes:  # the only schedule asked for
+        if alone:
             raise
         # a baseline that cannot fly the mission does not stop the multi-rpm schedule
-        info = result.infeasible_baselines["three"] = _infeasible("three", exc)
+        info = _infeasible("three", exc)
         if rpm:  # the exact-BEM search flew every step: the NLP missed a feasible point
             levels = ", ".join(f"{k} {v:.0f}" for k, v in rpm.items())
             info["reason"] = (f"the 3-speed NLP failed although the assignment search "
                               f"flies every step at levels {levels} rpm (exact BEM): a "
                               f"propsched defect, please report; the NLP said: "
                               f"{info['reason']}")
+        return ThreeSpeed(assign, infeasible=info)
 
 
 def _unreachable(problem, steps, message: str) -> ModeUnreachable:
