@@ -39,17 +39,7 @@ from propsched.envelope import Envelope, resolve
 from propsched.errors import UserError
 from propsched.geometry import Propeller, load_propeller
 from propsched.io import write_csv_atomic
-from propsched.structure.campbell import CampbellResult, blade_stations, rpm_grid, sweep_blade
 from propsched.structure.nogo import NogoBand, load_nogo, save_nogo
-from propsched.structure.resonance import (
-    Crossing,
-    check_margin,
-    check_orders,
-    check_range,
-    find_crossings,
-    find_nogo_bands,
-    parse_orders,
-)
 from propsched.structure.stations import BladeStations, Material
 
 if TYPE_CHECKING:
@@ -59,6 +49,8 @@ if TYPE_CHECKING:
     from propsched.schedule.limits import Limits
     from propsched.schedule.mission import Mission
     from propsched.schedule.result import ScheduleResult
+    from propsched.structure.campbell import CampbellResult
+    from propsched.structure.resonance import Crossing
 
 #: names re-exported from the modules that define them, imported on first use: the design
 #: (pymoo) and schedule (CasADi) stacks load only when asked for
@@ -345,6 +337,18 @@ def campbell(propeller=None, *, rpm_max: float | None = None, rpm_step: float = 
     0.3 % (:func:`propsched.structure.campbell.converged_model`; reported in nogo.json
     ``mesh_convergence``) unless ``elements`` or ``grading`` fix it."""
     envelope = operating
+    # imported here: the blade dynamics load scipy.interpolate/.optimize (~0.5 s), which
+    # a schedule with a nogo file (or the main job's parent process) does not need
+    from propsched.structure.campbell import blade_stations, rpm_grid, sweep_blade
+    from propsched.structure.resonance import (
+        check_margin,
+        check_orders,
+        check_range,
+        find_crossings,
+        find_nogo_bands,
+        parse_orders,
+    )
+
     if isinstance(propeller, BladeStations):
         st = propeller
     else:  # default: the propeller's own material (design.json structure), else steel

@@ -27,7 +27,6 @@ from __future__ import annotations
 import ctypes
 import io
 import os
-import pickle
 import signal
 import sys
 import threading
@@ -308,32 +307,28 @@ class Forked:
 
 def _dumps(value, shared) -> bytes:
     """``value`` pickled, the objects of ``shared`` as references (their index)."""
+    import pickle  # here: not on the start-up path of every command
+
+    ids = {id(obj): k for k, obj in enumerate(shared)}
+
+    class SharedPickler(pickle.Pickler):
+        def persistent_id(self, obj):
+            return ids.get(id(obj))
+
     buf = io.BytesIO()
-    _SharedPickler(buf, {id(obj): k for k, obj in enumerate(shared)}).dump(value)
+    SharedPickler(buf, protocol=pickle.HIGHEST_PROTOCOL).dump(value)
     return buf.getvalue()
 
 
 def _loads(data: bytes, shared):
     """The value of :func:`_dumps`, its references resolved to the objects of ``shared``."""
-    return _SharedUnpickler(io.BytesIO(data), shared).load()
+    import pickle
 
+    class SharedUnpickler(pickle.Unpickler):
+        def persistent_load(self, pid):
+            return shared[pid]
 
-class _SharedPickler(pickle.Pickler):
-    def __init__(self, file, ids: dict):
-        super().__init__(file, protocol=pickle.HIGHEST_PROTOCOL)
-        self._ids = ids
-
-    def persistent_id(self, obj):
-        return self._ids.get(id(obj))
-
-
-class _SharedUnpickler(pickle.Unpickler):
-    def __init__(self, file, shared):
-        super().__init__(file)
-        self._shared = shared
-
-    def persistent_load(self, pid):
-        return self._shared[pid]
+    return SharedUnpickler(io.BytesIO(data)).load()
 
 
 def _child(send, fn, args, shared) -> None:
