@@ -1,16 +1,19 @@
 """Both modes at once (issue 26 item 1): with :attr:`propsched.runtime.Settings.parallel_modes`
 the 3-speed mode of a ``mode="both"`` schedule is solved in a forked child while the parent
-solves the multi mode; the written result is the serial one, byte for byte (summary.json's
-wall times aside), and the child's objects come back as the parent's own inputs."""
+solves the multi mode and then the power map of the diagnostics; the written result is the
+serial one, byte for byte (summary.json's wall times aside), and the child's objects come back
+as the parent's own inputs."""
 
 import json
 import sys
 
+import numpy as np
 import pytest
-from schedule_cases import DATA, schedule_propeller, write_nogo
+from schedule_cases import schedule_propeller, schedule_rotor, write_nogo
 
 from propsched import runtime
 from propsched.api import schedule_mission
+from propsched.schedule.diagnostics import diagnose, power_map
 
 MISSION = """# small test mission: every rpm level used
 step,phase,altitude_m,velocity_mps,thrust_N
@@ -34,8 +37,7 @@ def _without_wall_times(value):
 
 
 def _solve_and_write(tmp_path, name, mission, nogo):
-    result = schedule_mission(mission, schedule_propeller(), bands=str(nogo), mode="both",
-                              diagnostics=False)
+    result = schedule_mission(mission, schedule_propeller(), bands=str(nogo), mode="both")
     out = tmp_path / name
     result.write(out)
     return result, {p.name: p.read_bytes() for p in sorted(out.iterdir())}
@@ -75,4 +77,19 @@ def test_both_modes_at_once_equal_the_serial_result(tmp_path, monkeypatch):
     assert three.problem.smooth is both.modes["multi"].problem.smooth
     assert three.problem.limits is both.limits
     assert both.assignment.headline(both.mission) == serial.assignment.headline(serial.mission)
-    assert DATA.exists()
+    # the power map computed while the 3-speed child ran is the diagnostics' own (the 3-speed
+    # rpm inside the multi range here), equal to the serial run's
+    assert serial.power_map_ahead is None
+    assert both.power_map is both.power_map_ahead
+    for name in ("steps", "rpm", "power", "feasible", "tip_rpm"):
+        assert np.array_equal(getattr(both.power_map, name), getattr(serial.power_map, name),
+                              equal_nan=name == "power"), name
+    # a map ahead over another rpm range (a 3-speed rpm below the multi ones) is not used
+    before = serial.power_map
+    lo, hi = before.rpm[0], before.rpm[-1]
+    other = serial.power_map_ahead = power_map(serial.mission, schedule_propeller(),
+                                               schedule_rotor(), serial.limits,
+                                               rpm_range=(lo + 10.0, hi))
+    diagnose(serial, schedule_propeller(), schedule_rotor())
+    assert serial.power_map is not other
+    assert np.array_equal(serial.power_map.power, before.power, equal_nan=True)

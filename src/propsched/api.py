@@ -415,7 +415,8 @@ def schedule_mission(mission, propeller=None, *, bands="auto", band_source: str 
                      past_tip_mach: bool = False, diagnostics: bool = True,
                      progress: bool = False, powertrain=None,
                      objective: str = "shaft",
-                     config: RunConfig | None = None) -> ScheduleResult:
+                     config: RunConfig | None = None,
+                     diagnostics_ahead: bool = False) -> ScheduleResult:
     """Minimum-energy rpm and pitch schedule of ``mission`` (a Mission or a mission CSV
     path) for ``propeller`` (object, JSON path or None = bundled): the CLI's ``schedule``.
 
@@ -443,7 +444,10 @@ def schedule_mission(mission, propeller=None, *, bands="auto", band_source: str 
     ("shaft", "fuel", "electric") are the CLI's ``--powertrain`` and ``--objective``
     (docs/guide/powertrain.md). ``config``: the physics (:class:`~propsched.config.RunConfig`;
     default the active one with the propeller's own Ncrit, as :func:`analyze`; the result's
-    summary records it)."""
+    summary records it). ``diagnostics_ahead``: without ``diagnostics``, the caller will call
+    :func:`propsched.schedule.diagnostics.diagnose` on the result (as the CLI does, beside its
+    figures); with both modes at once (``configure(parallel_modes=True)``) the power map is
+    then computed while the 3-speed mode runs."""
     from propsched.schedule import run as schedule_run
     from propsched.schedule.baselines import build_baselines, schedule_modes
     from propsched.schedule.mission import Mission, load_mission
@@ -463,7 +467,8 @@ def schedule_mission(mission, propeller=None, *, bands="auto", band_source: str 
         return schedule_run.solve_mission(mission, prop, limits, mode=mode, bands=band_list,
                                           band_source=source, progress=progress,
                                           baselines=fixed, diagnostics=diagnostics,
-                                          powertrain=powertrain, objective=objective)
+                                          powertrain=powertrain, objective=objective,
+                                          diagnostics_ahead=diagnostics_ahead)
 
 
 def _limits(prop: Propeller, limits, rpm_range, beta75_range_deg, tip_mach_max) -> Limits:

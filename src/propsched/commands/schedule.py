@@ -540,6 +540,7 @@ def run(args: argparse.Namespace) -> int:
                 result = schedule_mission(mission, prop, limits=limits, mode=mode,
                                           bands=bands, band_source=source, progress=True,
                                           **_baseline_arguments(bopts), diagnostics=False,
+                                          diagnostics_ahead=not args.no_diagnostics,
                                           powertrain=powertrain, objective=args.objective)
             for oc in result.modes.values():
                 for w in export.check_table(oc.table, mission):

@@ -439,6 +439,16 @@ def schedule_diagnostics(mission, pm: PowerMap, schedules: dict, tip_rpm, limits
     }
 
 
+def power_map_ahead(result, prop, rotor) -> PowerMap:
+    """The power map :func:`diagnose` would compute if the result's schedules so far (the
+    multi mode and the fixed baselines, the 3-speed mode still running) were all: computed
+    while the 3-speed mode runs in another process and used by :func:`diagnose` when the
+    rpm range of every schedule is the same (the 3-speed rpm inside it), else ignored."""
+    tip = result.modes["multi"].problem.tip_rpm
+    rng = map_rpm_range(result.limits, list(result.schedules_rpm().values()), tip)
+    return power_map(result.mission, prop, rotor, result.limits, rpm_range=rng)
+
+
 def diagnose(result, prop, rotor=None) -> None:
     """Set ``result.power_map`` (over every schedule's rpm range, :func:`map_rpm_range`) and
     ``result.diagnostics`` (:func:`schedule_diagnostics`, the interval ends bisected on the
@@ -452,8 +462,11 @@ def diagnose(result, prop, rotor=None) -> None:
     rotor = rotor if rotor is not None else Rotor.from_propellers([prop])
     tip = some.problem.tip_rpm
     rng = map_rpm_range(result.limits, list(schedules.values()), tip)
-    pm = result.power_map = power_map(result.mission, prop, rotor, result.limits,
-                                      rpm_range=rng)
+    ahead = result.power_map_ahead  # computed while the 3-speed mode ran: the same map?
+    pm = result.power_map = (ahead if ahead is not None and ahead.rpm.size == MAP_RPM_POINTS
+                             and ahead.rpm[0] == rng[0] and ahead.rpm[-1] == rng[1] else
+                             power_map(result.mission, prop, rotor, result.limits,
+                                       rpm_range=rng))
     mu = result.modes.get("multi")
     optimum = None if mu is None else {
         "relaxed": (mu.table_relaxed.rpm, mu.table_relaxed.power),

@@ -158,7 +158,8 @@ def solve_mission(mission: Mission, prop, limits: Limits | None = None, *, mode:
                   bands: list[Band] | None = None, band_source: str = "none",
                   progress: bool = True, baselines: list[fixed.Baseline] | None = None,
                   diagnostics: bool = True, powertrain=None,
-                  objective: str = "shaft") -> ScheduleResult:
+                  objective: str = "shaft", diagnostics_ahead: bool = False
+                  ) -> ScheduleResult:
     """The stages of one mission's schedule, on resolved inputs (``mode`` multi, three or
     both; the public entry point, which resolves them, is :func:`propsched.schedule_mission`):
     every fixed-rpm baseline of ``baselines`` flown by the exact BEM
@@ -171,7 +172,10 @@ def solve_mission(mission: Mission, prop, limits: Limits | None = None, *, mode:
     "electric" minimises its fuel mass or battery energy instead of the shaft energy; every
     schedule and baseline is evaluated with it (:mod:`propsched.schedule.powertrain_report`).
     With both modes and :func:`propsched.runtime.parallel_modes` configured, the two modes
-    are solved at once on two processes (:func:`_both_modes_at_once`; the same result)."""
+    are solved at once on two processes (:func:`_both_modes_at_once`; the same result);
+    with ``diagnostics`` or ``diagnostics_ahead`` (the caller calls
+    :func:`~propsched.schedule.diagnostics.diagnose` later) this process computes the power
+    map while it waits for the 3-speed mode."""
     t0 = time.perf_counter()
     limits = limits if limits is not None else Limits()
     rotor = Rotor.from_propellers([prop])
@@ -182,7 +186,7 @@ def solve_mission(mission: Mission, prop, limits: Limits | None = None, *, mode:
                             powertrain=powertrain, objective=objective)
     _fly_fixed_baselines(inputs, result, baselines or [])
     if mode == "both" and runtime.parallel_modes():
-        _both_modes_at_once(inputs, result)
+        _both_modes_at_once(inputs, result, diagnostics or diagnostics_ahead)
     else:
         if mode in ("multi", "both"):
             result.modes["multi"] = solve_mode(build(inputs, "multi"))
@@ -347,7 +351,7 @@ def _fly_fixed_baselines(inputs: Inputs, result: ScheduleResult, baselines) -> N
                 result.infeasible_baselines[b.name] = fo.infeasible_report(inputs.mission)
 
 
-def _both_modes_at_once(inputs: Inputs, result: ScheduleResult) -> None:
+def _both_modes_at_once(inputs: Inputs, result: ScheduleResult, map_ahead: bool) -> None:
     """Both modes at once (``mode="both"``): the 3-speed mode (:func:`_three_speed`) in a
     forked child (:class:`propsched.runtime.Forked`, one BEM and one BLAS thread per
     process while both run), the multi mode here. The modes share nothing until the
@@ -355,13 +359,19 @@ def _both_modes_at_once(inputs: Inputs, result: ScheduleResult) -> None:
     the result is the serial one (``tests/test_schedule_parallel_modes.py``); the child sends
     back its part of the result, the objects of ``inputs`` by reference. An error of the
     multi mode stops the child and is raised, as in the serial order, where the 3-speed
-    mode would not have started."""
+    mode would not have started. With ``map_ahead``, this process then computes the power
+    map of the diagnostics over the multi and baseline rpm
+    (:func:`~propsched.schedule.diagnostics.power_map_ahead`) if the child has not finished:
+    :func:`~propsched.schedule.diagnostics.diagnose` uses it where the rpm range of all
+    schedules is the same, and computes its own otherwise."""
     shared = [inputs, inputs.mission, inputs.prop, inputs.limits, inputs.rotor, inputs.smooth,
               inputs.powertrain, *inputs.bands]
     # the child draws no progress bar (two bars would overwrite each other's line)
     with runtime.Forked(_three_speed, replace(inputs, progress=False), False,
                         shared=shared) as three:
         result.modes["multi"] = solve_mode(build(inputs, "multi"))
+        if map_ahead and not three.ready():
+            result.power_map_ahead = diag.power_map_ahead(result, inputs.prop, inputs.rotor)
         _keep_three_speed(result, three.result())
 
 
