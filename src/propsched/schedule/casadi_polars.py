@@ -169,13 +169,19 @@ class SmoothPolars:
             out[rows, j + m] = b[m]
         return out
 
-    def _splines(self, coefs, row, alpha, derivatives: int):
-        """Values (and alpha derivatives) of the spline rows ``row`` of each of ``coefs``."""
+    def _splines(self, pairs, alpha, derivatives: int):
+        """Values (and alpha derivatives) at ``alpha`` of the spline rows ``row`` of
+        ``coef`` for each ``(coef, row)`` of ``pairs`` (the knot interval and the basis at
+        ``alpha`` computed once for all of them)."""
         j, t, inside = self._locate(alpha)
         b, d1, d2 = _basis(t)
+        cols = np.stack([j + m for m in range(4)])
+        flat = {}  # the (4, ...) flat indices of the coefficients, per row array
         out = []
-        for coef in coefs:
-            c = np.stack([coef[row, j + m] for m in range(4)])
+        for coef, row in pairs:
+            if id(row) not in flat:
+                flat[id(row)] = row * coef.shape[1] + cols
+            c = coef.ravel().take(flat[id(row)])
             val = np.sum(c * b, axis=0)
             if derivatives == 0:
                 out.append((val,))
@@ -203,7 +209,8 @@ class SmoothPolars:
         alpha = np.asarray(alpha, dtype=float)
         sec = np.broadcast_to(np.arange(self.n_sections), alpha.shape)
         if self.log_re is None:
-            (cl, cd) = self._splines((self.coef_cl, self.coef_cd), sec, alpha, derivatives)
+            (cl, cd) = self._splines(((self.coef_cl, sec), (self.coef_cd, sec)), alpha,
+                                     derivatives)
             if derivatives == 0:
                 return cl[0], cd[0]
             zero = np.zeros_like(alpha)
@@ -212,15 +219,20 @@ class SmoothPolars:
             raise ValueError("a Reynolds-dependent smooth polar needs the element Re")
         pos = locate(self.log_re, np.broadcast_to(re, alpha.shape))
         row = sec * self.n_levels + pos.j
+        nxt = row + 1
+        # levels j, j+1 and their ln-Re slopes, of cl then cd
+        splines = self._splines([(c, r) for coef, slope in ((self.coef_cl, self.coef_mcl),
+                                                            (self.coef_cd, self.coef_mcd))
+                                 for c, r in ((coef, row), (coef, nxt), (slope, row),
+                                              (slope, nxt))], alpha, derivatives)
+        w = hermite_weights(pos)
+        if derivatives:
+            w1, w2 = hermite_weights(pos, 1), hermite_weights(pos, 2)
         out = []
-        for coef, slope in ((self.coef_cl, self.coef_mcl), (self.coef_cd, self.coef_mcd)):
-            parts = [self._splines((c,), r, alpha, derivatives)[0] for c, r in
-                     ((coef, row), (coef, row + 1), (slope, row), (slope, row + 1))]
-            w = hermite_weights(pos)
+        for parts in (splines[:4], splines[4:]):
             if derivatives == 0:
                 out.append((_mix(parts, 0, w),))
                 continue
-            w1, w2 = hermite_weights(pos, 1), hermite_weights(pos, 2)
             out.append(tuple(_mix(parts, k, wk) for k, wk in
                              ((0, w), (1, w), (2, w), (0, w1), (1, w1), (0, w2))))
         (cl, cd) = out
