@@ -10,6 +10,7 @@ import sys
 import numpy as np
 import pytest
 from schedule_cases import schedule_propeller, schedule_rotor, write_nogo
+from threadpoolctl import threadpool_info
 
 from propsched import runtime
 from propsched.api import schedule_mission
@@ -48,12 +49,14 @@ def test_both_modes_at_once_equal_the_serial_result(tmp_path, monkeypatch):
     mission = tmp_path / "mission.csv"
     mission.write_text(MISSION)
     nogo = write_nogo(tmp_path / "nogo.json", ((1580.0, 1620.0), (1660.0, 1720.0)))
-    forked = []
+    forked, blas = [], {}
 
     class Spy(runtime.Forked):  # records that the 3-speed mode really ran in a child
         def __init__(self, fn, *args, **kw):
             super().__init__(fn, *args, **kw)
             forked.append(self._pid is not None)
+            blas.update({i["filepath"]: i["num_threads"] for i in threadpool_info()
+                         if i["user_api"] == "blas"})
 
     monkeypatch.setattr(runtime, "Forked", Spy)
     serial, files_serial = _solve_and_write(tmp_path, "serial", mission, nogo)
@@ -63,6 +66,9 @@ def test_both_modes_at_once_equal_the_serial_result(tmp_path, monkeypatch):
         both, files_both = _solve_and_write(tmp_path, "both", mission, nogo)
     assert not runtime.parallel_modes() or runtime.settings().parallel_modes is False
     assert forked == [True]
+    # while both run, every BLAS of the process is on one thread, CasADi's own (MUMPS) too
+    assert blas and set(blas.values()) == {1}
+    assert any("casadi" in path for path in blas)
     assert list(both.modes) == list(serial.modes) == ["multi", "three"]
     assert set(files_both) == set(files_serial) and len(files_serial) >= 5
     for name, data in files_serial.items():

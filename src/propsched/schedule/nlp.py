@@ -78,6 +78,7 @@ from __future__ import annotations
 import math
 import time
 from dataclasses import dataclass, field
+from functools import lru_cache
 
 import numpy as np
 
@@ -736,6 +737,24 @@ class MissionNLP:
 
 
 # ====================================================================== problem set-up
+@lru_cache(maxsize=1)
+def load_ipopt() -> None:
+    """Load CasADi's Ipopt plugin now (a few ms) and let threadpoolctl see the OpenBLAS it
+    brings (``libcasadi-tp-openblas``, 2 threads here, a name threadpoolctl does not know):
+    before a fork (:func:`propsched.schedule.run.solve_mission` with both modes at once),
+    so that :class:`propsched.runtime.Forked` runs MUMPS on one BLAS thread in each process
+    as it does numpy's, instead of two spinning OpenBLAS threads per process on two cores."""
+    import casadi as ca
+    from threadpoolctl import OpenBLASController, register
+
+    ca.load_nlpsol("ipopt")
+
+    class CasadiOpenBLAS(OpenBLASController):
+        filename_prefixes = ("libcasadi-tp-openblas",)
+
+    register(CasadiOpenBLAS)
+
+
 def twist75(prop) -> float:
     """Twist [rad] at r/R = 0.75 (linear in the section table): beta_75 = twist75 + offset."""
     return prop.twist75_rad

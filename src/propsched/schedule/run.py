@@ -41,7 +41,7 @@ from propsched.schedule.branch import (
 from propsched.schedule.casadi_polars import SmoothPolars
 from propsched.schedule.limits import LIMIT_PARAMETERS, Limits
 from propsched.schedule.mission import Mission
-from propsched.schedule.nlp import NLPSolution
+from propsched.schedule.nlp import NLPSolution, load_ipopt
 from propsched.schedule.problem import START_FRACTIONS, ModeProblem, at_powertrain_limit
 from propsched.schedule.reach import (
     FeasiblePoints,
@@ -366,6 +366,7 @@ def _both_modes_at_once(inputs: Inputs, result: ScheduleResult, map_ahead: bool)
     schedules is the same, and computes its own otherwise."""
     shared = [inputs, inputs.mission, inputs.prop, inputs.limits, inputs.rotor, inputs.smooth,
               inputs.powertrain, *inputs.bands]
+    load_ipopt()  # its OpenBLAS limited to one thread per process too while both run
     # the child draws no progress bar (two bars would overwrite each other's line)
     with runtime.Forked(_three_speed, replace(inputs, progress=False), False,
                         shared=shared) as three:
