@@ -97,6 +97,7 @@ E2E: dict[str, tuple[str, ...]] = {
     ),
     "test_schedule_parallel_modes": (
         "test_both_modes_at_once_equal_the_serial_result",
+        "test_diagnose_takes_what_was_computed_ahead_only_where_it_is_its_own",
     ),
     "test_schedule_powertrain": (
         "test_cli_fuel_objective_reports_shaft_and_fuel_savings_vs_each_baseline",

@@ -14,7 +14,8 @@ from threadpoolctl import threadpool_info
 
 from propsched import runtime
 from propsched.api import schedule_mission
-from propsched.schedule.diagnostics import diagnose, power_map
+from propsched.schedule import diagnostics
+from propsched.schedule.branch import Band
 
 MISSION = """# small test mission: every rpm level used
 step,phase,altitude_m,velocity_mps,thrust_N
@@ -85,17 +86,49 @@ def test_both_modes_at_once_equal_the_serial_result(tmp_path, monkeypatch):
     assert both.assignment.headline(both.mission) == serial.assignment.headline(serial.mission)
     # the power map computed while the 3-speed child ran is the diagnostics' own (the 3-speed
     # rpm inside the multi range here), equal to the serial run's
-    assert serial.power_map_ahead is None
-    assert both.power_map is both.power_map_ahead
+    assert serial.diagnostics_ahead is None
+    assert both.power_map is both.diagnostics_ahead.power_map
     for name in ("steps", "rpm", "power", "feasible", "tip_rpm"):
         assert np.array_equal(getattr(both.power_map, name), getattr(serial.power_map, name),
                               equal_nan=name == "power"), name
-    # a map ahead over another rpm range (a 3-speed rpm below the multi ones) is not used
-    before = serial.power_map
-    lo, hi = before.rpm[0], before.rpm[-1]
-    other = serial.power_map_ahead = power_map(serial.mission, schedule_propeller(),
-                                               schedule_rotor(), serial.limits,
-                                               rpm_range=(lo + 10.0, hi))
-    diagnose(serial, schedule_propeller(), schedule_rotor())
-    assert serial.power_map is not other
-    assert np.array_equal(serial.power_map.power, before.power, equal_nan=True)
+
+
+def test_diagnose_takes_what_was_computed_ahead_only_where_it_is_its_own(tmp_path,
+                                                                        monkeypatch):
+    """diagnose() uses a map and flat intervals computed ahead (diagnostics.diagnose_ahead)
+    when they are what it would compute, and computes its own over another rpm range or for
+    another multi optimum; the diagnostics are the same every time."""
+    prop, rotor = schedule_propeller(), schedule_rotor()
+    (tmp_path / "mission.csv").write_text(MISSION)
+    result = schedule_mission(tmp_path / "mission.csv", prop, bands=[Band(1580.0, 1620.0)],
+                              mode="both")
+    reference, pm_ref = json.dumps(result.diagnostics, default=str), result.power_map
+    calls = []
+    real = diagnostics.flat_intervals_many
+
+    def counted(*args, **kw):
+        calls.append(1)
+        return real(*args, **kw)
+
+    monkeypatch.setattr(diagnostics, "flat_intervals_many", counted)
+    result.diagnostics_ahead = diagnostics.diagnose_ahead(result, prop, rotor)
+    assert len(calls) == 1
+    diagnostics.diagnose(result, prop, rotor)
+    assert len(calls) == 1  # both taken
+    assert result.power_map is result.diagnostics_ahead.power_map
+    assert json.dumps(result.diagnostics, default=str) == reference
+    # another multi optimum (as after a safeguard restart): the intervals are computed again
+    rpm, power = result.diagnostics_ahead.optimum["bands"]
+    result.diagnostics_ahead.optimum["bands"] = (rpm, power * 1.01)
+    diagnostics.diagnose(result, prop, rotor)
+    assert len(calls) == 2
+    assert json.dumps(result.diagnostics, default=str) == reference
+    # a map over another rpm range (a 3-speed rpm below the multi ones): not used either
+    lo, hi = pm_ref.rpm[0], pm_ref.rpm[-1]
+    other = diagnostics.power_map(result.mission, prop, rotor, result.limits,
+                                  rpm_range=(lo + 10.0, hi))
+    result.diagnostics_ahead = diagnostics.Ahead(other, diagnostics._multi_optimum(result))
+    diagnostics.diagnose(result, prop, rotor)
+    assert result.power_map is not other and len(calls) == 3
+    assert np.array_equal(result.power_map.power, pm_ref.power, equal_nan=True)
+    assert json.dumps(result.diagnostics, default=str) == reference

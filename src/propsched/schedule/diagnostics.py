@@ -395,16 +395,10 @@ def step_groups(mask, step_numbers) -> str:
 FLAT_FRACTIONS = (0.01, 0.03)
 
 
-def schedule_diagnostics(mission, pm: PowerMap, schedules: dict, tip_rpm, limits: Limits,
-                         bands=(), optimum=None, points=None) -> dict:
-    """The diagnostics of a run for summary.json: per schedule (name -> per-step rpm) the
-    steps on each limit; per mapped step the rpm intervals within 1 % and 3 % of its minimum
-    power around the optimum (:func:`flat_intervals`; ``optimum``: ``{"relaxed": (rpm,
-    power), "bands": (rpm, power)}`` per step, the multi schedule's exact optimum without
-    and with the bands, the minimum where it beats the grid; ``points``: the exact trim of
-    :func:`flat_intervals`), with what ends each side, and with ``bands`` the same around
-    the band-enforced optimum with the bands excluded; the steps where the first schedule's
-    rpm crosses each other's."""
+def flat_questions(pm: PowerMap, bands=(), optimum=None) -> tuple[list[str], list[FlatSpec]]:
+    """The summary.json keys and :func:`flat_intervals_many` questions of
+    :func:`schedule_diagnostics`: 1 % and 3 % around the multi optimum without and, with
+    ``bands``, with the bands."""
     optimum = optimum or {}
     variants = {"": ((), optimum.get("relaxed"))}
     if bands:
@@ -415,9 +409,26 @@ def schedule_diagnostics(mission, pm: PowerMap, schedules: dict, tip_rpm, limits
         for f in FLAT_FRACTIONS:
             keys.append(f"within_{round(100 * f)}pct_rpm{suffix}")
             specs.append(FlatSpec(f, power, rpm, tuple(excluded)))
+    return keys, specs
+
+
+def schedule_diagnostics(mission, pm: PowerMap, schedules: dict, tip_rpm, limits: Limits,
+                         bands=(), optimum=None, points=None, flat=None) -> dict:
+    """The diagnostics of a run for summary.json: per schedule (name -> per-step rpm) the
+    steps on each limit; per mapped step the rpm intervals within 1 % and 3 % of its minimum
+    power around the optimum (:func:`flat_intervals`; ``optimum``: ``{"relaxed": (rpm,
+    power), "bands": (rpm, power)}`` per step, the multi schedule's exact optimum without
+    and with the bands, the minimum where it beats the grid; ``points``: the exact trim of
+    :func:`flat_intervals`), with what ends each side, and with ``bands`` the same around
+    the band-enforced optimum with the bands excluded; the steps where the first schedule's
+    rpm crosses each other's. ``flat``: the answers to :func:`flat_questions`, computed
+    already (:func:`diagnose_ahead`)."""
+    keys, specs = flat_questions(pm, bands, optimum)
+    if flat is None:
+        flat = flat_intervals_many(pm, specs, points=points, limits=limits)
+    answers = flat
     flat, flat_ends = {}, {}
-    for key, fi in zip(keys, flat_intervals_many(pm, specs, points=points, limits=limits),
-                       strict=True):
+    for key, fi in zip(keys, answers, strict=True):
         flat[key], flat_ends[f"{key}_ends"] = fi.rpm, [list(e) for e in fi.ends]
     step_no = mission.step
     limits_out = {}
@@ -439,14 +450,60 @@ def schedule_diagnostics(mission, pm: PowerMap, schedules: dict, tip_rpm, limits
     }
 
 
-def power_map_ahead(result, prop, rotor) -> PowerMap:
-    """The power map :func:`diagnose` would compute if the result's schedules so far (the
-    multi mode and the fixed baselines, the 3-speed mode still running) were all: computed
-    while the 3-speed mode runs in another process and used by :func:`diagnose` when the
-    rpm range of every schedule is the same (the 3-speed rpm inside it), else ignored."""
+@dataclass
+class Ahead:
+    """What :func:`diagnose` needs, computed while the 3-speed mode ran in another process
+    (:func:`diagnose_ahead`): the power map over the multi and baseline rpm, and for the
+    multi optimum ``optimum`` the answers to :func:`flat_questions` (None: not computed)."""
+
+    power_map: PowerMap
+    optimum: dict
+    flat: list[FlatIntervals] | None = None
+
+
+def _multi_optimum(result) -> dict | None:
+    """The multi schedule's exact optimum per step without and with the bands (rpm, power)
+    (:func:`schedule_diagnostics`)."""
+    mu = result.modes.get("multi")
+    return None if mu is None else {
+        "relaxed": (mu.table_relaxed.rpm, mu.table_relaxed.power),
+        "bands": (mu.table.rpm, mu.table.power)}
+
+
+def _same_optimum(a: dict | None, b: dict | None) -> bool:
+    if a is None or b is None:
+        return a is b
+    return a.keys() == b.keys() and all(
+        np.array_equal(x, y, equal_nan=True) for k in a for x, y in zip(a[k], b[k], strict=True))
+
+
+def diagnose_ahead(result, prop, rotor, more=lambda: True) -> Ahead:
+    """What :func:`diagnose` would compute if the result's schedules so far (the multi mode
+    and the fixed baselines, the 3-speed mode still running) were all: the power map and,
+    if ``more()`` says so after it (the 3-speed mode not finished), the flat intervals
+    around the multi optimum. :func:`diagnose` uses the map when the rpm range over every
+    schedule is the same (the 3-speed rpm inside it) and the intervals when the map and the
+    multi optimum are (the safeguard did not change the multi schedule); else it computes
+    its own."""
     tip = result.modes["multi"].problem.tip_rpm
     rng = map_rpm_range(result.limits, list(result.schedules_rpm().values()), tip)
-    return power_map(result.mission, prop, rotor, result.limits, rpm_range=rng)
+    pm = power_map(result.mission, prop, rotor, result.limits, rpm_range=rng)
+    ahead = Ahead(pm, _multi_optimum(result))
+    if more():
+        ahead.flat = flat_intervals_many(pm, flat_questions(pm, result.bands, ahead.optimum)[1],
+                                         points=_points(result, prop, rotor, pm),
+                                         limits=result.limits)
+    return ahead
+
+
+def _points(result, prop, rotor, pm):
+    """The exact trim of the power map's steps (:func:`exact_points`), as
+    :func:`flat_intervals_many` calls it."""
+    def points(rows, rpm):
+        return exact_points(result.mission, rotor, result.limits, prop.twist75_rad,
+                            pm.steps[rows], rpm)
+
+    return points
 
 
 def diagnose(result, prop, rotor=None) -> None:
@@ -462,22 +519,17 @@ def diagnose(result, prop, rotor=None) -> None:
     rotor = rotor if rotor is not None else Rotor.from_propellers([prop])
     tip = some.problem.tip_rpm
     rng = map_rpm_range(result.limits, list(schedules.values()), tip)
-    ahead = result.power_map_ahead  # computed while the 3-speed mode ran: the same map?
-    pm = result.power_map = (ahead if ahead is not None and ahead.rpm.size == MAP_RPM_POINTS
-                             and ahead.rpm[0] == rng[0] and ahead.rpm[-1] == rng[1] else
+    ahead = result.diagnostics_ahead  # computed while the 3-speed mode ran: the same map?
+    known = None if ahead is None else ahead.power_map
+    pm = result.power_map = (known if known is not None and known.rpm.size == MAP_RPM_POINTS
+                             and known.rpm[0] == rng[0] and known.rpm[-1] == rng[1] else
                              power_map(result.mission, prop, rotor, result.limits,
                                        rpm_range=rng))
-    mu = result.modes.get("multi")
-    optimum = None if mu is None else {
-        "relaxed": (mu.table_relaxed.rpm, mu.table_relaxed.power),
-        "bands": (mu.table.rpm, mu.table.power)}
-
-    def points(rows, rpm):
-        return exact_points(result.mission, rotor, result.limits, prop.twist75_rad,
-                            pm.steps[rows], rpm)
-
+    optimum = _multi_optimum(result)
+    flat = (ahead.flat if known is pm and _same_optimum(ahead.optimum, optimum) else None)
     result.diagnostics = schedule_diagnostics(result.mission, pm, schedules, tip,
-                                              result.limits, result.bands, optimum, points)
+                                              result.limits, result.bands, optimum,
+                                              _points(result, prop, rotor, pm), flat)
     result.wall_s += time.perf_counter() - t0
 
 

@@ -134,9 +134,9 @@ class ScheduleResult:
     wall_s: float = 0.0
     baselines: dict[str, fixed.FixedOutcome] = field(default_factory=dict)  # fixed rpm
     power_map: PowerMap | None = None
-    #: a power map computed ahead, while the 3-speed mode ran in another process
-    #: (:func:`propsched.schedule.diagnostics.power_map_ahead`); not an output
-    power_map_ahead: PowerMap | None = field(default=None, repr=False)
+    #: the power map and flat intervals computed ahead, while the 3-speed mode ran in
+    #: another process (:func:`propsched.schedule.diagnostics.diagnose_ahead`); not an output
+    diagnostics_ahead: object | None = field(default=None, repr=False)
     diagnostics: dict | None = None
     #: the 3-speed mode's step -> level assignment (:mod:`propsched.schedule.assignment`)
     assignment: LevelAssignment | None = None

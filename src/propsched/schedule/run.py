@@ -175,7 +175,7 @@ def solve_mission(mission: Mission, prop, limits: Limits | None = None, *, mode:
     are solved at once on two processes (:func:`_both_modes_at_once`; the same result);
     with ``diagnostics`` or ``diagnostics_ahead`` (the caller calls
     :func:`~propsched.schedule.diagnostics.diagnose` later) this process computes the power
-    map while it waits for the 3-speed mode."""
+    map and flat intervals while it waits for the 3-speed mode."""
     t0 = time.perf_counter()
     limits = limits if limits is not None else Limits()
     rotor = Rotor.from_propellers([prop])
@@ -360,10 +360,10 @@ def _both_modes_at_once(inputs: Inputs, result: ScheduleResult, map_ahead: bool)
     back its part of the result, the objects of ``inputs`` by reference. An error of the
     multi mode stops the child and is raised, as in the serial order, where the 3-speed
     mode would not have started. With ``map_ahead``, this process then computes the power
-    map of the diagnostics over the multi and baseline rpm
-    (:func:`~propsched.schedule.diagnostics.power_map_ahead`) if the child has not finished:
-    :func:`~propsched.schedule.diagnostics.diagnose` uses it where the rpm range of all
-    schedules is the same, and computes its own otherwise."""
+    map of the diagnostics over the multi and baseline rpm and the flat intervals around the
+    multi optimum (:func:`~propsched.schedule.diagnostics.diagnose_ahead`) while the child
+    has not finished: :func:`~propsched.schedule.diagnostics.diagnose` uses them where they
+    are what it would compute, and computes its own otherwise."""
     shared = [inputs, inputs.mission, inputs.prop, inputs.limits, inputs.rotor, inputs.smooth,
               inputs.powertrain, *inputs.bands]
     load_ipopt()  # its OpenBLAS limited to one thread per process too while both run
@@ -372,7 +372,8 @@ def _both_modes_at_once(inputs: Inputs, result: ScheduleResult, map_ahead: bool)
                         shared=shared) as three:
         result.modes["multi"] = solve_mode(build(inputs, "multi"))
         if map_ahead and not three.ready():
-            result.power_map_ahead = diag.power_map_ahead(result, inputs.prop, inputs.rotor)
+            result.diagnostics_ahead = diag.diagnose_ahead(
+                result, inputs.prop, inputs.rotor, more=lambda: not three.ready())
         _keep_three_speed(result, three.result())
 
 
