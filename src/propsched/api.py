@@ -39,17 +39,7 @@ from propsched.envelope import Envelope, resolve
 from propsched.errors import UserError
 from propsched.geometry import Propeller, load_propeller
 from propsched.io import write_csv_atomic
-from propsched.structure.campbell import CampbellResult, blade_stations, rpm_grid, sweep_blade
 from propsched.structure.nogo import NogoBand, load_nogo, save_nogo
-from propsched.structure.resonance import (
-    Crossing,
-    check_margin,
-    check_orders,
-    check_range,
-    find_crossings,
-    find_nogo_bands,
-    parse_orders,
-)
 from propsched.structure.stations import BladeStations, Material
 
 if TYPE_CHECKING:
@@ -59,6 +49,8 @@ if TYPE_CHECKING:
     from propsched.schedule.limits import Limits
     from propsched.schedule.mission import Mission
     from propsched.schedule.result import ScheduleResult
+    from propsched.structure.campbell import CampbellResult
+    from propsched.structure.resonance import Crossing
 
 #: names re-exported from the modules that define them, imported on first use: the design
 #: (pymoo) and schedule (CasADi) stacks load only when asked for
@@ -345,6 +337,18 @@ def campbell(propeller=None, *, rpm_max: float | None = None, rpm_step: float = 
     0.3 % (:func:`propsched.structure.campbell.converged_model`; reported in nogo.json
     ``mesh_convergence``) unless ``elements`` or ``grading`` fix it."""
     envelope = operating
+    # imported here: the blade dynamics load scipy.interpolate/.optimize (~0.5 s), which
+    # a schedule with a nogo file (or the main job's parent process) does not need
+    from propsched.structure.campbell import blade_stations, rpm_grid, sweep_blade
+    from propsched.structure.resonance import (
+        check_margin,
+        check_orders,
+        check_range,
+        find_crossings,
+        find_nogo_bands,
+        parse_orders,
+    )
+
     if isinstance(propeller, BladeStations):
         st = propeller
     else:  # default: the propeller's own material (design.json structure), else steel
@@ -411,7 +415,8 @@ def schedule_mission(mission, propeller=None, *, bands="auto", band_source: str 
                      past_tip_mach: bool = False, diagnostics: bool = True,
                      progress: bool = False, powertrain=None,
                      objective: str = "shaft",
-                     config: RunConfig | None = None) -> ScheduleResult:
+                     config: RunConfig | None = None,
+                     diagnostics_ahead: bool = False) -> ScheduleResult:
     """Minimum-energy rpm and pitch schedule of ``mission`` (a Mission or a mission CSV
     path) for ``propeller`` (object, JSON path or None = bundled): the CLI's ``schedule``.
 
@@ -439,7 +444,10 @@ def schedule_mission(mission, propeller=None, *, bands="auto", band_source: str 
     ("shaft", "fuel", "electric") are the CLI's ``--powertrain`` and ``--objective``
     (docs/guide/powertrain.md). ``config``: the physics (:class:`~propsched.config.RunConfig`;
     default the active one with the propeller's own Ncrit, as :func:`analyze`; the result's
-    summary records it)."""
+    summary records it). ``diagnostics_ahead``: without ``diagnostics``, the caller will call
+    :func:`propsched.schedule.diagnostics.diagnose` on the result (as the CLI does, beside its
+    figures); with both modes at once (``configure(parallel_modes=True)``) the power map is
+    then computed while the 3-speed mode runs."""
     from propsched.schedule import run as schedule_run
     from propsched.schedule.baselines import build_baselines, schedule_modes
     from propsched.schedule.mission import Mission, load_mission
@@ -459,7 +467,8 @@ def schedule_mission(mission, propeller=None, *, bands="auto", band_source: str 
         return schedule_run.solve_mission(mission, prop, limits, mode=mode, bands=band_list,
                                           band_source=source, progress=progress,
                                           baselines=fixed, diagnostics=diagnostics,
-                                          powertrain=powertrain, objective=objective)
+                                          powertrain=powertrain, objective=objective,
+                                          diagnostics_ahead=diagnostics_ahead)
 
 
 def _limits(prop: Propeller, limits, rpm_range, beta75_range_deg, tip_mach_max) -> Limits:

@@ -78,6 +78,7 @@ from __future__ import annotations
 import math
 import time
 from dataclasses import dataclass, field
+from functools import lru_cache
 
 import numpy as np
 
@@ -458,6 +459,7 @@ class MissionNLP:
     def unpack(self, x):
         """``(u per step, pitch, phi (N, S), s+, s-)`` of ``x`` (``phi = twist + pitch -
         alpha``)."""
+        self._check_layout("unpacked")
         v = self.layout.unpack(x)
         alpha = v["alpha"].reshape(self.n_steps, self.n_sections)
         if self.reynolds:
@@ -467,6 +469,7 @@ class MissionNLP:
 
     def pack(self, rpm_var, pitch, phi, sp=None, sm=None) -> np.ndarray:
         """``x`` from the rpm variables (n_u,) [rpm], per-step pitch, phi and slacks."""
+        self._check_layout("packed")
         u = np.asarray(rpm_var, dtype=float)[self.var_of_step] / RPM_SCALE
         alpha = self.alpha(pitch, phi)
         if self.reynolds:
@@ -628,6 +631,20 @@ class MissionNLP:
         self.layout.release_derivatives()
         self.jac_sp = self.hess_sp = None
 
+    def __getstate__(self) -> dict:
+        """A released NLP pickles without its layout (its blocks' bound and value rules are
+        closures): what a mode's outcome sent from another process needs
+        (:func:`propsched.schedule.run.solve_mission` with both modes at once) is its
+        numbers, not ``pack``/``unpack``, which then raise an :class:`InternalError`."""
+        if not self.released:
+            raise TypeError("a MissionNLP pickles only once released (MissionNLP.release)")
+        return {**self.__dict__, "layout": None, "_consumption": None}
+
+    def _check_layout(self, what: str) -> None:
+        if self.layout is None:
+            raise InternalError(f"the mission NLP ({self.n_steps} steps) came from another "
+                                f"process without its layout and cannot be {what}")
+
     def _released_message(self, what: str) -> str:
         return (f"the mission NLP ({self.n_steps} steps, {self.n_u} rpm variables) was released "
                 f"(MissionNLP.release) and cannot be {what}; build a new one to solve again")
@@ -720,6 +737,24 @@ class MissionNLP:
 
 
 # ====================================================================== problem set-up
+@lru_cache(maxsize=1)
+def load_ipopt() -> None:
+    """Load CasADi's Ipopt plugin now (a few ms) and let threadpoolctl see the OpenBLAS it
+    brings (``libcasadi-tp-openblas``, 2 threads here, a name threadpoolctl does not know):
+    before a fork (:func:`propsched.schedule.run.solve_mission` with both modes at once),
+    so that :class:`propsched.runtime.Forked` runs MUMPS on one BLAS thread in each process
+    as it does numpy's, instead of two spinning OpenBLAS threads per process on two cores."""
+    import casadi as ca
+    from threadpoolctl import OpenBLASController, register
+
+    ca.load_nlpsol("ipopt")
+
+    class CasadiOpenBLAS(OpenBLASController):
+        filename_prefixes = ("libcasadi-tp-openblas",)
+
+    register(CasadiOpenBLAS)
+
+
 def twist75(prop) -> float:
     """Twist [rad] at r/R = 0.75 (linear in the section table): beta_75 = twist75 + offset."""
     return prop.twist75_rad

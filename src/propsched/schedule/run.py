@@ -23,6 +23,7 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
+from propsched import runtime
 from propsched.bem import OK, Rotor
 from propsched.errors import InternalError, UserError
 from propsched.schedule import baselines as fixed
@@ -40,7 +41,7 @@ from propsched.schedule.branch import (
 from propsched.schedule.casadi_polars import SmoothPolars
 from propsched.schedule.limits import LIMIT_PARAMETERS, Limits
 from propsched.schedule.mission import Mission
-from propsched.schedule.nlp import NLPSolution
+from propsched.schedule.nlp import NLPSolution, load_ipopt
 from propsched.schedule.problem import START_FRACTIONS, ModeProblem, at_powertrain_limit
 from propsched.schedule.reach import (
     FeasiblePoints,
@@ -157,7 +158,8 @@ def solve_mission(mission: Mission, prop, limits: Limits | None = None, *, mode:
                   bands: list[Band] | None = None, band_source: str = "none",
                   progress: bool = True, baselines: list[fixed.Baseline] | None = None,
                   diagnostics: bool = True, powertrain=None,
-                  objective: str = "shaft") -> ScheduleResult:
+                  objective: str = "shaft", diagnostics_ahead: bool = False
+                  ) -> ScheduleResult:
     """The stages of one mission's schedule, on resolved inputs (``mode`` multi, three or
     both; the public entry point, which resolves them, is :func:`propsched.schedule_mission`):
     every fixed-rpm baseline of ``baselines`` flown by the exact BEM
@@ -168,7 +170,12 @@ def solve_mission(mission: Mission, prop, limits: Limits | None = None, *, mode:
     (:mod:`propsched.schedule.diagnostics`). With a ``powertrain``
     (:class:`propsched.powertrain.Powertrain`) its limits hold and ``objective`` "fuel" or
     "electric" minimises its fuel mass or battery energy instead of the shaft energy; every
-    schedule and baseline is evaluated with it (:mod:`propsched.schedule.powertrain_report`)."""
+    schedule and baseline is evaluated with it (:mod:`propsched.schedule.powertrain_report`).
+    With both modes and :func:`propsched.runtime.parallel_modes` configured, the two modes
+    are solved at once on two processes (:func:`_both_modes_at_once`; the same result);
+    with ``diagnostics`` or ``diagnostics_ahead`` (the caller calls
+    :func:`~propsched.schedule.diagnostics.diagnose` later) this process computes the power
+    map and flat intervals while it waits for the 3-speed mode."""
     t0 = time.perf_counter()
     limits = limits if limits is not None else Limits()
     rotor = Rotor.from_propellers([prop])
@@ -178,10 +185,13 @@ def solve_mission(mission: Mission, prop, limits: Limits | None = None, *, mode:
                             bands=inputs.bands, band_source=band_source,
                             powertrain=powertrain, objective=objective)
     _fly_fixed_baselines(inputs, result, baselines or [])
-    if mode in ("multi", "both"):
-        result.modes["multi"] = solve_mode(build(inputs, "multi"))
-    if mode in ("three", "both"):
-        _three_speed(inputs, result)
+    if mode == "both" and runtime.parallel_modes():
+        _both_modes_at_once(inputs, result, diagnostics or diagnostics_ahead)
+    else:
+        if mode in ("multi", "both"):
+            result.modes["multi"] = solve_mode(build(inputs, "multi"))
+        if mode in ("three", "both"):
+            _keep_three_speed(result, _three_speed(inputs, alone=mode == "three"))
     guard = safeguard(inputs, result)
     if guard.record is not None:
         result.restarts.append(guard.record)
@@ -341,42 +351,86 @@ def _fly_fixed_baselines(inputs: Inputs, result: ScheduleResult, baselines) -> N
                 result.infeasible_baselines[b.name] = fo.infeasible_report(inputs.mission)
 
 
-def _three_speed(inputs: Inputs, result: ScheduleResult) -> None:
+def _both_modes_at_once(inputs: Inputs, result: ScheduleResult, map_ahead: bool) -> None:
+    """Both modes at once (``mode="both"``): the 3-speed mode (:func:`_three_speed`) in a
+    forked child (:class:`propsched.runtime.Forked`, one BEM and one BLAS thread per
+    process while both run), the multi mode here. The modes share nothing until the
+    safeguard, and a mode's work does not depend on what ran before it in the process, so
+    the result is the serial one (``tests/test_schedule_parallel_modes.py``); the child sends
+    back its part of the result, the objects of ``inputs`` by reference. An error of the
+    multi mode stops the child and is raised, as in the serial order, where the 3-speed
+    mode would not have started. With ``map_ahead``, this process then computes the power
+    map of the diagnostics over the multi and baseline rpm and the flat intervals around the
+    multi optimum (:func:`~propsched.schedule.diagnostics.diagnose_ahead`) while the child
+    has not finished: :func:`~propsched.schedule.diagnostics.diagnose` uses them where they
+    are what it would compute, and computes its own otherwise."""
+    shared = [inputs, inputs.mission, inputs.prop, inputs.limits, inputs.rotor, inputs.smooth,
+              inputs.powertrain, *inputs.bands]
+    load_ipopt()  # its OpenBLAS limited to one thread per process too while both run
+    # the child draws no progress bar (two bars would overwrite each other's line)
+    with runtime.Forked(_three_speed, replace(inputs, progress=False), False,
+                        shared=shared) as three:
+        result.modes["multi"] = solve_mode(build(inputs, "multi"))
+        if map_ahead and not three.ready():
+            result.diagnostics_ahead = diag.diagnose_ahead(
+                result, inputs.prop, inputs.rotor, more=lambda: not three.ready())
+        _keep_three_speed(result, three.result())
+
+
+@dataclass
+class ThreeSpeed:
+    """What the 3-speed mode adds to a :class:`ScheduleResult`: the level assignment, the
+    mode's outcome (None: it cannot fly the mission) and then why (``infeasible``)."""
+
+    assignment: object  # propsched.schedule.assignment.Assignment
+    outcome: ModeOutcome | None = None
+    infeasible: dict | None = None
+
+
+def _keep_three_speed(result: ScheduleResult, three: ThreeSpeed) -> None:
+    result.assignment = three.assignment
+    if three.outcome is not None:
+        result.modes["three"] = three.outcome
+    if three.infeasible is not None:
+        result.infeasible_baselines["three"] = three.infeasible
+
+
+def _three_speed(inputs: Inputs, alone: bool) -> ThreeSpeed:
     """The 3-speed mode: which steps share which level is part of the optimal baseline
     (the exact-BEM assignment search, :func:`~propsched.schedule.assignment.assign_levels`,
     issue 21), then its stages from the search's levels (a feasible point). A 3-speed
     schedule that cannot fly the mission raises :class:`ModeUnreachable` when it is the only
-    schedule asked for, else it is reported (``result.infeasible_baselines["three"]``) and the
-    multi schedule stands."""
+    schedule asked for (``alone``), else it is reported (``infeasible``) and the multi
+    schedule stands."""
     mission = inputs.mission
-    result.assignment = assign = assign_levels(mission, inputs.rotor, inputs.limits,
-                                               inputs.prop.twist75_rad, inputs.bands)
+    assign = assign_levels(mission, inputs.rotor, inputs.limits, inputs.prop.twist75_rad,
+                           inputs.bands)
     if not assign.feasible:
         info = assign.infeasible_report(mission)
-        if "multi" not in result.modes:  # the only schedule asked for
+        if alone:
             raise ModeUnreachable(f"{mission.source or mission.name}: 3-speed baseline: "
                                   f"{info['reason']}", mode="three", steps=info["steps"],
                                   variables=info["variables"])
-        result.infeasible_baselines["three"] = info
-        return
+        return ThreeSpeed(assign, infeasible=info)
     mission3 = mission.with_levels(assign.level_of_step)
     _, used = mission3.level_index()  # start at the search's levels (a feasible point)
     rpm = assign.level_rpm
     start = np.array([rpm[lev] for lev in used]) if rpm else None
     try:
-        result.modes["three"] = solve_mode(build(inputs, "three", mission=mission3,
-                                                 start_rpm=start))
+        return ThreeSpeed(assign, solve_mode(build(inputs, "three", mission=mission3,
+                                                   start_rpm=start)))
     except UserError as exc:
-        if "multi" not in result.modes:  # the only schedule asked for
+        if alone:
             raise
         # a baseline that cannot fly the mission does not stop the multi-rpm schedule
-        info = result.infeasible_baselines["three"] = _infeasible("three", exc)
+        info = _infeasible("three", exc)
         if rpm:  # the exact-BEM search flew every step: the NLP missed a feasible point
             levels = ", ".join(f"{k} {v:.0f}" for k, v in rpm.items())
             info["reason"] = (f"the 3-speed NLP failed although the assignment search "
                               f"flies every step at levels {levels} rpm (exact BEM): a "
                               f"propsched defect, please report; the NLP said: "
                               f"{info['reason']}")
+        return ThreeSpeed(assign, infeasible=info)
 
 
 def _unreachable(problem, steps, message: str) -> ModeUnreachable:
