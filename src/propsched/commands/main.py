@@ -17,21 +17,19 @@ import os
 import sys
 import traceback
 from pathlib import Path
+from typing import TYPE_CHECKING
 
-from propsched import __version__, runtime
+from propsched import __version__
 from propsched.commands.flags import in_cli_terms
 from propsched.commands.help import HelpFormatter
-from propsched.config import (
-    ENV_NAMES,
-    RunConfig,
-    from_environment,
-    process_config,
-    set_process_config,
-    threads_from_environment,
-    to_environment,
-)
 from propsched.errors import UserError
-from propsched.io.folders import DISK_ERRNOS
+
+if TYPE_CHECKING:
+    from propsched.config import RunConfig
+
+# propsched.runtime, propsched.config and propsched.io.folders (dataclasses, concurrent
+# futures, hashlib, ...: ~70 ms) are imported by the functions that run a command, after
+# the arguments are parsed, so that ``--help`` and ``--version`` do without them.
 
 #: the environment variable naming the polar database, ``propsched.polars.DATABASE_ENV``
 #: (spelled out here so that ``--help`` and ``--version`` do not load numpy with
@@ -172,6 +170,7 @@ def run_config(args) -> RunConfig:
     the command-line options ``--polars``, ``--compressibility``, ``--reynolds``, ``--ncrit``;
     where none of them chose the database, the transition setting the input file names
     (:func:`_ncrit_named_by_input`), else the default."""
+    from propsched.config import from_environment
     from propsched.polars import resolve_database_path  # numpy: not for --help
 
     cfg = from_environment(os.environ)
@@ -211,6 +210,8 @@ def _ncrit_named_by_input(args) -> float | None:
 def use_run_config(cfg: RunConfig) -> None:
     """Make ``cfg`` this process's configuration and export it to the environment, which the
     worker processes this run starts inherit."""
+    from propsched.config import ENV_NAMES, set_process_config, to_environment
+
     set_process_config(cfg)
     for name in ENV_NAMES:
         os.environ.pop(name, None)
@@ -220,6 +221,9 @@ def use_run_config(cfg: RunConfig) -> None:
 def _restore_run_config(cfg: RunConfig, environ: dict, bem_threads: int | None = None) -> None:
     """Undo :func:`use_run_config` and ``--threads`` (an in-process caller of :func:`main`,
     e.g. a test, keeps its own configuration, environment and BEM thread setting)."""
+    from propsched import runtime
+    from propsched.config import set_process_config
+
     set_process_config(cfg)
     runtime.set_bem_threads(bem_threads)
     for name, value in environ.items():
@@ -258,7 +262,11 @@ def internal_error_message(exc: BaseException) -> str:
 def main(argv: list[str] | None = None) -> int:
     """Run the CLI; return the process exit code (see the module docstring)."""
     argv = sys.argv[1:] if argv is None else list(argv)
-    args = build_parser(_chosen(argv)).parse_args(argv)
+    args = build_parser(_chosen(argv)).parse_args(argv)  # --help, --version: exit here
+    from propsched import runtime
+    from propsched.config import ENV_NAMES, process_config, threads_from_environment
+    from propsched.io.folders import DISK_ERRNOS
+
     runtime.configure()  # the process settings of a run (threads' arena, heap trim, numba cache)
     saved = (process_config(),
              {name: os.environ.get(name) for name in (*ENV_NAMES, THREADS_ENV)},
