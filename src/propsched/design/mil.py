@@ -211,6 +211,7 @@ def design_mil(r, dr, r_tip, r_hub, blades, velocity, omega, rho, nu, speed_of_s
     change = np.full((n_d, 1), np.inf)
     done = np.zeros((n_d, 1), dtype=bool)
     it = 0
+    pol, n_k = polars, n_d  # the polars of the designs still iterating, and their count
     for it in range(1, maxiter + 1):  # noqa: B007
         phi = np.arctan(lam * (1.0 + 0.5 * zeta) / xi)
         sphi, cphi = np.sin(phi), np.cos(phi)
@@ -223,7 +224,8 @@ def design_mil(r, dr, r_tip, r_hub, blades, velocity, omega, rho, nu, speed_of_s
             chord = _chord(zeta[k], lam[k], G[k], V[k], R[k], cl[k], B[k], eps[k], cphi[k],
                            sphi[k], tphi[k])
             re_new = element_reynolds(chord, V[k], Om[k], r[k], nu_[k])
-            pol = polars if k.size == n_d else _designs(polars, k)
+            if k.size != n_k:  # the designs' polars, taken again only when some stopped
+                pol, n_k = polars if k.size == n_d else _designs(polars, k), k.size
             cl_new, cd_new = _section_polar(pol, alpha[k], mach[k], re_new)
             re_change = np.zeros((n_d, 1))
             re_change[k, 0] = np.max(np.abs(re_new / re_el[k] - 1.0), axis=1)

@@ -455,33 +455,39 @@ class DesignProblem(Problem):
         design angles only (:class:`DesignPointPolars`), which is all the MIL design
         evaluates (the Reynolds repair, and the evaluation, which builds the whole table for
         the designs with a MIL blade only). ``keep``: with Reynolds-dependent polars the
-        designs' MIL results are kept for the next call without ``keep`` on the same designs
-        under the same run configuration, which takes them and returns ``table`` None (the
-        Reynolds repair's last pass designs the designs the evaluation designs again; a
-        design's MIL result is a function of that design and the configuration only, and the
-        evaluation reads ``table`` only for its type)."""
+        designs' MIL results are kept for the next call without ``keep`` under the same run
+        configuration, which takes those of its designs that were kept, designs only the
+        others (those the repair's last pass changed) and returns ``table`` None (the
+        Reynolds repair designs the designs the evaluation designs again; a design's MIL
+        result is a function of that design and the configuration only, and the evaluation
+        reads ``table`` only for its type)."""
         cfg = current_config()
         if not (design_point_only and cfg.reynolds == "flight"):
             return self._mil_batch(X, design_point_only)
         keys = [row.tobytes() for row in np.asarray(np.rint(X), dtype=np.int64)]
         kept = self._mil_kept.setdefault(cfg, {})
-        if not keep and keys and all(k in kept for k in keys):
-            rows = [kept.pop(k) for k in keys]
-            mil = MILResult(**{f: np.stack([r[0][f] for r in rows]) for f in MIL_ROW_FIELDS},
-                            iterations=max(r[0]["iterations"] for r in rows))
-            return (*self._layout(X), None, mil, np.array([r[1] for r in rows]),
-                    np.stack([r[2] for r in rows]))
-        out = self._mil_batch(X, design_point_only)
         if keep:
+            out = self._mil_batch(X, design_point_only)
             if sum(map(len, self._mil_kept.values())) + len(keys) > MIL_KEPT:
                 self._mil_kept.clear()
                 kept = self._mil_kept.setdefault(cfg, {})
-            mil, mil_ok, st_re = out[3:]
-            for i, k in enumerate(keys):
-                row = {f: getattr(mil, f)[i] for f in MIL_ROW_FIELDS}
-                row["iterations"] = mil.iterations
-                kept[k] = (row, mil_ok[i], st_re[i])
-        return out
+            kept.update(zip(keys, _mil_rows(*out[3:]), strict=True))
+            return out
+        missing = [i for i, k in enumerate(keys) if k not in kept]
+        if len(missing) == len(keys):
+            return self._mil_batch(X, design_point_only)
+        rows = [kept.get(k) for k in keys]
+        for k in keys:
+            kept.pop(k, None)
+        if missing:  # designed here: the designs the repair's last pass changed
+            X = np.asarray(X)
+            for i, row in zip(missing, _mil_rows(*self._mil_batch(X[missing], True)[3:]),
+                              strict=True):
+                rows[i] = row
+        mil = MILResult(**{f: np.stack([r[0][f] for r in rows]) for f in MIL_ROW_FIELDS},
+                        iterations=max(r[0]["iterations"] for r in rows))
+        return (*self._layout(X), None, mil, np.array([r[1] for r in rows]),
+                np.stack([r[2] for r in rows]))
 
     def _layout(self, X):
         """Decoded variables ``(idx, D, B, h, rpm)`` and blade layout ``(R, r/R, r, dr)``."""
@@ -761,16 +767,19 @@ class DesignProblem(Problem):
         if len(blocks) > 1:
             return np.concatenate([self.snap_reynolds(X[b], n_iter) for b in blocks])
         db = self.db
+        todo = np.arange(len(X))  # the designs a pass designs: those the last pass changed
         for _ in range(n_iter):
-            *_, mil_ok, st_re = self.mil_batch(X, design_point_only=True, keep=True)
-            idx = self.polar_rows(X)
+            *_, mil_ok, st_re = self.mil_batch(X[todo], design_point_only=True, keep=True)
+            idx = self.polar_rows(X[todo])
             with np.errstate(invalid="ignore", divide="ignore"):
                 want = np.argmin(np.abs(np.log(st_re[..., None] / self.re_sorted)), axis=-1)
             new = self.row_of[db.polar_airfoil[idx], want]
             new = np.where(mil_ok[:, None] & (new >= 0), new, idx)
-            if np.array_equal(new, idx):
+            changed = np.any(new != idx, axis=1)
+            if not changed.any():
                 break
-            X[:, :4] = self.variables_from_rows(new)
+            todo = todo[changed]
+            X[todo, :4] = self.variables_from_rows(new[changed])
         return X
 
     def _evaluate(self, X, out, *args, **kwargs):
@@ -787,6 +796,14 @@ def join_evaluations(parts: list[Evaluation]) -> Evaluation:
         return parts[0]
     return Evaluation(**{f.name: np.concatenate([getattr(p, f.name) for p in parts])
                          for f in fields(Evaluation)})
+
+
+def _mil_rows(mil: MILResult, mil_ok, st_re) -> list[tuple[dict, bool, np.ndarray]]:
+    """Per design of a MIL batch: its :data:`MIL_ROW_FIELDS` (and the batch's iteration
+    count), ``mil_ok`` and station Re, as :meth:`DesignProblem.mil_batch` keeps them."""
+    return [({**{f: getattr(mil, f)[i] for f in MIL_ROW_FIELDS},
+              "iterations": mil.iterations}, mil_ok[i], st_re[i])
+            for i in range(len(mil_ok))]
 
 
 def case_polars(table: SectionPolars | PolarTable, k) -> CasePolars:
