@@ -92,6 +92,19 @@ class DesignPointPolars:
                 stall = section_stall(weights, cl, trusted_min, trusted_max)
             self._stall = np.moveaxis(stall, 0, -1).copy()
         self.compressibility = compressibility
+        self._index()
+
+    def _index(self) -> None:
+        """Gather views of the rows: ``_pairs`` (N S L - 1, 16) holds a (design, section,
+        level) row followed by the next level's (the two levels an element mixes, one
+        gather, no copy), ``_stall_pairs`` the same of the stall data, ``_base`` (N, S) the
+        row of each element's level 0; and no element Mach state yet (:meth:`_mach_state`)."""
+        n, s, n_lev = self._rows.shape[:3]
+        self._base = (np.arange(n * s) * n_lev).reshape(n, s)
+        self._pairs = _level_pairs(self._rows.reshape(n * s * n_lev, -1))
+        if self.section_mach is not None:
+            self._stall_pairs = _level_pairs(self._stall.reshape(n * s * n_lev, -1))
+        self._state = None  # (mach, its ElementMach)
 
     def take(self, k) -> DesignPointPolars:
         """The polars of designs ``k`` (a view-like copy of their rows)."""
@@ -102,42 +115,57 @@ class DesignPointPolars:
             m = self.section_mach
             out.section_mach = type(m)(m.thickness[k], m.kappa[k], m.mach_ref[k])
             out._stall = self._stall[k]
+        out._index()
         return out
+
+    def _mach_state(self, mach):
+        """The elements' Mach state (:func:`propsched.compressibility.element_mach_state`),
+        computed again only for other Mach numbers (the MIL design's element Mach numbers
+        are fixed: one state per batch of iterating designs)."""
+        from propsched.compressibility import element_mach_state
+
+        if self._state is None or not np.array_equal(self._state[0], mach):
+            mach = np.array(mach, dtype=float)  # a copy: the caller's array may change
+            self._state = (mach, element_mach_state(mach, self.section_mach, np,
+                                                    self.compressibility))
+        return self._state[1]
 
     def __call__(self, alpha, mach=None, re=None):
         """``(cl, cd)`` (N, 1, S) at the design angles ``alpha`` (N, 1, S) (a ValueError for
         other angles), element Mach ``mach`` and Reynolds numbers ``re`` (N, 1, S)."""
-        from propsched.compressibility import compressible
+        from propsched.compressibility import compressible_at
         from propsched.reynolds import hermite_weights, linear_weights, locate
 
         if not np.array_equal(np.broadcast_to(alpha, self._frac.shape), self.alpha[:, None]):
             raise ValueError("DesignPointPolars holds the polars at its design angles only")
         pos = locate(self.log_re, re)
-        j = pos.j[:, 0, :]  # (N, S)
+        row = self._base + pos.j[:, 0, :]  # (N, S): the element's lower level
         w0, w1, v0, v1 = (w[:, 0, :] for w in hermite_weights(pos))
         f = self._frac[:, 0, :, None]
-        n, s = j.shape
-        rows = self._rows.reshape(n * s, *self._rows.shape[2:])  # (N S, L, 2, 4)
-        flat = np.arange(n * s).reshape(n, s)
-
-        def at(level):  # (N, S, 4): linear between the two angles at a level
-            t = rows[flat, level]  # (N, S, 2, 4)
-            return t[..., 0, :] + f * (t[..., 1, :] - t[..., 0, :])
-
-        lo, hi = at(j), at(j + 1)
+        # (N, S, 2, 2, 4): (level j, j + 1) x (the two angles) x (cl, m_cl, cd, m_cd)
+        g = self._pairs[row].reshape(*row.shape, 2, 2, 4)
+        lo = g[..., 0, 0, :] + f * (g[..., 0, 1, :] - g[..., 0, 0, :])  # linear in alpha
+        hi = g[..., 1, 0, :] + f * (g[..., 1, 1, :] - g[..., 1, 0, :])
         cl = (w0 * lo[..., 0] + w1 * hi[..., 0] + v0 * lo[..., 1] + v1 * hi[..., 1])[:, None]
         cd = np.maximum(w0 * lo[..., 2] + w1 * hi[..., 2] + v0 * lo[..., 3] + v1 * hi[..., 3],
                         1e-6)[:, None]
         if mach is None or self.section_mach is None:
             return cl, cd
         # the stall data linear in ln Re at the same levels (as polars.level_values)
-        lo, hi = (self._stall.reshape(n * s, *self._stall.shape[2:])[flat, lev]
-                  for lev in (j, j + 1))  # (N, S, 4)
+        g = self._stall_pairs[row]  # (N, S, 8): level j, then j + 1
         w0, w1 = linear_weights(pos)
-        stall = list(np.moveaxis(w0[:, 0, :, None] * lo + w1[:, 0, :, None] * hi, -1, 0)[
-            :, :, None, :])
-        return compressible(cl, cd, mach, self.section_mach, model=self.compressibility,
-                            stall=(alpha, *stall))
+        stall = list(np.moveaxis(w0[:, 0, :, None] * g[..., :4] + w1[:, 0, :, None]
+                                 * g[..., 4:], -1, 0)[:, :, None, :])
+        return compressible_at(cl, cd, self._mach_state(mach), model=self.compressibility,
+                               stall=(alpha, *stall))
+
+
+def _level_pairs(rows: np.ndarray) -> np.ndarray:
+    """Row ``k`` of the contiguous ``rows`` (n, w) followed by row ``k + 1``: a read-only
+    (n - 1, 2 w) view (as :attr:`propsched.polars.TableRows.pairs`)."""
+    n, width = rows.shape
+    return np.lib.stride_tricks.as_strided(rows, shape=(max(n - 1, 0), 2 * width),
+                                           strides=rows.strides, writeable=False)
 
 
 def section_stall(weights, cl, trusted_min, trusted_max) -> np.ndarray:

@@ -489,6 +489,22 @@ class DesignProblem(Problem):
         return (*self._layout(X), None, mil, np.array([r[1] for r in rows]),
                 np.stack([r[2] for r in rows]))
 
+    def kept_mil(self, X) -> dict:
+        """The MIL results kept (``mil_batch(keep=True)``) for designs X under the run
+        configuration, by design (for :meth:`keep_mil` in another process)."""
+        kept = self._mil_kept.get(current_config(), {})
+        keys = (row.tobytes() for row in np.asarray(np.rint(X), dtype=np.int64))
+        return {k: kept[k] for k in keys if k in kept}
+
+    def keep_mil(self, rows: dict) -> None:
+        """Keep MIL results of :meth:`kept_mil` for the next ``mil_batch`` (a design's MIL
+        result depends on that design and the run configuration alone)."""
+        if not rows:
+            return
+        if sum(map(len, self._mil_kept.values())) + len(rows) > MIL_KEPT:
+            self._mil_kept.clear()
+        self._mil_kept.setdefault(current_config(), {}).update(rows)
+
     def _layout(self, X):
         """Decoded variables ``(idx, D, B, h, rpm)`` and blade layout ``(R, r/R, r, dr)``."""
         idx, D, B, h, rpm = self.decode(X)

@@ -185,14 +185,22 @@ def _worker_problem():
     return shared_value(_PROBLEM)
 
 
-def _evaluate_block(X):
-    """Worker side of :class:`Population`: evaluate a block of designs."""
-    return _worker_problem().evaluate_batch(X)
+def _evaluate_block(item):
+    """Worker side of :class:`Population`: evaluate a block of designs ``X`` of ``item =
+    (X, kept)``, ``kept`` the MIL results the repair kept for them (on whichever worker
+    repaired them: :meth:`DesignProblem.kept_mil`)."""
+    X, kept = item
+    problem = _worker_problem()
+    problem.keep_mil(kept)
+    return problem.evaluate_batch(X)
 
 
 def _snap_block(X):
-    """Worker side of :class:`Population`: the Reynolds repair of a block of designs."""
-    return _worker_problem().snap_reynolds(X)
+    """Worker side of :class:`Population`: the Reynolds repair of a block of designs, and
+    the MIL results it kept for the repaired designs (sent with their evaluation)."""
+    problem = _worker_problem()
+    X = problem.snap_reynolds(X)
+    return X, problem.kept_mil(X)
 
 
 class Population:
@@ -215,6 +223,7 @@ class Population:
         self.problem.records = []  # this run's archive (the copy would share the list)
         self.problem.evaluate_batch = self.evaluate
         self.problem.snap_reynolds = self.snap
+        self._kept: dict = {}  # the last repair's kept MIL results (DesignProblem.kept_mil)
 
     def _split(self, X):
         X = np.asarray(X)
@@ -222,12 +231,20 @@ class Population:
         return [b for b in np.array_split(X, min(blocks, max(len(X), 1))) if len(b)]
 
     def evaluate(self, X):
-        return join_evaluations(self.eng.map(_evaluate_block, self._split(X)))
+        kept, self._kept = self._kept, {}
+        items = []
+        for block in self._split(X):
+            keys = (row.tobytes() for row in np.asarray(np.rint(block), dtype=np.int64))
+            items.append((block, {k: kept[k] for k in keys if k in kept}))
+        return join_evaluations(self.eng.map(_evaluate_block, items))
 
     def snap(self, X, n_iter: int = 3):
         if n_iter != 3:
             raise ValueError("Population.snap: the workers repair with n_iter=3")
-        return np.concatenate(self.eng.map(_snap_block, self._split(X)))
+        done = self.eng.map(_snap_block, self._split(X))
+        for _, kept in done:
+            self._kept.update(kept)
+        return np.concatenate([x for x, _ in done])
 
 
 def archived_evaluation(records, X) -> ckpt.ArchivedEvaluation:
