@@ -113,8 +113,14 @@ LOSS_MODELS = {"tip": PAPER_LOSS, "tip+hub": LossModel(tip=True, hub=True)}
 MIL_MAXITER = 60
 
 #: most designs evaluated at once with Reynolds-dependent polars
-#: (:meth:`DesignProblem.design_blocks`): ~5 MB each, ~10 MB at the peak of building them
-DESIGN_BLOCK = 25
+#: (:meth:`DesignProblem.design_blocks`): ~5 MB each, ~10 MB at the peak of building them.
+#: The BEM's trims cost a fixed part per iteration (numpy calls) plus a part per design:
+#: blocks of 50 cost ~0.87x of blocks of 25 per design (docs/benchmarks/design.md)
+DESIGN_BLOCK = 50
+#: most designs of one Reynolds repair pass (:meth:`DesignProblem.snap_reynolds`): its MIL
+#: designs evaluate the polars at the design angles only (~20 kB per design), and their
+#: zeta loop costs a fixed part per iteration, so a whole offspring batch goes at once
+REPAIR_BLOCK = 1000
 #: the per-design arrays of a MIL result (all but the batch's iteration count and extras)
 MIL_ROW_FIELDS = tuple(f.name for f in fields(MILResult) if f.name not in ("iterations",
                                                                              "extra"))
@@ -542,13 +548,13 @@ class DesignProblem(Problem):
                            beta75_bounds=beta75_bounds, tip_mach_max=self.req.tip_mach,
                            loss=self.loss, cost=cost)
 
-    def design_blocks(self, n: int) -> list[slice]:
+    def design_blocks(self, n: int, most: int = DESIGN_BLOCK) -> list[slice]:
         """Contiguous blocks of a batch of ``n`` designs evaluated one after the other: with
         Reynolds-dependent polars each design holds a (S x L x n_alpha) table of ~4 MB while
         it is evaluated, so batches are cut into blocks of at most :data:`DESIGN_BLOCK`
-        designs (a design's evaluation depends on that design only: the results are those of
-        one batch)."""
-        size = DESIGN_BLOCK if current_config().reynolds == "flight" else max(n, 1)
+        designs (``most``; a design's evaluation depends on that design only: the results
+        are those of one batch)."""
+        size = most if current_config().reynolds == "flight" else max(n, 1)
         return [slice(a, min(a + size, n)) for a in range(0, max(n, 1), size)]
 
     def evaluate_batch(self, X) -> Evaluation:
@@ -779,7 +785,7 @@ class DesignProblem(Problem):
         """X with station polars switched to the nearest-Re polar of their airfoil
         (:class:`ReynoldsRepair`)."""
         X = np.array(X, dtype=np.int64)
-        blocks = self.design_blocks(len(X))
+        blocks = self.design_blocks(len(X), REPAIR_BLOCK)
         if len(blocks) > 1:
             return np.concatenate([self.snap_reynolds(X[b], n_iter) for b in blocks])
         db = self.db
