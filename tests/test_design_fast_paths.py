@@ -119,3 +119,86 @@ def test_section_stall_of_an_empty_batch_has_the_batch_axis_empty(problem):
     one = problem.section_stall(af)
     empty = problem.section_stall(af[:0])
     assert empty.shape == (one.shape[0], 0, *one.shape[2:])
+
+
+def _snap_every_design_each_pass(problem, X, n_iter=3):
+    """The former Reynolds repair: every pass designs every design of the batch again."""
+    X = np.array(X, dtype=np.int64)
+    for _ in range(n_iter):
+        *_, mil_ok, st_re = problem._mil_batch(X, True)
+        idx = problem.polar_rows(X)
+        with np.errstate(invalid="ignore", divide="ignore"):
+            want = np.argmin(np.abs(np.log(st_re[..., None] / problem.re_sorted)), axis=-1)
+        new = problem.row_of[problem.db.polar_airfoil[idx], want]
+        new = np.where(mil_ok[:, None] & (new >= 0), new, idx)
+        if np.array_equal(new, idx):
+            break
+        X[:, :4] = problem.variables_from_rows(new)
+    return X
+
+
+def _random_designs(problem, n, seed):
+    rng = np.random.default_rng(seed)
+    return problem.on_grid(np.array([rng.integers(problem.xl, problem.xu + 1)
+                                     for _ in range(n)]))
+
+
+def test_repair_passes_that_redesign_only_the_changed_designs_give_the_full_repair():
+    """A repair pass after the first designs only the designs the last pass changed (a
+    design's MIL result depends on that design alone): the repaired batch is the one of
+    passes that design every design again; and the evaluation then designs only the designs
+    the last pass changed (no kept result), taking the others' kept results: its objectives
+    and constraints equal a fresh problem's."""
+    problem, fresh = DesignProblem(), DesignProblem()
+    X = _random_designs(problem, 40, 11)
+    repaired = problem.snap_reynolds(X)
+    np.testing.assert_array_equal(repaired, _snap_every_design_each_pass(fresh, X))
+    assert not np.array_equal(repaired, X)  # the repair changed some designs
+    kept = problem.kept_mil(repaired)
+    assert 0 < len(kept) < len(repaired)  # the evaluation designs some, takes the others
+    ev, want = problem.evaluate_batch(repaired), fresh.evaluate_batch(repaired)
+    np.testing.assert_array_equal(ev.F, want.F)
+    np.testing.assert_array_equal(ev.G, want.G)
+    assert problem.kept_mil(repaired) == {}  # taken by the evaluation
+
+
+def test_kept_mil_results_sent_to_another_problem_evaluate_as_there():
+    """The population-parallel run sends the kept MIL results of the worker that repaired a
+    block with the block to the worker that evaluates it (kept_mil -> keep_mil): that
+    evaluation takes them (no MIL design of those designs) and equals a fresh one."""
+    here, there, fresh = DesignProblem(), DesignProblem(), DesignProblem()
+    X = here.snap_reynolds(_random_designs(here, 12, 12))
+    rows = here.kept_mil(X)
+    there.keep_mil(rows)
+    assert len(rows) == len(X)  # this batch's last repair pass changed no design
+    assert there.mil_batch(X, design_point_only=True)[2] is None  # nothing designed again
+    there.keep_mil(rows)
+    ev, want = there.evaluate_batch(X), fresh.evaluate_batch(X)
+    np.testing.assert_array_equal(ev.F, want.F)
+    np.testing.assert_array_equal(ev.G, want.G)
+
+
+def test_design_point_polars_keep_the_mach_state_only_for_the_same_mach(problem):
+    """DesignPointPolars computes the elements' Mach state once for the MIL loop's fixed
+    Mach numbers: a call with other Mach numbers (also the same array changed in place)
+    evaluates as a fresh object, and so do the polars of a subset of designs (take)."""
+    X = _random_designs(problem, 5, 13)
+    idx = problem.polar_rows(X)
+    alpha = (problem.alpha_design[idx] @ problem.weights.T)[:, None, :]
+    rng = np.random.default_rng(14)
+    re = np.exp(rng.uniform(np.log(1e4), np.log(1e7), alpha.shape))
+    mach = rng.uniform(0.1, 0.85, alpha.shape)
+    point = problem.design_point_table(idx, alpha[:, 0], "karman-tsien")
+    point(alpha, mach, re)
+    mach[:] = rng.uniform(0.1, 0.85, alpha.shape)  # in place: must not reuse the state
+    for m in (mach, 0.5 * mach):
+        got = point(alpha, m, re)
+        want = problem.design_point_table(idx, alpha[:, 0], "karman-tsien")(alpha, m, re)
+        for g, w in zip(got, want, strict=True):
+            np.testing.assert_array_equal(g, w)
+    k = np.array([4, 1])
+    got = point.take(k)(alpha[k], mach[k], re[k])
+    want = problem.design_point_table(idx[k], alpha[k, 0], "karman-tsien")(alpha[k], mach[k],
+                                                                            re[k])
+    for g, w in zip(got, want, strict=True):
+        np.testing.assert_array_equal(g, w)
