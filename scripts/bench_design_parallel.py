@@ -17,10 +17,11 @@ same fronts as the one-worker run of the same seed (``pareto.csv``, ``evaluation
 less than C cores.
 
     python scripts/bench_design_parallel.py [--pop 100] [--gen 10] [--algorithms nsga2]
-        [--repeat 3] [--workers 2] [--plots png|none] [--quiet 0.3]
+        [--seeds 1] [--repeat 3] [--workers 2] [--plots png|none] [--quiet 0.3]
 
 ``--algorithms`` unset runs the command's default (all three algorithms: ``--seeds 1`` is
-three runs).
+three runs; ``--seeds 5`` the default study's 15 runs, e.g. with ``--gen 3`` a measured
+fraction of it).
 
 ``--versus TREE`` measures instead the CPU time per design evaluation of one in-process
 NSGA-II run (``--pop``, ``--gen``) here and in another checkout TREE (``git worktree add
@@ -82,7 +83,8 @@ def one_run(args, workers: int, out: str) -> tuple[float, float, float | None]:
     """Wall and CPU seconds (user + system, the child and its workers) of one study, and
     the cores other processes kept busy meanwhile (None without ``/proc/stat``)."""
     cmd = [sys.executable, "-m", "propsched", "design", "--pop", str(args.pop), "--gen",
-           str(args.gen), "--seeds", "1", "--seed", str(args.seed), "--workers", str(workers),
+           str(args.gen), "--seeds", str(args.seeds), "--seed", str(args.seed), "--workers",
+           str(workers),
            "--plots", args.plots, "--out", out]
     if args.algorithms:
         cmd += ["--algorithms", args.algorithms]
@@ -223,6 +225,9 @@ def main(argv=None) -> int:
     ap.add_argument("--gen", type=int, default=10)
     ap.add_argument("--algorithms", default=None, help="default: the command's (all three)")
     ap.add_argument("--seed", type=int, default=1)
+    ap.add_argument("--seeds", type=int, default=1,
+                    help="seeds per algorithm (the default study: 5, with the three "
+                         "algorithms 15 runs, whole runs per worker)")
     ap.add_argument("--workers", type=int, default=2, help="compared with 1 worker")
     ap.add_argument("--repeat", type=int, default=3)
     ap.add_argument("--plots", choices=("png", "none"), default="png")
@@ -246,7 +251,7 @@ def main(argv=None) -> int:
         return 0
 
     label = args.algorithms or "all three algorithms"
-    print(f"design --pop {args.pop} --gen {args.gen} --seeds 1 ({label}), plots "
+    print(f"design --pop {args.pop} --gen {args.gen} --seeds {args.seeds} ({label}), plots "
           f"{args.plots}; {os.cpu_count()} CPUs, load average before "
           f"{os.getloadavg()[0]:.2f}")
     times: dict[int, list[tuple[float, float]]] = {1: [], args.workers: []}
