@@ -820,11 +820,6 @@ def join_evaluations(parts: list[Evaluation]) -> Evaluation:
                          for f in fields(Evaluation)})
 
 
-def evaluation_rows(ev: Evaluation, rows) -> Evaluation:
-    """The designs ``rows`` of an :class:`Evaluation` (every field's leading axis)."""
-    return Evaluation(**{f.name: np.asarray(getattr(ev, f.name))[rows] for f in fields(Evaluation)})
-
-
 def _mil_rows(mil: MILResult, mil_ok, st_re) -> list[tuple[dict, bool, np.ndarray]]:
     """Per design of a MIL batch: its :data:`MIL_ROW_FIELDS` (and the batch's iteration
     count), ``mil_ok`` and station Re, as :meth:`DesignProblem.mil_batch` keeps them."""

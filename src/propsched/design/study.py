@@ -73,12 +73,7 @@ from propsched import runtime
 from propsched.config import RunConfig, process_config, set_process_config, use
 from propsched.config import current as current_config
 from propsched.design import checkpoint as ckpt
-from propsched.design.problem import (
-    DesignProblem,
-    ReynoldsRepair,
-    evaluation_rows,
-    join_evaluations,
-)
+from propsched.design.problem import DesignProblem, ReynoldsRepair, join_evaluations
 from propsched.errors import UserError
 from propsched.parallel import engine, shared_value
 from propsched.polars import default_database_path
@@ -236,22 +231,12 @@ class Population:
         return [b for b in np.array_split(X, min(blocks, max(len(X), 1))) if len(b)]
 
     def evaluate(self, X):
-        """The evaluation of X, in blocks of equal numbers of designs with a MIL blade (which
-        fly the off-design points: most of a design's cost) where the repair's kept MIL
-        results tell them, each block's designs in X's order, the rows joined back in X's
-        order."""
-        X = np.asarray(X)
         kept, self._kept = self._kept, {}
-        keys = [row.tobytes() for row in np.asarray(np.rint(X), dtype=np.int64)]
-        n_blocks = min(-(-self.workers // max(1, self.runs())), max(len(X), 1))
-        flown = np.array([k in kept and bool(kept[k][1]) for k in keys], dtype=bool)
-        order = np.argsort(~flown, kind="stable")  # the designs with a MIL blade first
-        parts = [np.sort(order[b::n_blocks]) for b in range(n_blocks)]
-        parts = [p for p in parts if p.size]
-        items = [(X[p], {keys[i]: kept[keys[i]] for i in p if keys[i] in kept})
-                 for p in parts]
-        ev = join_evaluations(self.eng.map(_evaluate_block, items))
-        return ev if len(parts) == 1 else evaluation_rows(ev, np.argsort(np.concatenate(parts)))
+        items = []
+        for block in self._split(X):
+            keys = (row.tobytes() for row in np.asarray(np.rint(block), dtype=np.int64))
+            items.append((block, {k: kept[k] for k in keys if k in kept}))
+        return join_evaluations(self.eng.map(_evaluate_block, items))
 
     def snap(self, X, n_iter: int = 3):
         if n_iter != 3:
