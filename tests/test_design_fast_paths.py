@@ -146,20 +146,20 @@ def _random_designs(problem, n, seed):
 def test_repair_passes_that_redesign_only_the_changed_designs_give_the_full_repair():
     """A repair pass after the first designs only the designs the last pass changed (a
     design's MIL result depends on that design alone): the repaired batch is the one of
-    passes that design every design again; and the evaluation then designs only the designs
-    the last pass changed (no kept result), taking the others' kept results: its objectives
-    and constraints equal a fresh problem's."""
+    passes that design every design again; the evaluation then designs the block again
+    (the last pass changed some designs, which have no kept result): its objectives and
+    constraints equal a fresh problem's."""
     problem, fresh = DesignProblem(), DesignProblem()
     X = _random_designs(problem, 40, 11)
     repaired = problem.snap_reynolds(X)
     np.testing.assert_array_equal(repaired, _snap_every_design_each_pass(fresh, X))
     assert not np.array_equal(repaired, X)  # the repair changed some designs
     kept = problem.kept_mil(repaired)
-    assert 0 < len(kept) < len(repaired)  # the evaluation designs some, takes the others
+    assert 0 < len(kept) < len(repaired)  # some designs changed in the last pass
     ev, want = problem.evaluate_batch(repaired), fresh.evaluate_batch(repaired)
     np.testing.assert_array_equal(ev.F, want.F)
     np.testing.assert_array_equal(ev.G, want.G)
-    assert problem.kept_mil(repaired) == {}  # taken by the evaluation
+    assert problem.kept_mil(repaired).keys() == kept.keys()  # not taken: designed again
 
 
 def test_kept_mil_results_sent_to_another_problem_evaluate_as_there():

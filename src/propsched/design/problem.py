@@ -462,11 +462,11 @@ class DesignProblem(Problem):
         evaluates (the Reynolds repair, and the evaluation, which builds the whole table for
         the designs with a MIL blade only). ``keep``: with Reynolds-dependent polars the
         designs' MIL results are kept for the next call without ``keep`` under the same run
-        configuration, which takes those of its designs that were kept, designs only the
-        others (those the repair's last pass changed) and returns ``table`` None (the
-        Reynolds repair designs the designs the evaluation designs again; a design's MIL
-        result is a function of that design and the configuration only, and the evaluation
-        reads ``table`` only for its type)."""
+        configuration, which takes them when every design of its batch was kept and returns
+        ``table`` None (the Reynolds repair designs the designs the evaluation designs
+        again; a design's MIL result is a function of that design and the configuration
+        only, and the evaluation reads ``table`` only for its type); otherwise it designs the
+        whole batch again."""
         cfg = current_config()
         if not (design_point_only and cfg.reynolds == "flight"):
             return self._mil_batch(X, design_point_only)
@@ -479,17 +479,14 @@ class DesignProblem(Problem):
                 kept = self._mil_kept.setdefault(cfg, {})
             kept.update(zip(keys, _mil_rows(*out[3:]), strict=True))
             return out
-        missing = [i for i, k in enumerate(keys) if k not in kept]
-        if len(missing) == len(keys):
+        if not keys or not all(k in kept for k in keys):
+            # the whole block designed again, not only its missing designs: designing only
+            # those (a sub-batch of a few) changed a 2-worker run's evaluations against one
+            # worker's by up to 6e-7 relative (3 rows of 1000; cause not pinned down)
             return self._mil_batch(X, design_point_only)
-        rows = [kept.get(k) for k in keys]
+        rows = [kept[k] for k in keys]
         for k in keys:
             kept.pop(k, None)
-        if missing:  # designed here: the designs the repair's last pass changed
-            X = np.asarray(X)
-            for i, row in zip(missing, _mil_rows(*self._mil_batch(X[missing], True)[3:]),
-                              strict=True):
-                rows[i] = row
         mil = MILResult(**{f: np.stack([r[0][f] for r in rows]) for f in MIL_ROW_FIELDS},
                         iterations=max(r[0]["iterations"] for r in rows))
         return (*self._layout(X), None, mil, np.array([r[1] for r in rows]),
