@@ -113,8 +113,14 @@ LOSS_MODELS = {"tip": PAPER_LOSS, "tip+hub": LossModel(tip=True, hub=True)}
 MIL_MAXITER = 60
 
 #: most designs evaluated at once with Reynolds-dependent polars
-#: (:meth:`DesignProblem.design_blocks`): ~5 MB each, ~10 MB at the peak of building them
-DESIGN_BLOCK = 25
+#: (:meth:`DesignProblem.design_blocks`): ~5 MB each, ~10 MB at the peak of building them.
+#: The BEM's trims cost a fixed part per iteration (numpy calls) plus a part per design:
+#: blocks of 50 cost ~0.87x of blocks of 25 per design (docs/benchmarks/design.md)
+DESIGN_BLOCK = 50
+#: most designs of one Reynolds repair pass (:meth:`DesignProblem.snap_reynolds`): its MIL
+#: designs evaluate the polars at the design angles only (~20 kB per design), and their
+#: zeta loop costs a fixed part per iteration, so a whole offspring batch goes at once
+REPAIR_BLOCK = 1000
 #: the per-design arrays of a MIL result (all but the batch's iteration count and extras)
 MIL_ROW_FIELDS = tuple(f.name for f in fields(MILResult) if f.name not in ("iterations",
                                                                              "extra"))
@@ -455,33 +461,52 @@ class DesignProblem(Problem):
         design angles only (:class:`DesignPointPolars`), which is all the MIL design
         evaluates (the Reynolds repair, and the evaluation, which builds the whole table for
         the designs with a MIL blade only). ``keep``: with Reynolds-dependent polars the
-        designs' MIL results are kept for the next call without ``keep`` on the same designs
-        under the same run configuration, which takes them and returns ``table`` None (the
-        Reynolds repair's last pass designs the designs the evaluation designs again; a
-        design's MIL result is a function of that design and the configuration only, and the
-        evaluation reads ``table`` only for its type)."""
+        designs' MIL results are kept for the next call without ``keep`` under the same run
+        configuration, which takes them when every design of its batch was kept and returns
+        ``table`` None (the Reynolds repair designs the designs the evaluation designs
+        again; a design's MIL result is a function of that design and the configuration
+        only, and the evaluation reads ``table`` only for its type); otherwise it designs the
+        whole batch again."""
         cfg = current_config()
         if not (design_point_only and cfg.reynolds == "flight"):
             return self._mil_batch(X, design_point_only)
         keys = [row.tobytes() for row in np.asarray(np.rint(X), dtype=np.int64)]
         kept = self._mil_kept.setdefault(cfg, {})
-        if not keep and keys and all(k in kept for k in keys):
-            rows = [kept.pop(k) for k in keys]
-            mil = MILResult(**{f: np.stack([r[0][f] for r in rows]) for f in MIL_ROW_FIELDS},
-                            iterations=max(r[0]["iterations"] for r in rows))
-            return (*self._layout(X), None, mil, np.array([r[1] for r in rows]),
-                    np.stack([r[2] for r in rows]))
-        out = self._mil_batch(X, design_point_only)
         if keep:
+            out = self._mil_batch(X, design_point_only)
             if sum(map(len, self._mil_kept.values())) + len(keys) > MIL_KEPT:
                 self._mil_kept.clear()
                 kept = self._mil_kept.setdefault(cfg, {})
-            mil, mil_ok, st_re = out[3:]
-            for i, k in enumerate(keys):
-                row = {f: getattr(mil, f)[i] for f in MIL_ROW_FIELDS}
-                row["iterations"] = mil.iterations
-                kept[k] = (row, mil_ok[i], st_re[i])
-        return out
+            kept.update(zip(keys, _mil_rows(*out[3:]), strict=True))
+            return out
+        if not keys or not all(k in kept for k in keys):
+            # the whole block designed again, not only its missing designs: designing only
+            # those (a sub-batch of a few) changed a 2-worker run's evaluations against one
+            # worker's by up to 6e-7 relative (3 rows of 1000; cause not pinned down)
+            return self._mil_batch(X, design_point_only)
+        rows = [kept[k] for k in keys]
+        for k in keys:
+            kept.pop(k, None)
+        mil = MILResult(**{f: np.stack([r[0][f] for r in rows]) for f in MIL_ROW_FIELDS},
+                        iterations=max(r[0]["iterations"] for r in rows))
+        return (*self._layout(X), None, mil, np.array([r[1] for r in rows]),
+                np.stack([r[2] for r in rows]))
+
+    def kept_mil(self, X) -> dict:
+        """The MIL results kept (``mil_batch(keep=True)``) for designs X under the run
+        configuration, by design (for :meth:`keep_mil` in another process)."""
+        kept = self._mil_kept.get(current_config(), {})
+        keys = (row.tobytes() for row in np.asarray(np.rint(X), dtype=np.int64))
+        return {k: kept[k] for k in keys if k in kept}
+
+    def keep_mil(self, rows: dict) -> None:
+        """Keep MIL results of :meth:`kept_mil` for the next ``mil_batch`` (a design's MIL
+        result depends on that design and the run configuration alone)."""
+        if not rows:
+            return
+        if sum(map(len, self._mil_kept.values())) + len(rows) > MIL_KEPT:
+            self._mil_kept.clear()
+        self._mil_kept.setdefault(current_config(), {}).update(rows)
 
     def _layout(self, X):
         """Decoded variables ``(idx, D, B, h, rpm)`` and blade layout ``(R, r/R, r, dr)``."""
@@ -520,13 +545,13 @@ class DesignProblem(Problem):
                            beta75_bounds=beta75_bounds, tip_mach_max=self.req.tip_mach,
                            loss=self.loss, cost=cost)
 
-    def design_blocks(self, n: int) -> list[slice]:
+    def design_blocks(self, n: int, most: int = DESIGN_BLOCK) -> list[slice]:
         """Contiguous blocks of a batch of ``n`` designs evaluated one after the other: with
         Reynolds-dependent polars each design holds a (S x L x n_alpha) table of ~4 MB while
         it is evaluated, so batches are cut into blocks of at most :data:`DESIGN_BLOCK`
-        designs (a design's evaluation depends on that design only: the results are those of
-        one batch)."""
-        size = DESIGN_BLOCK if current_config().reynolds == "flight" else max(n, 1)
+        designs (``most``; a design's evaluation depends on that design only: the results
+        are those of one batch)."""
+        size = most if current_config().reynolds == "flight" else max(n, 1)
         return [slice(a, min(a + size, n)) for a in range(0, max(n, 1), size)]
 
     def evaluate_batch(self, X) -> Evaluation:
@@ -757,20 +782,23 @@ class DesignProblem(Problem):
         """X with station polars switched to the nearest-Re polar of their airfoil
         (:class:`ReynoldsRepair`)."""
         X = np.array(X, dtype=np.int64)
-        blocks = self.design_blocks(len(X))
+        blocks = self.design_blocks(len(X), REPAIR_BLOCK)
         if len(blocks) > 1:
             return np.concatenate([self.snap_reynolds(X[b], n_iter) for b in blocks])
         db = self.db
+        todo = np.arange(len(X))  # the designs a pass designs: those the last pass changed
         for _ in range(n_iter):
-            *_, mil_ok, st_re = self.mil_batch(X, design_point_only=True, keep=True)
-            idx = self.polar_rows(X)
+            *_, mil_ok, st_re = self.mil_batch(X[todo], design_point_only=True, keep=True)
+            idx = self.polar_rows(X[todo])
             with np.errstate(invalid="ignore", divide="ignore"):
                 want = np.argmin(np.abs(np.log(st_re[..., None] / self.re_sorted)), axis=-1)
             new = self.row_of[db.polar_airfoil[idx], want]
             new = np.where(mil_ok[:, None] & (new >= 0), new, idx)
-            if np.array_equal(new, idx):
+            changed = np.any(new != idx, axis=1)
+            if not changed.any():
                 break
-            X[:, :4] = self.variables_from_rows(new)
+            todo = todo[changed]
+            X[todo, :4] = self.variables_from_rows(new[changed])
         return X
 
     def _evaluate(self, X, out, *args, **kwargs):
@@ -787,6 +815,14 @@ def join_evaluations(parts: list[Evaluation]) -> Evaluation:
         return parts[0]
     return Evaluation(**{f.name: np.concatenate([getattr(p, f.name) for p in parts])
                          for f in fields(Evaluation)})
+
+
+def _mil_rows(mil: MILResult, mil_ok, st_re) -> list[tuple[dict, bool, np.ndarray]]:
+    """Per design of a MIL batch: its :data:`MIL_ROW_FIELDS` (and the batch's iteration
+    count), ``mil_ok`` and station Re, as :meth:`DesignProblem.mil_batch` keeps them."""
+    return [({**{f: getattr(mil, f)[i] for f in MIL_ROW_FIELDS},
+              "iterations": mil.iterations}, mil_ok[i], st_re[i])
+            for i in range(len(mil_ok))]
 
 
 def case_polars(table: SectionPolars | PolarTable, k) -> CasePolars:
