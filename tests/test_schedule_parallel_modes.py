@@ -6,6 +6,7 @@ as the parent's own inputs."""
 
 import json
 import sys
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -17,17 +18,8 @@ from propsched.api import schedule_mission
 from propsched.schedule import diagnostics
 from propsched.schedule.branch import Band
 
-MISSION = """# small test mission: every rpm level used
-step,phase,altitude_m,velocity_mps,thrust_N
-1,takeoff,0,47.3,11137.3
-2,climb,600,75,7000
-3,climb,1800,95,5200
-4,cruise,3048,114.15,3300
-5,cruise,3048,114.15,3250
-6,descent,700,100.21,1417
-7,descent,370,74.53,1445.9
-8,hold,300,75,2790
-"""
+DATA = Path(__file__).resolve().parent / "data" / "schedule"
+MISSION = (DATA / "eight_steps.csv").read_text()  # 8 steps, every rpm level
 
 
 def _without_wall_times(value):

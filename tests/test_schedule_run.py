@@ -15,17 +15,7 @@ from propsched.schedule.export import COLUMNS
 DATA = Path(__file__).resolve().parent / "data" / "schedule"
 PROP = str(DATA / "test_propeller.json")
 
-MISSION = """# small test mission: every rpm level used
-step,phase,altitude_m,velocity_mps,thrust_N
-1,takeoff,0,47.3,11137.3
-2,climb,600,75,7000
-3,climb,1800,95,5200
-4,cruise,3048,114.15,3300
-5,cruise,3048,114.15,3250
-6,descent,700,100.21,1417
-7,descent,370,74.53,1445.9
-8,hold,300,75,2790
-"""
+MISSION = (DATA / "eight_steps.csv").read_text()  # 8 steps, every rpm level
 
 
 def _files(tmp_path, mission=MISSION, bands=((1580.0, 1620.0), (1660.0, 1720.0))):

@@ -24,16 +24,7 @@ from propsched.cli import main
 
 DATA = Path(__file__).resolve().parent / "data" / "schedule"
 PROP = str(DATA / "test_propeller.json")
-MISSION = """step,phase,altitude_m,velocity_mps,thrust_N
-1,takeoff,0,47.3,11137.3
-2,climb,600,75,7000
-3,climb,1800,95,5200
-4,cruise,3048,114.15,3300
-5,cruise,3048,114.15,3250
-6,descent,700,100.21,1417
-7,descent,370,74.53,1445.9
-8,hold,300,75,2790
-"""
+MISSION = (DATA / "eight_steps.csv").read_text()  # 8 steps, every rpm level
 #: half-width of the bands put on the relaxed 3-speed levels [rpm]
 HALF_WIDTH = 30.0
 #: CSV power has 4 decimals in kW (0.1 W): savings recomputed from it agree to ~1e-5 %
