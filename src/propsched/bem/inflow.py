@@ -9,6 +9,7 @@ out as soon as it has converged. No Python loop runs over sections or points.
 
 from __future__ import annotations
 
+import copy
 import math
 import weakref
 from dataclasses import dataclass
@@ -201,6 +202,16 @@ class ElementResidual:
             self._mach_state = element_mach_state(self._mach, self._mach_data,
                                                   model=self._model)
 
+    def at_theta(self, theta) -> ElementResidual:
+        """This residual at other blade angles ``theta`` (same shape): the angle-independent
+        set-up (element Re and Mach numbers, polar offsets and weights, stall data, the Mach
+        part of the correction) is shared, only the angle row is new. The same values as a
+        residual built at ``theta``: the trim's successive pitches of the same cases."""
+        other = copy.copy(self)
+        other._packed = self._packed.copy()
+        other._packed[0].reshape(self.shape)[...] = theta
+        return other
+
     def polar(self, idx):
         """``alpha -> (cl, cd)`` of the flat elements ``idx``."""
         everything = len(idx) == self.size
@@ -382,7 +393,12 @@ def solve_inflow_near(rotor: Rotor, op: Operating, pitch, pred, inner, outer,
     of :func:`solve_elements`. Returns ``(phi, region)`` (region as in
     :func:`solve_elements`)."""
     theta = rotor.twist + pitch[..., None]
-    f = ElementResidual(rotor, op, theta, loss)
+    return solve_near(ElementResidual(rotor, op, theta, loss), pred, inner, outer)
+
+
+def solve_near(f: ElementResidual, pred, inner, outer):
+    """:func:`solve_inflow_near` on a ready residual ``f`` (e.g. :meth:`ElementResidual.
+    at_theta` of the previous pitch's)."""
     every = np.arange(f.size)
     pred = np.broadcast_to(pred, f.shape).reshape(-1)
 
@@ -431,6 +447,17 @@ def _loads(rotor: Rotor, op: Operating, pitch, phi, loss: LossModel):
                       speed_of_sound=sound_for(rotor, op), nu=nu_for(rotor, op),
                       loss=loss)
     return s, np.sum(s.dT_dr * rotor.dr, axis=-1), np.sum(s.dQ_dr * rotor.dr, axis=-1)
+
+
+def residual_loads(f: ElementResidual, rotor: Rotor, op: Operating, phi, region):
+    """:func:`rotor_loads` of the problem of the residual ``f`` (its ``rotor``, ``op``), on
+    the element polars ``f`` has prepared (the values the rotor polar gives there, as in
+    :func:`analyze`), without evaluating the rotor polar again."""
+    s = f.loads(phi)
+    thrust = np.sum(s.dT_dr * rotor.dr, axis=-1)
+    torque = np.sum(s.dQ_dr * rotor.dr, axis=-1)
+    status = case_status(thrust, torque * op.omega, s.alpha, rotor.polars, region, region >= 0)
+    return thrust, torque, status == OK
 
 
 def rotor_loads(rotor: Rotor, op: Operating, pitch, phi, region, loss: LossModel):

@@ -21,7 +21,13 @@ import numpy as np
 from propsched.bem.blocks import block_of, join, point_blocks, run_blocks
 from propsched.bem.cases import Cases
 from propsched.bem.equations import LossModel
-from propsched.bem.inflow import analyze, element_re, rotor_loads, solve_inflow_near
+from propsched.bem.inflow import (
+    ElementResidual,
+    analyze,
+    element_re,
+    residual_loads,
+    solve_near,
+)
 from propsched.bem.numerics import secant_root
 from propsched.bem.types import BEMResult, Operating, Rotor, TrimResult
 from propsched.polars import ALPHA_GRID_RAD
@@ -110,11 +116,22 @@ def trim_cases(cases: Cases, target, p_lo, p_hi, loss: LossModel, *, pitch0=None
     p0 = guess[:, 0] if pitch0 is None else np.broadcast_to(pitch0, (n,))
     b = np.clip(p0, p_lo, p_hi)
 
+    everything = []  # the residual of all cases at the last pitch they were evaluated at
+
     def evaluate(idx, pitch, pred, inner, outer):
-        sub = cases.take(idx)
-        ph, reg = solve_inflow_near(sub.rotor, sub.op, pitch[:, None], pred[:, None, :],
-                                     inner[:, None, :], outer[:, None, :], loss)
-        t, q, ok = rotor_loads(sub.rotor, sub.op, pitch[:, None], ph, reg, loss)
+        # all cases: the residual's angle-independent set-up is built once per call
+        # (ElementResidual.at_theta); a subset is set up on its own
+        sub = cases if idx.size == n else cases.take(idx)
+        theta = sub.rotor.twist + pitch[:, None, None]
+        if idx.size < n:
+            f = ElementResidual(sub.rotor, sub.op, theta, loss)
+        elif everything:
+            f = everything[0].at_theta(theta)
+        else:
+            f = ElementResidual(sub.rotor, sub.op, theta, loss)
+            everything.append(f)
+        ph, reg = solve_near(f, pred[:, None, :], inner[:, None, :], outer[:, None, :])
+        t, q, ok = residual_loads(f, sub.rotor, sub.op, ph, reg)
         return ph[:, 0, :], t[:, 0], q[:, 0], ok[:, 0]
 
     every = np.arange(n)
