@@ -481,7 +481,15 @@ def analyze(rotor: Rotor, op: Operating, pitch=0.0, loss: LossModel = LossModel(
         n = pitch.shape[1]
         return join(run_blocks(lambda b: analyze(rotor, op.points(b, n), pitch[:, b], loss),
                                blocks))
-    f, phi, conv, region = _solve(rotor, op, pitch, loss)
+    theta = rotor.twist + pitch[..., None]
+    return analysis_of(ElementResidual(rotor, op, theta, loss), rotor, op, pitch)
+
+
+def analysis_of(f: ElementResidual, rotor: Rotor, op: Operating, pitch) -> BEMResult:
+    """:func:`analyze` of one block on a ready residual ``f`` of ``rotor`` and ``op`` at the
+    blade angles ``rotor.twist + pitch[..., None]`` (e.g. :meth:`ElementResidual.at_theta`
+    of the previous pitch's residual): the cold search and refinement of every element."""
+    phi, conv, region = (x.reshape(f.shape) for x in solve_elements(f, np.arange(f.size)))
     s = f.loads(phi)  # the loads on the element polars the solve used
     thrust = np.sum(s.dT_dr * rotor.dr, axis=-1)
     torque = np.sum(s.dQ_dr * rotor.dr, axis=-1)

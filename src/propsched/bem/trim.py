@@ -23,6 +23,7 @@ from propsched.bem.cases import Cases
 from propsched.bem.equations import LossModel
 from propsched.bem.inflow import (
     ElementResidual,
+    analysis_of,
     analyze,
     element_re,
     residual_loads,
@@ -245,9 +246,18 @@ def refine_on_analysis(cases: Cases | None, target, loss: LossModel, a, fa, b, f
     each evaluation is then one analysis of the whole (D, P) batch, the cases ``idx`` (flat)
     at the trial pitch and the others at ``pitch`` (flat)."""
     target = np.asarray(target, dtype=float)
+    everything = []  # the residual of all cases (its set-up shared, ElementResidual.at_theta)
 
     def thrust_excess(sel, p, _ends):
-        if cases is not None:
+        if cases is not None and sel.size == target.size:
+            theta = cases.rotor.twist + p[:, None, None]
+            if everything:
+                res = everything[0].at_theta(theta)
+            else:
+                res = ElementResidual(cases.rotor, cases.op, theta, loss)
+                everything.append(res)
+            f = analysis_of(res, cases.rotor, cases.op, p[:, None]).thrust[:, 0] - target[sel]
+        elif cases is not None:
             sub = cases.take(sel)
             f = analyze(sub.rotor, sub.op, p[:, None], loss).thrust[:, 0] - target[sel]
         else:
