@@ -11,10 +11,10 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from schedule_cases import schedule_rotor
+from schedule_cases import schedule_propeller, schedule_rotor
 
 from propsched.analysis import prepared_rotor
-from propsched.bem import LossModel, Operating
+from propsched.bem import LossModel, Operating, Rotor, analyze, trim_pitch
 from propsched.bem.cases import Cases
 from propsched.bem.inflow import ElementResidual, residual_loads, rotor_loads, solve_inflow
 from propsched.geometry import load_propeller
@@ -69,3 +69,27 @@ def test_loads_from_the_prepared_residual_are_the_rotor_loads(make_rotor):
     for a, b in zip(got, ref, strict=True):
         np.testing.assert_array_equal(a, b)
     assert got[2].any() and not got[2].all()
+
+
+@pytest.mark.parametrize("thrust", [
+    [9000.0, 5000.0, 3000.0, 1500.0],  # every case trimmed on the fast path
+    [9000.0, 5000.0, 3e5, 1500.0],     # one beyond reach: the scan, parts assembled
+])
+def test_trim_result_is_a_cold_analysis_at_its_pitches_for_two_designs(thrust):
+    """The trim's result (on the fast path analysed with the trim's own residual of all
+    cases moved to the final pitches) is field for field, shape and dtype, the cold
+    ``analyze`` of the (2 designs, 4 points) batch at the returned pitches."""
+    prop = schedule_propeller()
+    rotor = Rotor.from_propellers([prop, prop])
+    op = Operating.flight(np.array([30.0, 55.0, 80.0, 110.0]),
+                          np.array([2200.0, 2000.0, 2300.0, 2500.0]),
+                          np.array([0.0, 1500.0, 3000.0, 6000.0]))
+    target = np.array([thrust, np.array(thrust) * 0.9])
+    bounds = (np.radians([[-60.0], [-55.0]]), np.radians([[20.0], [25.0]]))
+    tr = trim_pitch(rotor, op, target, pitch_bounds=bounds)
+    assert tr.converged.sum() == (8 if thrust[2] < 1e5 else 6)
+    cold = analyze(rotor, op, tr.pitch)
+    for f in fields(cold):
+        got, ref = np.asarray(getattr(tr.result, f.name)), np.asarray(getattr(cold, f.name))
+        assert got.shape == ref.shape and got.dtype == ref.dtype, f.name
+        np.testing.assert_array_equal(got, ref, err_msg=f.name)

@@ -92,6 +92,9 @@ class FastTrim:
     phi: np.ndarray  # (K, S)
     slope: np.ndarray  # (K,) d thrust / d pitch [N/rad], secant of the last two steps
     evaluations: int
+    #: the element residual of all K cases (at some pitch; its angle-independent set-up
+    #: for :meth:`~propsched.bem.inflow.ElementResidual.at_theta`), None if never built
+    residual: ElementResidual | None = None
 
 
 def trim_cases(cases: Cases, target, p_lo, p_hi, loss: LossModel, *, pitch0=None,
@@ -175,7 +178,8 @@ def trim_cases(cases: Cases, target, p_lo, p_hi, loss: LossModel, *, pitch0=None
                        payload={"phi": (phi_b, phi_a), "torque": (qb, qa)})
     return FastTrim(pitch=root.x, thrust=root.fx + target, torque=root.payload["torque"],
                     converged=root.converged, max_thrust=max_thrust, phi=root.payload["phi"],
-                    slope=root.slope, evaluations=2 + root.evaluations)
+                    slope=root.slope, evaluations=2 + root.evaluations,
+                    residual=everything[0] if everything else None)
 
 
 def trim_scan(rotor: Rotor, op: Operating, target, pitch_bounds, n_scan: int, loss: LossModel,
@@ -331,7 +335,7 @@ def trim_pitch(rotor: Rotor, op: Operating, thrust_required, *,
     # the re-analysis of the cases the fast path trimmed (the others go to the scan)
     tried = np.flatnonzero(fast.converged)
     if tried.size == fast.pitch.size:
-        done = analyze(rotor, op, pitch, loss)
+        done = _analysis_of_cases(fast.residual, cases, fast.pitch, shape, rotor, op, loss)
     else:
         sub = cases.take(tried)
         done = analyze(sub.rotor, sub.op, fast.pitch[tried][:, None], loss)
@@ -367,6 +371,21 @@ def trim_pitch(rotor: Rotor, op: Operating, thrust_required, *,
     return TrimResult(pitch=pitch, result=result, reachable=reachable, converged=converged,
                       max_thrust=np.where(np.isfinite(max_thrust), max_thrust, 0.0),
                       slope=slope)
+
+
+def _analysis_of_cases(residual, cases: Cases, pitch, shape, rotor: Rotor, op: Operating,
+                       loss: LossModel) -> BEMResult:
+    """:func:`analyze` of ``rotor`` and ``op`` at the flat case pitches ``pitch`` (K,),
+    leading axes ``shape`` = (D, P): with the trim's residual of all cases (their set-up
+    shared, :func:`~propsched.bem.inflow.analysis_of`) where there is one, element by
+    element the same cold analysis."""
+    if residual is None:
+        return analyze(rotor, op, pitch.reshape(shape), loss)
+    theta = cases.rotor.twist + pitch[:, None, None]
+    res = analysis_of(residual.at_theta(theta), cases.rotor, cases.op, pitch[:, None])
+    return BEMResult(**{f.name: np.reshape(getattr(res, f.name),
+                                           (*shape, *np.shape(getattr(res, f.name))[2:]))
+                        for f in fields(BEMResult)})
 
 
 def _assemble(shape, parts) -> BEMResult:
