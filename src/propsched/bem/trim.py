@@ -50,8 +50,9 @@ def pitch_guess(rotor: Rotor, op: Operating, thrust):
     lo = pol.alpha_trusted_min[rows, i75]
     hi = pol.alpha_trusted_max[rows, i75]
     if getattr(pol, "reynolds_dependent", False):
-        re75 = element_re(rotor, op)[rows, 0, i75]
-        lo, hi = (x[rows, 0, i75] for x in pol.trusted_range(element_re(rotor, op)))
+        re = element_re(rotor, op)
+        re75 = re[rows, 0, i75]
+        lo, hi = (x[rows, 0, i75] for x in pol.trusted_range(re))
     alpha = _max_ld_alpha(pol.rows(rows, i75, re75), lo, hi, r.shape[0])[:, None]
     area = math.pi * (rotor.r_tip[:, 0, :] ** 2 - rotor.r_hub[:, 0, :] ** 2)
     v = op.velocity
