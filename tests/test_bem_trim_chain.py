@@ -17,6 +17,7 @@ from propsched.analysis import prepared_rotor
 from propsched.bem import LossModel, Operating, Rotor, analyze, trim_pitch
 from propsched.bem.cases import Cases
 from propsched.bem.inflow import ElementResidual, residual_loads, rotor_loads, solve_inflow
+from propsched.bem.trim import trim_scan
 from propsched.geometry import load_propeller
 
 BUNDLED = Path(__file__).resolve().parents[1] / "src" / "propsched" / "data" / \
@@ -93,3 +94,27 @@ def test_trim_result_is_a_cold_analysis_at_its_pitches_for_two_designs(thrust):
         got, ref = np.asarray(getattr(tr.result, f.name)), np.asarray(getattr(cold, f.name))
         assert got.shape == ref.shape and got.dtype == ref.dtype, f.name
         np.testing.assert_array_equal(got, ref, err_msg=f.name)
+
+
+def test_scan_returns_the_analysis_of_its_pitches_without_analysing_them_again():
+    """trim_scan(with_analysis=True) takes the analysis at each returned pitch from the scan
+    (unreachable: the scan's best pitch) or from the refinement's newest iterate: field for
+    field, shape and dtype, the cold analysis at those pitches, with the same pitches as
+    without it."""
+    prop = schedule_propeller()
+    rotor = Rotor.from_propellers([prop, prop])
+    op = Operating.flight(np.array([30.0, 55.0, 80.0]), np.array([2200.0, 2000.0, 2300.0]),
+                          np.array([0.0, 1500.0, 3000.0]))
+    target = np.array([[9000.0, 3e5, 3000.0], [8000.0, 4000.0, 2e6]])
+    bounds = (np.radians([[-60.0], [-55.0]]), np.radians([[20.0], [25.0]]))
+    plain = trim_scan(rotor, op, target, bounds, 10, LossModel(), 1e-7, 1e-6)
+    *out, got = trim_scan(rotor, op, target, bounds, 10, LossModel(), 1e-7, 1e-6,
+                          with_analysis=True)
+    for a, b in zip(out, plain, strict=True):
+        np.testing.assert_array_equal(a, b)
+    assert out[1].sum() == 4  # two beyond reach, four refined
+    cold = analyze(rotor, op, out[0])
+    for f in fields(cold):
+        g, ref = np.asarray(getattr(got, f.name)), np.asarray(getattr(cold, f.name))
+        assert g.shape == ref.shape and g.dtype == ref.dtype, f.name
+        np.testing.assert_array_equal(g, ref, err_msg=f.name)

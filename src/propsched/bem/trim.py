@@ -184,21 +184,25 @@ def trim_cases(cases: Cases, target, p_lo, p_hi, loss: LossModel, *, pitch0=None
 
 
 def trim_scan(rotor: Rotor, op: Operating, target, pitch_bounds, n_scan: int, loss: LossModel,
-              xtol: float, rtol: float = 0.0):
+              xtol: float, rtol: float = 0.0, with_analysis: bool = False):
     """The robust reference trim: a scan of ``n_scan`` pitches over the bounds only finds
     the bracket, the first interval where thrust crosses the target upwards (the lowest-pitch
     root); :func:`~propsched.bem.numerics.secant_root` (Illinois on that bracket, every
     evaluation a full :func:`analyze`) refines it until the thrust is within ``rtol`` or
     the bracket narrower than ``xtol``. Returns ``(pitch, reachable, max_thrust,
     converged)``: where no interval crosses the target (``reachable`` False) the pitch is
-    the scan's best and ``converged`` is False."""
+    the scan's best and ``converged`` is False. ``with_analysis`` (tabulated polars): also the
+    :class:`BEMResult` (D, P) at the returned pitches, taken from the scan's and the
+    refinement's analyses (every returned pitch was analysed there: element by element the
+    same cold analysis) instead of analysing them again."""
     shape = np.broadcast_shapes(op.velocity.shape, (*rotor.r.shape[:1], 1))
     target = np.broadcast_to(np.asarray(target, dtype=float), shape)
     lo_b = np.broadcast_to(pitch_bounds[0], shape)
     hi_b = np.broadcast_to(pitch_bounds[1], shape)
     t = np.linspace(0.0, 1.0, n_scan)
     scan = lo_b + t[:, None, None] * (hi_b - lo_b)
-    thrust_scan = _scan_thrust(rotor, op, scan, shape, loss)
+    scanned = _scan_analysis(rotor, op, scan, shape, loss)
+    thrust_scan = _per_scan_pitch(scanned.thrust, n_scan, shape)
     excess = thrust_scan - target
     ok_sign = (excess[:-1] <= 0) & (excess[1:] > 0)
     reachable = ok_sign.any(axis=0)
@@ -208,27 +212,43 @@ def trim_scan(rotor: Rotor, op: Operating, target, pitch_bounds, n_scan: int, lo
     def take(arr, k):
         return np.take_along_axis(arr, k[None], 0)[0].reshape(-1)
 
-    pitch = take(scan, np.argmax(thrust_scan, axis=0))  # unreachable: the best of the scan
+    best = np.argmax(thrust_scan, axis=0)
+    pitch = take(scan, best)  # unreachable: the best of the scan
     converged = np.zeros(pitch.size, dtype=bool)
     idx = np.flatnonzero(reachable.reshape(-1))
     cases = Cases.build(rotor, op)
     flat_target = target.reshape(-1)
+    keep = with_analysis and cases is not None
+    # the analysis of each case at its returned pitch: the scan's best, or the refinement's
+    # newest iterate (refine_on_analysis keeps it, starting from the scan's at b)
+    at = {f.name: _scan_pick(getattr(scanned, f.name), np.where(reachable, j1, best), n_scan,
+                             shape) for f in fields(BEMResult)} if keep else None
 
     if idx.size:
         a, b = take(scan, j)[idx], take(scan, j1)[idx]
+        latest = {name: arr[idx] for name, arr in at.items()} if keep else None
         root = refine_on_analysis(None if cases is None else cases.take(idx),
                                   flat_target[idx], loss, a, take(excess, j)[idx], b,
                                   take(excess, j1)[idx], a, b, rtol=rtol, xtol=xtol,
-                                  maxiter=40, batch=(rotor, op, idx, pitch))
+                                  maxiter=40, batch=(rotor, op, idx, pitch), latest=latest)
         pitch[idx], converged[idx] = root.x, root.converged
-    return (pitch.reshape(shape), reachable, thrust_scan.max(axis=0),
-            converged.reshape(shape))
+        if keep:
+            for name, arr in at.items():
+                arr[idx] = latest[name]
+    out = (pitch.reshape(shape), reachable, thrust_scan.max(axis=0), converged.reshape(shape))
+    if not with_analysis:
+        return out
+    result = (analyze(rotor, op, pitch.reshape(shape), loss) if at is None else
+              BEMResult(**{name: arr.reshape(*shape, *arr.shape[1:])
+                           for name, arr in at.items()}))
+    return (*out, result)
 
 
-def _scan_thrust(rotor: Rotor, op: Operating, scan, shape, loss: LossModel) -> np.ndarray:
-    """Thrust (n_scan, D, P) of :func:`analyze` at every scan pitch ``scan`` (n_scan, D, P):
-    one analysis of the points repeated once per pitch (a point's analysis does not depend on
-    its batch), so a call costs one analysis' sequence of iterations, not ``n_scan`` of them."""
+def _scan_analysis(rotor: Rotor, op: Operating, scan, shape, loss: LossModel) -> BEMResult:
+    """:func:`analyze` (leading axes (D, n_scan * P), pitch ``i`` of point ``p`` at column
+    ``i * P + p``) at every scan pitch ``scan`` (n_scan, D, P): one analysis of the points
+    repeated once per pitch (a point's analysis does not depend on its batch), so a call
+    costs one analysis' sequence of iterations, not ``n_scan`` of them."""
     n_scan = scan.shape[0]
 
     def repeated(x):
@@ -237,19 +257,41 @@ def _scan_thrust(rotor: Rotor, op: Operating, scan, shape, loss: LossModel) -> n
     ops = Operating(*(repeated(x) for x in (op.velocity, op.omega, op.rho, op.speed_of_sound,
                                             op.nu)))
     pitch = np.moveaxis(scan, 0, 1).reshape(shape[0], n_scan * shape[1])
-    thrust = analyze(rotor, ops, pitch, loss).thrust.reshape(shape[0], n_scan, shape[1])
-    return np.moveaxis(thrust, 1, 0)
+    return analyze(rotor, ops, pitch, loss)
+
+
+def _per_scan_pitch(x, n_scan: int, shape) -> np.ndarray:
+    """A (D, n_scan * P) field of :func:`_scan_analysis` as (n_scan, D, P)."""
+    return np.moveaxis(np.reshape(x, (shape[0], n_scan, shape[1])), 1, 0)
+
+
+def _scan_pick(x, k, n_scan: int, shape) -> np.ndarray:
+    """The flat cases' (D * P, ...) values of a field ``x`` (D, n_scan * P, ...) of
+    :func:`_scan_analysis` at the scan pitch ``k`` (D, P) of each case."""
+    x = np.asarray(x)
+    x = x.reshape(shape[0], n_scan, shape[1], *x.shape[2:])
+    d, p = np.indices(shape)
+    return x[d, k, p].reshape(shape[0] * shape[1], *x.shape[3:])
+
+
+def _scan_thrust(rotor: Rotor, op: Operating, scan, shape, loss: LossModel) -> np.ndarray:
+    """Thrust (n_scan, D, P) of :func:`analyze` at every scan pitch ``scan`` (n_scan, D, P),
+    from one analysis (:func:`_scan_analysis`)."""
+    return _per_scan_pitch(_scan_analysis(rotor, op, scan, shape, loss).thrust, scan.shape[0],
+                           shape)
 
 
 def refine_on_analysis(cases: Cases | None, target, loss: LossModel, a, fa, b, fb, lo, hi, *,
-                       rtol: float, maxiter: int, xtol: float = 0.0, batch=None):
+                       rtol: float, maxiter: int, xtol: float = 0.0, batch=None, latest=None):
     """:func:`~propsched.bem.numerics.secant_root` on thrust - ``target`` of the flat
     ``cases`` with every evaluation a full :func:`analyze` (no warm start): the refinement of
     a scan's bracket, or a few steps correcting a pitch that :func:`analyze` finds off the
     target. ``(a, fa)``, ``(b, fb)``: two points (``b`` the newer), ``[lo, hi]`` the bounds.
     ``batch``: ``(rotor, op, idx, pitch)`` where ``cases`` is None (a non-tabulated polar):
     each evaluation is then one analysis of the whole (D, P) batch, the cases ``idx`` (flat)
-    at the trial pitch and the others at ``pitch`` (flat)."""
+    at the trial pitch and the others at ``pitch`` (flat). ``latest`` (with ``cases``):
+    ``{field: (K, ...) array}`` of :class:`BEMResult` fields at ``b``, updated in place with
+    each case's newest analysis: on return the analysis at the returned ``x``."""
     target = np.asarray(target, dtype=float)
     everything = []  # the residual of all cases (its set-up shared, ElementResidual.at_theta)
 
@@ -261,10 +303,14 @@ def refine_on_analysis(cases: Cases | None, target, loss: LossModel, a, fa, b, f
             else:
                 res = ElementResidual(cases.rotor, cases.op, theta, loss)
                 everything.append(res)
-            f = analysis_of(res, cases.rotor, cases.op, p[:, None]).thrust[:, 0] - target[sel]
+            done = analysis_of(res, cases.rotor, cases.op, p[:, None])
         elif cases is not None:
             sub = cases.take(sel)
-            f = analyze(sub.rotor, sub.op, p[:, None], loss).thrust[:, 0] - target[sel]
+            done = analyze(sub.rotor, sub.op, p[:, None], loss)
+        if cases is not None:
+            f = done.thrust[:, 0] - target[sel]
+            for name, arr in (latest or {}).items():
+                arr[sel] = np.reshape(getattr(done, name), (sel.size, *arr.shape[1:]))
         else:
             rotor, op, idx, at = batch
             full = np.array(at, dtype=float)
@@ -354,15 +400,15 @@ def trim_pitch(rotor: Rotor, op: Operating, thrust_required, *,
     redo = np.flatnonzero(~good_flat)
     if redo.size:
         sub = cases.take(redo)
-        p_s, r_s, mt_s, c_s = trim_scan(sub.rotor, sub.op, flat_target[redo][:, None],
-                                         (lo_b.ravel()[redo][:, None],
-                                          hi_b.ravel()[redo][:, None]), n_scan, loss, xtol,
-                                         rtol)
+        p_s, r_s, mt_s, c_s, at_s = trim_scan(sub.rotor, sub.op, flat_target[redo][:, None],
+                                               (lo_b.ravel()[redo][:, None],
+                                                hi_b.ravel()[redo][:, None]), n_scan, loss,
+                                               xtol, rtol, with_analysis=True)
         pitch.reshape(-1)[redo] = p_s[:, 0]
         reachable.reshape(-1)[redo] = r_s[:, 0]
         converged.reshape(-1)[redo] = c_s[:, 0]
         max_thrust.reshape(-1)[redo] = np.maximum(max_thrust.reshape(-1)[redo], mt_s[:, 0])
-        parts.append((redo, analyze(sub.rotor, sub.op, p_s, loss)))
+        parts.append((redo, at_s))
     # every case analysed once at its final pitch (element by element the same as one
     # analysis of the whole batch)
     result = done if len(parts) == 1 and tried.size == fast.pitch.size else _assemble(shape,
