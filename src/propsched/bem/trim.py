@@ -21,7 +21,14 @@ import numpy as np
 from propsched.bem.blocks import block_of, join, point_blocks, run_blocks
 from propsched.bem.cases import Cases
 from propsched.bem.equations import LossModel
-from propsched.bem.inflow import analyze, element_re, rotor_loads, solve_inflow_near
+from propsched.bem.inflow import (
+    ElementResidual,
+    analysis_of,
+    analyze,
+    element_re,
+    residual_loads,
+    solve_near,
+)
 from propsched.bem.numerics import secant_root
 from propsched.bem.types import BEMResult, Operating, Rotor, TrimResult
 from propsched.polars import ALPHA_GRID_RAD
@@ -43,8 +50,9 @@ def pitch_guess(rotor: Rotor, op: Operating, thrust):
     lo = pol.alpha_trusted_min[rows, i75]
     hi = pol.alpha_trusted_max[rows, i75]
     if getattr(pol, "reynolds_dependent", False):
-        re75 = element_re(rotor, op)[rows, 0, i75]
-        lo, hi = (x[rows, 0, i75] for x in pol.trusted_range(element_re(rotor, op)))
+        re = element_re(rotor, op)
+        re75 = re[rows, 0, i75]
+        lo, hi = (x[rows, 0, i75] for x in pol.trusted_range(re))
     alpha = _max_ld_alpha(pol.rows(rows, i75, re75), lo, hi, r.shape[0])[:, None]
     area = math.pi * (rotor.r_tip[:, 0, :] ** 2 - rotor.r_hub[:, 0, :] ** 2)
     v = op.velocity
@@ -85,6 +93,9 @@ class FastTrim:
     phi: np.ndarray  # (K, S)
     slope: np.ndarray  # (K,) d thrust / d pitch [N/rad], secant of the last two steps
     evaluations: int
+    #: the element residual of all K cases (at some pitch; its angle-independent set-up
+    #: for :meth:`~propsched.bem.inflow.ElementResidual.at_theta`), None if never built
+    residual: ElementResidual | None = None
 
 
 def trim_cases(cases: Cases, target, p_lo, p_hi, loss: LossModel, *, pitch0=None,
@@ -110,11 +121,22 @@ def trim_cases(cases: Cases, target, p_lo, p_hi, loss: LossModel, *, pitch0=None
     p0 = guess[:, 0] if pitch0 is None else np.broadcast_to(pitch0, (n,))
     b = np.clip(p0, p_lo, p_hi)
 
+    everything = []  # the residual of all cases at the last pitch they were evaluated at
+
     def evaluate(idx, pitch, pred, inner, outer):
-        sub = cases.take(idx)
-        ph, reg = solve_inflow_near(sub.rotor, sub.op, pitch[:, None], pred[:, None, :],
-                                     inner[:, None, :], outer[:, None, :], loss)
-        t, q, ok = rotor_loads(sub.rotor, sub.op, pitch[:, None], ph, reg, loss)
+        # all cases: the residual's angle-independent set-up is built once per call
+        # (ElementResidual.at_theta); a subset is set up on its own
+        sub = cases if idx.size == n else cases.take(idx)
+        theta = sub.rotor.twist + pitch[:, None, None]
+        if idx.size < n:
+            f = ElementResidual(sub.rotor, sub.op, theta, loss)
+        elif everything:
+            f = everything[0].at_theta(theta)
+        else:
+            f = ElementResidual(sub.rotor, sub.op, theta, loss)
+            everything.append(f)
+        ph, reg = solve_near(f, pred[:, None, :], inner[:, None, :], outer[:, None, :])
+        t, q, ok = residual_loads(f, sub.rotor, sub.op, ph, reg)
         return ph[:, 0, :], t[:, 0], q[:, 0], ok[:, 0]
 
     every = np.arange(n)
@@ -157,25 +179,30 @@ def trim_cases(cases: Cases, target, p_lo, p_hi, loss: LossModel, *, pitch0=None
                        payload={"phi": (phi_b, phi_a), "torque": (qb, qa)})
     return FastTrim(pitch=root.x, thrust=root.fx + target, torque=root.payload["torque"],
                     converged=root.converged, max_thrust=max_thrust, phi=root.payload["phi"],
-                    slope=root.slope, evaluations=2 + root.evaluations)
+                    slope=root.slope, evaluations=2 + root.evaluations,
+                    residual=everything[0] if everything else None)
 
 
 def trim_scan(rotor: Rotor, op: Operating, target, pitch_bounds, n_scan: int, loss: LossModel,
-              xtol: float, rtol: float = 0.0):
+              xtol: float, rtol: float = 0.0, with_analysis: bool = False):
     """The robust reference trim: a scan of ``n_scan`` pitches over the bounds only finds
     the bracket, the first interval where thrust crosses the target upwards (the lowest-pitch
     root); :func:`~propsched.bem.numerics.secant_root` (Illinois on that bracket, every
     evaluation a full :func:`analyze`) refines it until the thrust is within ``rtol`` or
     the bracket narrower than ``xtol``. Returns ``(pitch, reachable, max_thrust,
     converged)``: where no interval crosses the target (``reachable`` False) the pitch is
-    the scan's best and ``converged`` is False."""
+    the scan's best and ``converged`` is False. ``with_analysis`` (tabulated polars): also the
+    :class:`BEMResult` (D, P) at the returned pitches, taken from the scan's and the
+    refinement's analyses (every returned pitch was analysed there: element by element the
+    same cold analysis) instead of analysing them again."""
     shape = np.broadcast_shapes(op.velocity.shape, (*rotor.r.shape[:1], 1))
     target = np.broadcast_to(np.asarray(target, dtype=float), shape)
     lo_b = np.broadcast_to(pitch_bounds[0], shape)
     hi_b = np.broadcast_to(pitch_bounds[1], shape)
     t = np.linspace(0.0, 1.0, n_scan)
     scan = lo_b + t[:, None, None] * (hi_b - lo_b)
-    thrust_scan = _scan_thrust(rotor, op, scan, shape, loss)
+    scanned = _scan_analysis(rotor, op, scan, shape, loss)
+    thrust_scan = _per_scan_pitch(scanned.thrust, n_scan, shape)
     excess = thrust_scan - target
     ok_sign = (excess[:-1] <= 0) & (excess[1:] > 0)
     reachable = ok_sign.any(axis=0)
@@ -185,27 +212,43 @@ def trim_scan(rotor: Rotor, op: Operating, target, pitch_bounds, n_scan: int, lo
     def take(arr, k):
         return np.take_along_axis(arr, k[None], 0)[0].reshape(-1)
 
-    pitch = take(scan, np.argmax(thrust_scan, axis=0))  # unreachable: the best of the scan
+    best = np.argmax(thrust_scan, axis=0)
+    pitch = take(scan, best)  # unreachable: the best of the scan
     converged = np.zeros(pitch.size, dtype=bool)
     idx = np.flatnonzero(reachable.reshape(-1))
     cases = Cases.build(rotor, op)
     flat_target = target.reshape(-1)
+    keep = with_analysis and cases is not None
+    # the analysis of each case at its returned pitch: the scan's best, or the refinement's
+    # newest iterate (refine_on_analysis keeps it, starting from the scan's at b)
+    at = {f.name: _scan_pick(getattr(scanned, f.name), np.where(reachable, j1, best), n_scan,
+                             shape) for f in fields(BEMResult)} if keep else None
 
     if idx.size:
         a, b = take(scan, j)[idx], take(scan, j1)[idx]
+        latest = {name: arr[idx] for name, arr in at.items()} if keep else None
         root = refine_on_analysis(None if cases is None else cases.take(idx),
                                   flat_target[idx], loss, a, take(excess, j)[idx], b,
                                   take(excess, j1)[idx], a, b, rtol=rtol, xtol=xtol,
-                                  maxiter=40, batch=(rotor, op, idx, pitch))
+                                  maxiter=40, batch=(rotor, op, idx, pitch), latest=latest)
         pitch[idx], converged[idx] = root.x, root.converged
-    return (pitch.reshape(shape), reachable, thrust_scan.max(axis=0),
-            converged.reshape(shape))
+        if keep:
+            for name, arr in at.items():
+                arr[idx] = latest[name]
+    out = (pitch.reshape(shape), reachable, thrust_scan.max(axis=0), converged.reshape(shape))
+    if not with_analysis:
+        return out
+    result = (analyze(rotor, op, pitch.reshape(shape), loss) if at is None else
+              BEMResult(**{name: arr.reshape(*shape, *arr.shape[1:])
+                           for name, arr in at.items()}))
+    return (*out, result)
 
 
-def _scan_thrust(rotor: Rotor, op: Operating, scan, shape, loss: LossModel) -> np.ndarray:
-    """Thrust (n_scan, D, P) of :func:`analyze` at every scan pitch ``scan`` (n_scan, D, P):
-    one analysis of the points repeated once per pitch (a point's analysis does not depend on
-    its batch), so a call costs one analysis' sequence of iterations, not ``n_scan`` of them."""
+def _scan_analysis(rotor: Rotor, op: Operating, scan, shape, loss: LossModel) -> BEMResult:
+    """:func:`analyze` (leading axes (D, n_scan * P), pitch ``i`` of point ``p`` at column
+    ``i * P + p``) at every scan pitch ``scan`` (n_scan, D, P): one analysis of the points
+    repeated once per pitch (a point's analysis does not depend on its batch), so a call
+    costs one analysis' sequence of iterations, not ``n_scan`` of them."""
     n_scan = scan.shape[0]
 
     def repeated(x):
@@ -214,25 +257,60 @@ def _scan_thrust(rotor: Rotor, op: Operating, scan, shape, loss: LossModel) -> n
     ops = Operating(*(repeated(x) for x in (op.velocity, op.omega, op.rho, op.speed_of_sound,
                                             op.nu)))
     pitch = np.moveaxis(scan, 0, 1).reshape(shape[0], n_scan * shape[1])
-    thrust = analyze(rotor, ops, pitch, loss).thrust.reshape(shape[0], n_scan, shape[1])
-    return np.moveaxis(thrust, 1, 0)
+    return analyze(rotor, ops, pitch, loss)
+
+
+def _per_scan_pitch(x, n_scan: int, shape) -> np.ndarray:
+    """A (D, n_scan * P) field of :func:`_scan_analysis` as (n_scan, D, P)."""
+    return np.moveaxis(np.reshape(x, (shape[0], n_scan, shape[1])), 1, 0)
+
+
+def _scan_pick(x, k, n_scan: int, shape) -> np.ndarray:
+    """The flat cases' (D * P, ...) values of a field ``x`` (D, n_scan * P, ...) of
+    :func:`_scan_analysis` at the scan pitch ``k`` (D, P) of each case."""
+    x = np.asarray(x)
+    x = x.reshape(shape[0], n_scan, shape[1], *x.shape[2:])
+    d, p = np.indices(shape)
+    return x[d, k, p].reshape(shape[0] * shape[1], *x.shape[3:])
+
+
+def _scan_thrust(rotor: Rotor, op: Operating, scan, shape, loss: LossModel) -> np.ndarray:
+    """Thrust (n_scan, D, P) of :func:`analyze` at every scan pitch ``scan`` (n_scan, D, P),
+    from one analysis (:func:`_scan_analysis`)."""
+    return _per_scan_pitch(_scan_analysis(rotor, op, scan, shape, loss).thrust, scan.shape[0],
+                           shape)
 
 
 def refine_on_analysis(cases: Cases | None, target, loss: LossModel, a, fa, b, fb, lo, hi, *,
-                       rtol: float, maxiter: int, xtol: float = 0.0, batch=None):
+                       rtol: float, maxiter: int, xtol: float = 0.0, batch=None, latest=None):
     """:func:`~propsched.bem.numerics.secant_root` on thrust - ``target`` of the flat
     ``cases`` with every evaluation a full :func:`analyze` (no warm start): the refinement of
     a scan's bracket, or a few steps correcting a pitch that :func:`analyze` finds off the
     target. ``(a, fa)``, ``(b, fb)``: two points (``b`` the newer), ``[lo, hi]`` the bounds.
     ``batch``: ``(rotor, op, idx, pitch)`` where ``cases`` is None (a non-tabulated polar):
     each evaluation is then one analysis of the whole (D, P) batch, the cases ``idx`` (flat)
-    at the trial pitch and the others at ``pitch`` (flat)."""
+    at the trial pitch and the others at ``pitch`` (flat). ``latest`` (with ``cases``):
+    ``{field: (K, ...) array}`` of :class:`BEMResult` fields at ``b``, updated in place with
+    each case's newest analysis: on return the analysis at the returned ``x``."""
     target = np.asarray(target, dtype=float)
+    everything = []  # the residual of all cases (its set-up shared, ElementResidual.at_theta)
 
     def thrust_excess(sel, p, _ends):
-        if cases is not None:
+        if cases is not None and sel.size == target.size:
+            theta = cases.rotor.twist + p[:, None, None]
+            if everything:
+                res = everything[0].at_theta(theta)
+            else:
+                res = ElementResidual(cases.rotor, cases.op, theta, loss)
+                everything.append(res)
+            done = analysis_of(res, cases.rotor, cases.op, p[:, None])
+        elif cases is not None:
             sub = cases.take(sel)
-            f = analyze(sub.rotor, sub.op, p[:, None], loss).thrust[:, 0] - target[sel]
+            done = analyze(sub.rotor, sub.op, p[:, None], loss)
+        if cases is not None:
+            f = done.thrust[:, 0] - target[sel]
+            for name, arr in (latest or {}).items():
+                arr[sel] = np.reshape(getattr(done, name), (sel.size, *arr.shape[1:]))
         else:
             rotor, op, idx, at = batch
             full = np.array(at, dtype=float)
@@ -304,7 +382,7 @@ def trim_pitch(rotor: Rotor, op: Operating, thrust_required, *,
     # the re-analysis of the cases the fast path trimmed (the others go to the scan)
     tried = np.flatnonzero(fast.converged)
     if tried.size == fast.pitch.size:
-        done = analyze(rotor, op, pitch, loss)
+        done = _analysis_of_cases(fast.residual, cases, fast.pitch, shape, rotor, op, loss)
     else:
         sub = cases.take(tried)
         done = analyze(sub.rotor, sub.op, fast.pitch[tried][:, None], loss)
@@ -322,15 +400,15 @@ def trim_pitch(rotor: Rotor, op: Operating, thrust_required, *,
     redo = np.flatnonzero(~good_flat)
     if redo.size:
         sub = cases.take(redo)
-        p_s, r_s, mt_s, c_s = trim_scan(sub.rotor, sub.op, flat_target[redo][:, None],
-                                         (lo_b.ravel()[redo][:, None],
-                                          hi_b.ravel()[redo][:, None]), n_scan, loss, xtol,
-                                         rtol)
+        p_s, r_s, mt_s, c_s, at_s = trim_scan(sub.rotor, sub.op, flat_target[redo][:, None],
+                                               (lo_b.ravel()[redo][:, None],
+                                                hi_b.ravel()[redo][:, None]), n_scan, loss,
+                                               xtol, rtol, with_analysis=True)
         pitch.reshape(-1)[redo] = p_s[:, 0]
         reachable.reshape(-1)[redo] = r_s[:, 0]
         converged.reshape(-1)[redo] = c_s[:, 0]
         max_thrust.reshape(-1)[redo] = np.maximum(max_thrust.reshape(-1)[redo], mt_s[:, 0])
-        parts.append((redo, analyze(sub.rotor, sub.op, p_s, loss)))
+        parts.append((redo, at_s))
     # every case analysed once at its final pitch (element by element the same as one
     # analysis of the whole batch)
     result = done if len(parts) == 1 and tried.size == fast.pitch.size else _assemble(shape,
@@ -340,6 +418,21 @@ def trim_pitch(rotor: Rotor, op: Operating, thrust_required, *,
     return TrimResult(pitch=pitch, result=result, reachable=reachable, converged=converged,
                       max_thrust=np.where(np.isfinite(max_thrust), max_thrust, 0.0),
                       slope=slope)
+
+
+def _analysis_of_cases(residual, cases: Cases, pitch, shape, rotor: Rotor, op: Operating,
+                       loss: LossModel) -> BEMResult:
+    """:func:`analyze` of ``rotor`` and ``op`` at the flat case pitches ``pitch`` (K,),
+    leading axes ``shape`` = (D, P): with the trim's residual of all cases (their set-up
+    shared, :func:`~propsched.bem.inflow.analysis_of`) where there is one, element by
+    element the same cold analysis."""
+    if residual is None:
+        return analyze(rotor, op, pitch.reshape(shape), loss)
+    theta = cases.rotor.twist + pitch[:, None, None]
+    res = analysis_of(residual.at_theta(theta), cases.rotor, cases.op, pitch[:, None])
+    return BEMResult(**{f.name: np.reshape(getattr(res, f.name),
+                                           (*shape, *np.shape(getattr(res, f.name))[2:]))
+                        for f in fields(BEMResult)})
 
 
 def _assemble(shape, parts) -> BEMResult:
