@@ -14,7 +14,8 @@ optimal baseline chooses the assignment as well as the levels:
   plus any level the ``rpm_level`` column names: the number of levels is the user's, the
   search only decides which units share them.
 * **Rule.** Minimum mission energy: over an rpm candidate set (a grid over the rpm limits
-  and the feasibility edges of every unit, found by bisection to 0.5 rpm), each unit's
+  and the feasibility edges of every unit, found to 1/128 of the candidate spacing by a
+  crossing estimate confirmed with the grid points around it, :func:`edge_search`), each unit's
   energy curve E_u(rpm) = sum of its steps' exact-BEM power (pitch trimmed to the thrust)
   times their durations, infinite where some step is infeasible (thrust out of reach within
   the blade-angle limits, a section outside its trusted alpha range, past the tip-Mach
@@ -84,6 +85,8 @@ class PowerCurves:
     worst_alpha: np.ndarray  # (N, C) its angle of attack [rad]
     tip_rpm: np.ndarray  # (N,)
     r_over_R: np.ndarray  # (S,) the sections' radius fraction
+    alpha_margin: np.ndarray | None = None  # (N, C) of _evaluate [rad] (edge estimates)
+    thrust_deficit: np.ndarray | None = None  # (N, C) of _evaluate (edge estimates)
 
     @property
     def feasible(self) -> np.ndarray:
@@ -91,7 +94,10 @@ class PowerCurves:
 
 
 def _evaluate(rotor, mission: Mission, limits: Limits, twist75: float, steps, rpm):
-    """Per (step, rpm) pair: power [W] (inf if infeasible), cause, worst section, alpha."""
+    """Per (step, rpm) pair: power [W] (inf if infeasible), cause, worst section, its alpha
+    the trusted-alpha margin [rad] (the least distance of a section's angle of attack
+    inside its trusted range, negative outside; nan where the pitch was not trimmed) and the
+    thrust deficit ln(max thrust / thrust) where the thrust is out of reach (else nan)."""
     steps = np.asarray(steps, dtype=int)
     rpm = np.asarray(rpm, dtype=float)
     n = steps.size
@@ -99,6 +105,8 @@ def _evaluate(rotor, mission: Mission, limits: Limits, twist75: float, steps, rp
     cause = np.full(n, TIP_MACH)
     worst = np.zeros(n, dtype=int)
     walpha = np.zeros(n)
+    margin = np.full(n, np.nan)
+    deficit = np.full(n, np.nan)
     a = np.asarray(isa(mission.altitude_m[steps]).speed_of_sound_mps, float)
     tip = tip_mach_rpm(rotor_radius(rotor), mission.velocity_mps[steps], a, limits.tip_mach_max)
     below = rpm <= tip + 1e-6
@@ -122,7 +130,23 @@ def _evaluate(rotor, mission: Mission, limits: Limits, twist75: float, steps, rp
         w = np.argmax(~trusted, axis=-1)
         worst[k] = w
         walpha[k] = alpha[np.arange(k.size), w]
-    return power, cause, worst, walpha
+        lo, hi = _trusted_range(rotor, res)
+        inside = np.minimum(alpha - lo[0], hi[0] - alpha).min(axis=-1)
+        margin[k] = np.where(reach & ok, inside, np.nan)
+        tmax = tr.max_thrust[0]
+        with np.errstate(divide="ignore", invalid="ignore"):
+            deficit[k] = np.where((c == THRUST_HIGH) & (tmax > 0),
+                                  np.log(tmax / mission.thrust_N[s]), np.nan)
+    return power, cause, worst, walpha, margin, deficit
+
+
+def _trusted_range(rotor, res):
+    """The trusted alpha range (lo, hi) [rad] at the elements of the BEM result ``res``."""
+    pol = rotor.polars
+    if getattr(pol, "trusted_range", None) is None:
+        return pol.alpha_trusted_min[:, None, :], pol.alpha_trusted_max[:, None, :]
+    lo, hi = pol.trusted_range(res.re)
+    return np.broadcast_to(lo, res.alpha.shape), np.broadcast_to(hi, res.alpha.shape)
 
 
 def rotor_radius(rotor) -> float:
@@ -180,45 +204,174 @@ def power_curves(mission: Mission, rotor, limits: Limits, twist75: float, unit,
         out = _evaluate(rotor, mission, limits, twist75, si, rpm[ci])
         return [v.reshape(n, rpm.size) for v in out]
 
-    power, cause, worst, walpha = table(cand)
-    edges = _unit_edges(mission, rotor, limits, twist75, unit, cand, cause == FEASIBLE)
+    power, cause, worst, walpha, margin, deficit = table(cand)
+    edges = _unit_edges(mission, rotor, limits, twist75, unit, cand, cause == FEASIBLE,
+                        margin, tip, deficit)
     edges = np.setdiff1d(np.round(edges, 3), cand)
     if edges.size:
         more = table(edges)
         allc = np.concatenate([cand, edges])
         order = np.argsort(allc)
-        power, cause, worst, walpha = (np.concatenate([x, y], axis=1)[:, order]
-                                       for x, y in zip((power, cause, worst, walpha), more,
-                                                       strict=True))
+        power, cause, worst, walpha, margin, deficit = (
+            np.concatenate([x, y], axis=1)[:, order] for x, y in
+            zip((power, cause, worst, walpha, margin, deficit), more, strict=True))
         cand = allc[order]
     r_over_r = (np.asarray(rotor.r)[0, 0] / rotor_radius(rotor)).copy()
     return PowerCurves(rpm=cand, power=power, cause=cause, worst_section=worst,
-                       worst_alpha=walpha, tip_rpm=tip, r_over_R=r_over_r)
+                       worst_alpha=walpha, tip_rpm=tip, r_over_R=r_over_r,
+                       alpha_margin=margin, thrust_deficit=deficit)
 
 
-def _unit_edges(mission, rotor, limits, twist75, unit, cand, feasible) -> np.ndarray:
+def _unit_edges(mission, rotor, limits, twist75, unit, cand, feasible, margin=None,
+                tip=None, deficit=None) -> np.ndarray:
     """rpm where each unit's feasibility (every step of it feasible) changes between two
-    neighbouring candidates, bisected to the feasible side (vectorised over all edges)."""
+    neighbouring candidates ``a``, ``b``: the last feasible point of the 2^EDGE_BISECTIONS
+    grid of [a, b] before an infeasible one, counted from the feasible side (the point the
+    bisection of the interval finds, to (b - a) / 2^EDGE_BISECTIONS; vectorised over all
+    edges), found by estimate and confirmation (:func:`edge_search`).
+
+    The estimate of the quantity that crosses its limit: the unit's tip-Mach rpm (``tip``
+    (N,)) where the tip-Mach limit fails; the trusted-alpha margin (``margin`` (N, C) of
+    :func:`_evaluate`) interpolated between the bracket's ends where the trusted range
+    fails; the thrust deficit (``deficit`` (N, C)) extrapolated from the infeasible side
+    where the thrust is out of reach."""
     n_units = unit.max() + 1
     fu = np.array([feasible[unit == u].all(axis=0) for u in range(n_units)])  # (U, C)
     uu, jj = np.nonzero(fu[:, :-1] != fu[:, 1:])
     if uu.size == 0:
         return np.zeros(0)
     good_low = fu[uu, jj]  # feasible at the lower candidate
-    a, b = cand[jj].astype(float), cand[jj + 1].astype(float)  # a feasible side kept in `ok`
+    a, b = cand[jj].astype(float), cand[jj + 1].astype(float)
     ok_side = np.where(good_low, a, b)
     bad_side = np.where(good_low, b, a)
     members = [np.flatnonzero(unit == u) for u in range(n_units)]
-    for _ in range(EDGE_BISECTIONS):
-        mid = 0.5 * (ok_side + bad_side)
-        steps = np.concatenate([members[u] for u in uu])
-        owner = np.repeat(np.arange(uu.size), [members[u].size for u in uu])
-        _, cause, _, _ = _evaluate(rotor, mission, limits, twist75, steps, mid[owner])
-        bad = np.zeros(uu.size, dtype=bool)
-        np.logical_or.at(bad, owner, cause != FEASIBLE)
-        ok_side = np.where(bad, ok_side, mid)
-        bad_side = np.where(bad, mid, bad_side)
-    return ok_side
+    steps = np.concatenate([members[u] for u in uu])
+    owner = np.repeat(np.arange(uu.size), [members[u].size for u in uu])
+    c_ok, c_bad = np.where(good_low, jj, jj + 1)[owner], np.where(good_low, jj + 1, jj)[owner]
+    nan = np.full(steps.size, np.nan)
+    m_ok = _unit_margin(uu.size, owner, feasible[steps, c_ok],
+                        nan if margin is None else margin[steps, c_ok])
+    m_bad = _unit_margin(uu.size, owner, feasible[steps, c_bad],
+                         nan if margin is None else margin[steps, c_bad])
+    d_bad = _unit_margin(uu.size, owner, feasible[steps, c_bad],
+                         nan if deficit is None else deficit[steps, c_bad])
+    known = np.full(uu.size, np.nan)
+    if tip is not None:
+        at_tip = np.zeros(uu.size, dtype=bool)
+        np.logical_or.at(at_tip, owner, bad_side[owner] > tip[steps] + 1e-6)
+        low_tip = np.full(uu.size, np.inf)
+        np.minimum.at(low_tip, owner, tip[steps])
+        known = np.where(at_tip & (bad_side > ok_side), low_tip, np.nan)
+
+    def unit_feasible(rpm, edges):
+        """(feasible, alpha margin, thrust deficit) of each of ``edges`` at its ``rpm``:
+        one trim call."""
+        st = np.concatenate([members[u] for u in uu[edges]])
+        own = np.repeat(np.arange(edges.size), [members[u].size for u in uu[edges]])
+        _, cause, _, _, mar, dfc = _evaluate(rotor, mission, limits, twist75, st, rpm[own])
+        fly = cause == FEASIBLE
+        ok = np.ones(edges.size, dtype=bool)
+        np.logical_and.at(ok, own, fly)
+        return (ok, _unit_margin(edges.size, own, fly, mar),
+                _unit_margin(edges.size, own, fly, dfc))
+
+    index = edge_search(ok_side, bad_side, EDGE_BISECTIONS, unit_feasible, m_ok, m_bad, d_bad,
+                        known)
+    return grid_point(ok_side, bad_side, index, EDGE_BISECTIONS)
+
+
+def _unit_margin(n_edges, owner, fly, margin) -> np.ndarray:
+    """Per edge, the least ``margin`` of its steps where every step flies, else the least
+    of the failing steps' (nan if one of those has none)."""
+    all_fly = np.ones(n_edges, dtype=bool)
+    np.logical_and.at(all_fly, owner, fly)
+    use = all_fly[owner] | ~fly
+    out = np.full(n_edges, np.inf)
+    with np.errstate(invalid="ignore"):
+        np.minimum.at(out, owner[use], margin[use])  # nan propagates: no estimate
+    return np.where(np.isinf(out), np.nan, out)
+
+
+def grid_point(ok_side, bad_side, index, levels: int) -> np.ndarray:
+    """The point ``index`` of the 2^levels grid from ``ok_side`` to ``bad_side``, by the
+    arithmetic of a bisection that ends there (bit for bit its last feasible midpoint)."""
+    ok, bad = np.array(ok_side, float), np.array(bad_side, float)
+    lo, hi = np.zeros(ok.size, dtype=np.int64), np.full(ok.size, 2 ** levels)
+    for _ in range(levels):
+        mid, m = 0.5 * (ok + bad), (lo + hi) // 2
+        take = m <= index
+        ok, bad = np.where(take, mid, ok), np.where(take, bad, mid)
+        lo, hi = np.where(take, m, lo), np.where(take, hi, m)
+    return ok
+
+
+#: Estimate-and-confirm rounds of an edge before it is bisected.
+EDGE_ESTIMATES = 3
+
+
+def edge_search(ok_side, bad_side, levels: int, probe, m_ok, m_bad, d_bad, known
+                ) -> np.ndarray:
+    """Index (0 .. 2^levels - 1) of the last feasible point of the 2^levels grid from each
+    ``ok_side`` (feasible) to ``bad_side`` (not) before an infeasible one: the answer of
+    ``levels`` bisection rounds where feasibility changes once in the interval, in fewer
+    points and rounds (the idea of the interval-end search of
+    :mod:`propsched.schedule.diagnostics`: a crossing estimate confirmed by the two grid
+    points around it; an edge's first interpolated estimate also probes one more grid
+    point either side, an eighth of the bracket away).
+    ``probe(rpm, edges)`` -> (feasible, margin, deficit) at one rpm per
+    entry of ``edges`` (one batch per round). The estimate: ``known`` (an rpm, nan: none;
+    its first round only); else the ``margin`` (positive where feasible, e.g. inside the
+    trusted alpha range;
+    ``m_ok``, ``m_bad`` at the ends) interpolated between the bracket's ends; else the
+    ``deficit`` (negative where infeasible, known there only; ``d_bad``) extrapolated
+    through the bracket's infeasible end and the infeasible point before it. An edge
+    without an estimate (or after :data:`EDGE_ESTIMATES` rounds with one) probes its
+    bracket's quarters."""
+    ok, bad = np.asarray(ok_side, float), np.asarray(bad_side, float)
+    n, full = ok.size, 2 ** levels
+    lo, hi = np.zeros(n, dtype=np.int64), np.full(n, full, dtype=np.int64)
+    m_lo, m_hi = np.array(m_ok, float), np.array(m_bad, float)
+    d_hi, d_prev = np.array(d_bad, float), np.full(n, np.nan)
+    i_prev = np.full(n, -1, dtype=np.int64)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        from_known = (np.asarray(known, float) - ok) / ((bad - ok) / full)
+    tries = np.zeros(n, dtype=int)
+    while np.any(hi - lo > 1):
+        e = np.flatnonzero(hi - lo > 1)
+        with np.errstate(invalid="ignore", divide="ignore"):
+            from_margin = lo[e] + m_lo[e] / (m_lo[e] - m_hi[e]) * (hi[e] - lo[e])
+            from_deficit = hi[e] - d_hi[e] * (hi[e] - i_prev[e]) / (d_hi[e] - d_prev[e])
+        from_deficit = np.where(i_prev[e] >= 0, from_deficit, np.nan)
+        exact = np.isfinite(from_known[e]) & (tries[e] == 0)
+        est = np.where(exact, from_known[e],
+                       np.where(np.isfinite(from_margin), from_margin, from_deficit))
+        use = np.isfinite(est) & (tries[e] < EDGE_ESTIMATES)
+        wide = use & ~exact
+        tries[e[use]] += 1
+        pts = set()
+        for i, q in enumerate(e):
+            width = int(hi[q] - lo[q])
+            if use[i]:  # the pair around the estimate (first: and one either side of it)
+                k = int(min(max(math.floor(est[i]), lo[q]), hi[q] - 1))
+                w = max(1, width // 8) if wide[i] else 0
+                cand = (k - w, k, k + 1, k + 1 + w)
+            else:  # the bracket's quarters
+                cand = tuple(int(lo[q] + width * j // 4) for j in (1, 2, 3))
+            pts.update((q, c) for c in cand if lo[q] < c < hi[q])
+        pts = sorted(pts)
+        edge = np.array([q[0] for q in pts], dtype=np.int64)
+        idx = np.array([q[1] for q in pts], dtype=np.int64)
+        fly, mar, dfc = probe(grid_point(ok[edge], bad[edge], idx, levels), edge)
+        for j in range(edge.size - 1, -1, -1):  # infeasible points from the bad side first
+            q, i = edge[j], idx[j]
+            if not fly[j] and lo[q] < i < hi[q]:
+                i_prev[q], d_prev[q] = hi[q], d_hi[q]
+                hi[q], m_hi[q], d_hi[q] = i, mar[j], dfc[j]
+        for j in range(edge.size):
+            q, i = edge[j], idx[j]
+            if fly[j] and lo[q] < i < hi[q]:
+                lo[q], m_lo[q] = i, mar[j]
+    return lo
 
 
 @dataclass
@@ -424,7 +577,8 @@ def _with_edges(mission, rotor, limits, twist75, curves: PowerCurves, steps) -> 
     unit[steps] = np.arange(len(steps))
     sub = np.asarray(steps)
     edges = _unit_edges(_Subset(mission, sub), rotor, limits, twist75, np.arange(sub.size),
-                        curves.rpm, curves.feasible[sub])
+                        curves.rpm, curves.feasible[sub], _rows(curves.alpha_margin, sub),
+                        curves.tip_rpm[sub], _rows(curves.thrust_deficit, sub))
     edges = np.setdiff1d(np.round(edges, 3), curves.rpm)
     if edges.size == 0:
         return curves
@@ -434,11 +588,19 @@ def _with_edges(mission, rotor, limits, twist75, curves: PowerCurves, steps) -> 
             _evaluate(rotor, mission, limits, twist75, si, edges[ci])]
     allc = np.concatenate([curves.rpm, edges])
     order = np.argsort(allc)
-    power, cause, worst, walpha = (np.concatenate([x, y], axis=1)[:, order] for x, y in zip(
-        (curves.power, curves.cause, curves.worst_section, curves.worst_alpha), more,
-        strict=True))
+    nan = np.full((n, curves.rpm.size), np.nan)
+    have = (curves.power, curves.cause, curves.worst_section, curves.worst_alpha,
+            nan if curves.alpha_margin is None else curves.alpha_margin,
+            nan if curves.thrust_deficit is None else curves.thrust_deficit)
+    power, cause, worst, walpha, margin, deficit = (
+        np.concatenate([x, y], axis=1)[:, order] for x, y in zip(have, more, strict=True))
     return PowerCurves(rpm=allc[order], power=power, cause=cause, worst_section=worst,
-                       worst_alpha=walpha, tip_rpm=curves.tip_rpm, r_over_R=curves.r_over_R)
+                       worst_alpha=walpha, tip_rpm=curves.tip_rpm, r_over_R=curves.r_over_R,
+                       alpha_margin=margin, thrust_deficit=deficit)
+
+
+def _rows(table, rows):
+    return None if table is None else table[rows]
 
 
 class _Subset:
