@@ -67,17 +67,21 @@ def test_edge_search_is_the_bisection_on_a_single_crossing(kind):
         assert len(calls) <= 4
 
 
-@pytest.fixture(scope="module")
-def reference_subset():
-    """Every 8th step of the reference mission (takeoff, climb, cruise, descent: thrust,
-    trusted-alpha and tip-Mach edges)."""
+def _every(k_step):
     full = load_mission("missions/reference_103.csv")
-    k = np.arange(0, full.n_steps, 8)
+    k = np.arange(0, full.n_steps, k_step)
     m = mission_from_arrays(full.altitude_m[k], full.velocity_mps[k], full.thrust_N[k],
                             phase=list(np.asarray(full.phase)[k]),
                             duration_s=full.duration_s[k])
     prop = load_propeller(None)
     return m, Rotor.from_propellers([prop]), prop.twist75_rad
+
+
+@pytest.fixture(scope="module")
+def reference_subset():
+    """Every 8th step of the reference mission (takeoff, climb, cruise, descent: thrust,
+    trusted-alpha and tip-Mach edges)."""
+    return _every(8)
 
 
 def _bisected_edges(mission, rotor, limits, twist75, unit, cand, feasible):
@@ -133,3 +137,33 @@ def test_estimated_edges_are_the_bisected_ones_in_fewer_trimmed_points(reference
     assert want.size >= 4  # edges of more than one kind
     np.testing.assert_array_equal(got, want)  # the same grid point of each interval
     assert sum(calls) < sum(old_calls) and len(calls) < len(old_calls), (calls, old_calls)
+
+
+def test_untrimmed_points_are_only_where_the_unit_fails_and_complete_is_the_full_table():
+    """The curves trim a step only where its unit's likeliest-to-fail steps all fly: the
+    unit energies (the search's input) are the full table's, and :func:`complete` gives the
+    full table bit for bit (every 4th step of the reference mission: runs of 5-6 steps)."""
+    mission, rotor, twist75 = _every(4)
+    limits = Limits()
+    unit, _, _ = A.units_of(mission)
+    curves = A.power_curves(mission, rotor, limits, twist75, unit)
+    n, c = mission.n_steps, curves.rpm.size
+    si, ci = np.divmod(np.arange(n * c), c)
+    full = [v.reshape(n, c) for v in A._evaluate(rotor, mission, limits, twist75, si,
+                                                 curves.rpm[ci])]
+    skipped = curves.cause == A.UNTRIMMED
+    # fewer trimmed points than the full table (TIP_MACH points are never trimmed)
+    assert np.sum(~skipped & (curves.cause != A.TIP_MACH)) < np.sum(full[1] != A.TIP_MACH)
+    assert skipped.any()
+    fu = np.array([(full[1][unit == u] == A.FEASIBLE).all(axis=0)
+                   for u in range(unit.max() + 1)])
+    assert not np.any(skipped & fu[unit])  # only where the unit fails
+    energy = np.zeros((unit.max() + 1, c))
+    np.add.at(energy, unit, curves.power * mission.duration_s[:, None])
+    energy_full = np.zeros_like(energy)
+    np.add.at(energy_full, unit, full[0] * mission.duration_s[:, None])
+    np.testing.assert_array_equal(energy, energy_full)
+    done = A.complete(curves, mission, rotor, limits, twist75)
+    for got, want in zip((done.power, done.cause, done.worst_section, done.worst_alpha,
+                          done.alpha_margin, done.thrust_deficit), full, strict=True):
+        np.testing.assert_array_equal(got, want)

@@ -34,7 +34,8 @@ optimal baseline chooses the assignment as well as the levels:
 * **Long missions.** Above :data:`MAX_SEARCH_STEPS` steps the phase mapping is kept
   unsearched (the curves would cost more than the 3-speed NLP).
 
-The curves cost one vectorised trim per (step, candidate rpm): ~2 s for 103 steps.
+The curves cost one vectorised trim per (step, candidate rpm) where the step's unit can fly
+(the steps likeliest to fail first, :func:`_table`): ~1.5-2 s CPU for 103 steps.
 
 When no assignment flies, :func:`binding_pairs` names, per failing level of the
 phase-mapped assignment, the step that forces the level up (its thrust, or its trusted
@@ -70,13 +71,15 @@ MAX_SEARCH_STEPS = 600
 
 _STEP = re.compile(r"step (\d+)")
 
-# why a (step, rpm) point is infeasible
-FEASIBLE, THRUST_HIGH, THRUST_LOW, NO_STATE, UNTRUSTED, TIP_MACH = range(6)
+# why a (step, rpm) point is infeasible (UNTRIMMED: not trimmed, another step of its unit
+# fails at that rpm, see :func:`_table`)
+FEASIBLE, THRUST_HIGH, THRUST_LOW, NO_STATE, UNTRUSTED, TIP_MACH, UNTRIMMED = range(7)
 
 
 @dataclass
 class PowerCurves:
-    """Exact power of every step over candidate rpm (SI; rpm in rpm)."""
+    """Exact power of every step over candidate rpm (SI; rpm in rpm); a point whose unit
+    fails there may be UNTRIMMED (power inf; :func:`complete` trims it)."""
 
     rpm: np.ndarray  # (C,) sorted candidates
     power: np.ndarray  # (N, C) [W], inf where infeasible
@@ -185,8 +188,9 @@ def power_curves(mission: Mission, rotor, limits: Limits, twist75: float, unit,
                  bands=()) -> PowerCurves:
     """The exact power of every step over the candidate rpm: a uniform grid over the rpm
     limits (up to the highest tip-Mach rpm), every unit's tip-Mach rpm, the band edges, and
-    every unit's feasibility edges refined by bisection."""
-    n = mission.n_steps
+    every unit's feasibility edges (:func:`_unit_edges`). A step is trimmed only where the
+    steps of its unit likeliest to fail all fly (:func:`_table`; UNTRIMMED elsewhere, where
+    its unit's energy is infinite whatever its power: :func:`complete` trims the rest)."""
     a = np.asarray(isa(mission.altitude_m).speed_of_sound_mps, float)
     tip = tip_mach_rpm(rotor_radius(rotor), mission.velocity_mps, a, limits.tip_mach_max)
     top = min(limits.rpm_max, float(np.max(tip)))
@@ -200,13 +204,11 @@ def power_curves(mission: Mission, rotor, limits: Limits, twist75: float, unit,
     cand = cand[(cand >= lo - 1e-9) & (cand <= limits.rpm_max + 1e-9)]
 
     def table(rpm):
-        si, ci = np.divmod(np.arange(n * rpm.size), rpm.size)
-        out = _evaluate(rotor, mission, limits, twist75, si, rpm[ci])
-        return [v.reshape(n, rpm.size) for v in out]
+        return _table(rotor, mission, limits, twist75, rpm, unit, tip)
 
     power, cause, worst, walpha, margin, deficit = table(cand)
     edges = _unit_edges(mission, rotor, limits, twist75, unit, cand, cause == FEASIBLE,
-                        margin, tip, deficit)
+                        margin, tip, deficit, cause == UNTRIMMED)
     edges = np.setdiff1d(np.round(edges, 3), cand)
     if edges.size:
         more = table(edges)
@@ -222,8 +224,56 @@ def power_curves(mission: Mission, rotor, limits: Limits, twist75: float, unit,
                        alpha_margin=margin, thrust_deficit=deficit)
 
 
+def _table(rotor, mission, limits, twist75, rpm, unit, tip) -> list[np.ndarray]:
+    """:func:`_evaluate` over (step, ``rpm``) as (N, C) arrays, in two trim calls: first the
+    steps of each unit likeliest to fail (its first and last, its highest and lowest thrust,
+    its lowest tip-Mach rpm), then the others only at the rpm where those all fly. Where one
+    of them fails the unit's energy is infinite whatever the others' power, so the others
+    are left UNTRIMMED there (power inf)."""
+    n, c = mission.n_steps, rpm.size
+    first = np.zeros(n, dtype=bool)
+    for u in range(unit.max() + 1):
+        m = np.flatnonzero(unit == u)
+        first[m[[0, -1, np.argmax(mission.thrust_N[m]), np.argmin(mission.thrust_N[m]),
+                 np.argmin(tip[m])]]] = True
+    out = [np.full((n, c), np.inf), np.full((n, c), UNTRIMMED), np.zeros((n, c), dtype=int),
+           np.zeros((n, c)), np.full((n, c), np.nan), np.full((n, c), np.nan)]
+    rows = np.flatnonzero(first)
+    for pts in (np.repeat(rows, c), None):
+        if pts is None:  # the other steps where every first step of their unit flies
+            fly = np.ones((unit.max() + 1, c), dtype=bool)
+            np.logical_and.at(fly, unit[rows], out[1][rows] == FEASIBLE)
+            si, ci = np.nonzero(~first[:, None] & fly[unit])
+        else:
+            si, ci = pts, np.tile(np.arange(c), rows.size)
+        if si.size:
+            for o, v in zip(out, _evaluate(rotor, mission, limits, twist75, si, rpm[ci]),
+                            strict=True):
+                o[si, ci] = v
+    return out
+
+
+def complete(curves: PowerCurves, mission: Mission, rotor, limits: Limits, twist75: float
+             ) -> PowerCurves:
+    """``curves`` with every UNTRIMMED point trimmed (for the per-step feasibility of the
+    split runs and of :func:`binding_pairs`)."""
+    si, ci = np.nonzero(curves.cause == UNTRIMMED)
+    if si.size == 0:
+        return curves
+    arrays = [a.copy() for a in (curves.power, curves.cause, curves.worst_section,
+                                 curves.worst_alpha, curves.alpha_margin,
+                                 curves.thrust_deficit)]
+    for o, v in zip(arrays, _evaluate(rotor, mission, limits, twist75, si, curves.rpm[ci]),
+                    strict=True):
+        o[si, ci] = v
+    power, cause, worst, walpha, margin, deficit = arrays
+    return PowerCurves(rpm=curves.rpm, power=power, cause=cause, worst_section=worst,
+                       worst_alpha=walpha, tip_rpm=curves.tip_rpm, r_over_R=curves.r_over_R,
+                       alpha_margin=margin, thrust_deficit=deficit)
+
+
 def _unit_edges(mission, rotor, limits, twist75, unit, cand, feasible, margin=None,
-                tip=None, deficit=None) -> np.ndarray:
+                tip=None, deficit=None, untrimmed=None) -> np.ndarray:
     """rpm where each unit's feasibility (every step of it feasible) changes between two
     neighbouring candidates ``a``, ``b``: the last feasible point of the 2^EDGE_BISECTIONS
     grid of [a, b] before an infeasible one, counted from the feasible side (the point the
@@ -234,7 +284,7 @@ def _unit_edges(mission, rotor, limits, twist75, unit, cand, feasible, margin=No
     (N,)) where the tip-Mach limit fails; the trusted-alpha margin (``margin`` (N, C) of
     :func:`_evaluate`) interpolated between the bracket's ends where the trusted range
     fails; the thrust deficit (``deficit`` (N, C)) extrapolated from the infeasible side
-    where the thrust is out of reach."""
+    where the thrust is out of reach (``untrimmed``: points without these, not failing)."""
     n_units = unit.max() + 1
     fu = np.array([feasible[unit == u].all(axis=0) for u in range(n_units)])  # (U, C)
     uu, jj = np.nonzero(fu[:, :-1] != fu[:, 1:])
@@ -249,11 +299,13 @@ def _unit_edges(mission, rotor, limits, twist75, unit, cand, feasible, margin=No
     owner = np.repeat(np.arange(uu.size), [members[u].size for u in uu])
     c_ok, c_bad = np.where(good_low, jj, jj + 1)[owner], np.where(good_low, jj + 1, jj)[owner]
     nan = np.full(steps.size, np.nan)
+    fly_bad = feasible[steps, c_bad] | (False if untrimmed is None else
+                                        untrimmed[steps, c_bad])
     m_ok = _unit_margin(uu.size, owner, feasible[steps, c_ok],
                         nan if margin is None else margin[steps, c_ok])
-    m_bad = _unit_margin(uu.size, owner, feasible[steps, c_bad],
+    m_bad = _unit_margin(uu.size, owner, fly_bad,
                          nan if margin is None else margin[steps, c_bad])
-    d_bad = _unit_margin(uu.size, owner, feasible[steps, c_bad],
+    d_bad = _unit_margin(uu.size, owner, fly_bad,
                          nan if deficit is None else deficit[steps, c_bad])
     known = np.full(uu.size, np.nan)
     if tip is not None:
@@ -552,6 +604,8 @@ def assign_levels(mission: Mission, rotor, limits: Limits, twist75: float, bands
         curves = power_curves(mission, rotor, limits, twist75, unit, bands)
     names = _level_names(mission, pinned_name)
     out = _assign(mission, curves, unit, unit_phase, pinned_name, names, default_lev, bands)
+    if not out.feasible:  # the per-step feasibility of every point is needed below
+        curves = complete(curves, mission, rotor, limits, twist75)
     if not out.feasible and out.searched:  # split the phase runs: any step on any level
         step_unit, step_phase, step_pin = units_of(mission, per_step=True)
         bad = [u for u in range(unit.max() + 1)
