@@ -400,17 +400,23 @@ def mix_levels(weights, cl, cd, data_min, data_max, trusted_min, trusted_max,
     compressibility model, ``stall`` the sections' stall data if already known (the
     table's :attr:`PolarTable.stall`). Used by :meth:`Propeller.polar_table` and, for a
     population at once, by the design loop (:mod:`propsched.design.problem`)."""
-    used = weights > 1e-12  # (S, K)
-    trusted_min, trusted_max = np.asarray(trusted_min), np.asarray(trusted_max)
     return PolarTable(
         np.einsum("sk,...kla->...sla", weights, cl),
         np.einsum("sk,...kla->...sla", weights, cd),
-        _intersect(used, np.asarray(data_min)[..., None, :], np.max),
-        _intersect(used, np.asarray(data_max)[..., None, :], np.min),
-        _intersect(used[:, None, :], trusted_min[..., None, :, :], np.max),  # (..., S, L)
-        _intersect(used[:, None, :], trusted_max[..., None, :, :], np.min),
+        *mix_level_ranges(weights, data_min, data_max, trusted_min, trusted_max),
         section_mach, log_re=log_levels(re_grid),
         compressibility=model if model != "off" else "karman-tsien", stall=stall)
+
+
+def mix_level_ranges(weights, data_min, data_max, trusted_min, trusted_max):
+    """The sections' data ranges (..., S) and per-level trusted ranges (..., S, L) of
+    :func:`mix_levels` (the intersection over the mixed stations)."""
+    used = weights > 1e-12  # (S, K)
+    trusted_min, trusted_max = np.asarray(trusted_min), np.asarray(trusted_max)
+    return (_intersect(used, np.asarray(data_min)[..., None, :], np.max),
+            _intersect(used, np.asarray(data_max)[..., None, :], np.min),
+            _intersect(used[:, None, :], trusted_min[..., None, :, :], np.max),  # (..., S, L)
+            _intersect(used[:, None, :], trusted_max[..., None, :, :], np.min))
 
 
 def paper_station_positions(hub_ratio: float) -> np.ndarray:

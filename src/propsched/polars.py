@@ -615,6 +615,12 @@ def stall_stats(cl: np.ndarray, trusted_min, trusted_max) -> np.ndarray:
                      np.take_along_axis(cl, i_max[..., None], -1)[..., 0]])
 
 
+class ReynoldsWindowExceeded(Exception):
+    """An element of a windowed table (:attr:`TableRows.window`) needs a Reynolds level
+    pair outside the levels packed for its row: the caller evaluates again with the whole
+    table (never a RuntimeError: the BEM's inflow search catches those)."""
+
+
 @dataclass(frozen=True)
 class TableRows:
     """The storage the one tabulated kernel (:func:`lookup`) reads: ``packed`` rows of
@@ -627,6 +633,10 @@ class TableRows:
     packed: np.ndarray | None = None
     plain: tuple[np.ndarray, np.ndarray] | None = None
     n_levels: int = 1
+    #: the rows hold a window of ``n_levels`` consecutive levels of each (design, section)
+    #: row (:meth:`PolarTable.__init__` ``level_start``): :func:`lookup` checks that every
+    #: element's level pair lies inside it (:class:`ReynoldsWindowExceeded` otherwise)
+    window: bool = False
 
     @cached_property
     def pairs(self) -> np.ndarray:
@@ -674,11 +684,24 @@ def lookup(table: TableRows, offsets, alpha, weights=None):
     if weights is None:
         g = np.take(rows, offsets + i, axis=0)
         return g[..., 0] + frac * g[..., 1], g[..., 2] + frac * g[..., 3]
+    if table.window:
+        _check_window(offsets, table.n_levels)
     g = table.pairs[offsets + i * table.n_levels]  # levels j and j + 1 (np.take would copy)
     # g (..., 16) as (..., 4, 4): (value at j, slope at j, value at j+1, slope at j+1) x
     # (cl, its alpha step, cd, its alpha step); h: the four columns mixed in ln Re
     h = np.einsum("...k,...kc->...c", weights, g.reshape(*g.shape[:-1], 4, 4))
     return h[..., 0] + frac * h[..., 1], np.maximum(h[..., 2] + frac * h[..., 3], 1e-6)
+
+
+def _check_window(offsets, n_levels: int) -> None:
+    """Raise :class:`ReynoldsWindowExceeded` unless every element offset (row base + lower
+    level - the row's first packed level) selects a level pair inside its row's window: the
+    remainder by the row length ``n_levels x n_alpha`` is the pair's position in the window
+    (a pair below the window wraps to the previous row's end, far beyond ``n_levels - 2``)."""
+    pair = np.remainder(offsets, n_levels * ALPHA_GRID_RAD.size)
+    if np.any(pair > n_levels - 2):
+        raise ReynoldsWindowExceeded(f"an element's Re needs levels outside the {n_levels} "
+                                     "packed for its row")
 
 
 class RotorPolar(Protocol):
@@ -833,7 +856,8 @@ class PolarTable(TabulatedPolars):
     def __init__(self, cl: np.ndarray, cd: np.ndarray, alpha_data_min, alpha_data_max,
                  alpha_trusted_min, alpha_trusted_max, section_mach: SectionMach | None = None,
                  log_re: np.ndarray | None = None, compressibility: str = "karman-tsien",
-                 stall: np.ndarray | None = None):
+                 stall: np.ndarray | None = None, rows: TableRows | None = None,
+                 level_start=None):
         self.cl = np.ascontiguousarray(cl, dtype=float)
         self.cd = np.ascontiguousarray(cd, dtype=float)
         self.log_re = None if log_re is None else np.asarray(log_re, dtype=float)
@@ -851,13 +875,23 @@ class PolarTable(TabulatedPolars):
         self.alpha_trusted_min, self.alpha_trusted_max = tmin, tmax
         n_alpha = ALPHA_GRID_RAD.size
         n_lev = 1 if self.log_re is None else self.log_re.size
+        if rows is not None:  # packed by the caller (a window of levels: ``level_start``)
+            n_lev = rows.n_levels
         lead = self.cl.shape[:-2] if self.log_re is None else self.cl.shape[:-3]
         n_sec = self.cl.shape[len(lead)]
         # row offset of each (design, section) table in the flattened array, laid out so it
         # broadcasts against alpha of shape (*lead, n_points, n_sections)
-        rows = np.arange(int(np.prod(lead, dtype=int)) * n_sec).reshape(*lead, 1, n_sec)
-        self._offset = rows * (n_alpha * n_lev)
-        self._table = TableRows.pack(self.cl, self.cd, self.log_re)
+        flat = np.arange(int(np.prod(lead, dtype=int)) * n_sec).reshape(*lead, 1, n_sec)
+        self._offset = flat * (n_alpha * n_lev)
+        #: (*lead,) first database level packed for each design (a windowed table: ``cl``,
+        #: ``cd`` hold those ``rows.n_levels`` levels, ``log_re`` and the trusted ranges all
+        #: of them), or None
+        self.level_start = None
+        if level_start is not None:  # offset + the element's level j: the row's pair j
+            self.level_start = np.asarray(level_start, dtype=np.intp)
+            self._offset = self._offset - self.level_start[..., None, None]
+        self._table = rows if rows is not None else TableRows.pack(self.cl, self.cd,
+                                                                   self.log_re)
         self.section_mach = section_mach
         self._mach = None
         if section_mach is not None:  # (*lead, 1, S): broadcasts like the row offsets
@@ -866,10 +900,17 @@ class PolarTable(TabulatedPolars):
                                        for a in (section_mach.thickness, section_mach.kappa,
                                                  section_mach.mach_ref)))
 
+    def case_offsets(self, d) -> np.ndarray:
+        """Row offsets (K, 1, S) of design rows ``d`` (K,) of a table with one leading
+        design axis (:meth:`propsched.bem.CasePolars.from_table`)."""
+        return self._offset.reshape(-1, *self._offset.shape[-2:])[d]
+
     @classmethod
     def stack(cls, tables: list[PolarTable]) -> PolarTable:
         """Stack per-propeller tables (all with the same number of sections and the same Re
         levels) along a new leading design axis (compressible only if every table is)."""
+        if any(t.level_start is not None for t in tables):
+            raise ValueError("windowed Reynolds tables cannot be stacked")
         mach = None
         first = tables[0]
         if all(t.section_mach is not None for t in tables):

@@ -57,6 +57,8 @@ class CasePolars(TabulatedPolars):
         dp = d if n_d > 1 else np.zeros_like(d)
         off = ((dp[:, None] * n_s + np.arange(n_s)[None, :]) * (n_lev * pol.cl.shape[-1])
                )[:, None, :]
+        if table and pol.level_start is not None:  # a window of levels per design row
+            off = pol.case_offsets(dp)
 
         def rows(x):
             return np.broadcast_to(np.asarray(x, dtype=float), (n_d, n_s))[dp]

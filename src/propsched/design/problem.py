@@ -91,9 +91,16 @@ from propsched.design.blade import (
 )
 from propsched.design.mil import MILResult, design_mil, max_ld_alpha
 from propsched.design.requirements import Requirements, load_requirements
+from propsched.design.rewindow import flight_reynolds_bounds, reynolds_window, windowed_table
 from propsched.errors import UserError
 from propsched.geometry import N_SECTIONS, blend_weights, mix_levels
-from propsched.polars import ALPHA_GRID_RAD, PolarDatabase, PolarTable, load_database
+from propsched.polars import (
+    ALPHA_GRID_RAD,
+    PolarDatabase,
+    PolarTable,
+    ReynoldsWindowExceeded,
+    load_database,
+)
 from propsched.reynolds import element_reynolds, log_levels
 
 #: blade fractions of the 4 design stations: hub, 1/3, 2/3, tip (paper Fig. 1)
@@ -564,8 +571,17 @@ class DesignProblem(Problem):
         return join_evaluations([self._evaluate_block(X[b]) for b in blocks])
 
     def _evaluate_block(self, X) -> Evaluation:
-        (idx, D, B, h, rpm), (R, r_over_R, r, dr), table, mil, mil_ok, st_re = \
-            self.mil_batch(X, design_point_only=True)
+        designed = self.mil_batch(X, design_point_only=True)
+        try:
+            return self._evaluate_designed(X, designed, windowed=True)
+        except ReynoldsWindowExceeded:  # an element beyond its window (rewindow.py): again
+            return self._evaluate_designed(X, designed, windowed=False)  # on every level
+
+    def _evaluate_designed(self, X, designed, windowed: bool) -> Evaluation:
+        """:meth:`_evaluate_block` after the MIL designs ``designed`` (:meth:`mil_batch`);
+        ``windowed``: the designs with a MIL blade fly on tables packed over the Re levels
+        they can reach (:mod:`propsched.design.rewindow`)."""
+        (idx, D, B, h, rpm), (R, r_over_R, r, dr), table, mil, mil_ok, st_re = designed
         req, dp, atm = self.req, self.dp, self.atm_design
         n, S, K = idx.shape[0], self.n_sections, len(self.off)
         omega = rpm * math.pi / 30.0
@@ -599,7 +615,9 @@ class DesignProblem(Problem):
                                                atm.kinematic_viscosity_m2ps))]
         ok_i = np.flatnonzero(mil_ok)
         rotor = None
-        pol_ok = self._flown_polars(table, idx, ok_i)  # the designs with a MIL blade
+        window = (self._reynolds_window(chord[ok_i], r[ok_i], R[ok_i], rpm[ok_i])
+                  if windowed else None)
+        pol_ok = self._flown_polars(table, idx, ok_i, window)  # the designs with a MIL blade
         if ok_i.size:
             rotor = Rotor.from_arrays(r[ok_i], dr[ok_i], chord[ok_i], twist[ok_i], B[ok_i],
                                       R[ok_i], (h * R)[ok_i], pol_ok)
@@ -722,15 +740,40 @@ class DesignProblem(Problem):
         re[ok_i] = mp.result.re
         return g, (alpha, re)
 
-    def _flown_polars(self, table, idx, ok_i) -> CasePolars:
+    def _flown_polars(self, table, idx, ok_i, window=None) -> CasePolars:
         """The section polars of the designs ``ok_i`` (those with a MIL blade, which fly the
         other points) as a rotor polar: the batch's table rows, or with Reynolds-dependent
         polars (whose MIL design needed the design angles only, :class:`DesignPointPolars`)
-        the whole Reynolds-dependent table of those designs alone."""
+        the Reynolds-dependent table of those designs alone, over every level or, with
+        ``window`` (:meth:`_reynolds_window`), over the levels each design can reach."""
         if table is None or isinstance(table, DesignPointPolars):
-            full = self.section_table(idx[ok_i])
+            if window is None:
+                full = self.section_table(idx[ok_i])
+            else:
+                model = current_config().compressibility
+                af = self.db.polar_airfoil[idx[ok_i]]
+                full = windowed_table(self.weights, database_levels(self.db), af,
+                                      self._station_mach(af, model), model,
+                                      self.section_stall(af), *window)
             return case_polars(full, np.arange(ok_i.size))
         return case_polars(table, ok_i)
+
+    def _reynolds_window(self, chord, r, r_tip, rpm):
+        """The Re window (:func:`~propsched.design.rewindow.reynolds_window`) of MIL blades
+        ``chord, r`` (N, S) with tip radius ``r_tip`` and design rpm (N,) over every point
+        the evaluation flies: the design point, the off-design points and the mission's
+        steps, each over its rpm bounds; None (every level) unless the Reynolds-dependent
+        table is built here."""
+        if current_config().reynolds != "flight" or chord.shape[0] == 0:
+            return None
+        dp, m = self.dp, self.req.mission
+        points = [([dp.velocity], [dp.altitude], rpm[:, None], rpm[:, None])]
+        points += [([p.velocity], [p.altitude], p.rpm_bounds[0], p.rpm_bounds[1])
+                   for p in self.off]
+        if m is not None:
+            points.append((m.velocity, m.altitude, m.rpm_bounds[0], m.rpm_bounds[1]))
+        lo, hi = flight_reynolds_bounds(chord, r, r_tip, points, self.req.tip_mach)
+        return reynolds_window(lo, hi, log_levels(database_levels(self.db).re))
 
     def _alpha_of(self, idx, pol_ok, alphas, ok_i):
         """:meth:`_alpha_constraint` (N, 4): in mode "operating" of the designs ``ok_i``
