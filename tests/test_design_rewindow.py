@@ -29,7 +29,7 @@ def _tables(problem, n, seed, model="karman-tsien"):
     radius, rpm) per design and the element Re bounds of every point."""
     rng = np.random.default_rng(seed)
     X = problem.on_grid(np.array([rng.integers(problem.xl, problem.xu + 1) for _ in range(n)]))
-    (idx, D, B, h, rpm), (R, r_over_R, r, dr) = problem._layout(X)
+    (idx, _, _, _, rpm), (R, _, r, _) = problem._layout(X)
     chord = R[:, None] * rng.uniform(0.04, 0.25, (n, problem.n_sections))
     window = problem._reynolds_window(chord, r, R, rpm)
     af = problem.db.polar_airfoil[idx]
@@ -42,7 +42,7 @@ def _tables(problem, n, seed, model="karman-tsien"):
 
 def test_window_is_narrower_than_the_levels(problem):
     *_, window, full, win = _tables(problem, 6, 1)
-    start, width = window
+    width = window[1]
     assert width < full.log_re.size  # the point of the window
     assert win._table.packed.shape[0] * full.log_re.size == full._table.packed.shape[0] * width
 
@@ -51,7 +51,7 @@ def test_window_is_narrower_than_the_levels(problem):
 def test_windowed_lookups_equal_the_full_table(problem, seed, model):
     """Random designs, random element states at the points' bounds: every lookup (plain
     call with the Mach correction, per-case rows of :class:`CasePolars`) bitwise equal."""
-    rng, chord, r, R, rpm, window, full, win = _tables(problem, 7, seed, model)
+    rng, chord, r, _, _, window, full, win = _tables(problem, 7, seed, model)
     start, width = window
     n, s = chord.shape
     # element Re of random flight states over the design's rpm and speeds (inside the bound)
@@ -61,8 +61,10 @@ def test_windowed_lookups_equal_the_full_table(problem, seed, model):
     nu = problem.atm_design.kinematic_viscosity_m2ps
     re = element_reynolds(chord[:, None, :], velocity, omega, r[:, None, :], nu)
     j = locate(full.log_re, re).j
-    inside = (j >= start[:, None, None]) & (j + 1 <= start[:, None, None] + width - 1)
-    re = np.where(inside, re, np.exp(full.log_re[start + 1])[:, None, None])  # keep inside
+    first = start[:, None, :]
+    inside = (j >= first) & (j + 1 <= first + width - 1)
+    assert inside.mean() > 0.5  # mostly states the flights reach
+    re = np.where(inside, re, np.exp(0.5 * (full.log_re[first] + full.log_re[first + 1])))
     alpha = rng.uniform(-0.4, 0.5, re.shape)
     mach = rng.uniform(0.0, 0.7, re.shape)
     for got, want in zip(win(alpha, mach, re), full(alpha, mach, re), strict=True):
@@ -78,54 +80,54 @@ def test_windowed_lookups_equal_the_full_table(problem, seed, model):
 
 
 def test_window_covers_clamped_elements(problem):
-    """Elements beyond the database range (clamped, flagged) read the end levels exactly as
-    with the whole table when the bound reaches beyond it."""
+    """Bounds beyond the database range give windows at its ends, and elements beyond it
+    (clamped, flagged) read the end levels exactly as with the whole table."""
     lv = database_levels(problem.db)
     log_re = np.log(lv.re)
-    lo = np.full((2, 3), lv.re[0] / 10.0)
-    hi = np.full((2, 3), lv.re[1])
-    start, width = reynolds_window(lo, hi, log_re)
+    n_lev = lv.re.size
+    start, width = reynolds_window(np.full((2, 3), lv.re[0] / 10.0), np.full((2, 3), lv.re[1]),
+                                   log_re)
     assert np.all(start == 0) and width == 3  # levels 0, 1 and 2 (margin past level 1)
-    lo, hi = np.full((2, 3), lv.re[-2] * 1.1), np.full((2, 3), lv.re[-1] * 10.0)
-    start, width = reynolds_window(lo, hi, log_re)
-    assert np.all(start + width == lv.re.size)
-    rng, chord, r, R, rpm, window, full, win = _tables(problem, 3, 4)
-    s0 = window[0]
-    # a table whose window reaches the top: clamped Re above the database
-    top = windowed_table(problem.weights, lv, problem.db.polar_airfoil[
-        problem.polar_rows(problem.on_grid(np.zeros((3, 8))))], None, "off",
-        problem.section_stall(problem.db.polar_airfoil[
-            problem.polar_rows(problem.on_grid(np.zeros((3, 8))))]),
-        np.full(3, lv.re.size - 3), 3)
-    ref = problem._build_level_table(problem.db.polar_airfoil[
-        problem.polar_rows(problem.on_grid(np.zeros((3, 8))))], "off")
-    re = np.full((3, 1, problem.n_sections), lv.re[-1] * 50.0)
-    alpha = np.full(re.shape, 0.1)
-    for got, want in zip(top(alpha, None, re), ref(alpha, None, re), strict=True):
-        np.testing.assert_array_equal(got, want)
-    assert s0.shape == (3,)
+    start, width = reynolds_window(np.full((2, 3), lv.re[-2] * 1.1),
+                                   np.full((2, 3), lv.re[-1] * 10.0), log_re)
+    assert np.all(start + width == n_lev) and width == 2
+    assert reynolds_window(np.full((1, 2), 1e3), np.full((1, 2), 1e8), log_re) is None
+    af = problem.db.polar_airfoil[problem.polar_rows(problem.on_grid(np.zeros((3, 8))))]
+    s = problem.n_sections
+    full = problem._build_level_table(af, "karman-tsien")
+    mach = problem._station_mach(af, "karman-tsien")
+    alpha = np.full((3, 2, s), 0.1)
+    for first, re in ((n_lev - 3, lv.re[-1] * 50.0), (0, lv.re[0] / 50.0)):
+        win = windowed_table(problem.weights, lv, af, mach, "karman-tsien",
+                             problem.section_stall(af), np.full((3, s), first), 3)
+        re = np.full(alpha.shape, re)
+        for got, want in zip(win(alpha, np.full(alpha.shape, 0.5), re),
+                             full(alpha, np.full(alpha.shape, 0.5), re), strict=True):
+            np.testing.assert_array_equal(got, want)
 
 
 def test_element_outside_its_window_raises_not_reads(problem):
-    """An element whose Re needs a level pair below or above its design's window raises
-    :class:`ReynoldsWindowExceeded` (never another level's data), in both lookup paths."""
-    rng, chord, r, R, rpm, window, full, win = _tables(problem, 4, 5)
-    start, width = window
+    """An element whose Re needs a level pair below or above its row's window raises
+    :class:`ReynoldsWindowExceeded` (never another level's data), in both lookup paths,
+    also for the first row (whose pair below the window would be a negative offset)."""
+    *_, full, _ = _tables(problem, 4, 5)
+    lv = database_levels(problem.db)
+    af = problem.db.polar_airfoil[problem.polar_rows(problem.on_grid(np.zeros((4, 8))))]
     s = problem.n_sections
+    win = windowed_table(problem.weights, lv, af, None, "off", problem.section_stall(af),
+                         np.full((4, s), 2), 3)  # levels 2, 3, 4: pairs (2, 3) and (3, 4)
     alpha = np.zeros((4, 1, s))
-    below = np.exp(full.log_re[np.maximum(start - 1, 0)])[:, None, None] * np.ones((1, 1, s))
-    above = np.exp(full.log_re[np.minimum(start + width, full.log_re.size - 1)] * 1.0
-                   )[:, None, None] * np.ones((1, 1, s)) * 1.01
-    for bad in (below, above):
-        moved = (locate(full.log_re, bad).j < start[:, None, None]) | (
-            locate(full.log_re, bad).j + 1 > start[:, None, None] + width - 1)
-        if not moved.any():
-            continue
+    inside = np.full((4, 1, s), np.sqrt(lv.re[2] * lv.re[4]))
+    win(alpha, None, inside)  # reads
+    for level in (1, 4):  # pair (1, 2) below the window, (4, 5) above it
+        bad = inside.copy()
+        bad[0, 0, 0] = np.sqrt(lv.re[level] * lv.re[level + 1])
         with pytest.raises(ReynoldsWindowExceeded):
             win(alpha, None, bad)
         with pytest.raises(ReynoldsWindowExceeded):
             CasePolars.from_table(win, np.arange(4)).rows(
                 np.arange(4), np.zeros(4, dtype=int), bad[:, 0, 0])(np.zeros(4))
+    assert full.log_re.size == lv.re.size
 
 
 def test_evaluation_falls_back_to_the_whole_table(problem, monkeypatch):
@@ -142,7 +144,7 @@ def test_evaluation_falls_back_to_the_whole_table(problem, monkeypatch):
 
     def narrow(lo, hi, log_re):
         calls.append(1)
-        return np.zeros(lo.shape[0], dtype=np.intp), 2  # levels 0 and 1 only
+        return np.zeros(lo.shape, dtype=np.intp), 2  # levels 0 and 1 only
 
     monkeypatch.setattr("propsched.design.problem.reynolds_window", narrow)
     with pytest.raises(ReynoldsWindowExceeded):
@@ -154,15 +156,31 @@ def test_evaluation_falls_back_to_the_whole_table(problem, monkeypatch):
 
 
 def test_bound_holds_the_flown_element_re(problem):
-    """The element Re of every state the evaluation's BEM returns lies inside the bound."""
+    """The element Re of every off-design state the evaluation's minimum-power search
+    returns lies inside the bound, with the margin to spare."""
+    from propsched.bem import Rotor
+    from propsched.design.problem import case_polars
+
     rng = np.random.default_rng(7)
     X = problem.on_grid(np.array([rng.integers(problem.xl, problem.xu + 1) for _ in range(20)]))
     designed = problem.mil_batch(X, design_point_only=True)
-    (idx, D, B, h, rpm), (R, r_over_R, r, dr), _, mil, ok, _ = designed
+    (idx, _, B, h, _), (R, _, r, dr), _, mil, ok, _ = designed
     k = np.flatnonzero(ok)
-    if not k.size:
-        pytest.skip("no design of the sample has a MIL blade")  # pragma: no cover
+    assert k.size
     pts = [([p.velocity], [p.altitude], p.rpm_bounds[0], p.rpm_bounds[1]) for p in problem.off]
     lo, hi = flight_reynolds_bounds(mil.chord[k], r[k], R[k], pts, problem.req.tip_mach)
-    assert np.all(lo > 0) and np.all(hi >= lo)
+    rotor = Rotor.from_arrays(r[k], dr[k], mil.chord[k], mil.twist[k], B[k], R[k], (h * R)[k],
+                              case_polars(problem.section_table(idx[k]), np.arange(k.size)))
+    off = problem.off
+    mp = problem._fly(rotor, np.array([p.velocity for p in off]),
+                      np.array([p.altitude for p in off]), np.array([p.thrust for p in off]),
+                      (np.array([p.rpm_bounds[0] for p in off]),
+                       np.array([p.rpm_bounds[1] for p in off])),
+                      (np.array([p.beta75_bounds[0] for p in off]),
+                       np.array([p.beta75_bounds[1] for p in off])))
+    re = mp.result.re  # (N, P, S)
+    flown = np.isfinite(re)
+    assert flown.any()
+    assert np.all(np.where(flown, re, lo[:, None]) >= lo[:, None] * (1.0 - 1e-12))
+    assert np.all(np.where(flown, re, hi[:, None]) <= hi[:, None] * (1.0 + 1e-12))
     assert rewindow.WINDOW_MARGIN > 0

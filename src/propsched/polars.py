@@ -883,13 +883,13 @@ class PolarTable(TabulatedPolars):
         # broadcasts against alpha of shape (*lead, n_points, n_sections)
         flat = np.arange(int(np.prod(lead, dtype=int)) * n_sec).reshape(*lead, 1, n_sec)
         self._offset = flat * (n_alpha * n_lev)
-        #: (*lead,) first database level packed for each design (a windowed table: ``cl``,
-        #: ``cd`` hold those ``rows.n_levels`` levels, ``log_re`` and the trusted ranges all
-        #: of them), or None
+        #: (*lead, n_sections) first database level packed for each (design, section) row
+        #: (a windowed table: ``cl``, ``cd`` hold those ``rows.n_levels`` levels,
+        #: ``log_re`` and the trusted ranges all of them), or None
         self.level_start = None
         if level_start is not None:  # offset + the element's level j: the row's pair j
             self.level_start = np.asarray(level_start, dtype=np.intp)
-            self._offset = self._offset - self.level_start[..., None, None]
+            self._offset = self._offset - self.level_start[..., None, :]
         self._table = rows if rows is not None else TableRows.pack(self.cl, self.cd,
                                                                    self.log_re)
         self.section_mach = section_mach

@@ -8,16 +8,17 @@ off-design points, mission steps) the chord ``c`` and radius ``r`` are fixed by 
 blade, ``V`` and ``nu`` (ISA at the point's altitude) by the point, and ``Omega`` lies in
 ``[min(rpm_lo, rpm_tip), rpm_hi]`` (:func:`propsched.bem.min_power`: the tip-Mach rpm caps the
 upper bound and, below ``rpm_lo``, the lower one). :func:`reynolds_window` turns those
-bounds (widened by :data:`WINDOW_MARGIN`) into the database levels each design needs;
-:func:`windowed_table` packs only them (and their PCHIP slopes in ln Re, computed with one
-more level on each side where there is one, so every packed slope is the slope of the whole
-table: the interior PCHIP slope at a level reads that level's two neighbours only, the end
-slope the first or last three levels).
+bounds (widened by :data:`WINDOW_MARGIN`) into the database levels each (design, section)
+row needs (one width for the batch, typically 3-4 of the 8 levels; a design's sections
+together span 5-8); :func:`windowed_table` packs only them (and their PCHIP slopes in
+ln Re, computed with one more level on each side where there is one, so every packed slope
+is the slope of the whole table: the interior PCHIP slope at a level reads that level's
+two neighbours only, the end slope the first or last three levels).
 
 Everything else of the table (``log_re``, per-level trusted ranges, stall data) stays on all
 levels, so an element's Reynolds position, its clamp-and-flag beyond the database and its
 Hermite weights are those of the whole table. An element whose Re needs a level pair outside
-its design's window (the bound is exact arithmetic with a margin, so this is a safety net)
+its row's window (the bound is exact arithmetic with a margin, so this is a safety net)
 makes :func:`propsched.polars.lookup` raise :class:`propsched.polars.ReynoldsWindowExceeded`;
 the evaluation then flies the block again on the whole table.
 """
@@ -71,19 +72,19 @@ def flight_reynolds_bounds(chord, r, r_tip, points, tip_mach: float):
 
 
 def reynolds_window(re_lo, re_hi, log_re) -> tuple[np.ndarray, int] | None:
-    """First level (N,) and number of levels ``W`` of each design's window for element Re
-    bounds ``re_lo, re_hi`` (N, S) on levels ``log_re`` (L,): every level pair an element
-    between the bounds (widened by :data:`WINDOW_MARGIN`) mixes, clamped to the database
-    range as :func:`propsched.reynolds.locate` clamps; one width for the batch (the widest
-    design's; narrower windows start lower near the top level). None when the window would
-    be every level, or a bound is not finite."""
+    """First level (N, S) and number of levels ``W`` of each (design, section) row's window
+    for element Re bounds ``re_lo, re_hi`` (N, S) on levels ``log_re`` (L,): every level
+    pair an element between the bounds (widened by :data:`WINDOW_MARGIN`) mixes, clamped to
+    the database range as :func:`propsched.reynolds.locate` clamps; one width for the batch
+    (the widest row's; narrower windows start lower near the top level). None when the
+    window would be every level, or a bound is not finite."""
     n_lev = log_re.size
     if n_lev < 3 or re_lo.size == 0 or not (np.all(np.isfinite(re_lo))
                                              and np.all(np.isfinite(re_hi))):
         return None
     with np.errstate(divide="ignore"):
-        x_lo = np.log(np.maximum(re_lo.min(axis=1) / (1.0 + WINDOW_MARGIN), 0.0))
-        x_hi = np.log(re_hi.max(axis=1) * (1.0 + WINDOW_MARGIN))
+        x_lo = np.log(np.maximum(re_lo / (1.0 + WINDOW_MARGIN), 0.0))
+        x_hi = np.log(re_hi * (1.0 + WINDOW_MARGIN))
 
     def pair(x):  # locate's level pair of a clamped ln Re
         return np.clip(log_re.searchsorted(np.clip(x, log_re[0], log_re[-1]), side="right")
@@ -99,28 +100,31 @@ def reynolds_window(re_lo, re_hi, log_re) -> tuple[np.ndarray, int] | None:
 def windowed_table(weights, levels, af, section_mach, model: str, stall,
                    start: np.ndarray, width: int) -> PolarTable:
     """The Reynolds-dependent section table of station airfoils ``af`` (N, 4) on
-    :class:`~propsched.design.problem.DatabaseLevels` ``levels``, as
-    :func:`propsched.geometry.mix_levels` builds it, with only the levels ``start[n] ..
-    start[n] + width - 1`` of design n packed (:attr:`PolarTable.level_start`): each value
-    and slope equal to the whole table's (same mix, the slopes from the window and one level
-    beyond each end)."""
+    :class:`~propsched.design.problem.DatabaseLevels` ``levels``, mixed as
+    :func:`propsched.geometry.mix_levels` mixes it, with only the levels ``start[n, s] ..
+    start[n, s] + width - 1`` of section s of design n packed
+    (:attr:`PolarTable.level_start`): each value and slope equal to the whole table's (the
+    slopes from the window and one level beyond each end)."""
     rows = levels.rows[af]  # (N, 4, L)
-    n, n_lev = af.shape[0], levels.re.size
+    (n, n_sec), n_lev, n_alpha = start.shape, levels.re.size, ALPHA_GRID_RAD.size
     log_re = log_levels(levels.re)
-    cols = np.empty((4, n, weights.shape[0], width, ALPHA_GRID_RAD.size))
-    for a in np.unique(start):  # the distinct windows (at most L - W + 1), not the designs
-        sel = np.flatnonzero(start == a)
+    mixed = [np.einsum("sk,...kla->...sla", weights, values[rows]).reshape(-1, n_lev, n_alpha)
+             for values in (levels.cl, levels.cd)]  # as mix_levels, rows (N x S, L, n_alpha)
+    cols = np.empty((4, n * n_sec, width, n_alpha))
+    flat_start = start.reshape(-1)
+    for a in np.unique(flat_start):  # the distinct windows (at most L - W + 1), not rows
+        sel = np.flatnonzero(flat_start == a)
         e0, e1 = max(a - 1, 0), min(a + width, n_lev - 1)  # the window and one level beyond
-        ext = rows[sel][:, :, e0:e1 + 1]
         k = slice(a - e0, a - e0 + width)
-        for c, values in enumerate((levels.cl, levels.cd)):
-            mixed = np.einsum("sk,...kla->...sla", weights, values[ext])  # as mix_levels
-            cols[c, sel] = mixed[..., k, :]
-            cols[2 + c, sel] = pchip_slopes(log_re[e0:e1 + 1], mixed, -2)[..., k, :]
+        for c, values in enumerate(mixed):
+            ext = values[sel, e0:e1 + 1]
+            cols[c, sel] = ext[:, k]
+            cols[2 + c, sel] = pchip_slopes(log_re[e0:e1 + 1], ext, -2)[:, k]
     packed = TableRows(packed=_pack_level_rows(list(cols)), n_levels=width, window=True)
     grid = np.full((n, 4), ALPHA_GRID_RAD[0]), np.full((n, 4), ALPHA_GRID_RAD[-1])
     ranges = mix_level_ranges(weights, *grid, np.swapaxes(levels.trusted_min[rows], -1, -2),
                               np.swapaxes(levels.trusted_max[rows], -1, -2))
-    return PolarTable(cols[0], cols[1], *ranges, section_mach, log_re=log_re,
-                      compressibility=model if model != "off" else "karman-tsien",
+    shape = (n, n_sec, width, n_alpha)
+    return PolarTable(cols[0].reshape(shape), cols[1].reshape(shape), *ranges, section_mach,
+                      log_re=log_re, compressibility=model if model != "off" else "karman-tsien",
                       stall=stall, rows=packed, level_start=start)
