@@ -184,3 +184,18 @@ def test_bound_holds_the_flown_element_re(problem):
     assert np.all(np.where(flown, re, lo[:, None]) >= lo[:, None] * (1.0 - 1e-12))
     assert np.all(np.where(flown, re, hi[:, None]) <= hi[:, None] * (1.0 + 1e-12))
     assert rewindow.WINDOW_MARGIN > 0
+
+
+def test_interior_pchip_slopes_are_those_of_the_longer_run():
+    """The interior-only PCHIP slopes of a run of levels equal the whole run's slopes there
+    (bitwise: each reads its two neighbours with the same operations)."""
+    from propsched.reynolds import pchip_slopes
+
+    rng = np.random.default_rng(11)
+    x = np.log(np.array([3e4, 5e4, 1e5, 2e5, 5e5, 1e6, 2e6, 5e6]))
+    y = rng.normal(size=(3, 8, 5)).cumsum(axis=1) * rng.choice([-1.0, 1.0], (3, 8, 5))
+    whole = pchip_slopes(x, y, 1)
+    for a in range(1, 5):
+        np.testing.assert_array_equal(
+            pchip_slopes(x[a - 1:a + 4], y[:, a - 1:a + 4], 1, interior=True),
+            whole[:, a:a + 3])

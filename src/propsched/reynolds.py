@@ -38,12 +38,13 @@ def log_levels(re_levels) -> np.ndarray:
     return np.log(re_levels)
 
 
-def pchip_slopes(x, y, axis: int = 0) -> np.ndarray:
+def pchip_slopes(x, y, axis: int = 0, interior: bool = False) -> np.ndarray:
     """Slopes ``dy/dx`` at the knots ``x`` (L,) of the PCHIP interpolant of ``y`` (L along
     ``axis``): zero where the data turn (Fritsch-Carlson), the three-point end formula limited
     as in SciPy (the slopes of :class:`scipy.interpolate.PchipInterpolator`, computed here
     directly: building the interpolator cost ~4x more for the design loop's tables). One
-    level gives zero slopes."""
+    level gives zero slopes. ``interior``: the L - 2 slopes at the inner knots only (L >= 3;
+    those of a longer run of knots around them: each reads its two neighbours only)."""
     y = np.moveaxis(np.asarray(y, dtype=float), axis, 0)
     if y.shape[0] < 2:
         return np.moveaxis(np.zeros_like(y), 0, axis)
@@ -52,12 +53,15 @@ def pchip_slopes(x, y, axis: int = 0) -> np.ndarray:
     m = np.diff(y, axis=0) / h  # secant slopes
     if y.shape[0] == 2:
         return np.moveaxis(np.stack([m[0], m[0]]), 0, axis)
-    d = np.empty_like(y)
+    d = np.empty_like(y[:-2] if interior else y)
+    inner = d if interior else d[1:-1]
     # interior: weighted harmonic mean of the neighbouring secants, 0 where the data turn
     w1, w2 = 2.0 * h[1:] + h[:-1], h[1:] + 2.0 * h[:-1]
     flat = (np.sign(m[1:]) != np.sign(m[:-1])) | (m[1:] == 0) | (m[:-1] == 0)
     with np.errstate(divide="ignore", invalid="ignore"):
-        d[1:-1] = np.where(flat, 0.0, (w1 + w2) / (w1 / m[:-1] + w2 / m[1:]))
+        inner[...] = np.where(flat, 0.0, (w1 + w2) / (w1 / m[:-1] + w2 / m[1:]))
+    if interior:
+        return np.moveaxis(d, 0, axis)
     d[0] = _pchip_end(h[0], h[1], m[0], m[1])
     d[-1] = _pchip_end(h[-1], h[-2], m[-1], m[-2])
     return np.moveaxis(d, 0, axis)

@@ -116,10 +116,12 @@ def windowed_table(weights, levels, af, section_mach, model: str, stall,
         sel = np.flatnonzero(flat_start == a)
         e0, e1 = max(a - 1, 0), min(a + width, n_lev - 1)  # the window and one level beyond
         k = slice(a - e0, a - e0 + width)
+        inner = e0 == a - 1 and e1 == a + width  # no database end in the window
         for c, values in enumerate(mixed):
             ext = values[sel, e0:e1 + 1]
             cols[c, sel] = ext[:, k]
-            cols[2 + c, sel] = pchip_slopes(log_re[e0:e1 + 1], ext, -2)[:, k]
+            cols[2 + c, sel] = (pchip_slopes(log_re[e0:e1 + 1], ext, -2, interior=True)
+                                if inner else pchip_slopes(log_re[e0:e1 + 1], ext, -2)[:, k])
     packed = TableRows(packed=_pack_level_rows(list(cols)), n_levels=width, window=True)
     grid = np.full((n, 4), ALPHA_GRID_RAD[0]), np.full((n, 4), ALPHA_GRID_RAD[-1])
     ranges = mix_level_ranges(weights, *grid, np.swapaxes(levels.trusted_min[rows], -1, -2),
