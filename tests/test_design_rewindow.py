@@ -47,6 +47,36 @@ def test_window_is_narrower_than_the_levels(problem):
     assert win._table.packed.shape[0] * full.log_re.size == full._table.packed.shape[0] * width
 
 
+@pytest.mark.parametrize("width", [2, 3, 5])
+def test_packed_rows_are_the_whole_tables_rows(problem, width):
+    """Every packed row of a windowed table (value, ln Re slope and their angle steps, for cl
+    and cd) is bitwise the whole table's row at the same level, for windows starting
+    anywhere: at the first level, inside, ending at the last level (where the slopes use the
+    end formula)."""
+    rng = np.random.default_rng(20 + width)
+    n, s = 9, problem.n_sections
+    X = problem.on_grid(np.array([rng.integers(problem.xl, problem.xu + 1) for _ in range(n)]))
+    af = problem.db.polar_airfoil[problem.polar_rows(X)]
+    lv = database_levels(problem.db)
+    n_lev = lv.re.size
+    start = rng.integers(0, n_lev - width + 1, (n, s))
+    start[0, 0], start[0, 1] = 0, n_lev - width  # both database ends
+    full = problem._build_level_table(af, "off")
+    win = windowed_table(problem.weights, lv, af, None, "off", problem.section_stall(af),
+                         start, width)
+    n_alpha = full.cl.shape[-1]
+    whole = full._table.packed.reshape(n, s, n_alpha, n_lev, -1)
+    got = win._table.packed.reshape(n, s, n_alpha, width, -1)
+    levels = start[:, :, None] + np.arange(width)  # (n, s, width)
+    want = np.take_along_axis(whole, levels[:, :, None, :, None], axis=3)
+    np.testing.assert_array_equal(got, want)
+    np.testing.assert_array_equal(win.cl, np.take_along_axis(full.cl, levels[..., None], 2))
+    # everything besides the packed levels is the whole table's
+    for name in ("level_trusted_min", "level_trusted_max", "alpha_trusted_min",
+                 "alpha_trusted_max", "alpha_data_min", "alpha_data_max", "stall", "log_re"):
+        np.testing.assert_array_equal(getattr(win, name), getattr(full, name))
+
+
 @pytest.mark.parametrize("seed, model", [(2, "karman-tsien"), (3, "off")])
 def test_windowed_lookups_equal_the_full_table(problem, seed, model):
     """Random designs, random element states at the points' bounds: every lookup (plain
@@ -153,6 +183,26 @@ def test_evaluation_falls_back_to_the_whole_table(problem, monkeypatch):
     assert calls
     np.testing.assert_array_equal(got.G, want.G)
     np.testing.assert_array_equal(got.objectives, want.objectives)
+
+
+@pytest.mark.parametrize("seed", [8, 9])
+def test_evaluation_on_windows_equals_the_whole_table(problem, seed):
+    """A random batch evaluated on the windowed tables (without the fallback: a window too
+    narrow would raise here) gives bitwise the evaluation on every level, with windows
+    narrower than the database."""
+    rng = np.random.default_rng(seed)
+    X = problem.on_grid(np.array([rng.integers(problem.xl, problem.xu + 1) for _ in range(30)]))
+    designed = problem.mil_batch(X, design_point_only=True)
+    (_, _, _, _, rpm), (R, _, r, _), _, mil, ok, _ = designed
+    k = np.flatnonzero(ok)
+    assert k.size
+    _, width = problem._reynolds_window(mil.chord[k], r[k], R[k], rpm[k])
+    assert width < database_levels(problem.db).re.size
+    got = problem._evaluate_designed(X, designed, windowed=True)
+    want = problem._evaluate_designed(X, designed, windowed=False)
+    for name in ("G", "objectives", "p_design", "point_power", "point_rpm", "point_pitch",
+                 "point_beta75", "mission_energy", "chord", "twist"):
+        np.testing.assert_array_equal(getattr(got, name), getattr(want, name), err_msg=name)
 
 
 def test_bound_holds_the_flown_element_re(problem):
