@@ -634,9 +634,23 @@ class TableRows:
     plain: tuple[np.ndarray, np.ndarray] | None = None
     n_levels: int = 1
     #: the rows hold a window of ``n_levels`` consecutive levels of each (design, section)
-    #: row (:meth:`PolarTable.__init__` ``level_start``): :func:`lookup` checks that every
-    #: element's level pair lies inside it (:class:`ReynoldsWindowExceeded` otherwise)
+    #: row (:meth:`PolarTable.__init__` ``level_start``): every element's level pair is
+    #: checked to lie inside it (:meth:`check_window`) when its offsets are made
     window: bool = False
+
+    def check_window(self, offsets) -> None:
+        """Raise :class:`ReynoldsWindowExceeded` unless every element offset (row base +
+        lower level - the row's first packed level) of a windowed table selects a level pair
+        inside its row's window (nothing to check otherwise): the remainder by the row length
+        ``n_levels x n_alpha`` is the pair's position in the window (a pair below the window
+        wraps to the previous row's end, far beyond ``n_levels - 2``). Called where
+        :class:`ElementReynolds` offsets are made (:meth:`TabulatedPolars.element_reynolds`,
+        :meth:`propsched.bem.CasePolars.rows`), once per element rather than per
+        :func:`lookup` (the BEM's inflow search reads the same elements many times)."""
+        if self.window and np.any(np.remainder(offsets, self.n_levels * ALPHA_GRID_RAD.size)
+                                  > self.n_levels - 2):
+            raise ReynoldsWindowExceeded(f"an element's Re needs levels outside the "
+                                         f"{self.n_levels} packed for its row")
 
     @cached_property
     def pairs(self) -> np.ndarray:
@@ -684,24 +698,11 @@ def lookup(table: TableRows, offsets, alpha, weights=None):
     if weights is None:
         g = np.take(rows, offsets + i, axis=0)
         return g[..., 0] + frac * g[..., 1], g[..., 2] + frac * g[..., 3]
-    if table.window:
-        _check_window(offsets, table.n_levels)
     g = table.pairs[offsets + i * table.n_levels]  # levels j and j + 1 (np.take would copy)
     # g (..., 16) as (..., 4, 4): (value at j, slope at j, value at j+1, slope at j+1) x
     # (cl, its alpha step, cd, its alpha step); h: the four columns mixed in ln Re
     h = np.einsum("...k,...kc->...c", weights, g.reshape(*g.shape[:-1], 4, 4))
     return h[..., 0] + frac * h[..., 1], np.maximum(h[..., 2] + frac * h[..., 3], 1e-6)
-
-
-def _check_window(offsets, n_levels: int) -> None:
-    """Raise :class:`ReynoldsWindowExceeded` unless every element offset (row base + lower
-    level - the row's first packed level) selects a level pair inside its row's window: the
-    remainder by the row length ``n_levels x n_alpha`` is the pair's position in the window
-    (a pair below the window wraps to the previous row's end, far beyond ``n_levels - 2``)."""
-    pair = np.remainder(offsets, n_levels * ALPHA_GRID_RAD.size)
-    if np.any(pair > n_levels - 2):
-        raise ReynoldsWindowExceeded(f"an element's Re needs levels outside the {n_levels} "
-                                     "packed for its row")
 
 
 class RotorPolar(Protocol):
@@ -804,7 +805,9 @@ class TabulatedPolars:
         pos = locate(self.log_re, re_flat)
         if offsets is None:
             offsets = self.element_offsets(shape)
-        return ElementReynolds(offsets + pos.j, mix_weights(pos), pos.in_range, pos)
+        offsets = offsets + pos.j
+        self._table.check_window(offsets)
+        return ElementReynolds(offsets, mix_weights(pos), pos.in_range, pos)
 
     def trusted_range(self, re=None, pos: ReynoldsPosition | None = None):
         """Trusted alpha range ``(lo, hi)`` at the element Reynolds numbers ``re`` (shape

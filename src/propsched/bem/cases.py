@@ -101,7 +101,9 @@ class CasePolars(TabulatedPolars):
         if self.log_re is None:
             return self.at(off)
         pos = locate(self.log_re, re)
-        el = ElementReynolds(off + pos.j, mix_weights(pos), pos.in_range)
+        lower = off + pos.j
+        self._table.check_window(lower)
+        el = ElementReynolds(lower, mix_weights(pos), pos.in_range)
         return self.at(el.offsets, el)
 
 

@@ -19,7 +19,8 @@ Everything else of the table (``log_re``, per-level trusted ranges, stall data) 
 levels, so an element's Reynolds position, its clamp-and-flag beyond the database and its
 Hermite weights are those of the whole table. An element whose Re needs a level pair outside
 its row's window (the bound is exact arithmetic with a margin, so this is a safety net)
-makes :func:`propsched.polars.lookup` raise :class:`propsched.polars.ReynoldsWindowExceeded`;
+raises :class:`propsched.polars.ReynoldsWindowExceeded` when its table offsets are made
+(:meth:`propsched.polars.TableRows.check_window`);
 the evaluation then flies the block again on the whole table.
 """
 
