@@ -921,6 +921,10 @@ def _linear_in_levels(pos, levels, shape):
     all k (indexing the levels' own rows: nothing of ``shape`` x L is built)."""
     w0, w1 = linear_weights(pos)
     rows = levels.reshape(levels.shape[0], -1, levels.shape[-1])  # (k, rows, L)
-    row = np.broadcast_to(np.arange(rows.shape[1]).reshape(levels.shape[1:-1]), shape)
-    j = np.broadcast_to(pos.j, shape)
+    # the row and level indices broadcast against each other in the gather (to ``shape``,
+    # ``pos.j`` being of the shape of ``re``): no broadcast copies of them
+    row = np.arange(rows.shape[1]).reshape(levels.shape[1:-1])
+    j = pos.j
+    if np.broadcast_shapes(row.shape, j.shape) != tuple(shape):
+        j = np.broadcast_to(j, shape)
     return w0 * rows[:, row, j] + w1 * rows[:, row, j + 1]

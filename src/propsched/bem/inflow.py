@@ -149,12 +149,13 @@ class ElementResidual:
     def __init__(self, rotor: Rotor, op: Operating, theta, loss: LossModel):
         v, w = op.velocity[..., None], op.omega[..., None]
         self.shape = np.broadcast_shapes(np.shape(theta), rotor.r.shape, v.shape)
-        self.size = int(np.prod(self.shape))
+        self.size = math.prod(self.shape)
         self.loss = loss
         self.rotor, self.op = rotor, op
         self._every = np.arange(self.size)
         shape, n = self.shape, self.size
         const = rotor_elements(rotor, shape)
+        self._chord = const.chord
 
         # per-element inputs (phi-independent factors computed once) packed as rows of one
         # array: one gather per evaluation; rows (theta, r, r_hub, sigma, tip and hub
@@ -196,11 +197,17 @@ class ElementResidual:
             if self._table is not None:
                 self._mach_data = const.mach_data
                 stall = self._table.stall_data(*self._shaped_reynolds())
-                self._stall = np.stack([_flat(x, shape) for x in stall])
+                self._stall = np.empty((len(stall), n))
+                for row, x in zip(self._stall, stall, strict=True):
+                    row.reshape(shape)[...] = x
         self._model = getattr(pol, "compressibility", "karman-tsien")
         if self._mach_data is not None:  # the angle-independent part of the correction
             self._mach_state = element_mach_state(self._mach, self._mach_data,
                                                   model=self._model)
+        # what a call for every element uses (a small problem's every call): the polar of
+        # all elements and their geometry, built once instead of on every call
+        self._polar_every = self.polar(self._every)
+        self._geometry_every = _packed_geometry(packed)
 
     def at_theta(self, theta) -> ElementResidual:
         """This residual at other blade angles ``theta`` (same shape): the angle-independent
@@ -210,6 +217,7 @@ class ElementResidual:
         other = copy.copy(self)
         other._packed = self._packed.copy()
         other._packed[0].reshape(self.shape)[...] = theta
+        other._geometry_every = _packed_geometry(other._packed)
         return other
 
     def polar(self, idx):
@@ -255,9 +263,14 @@ class ElementResidual:
             every = np.full((*np.shape(phi)[:-1], self.size), IDLE_PHI)
             every[..., idx] = phi
             return self(every, self._every)[..., idx]
-        theta, r, r_hub, sigma, tip_e, hub_e, v, w, lam = self._inputs(idx)
-        st = element_state(phi, theta=theta, polar=self.polar(idx), loss=self.loss,
-                           geometry=ElementGeometry(r, r_hub, sigma, None, None, tip_e, hub_e))
+        if len(idx) == self.size:
+            theta, r, _, _, _, _, v, w, lam = self._packed
+            polar, geometry = self._polar_every, self._geometry_every
+        else:
+            inputs = self._inputs(idx)
+            theta, r, _, _, _, _, v, w, lam = inputs
+            polar, geometry = self.polar(idx), _packed_geometry(inputs)
+        st = element_state(phi, theta=theta, polar=polar, loss=self.loss, geometry=geometry)
         return st.sphi * state_residual(st, r=r, velocity=v, omega=w, lam=lam)
 
     def no_induction_phi(self, idx):
@@ -269,18 +282,13 @@ class ElementResidual:
         """:func:`~propsched.bem.equations.section_loads` of every element (shape
         :attr:`shape`) at inflow angles ``phi``, on the element polars, Mach and Reynolds
         numbers this residual has prepared (the values the rotor polar gives there)."""
-        theta, r, r_hub, sigma, tip_e, hub_e, v, w, _ = self._packed
-        rotor, shape = self.rotor, self.shape
-
-        def flat(x):
-            return _flat(x, shape)
-
-        s = section_loads(np.reshape(phi, -1), theta=theta, r=r, chord=flat(rotor.chord),
-                          blades=flat(rotor.blades), r_tip=None, r_hub=r_hub, velocity=v,
-                          omega=w, rho=flat(self.op.rho[..., None]),
-                          polar=self.polar(np.arange(self.size)), loss=self.loss,
-                          geometry=ElementGeometry(r, r_hub, sigma, None, None, tip_e,
-                                                   hub_e))
+        theta, r, r_hub, _, _, _, v, w, _ = self._packed
+        shape = self.shape
+        s = section_loads(np.reshape(phi, -1), theta=theta, r=r, chord=self._chord,
+                          blades=_flat(self.rotor.blades, shape), r_tip=None, r_hub=r_hub,
+                          velocity=v, omega=w, rho=_flat(self.op.rho[..., None], shape),
+                          polar=self._polar_every, loss=self.loss,
+                          geometry=self._geometry_every)
         return SectionLoads(*(x.reshape(shape) for x in (s.alpha, s.cl, s.cd, s.a, s.ap, s.W,
                                                           s.dT_dr, s.dQ_dr)),
                             F=s.F if np.ndim(s.F) == 0 else s.F.reshape(shape))
@@ -330,6 +338,13 @@ class ElementResidual:
         if self._reynolds is not None:
             return self._reynolds.in_range.reshape(self.shape)
         return locate(self.rotor.polars.log_re, self._re).in_range.reshape(self.shape)
+
+
+def _packed_geometry(packed) -> ElementGeometry:
+    """The :class:`ElementGeometry` of the rows (r, r_hub, sigma, tip and hub exponent
+    factors) of :class:`ElementResidual`'s packed inputs."""
+    _, r, r_hub, sigma, tip_e, hub_e = packed[:6]
+    return ElementGeometry(r, r_hub, sigma, None, None, tip_e, hub_e)
 
 
 def _flat(x, shape) -> np.ndarray:

@@ -100,23 +100,29 @@ def illinois(f, a, b, fa, fb, *, xtol: float, maxiter: int = 60, until: str = "b
     x = np.where(np.abs(fa) < np.abs(fb), a, b)
     done = np.abs(b - a) < xtol
     # the iterating problems' state, compacted as problems drop out (written back on exit)
-    act = np.flatnonzero(~done) if compact else np.arange(a.size)
-    aa, bb, faa, fbb, xa, gi = a[act], b[act], fa[act], fb[act], x[act], idx[act]
+    if compact:
+        act = np.flatnonzero(~done)
+        aa, bb, faa, fbb, xa, gi = a[act], b[act], fa[act], fb[act], x[act], idx[act]
+    else:  # every problem (copies: the same values as gathering them all)
+        act = np.arange(a.size)
+        aa, bb, faa, fbb, xa, gi = a.copy(), b.copy(), fa.copy(), fb.copy(), x.copy(), idx
     left = ~done  # not compact: the problems still iterating, among all of act
+    running = compact or bool(left.any())
+    half_tol = 0.5 * xtol
     for _ in range(maxiter):
-        if act.size == 0 or not (compact or left.any()):
+        if act.size == 0 or not running:
             break
         with np.errstate(divide="ignore", invalid="ignore"):
             c = bb - fbb * (bb - aa) / (fbb - faa)
         if bracket_mode:
-            tiny = np.abs(c - bb) < 0.5 * xtol  # a bracket end: the minimum step (aa != bb)
-            c = np.where(tiny, bb + np.copysign(0.5 * xtol, aa - bb), c)
+            tiny = np.abs(c - bb) < half_tol  # a bracket end: the minimum step (aa != bb)
+            np.copyto(c, bb + np.copysign(half_tol, aa - bb), where=tiny)
         inside = (c - aa) * (c - bb) < 0.0  # strictly inside (NaN, inf: not); else bisect
-        c = np.where(inside, c, 0.5 * (aa + bb))
+        np.copyto(c, 0.5 * (aa + bb), where=~inside)
         fc = f(c, gi)
         aa, faa, _ = illinois_update(aa, faa, bb, fbb, fc)
         if bracket_mode:
-            aa = np.where(fc == 0, c, aa)
+            np.copyto(aa, c, where=fc == 0)
             stop = np.abs(c - aa) < xtol
         else:
             stop = (np.abs(c - xa) < xtol) | (fc == 0) | (np.abs(c - aa) < xtol)
@@ -128,6 +134,7 @@ def illinois(f, a, b, fa, fb, *, xtol: float, maxiter: int = 60, until: str = "b
                     np.copyto(dst, src, where=stop)
                 done |= stop
                 left &= ~stop
+                running = bool(left.any())
             continue
         if not stop.any():
             continue
