@@ -327,24 +327,33 @@ def compressible_at(cl_ref, cd_ref, state: ElementMach, ops=np, smoothing: float
     return cl, cd - wave_drag(section.mach_ref, crit_ref, ops, state.ref.m)
 
 
+#: constants of :func:`_karman_tsien_numpy` as 0-d arrays: an operation of an array with a
+#: 0-d array skips the conversion of a Python float on every call (the same values, the
+#: same bits; a third cheaper on a point's few dozen elements)
+_HALF, _ZERO, _ONE, _TENTH = (np.array(x) for x in (0.5, 0.0, 1.0, 0.1))
+_LOCK, _FADE = np.array(LOCK_FACTOR), np.array(STALL_FADE_RAD)
+
+
 def _karman_tsien_numpy(cl_ref, cd_ref, state: ElementMach, stall):
     """:func:`compressible_at` for numpy, Karman-Tsien, no smoothing, with stall data: the
-    same expressions on the per-element constants ``state.terms`` (fewer numpy calls per
-    evaluation: the BEM inflow solve evaluates it ~10 times per element)."""
+    same expressions (with :func:`attached_weight`'s) on the per-element constants
+    ``state.terms`` (fewer numpy calls per evaluation: the BEM inflow solve evaluates it ~10
+    times per element)."""
     f = state.factors
     suction, lo, excess0 = state.terms
-    half = 0.5 * cl_ref
+    half = _HALF * cl_ref
     lower, upper = suction + half, suction - half  # two-surface pressures Cp_0
     rise = (lower / np.maximum(f.beta + f.kt_half * lower, f.beta_half)
             - upper / np.maximum(f.beta + f.kt_half * upper, f.beta_half) - cl_ref)
     alpha, a_min, a_max, cl_min, cl_max = stall
-    rise *= attached_weight(alpha, a_min, a_max)
+    beyond = np.fmax(a_min - alpha, alpha - a_max)  # attached_weight
+    rise *= _ONE - np.fmin(np.fmax(beyond, _ZERO) / _FADE, _ONE)
     lo = np.maximum(lo, np.minimum(cl_min, cl_ref))
     hi = np.minimum(state.limit, np.maximum(cl_max, cl_ref))
     cl = np.minimum(np.maximum(cl_ref + rise, lo), hi)
-    excess = np.maximum(excess0 + 0.1 * np.abs(cl), 0.0)  # m - M_crit (Korn), Lock's law
+    excess = np.maximum(excess0 + _TENTH * np.abs(cl), _ZERO)  # m - M_crit (Korn), Lock's law
     excess *= excess
-    cd = cd_ref + LOCK_FACTOR * (excess * excess)
+    cd = cd_ref + _LOCK * (excess * excess)
     if state.ref is None:  # Mach-0 tables: no wave drag to remove
         return cl, cd
     section = state.section

@@ -46,10 +46,13 @@ from propsched.reynolds import (
 #: Common angle-of-attack grid of every polar [deg].
 ALPHA_GRID_DEG = np.linspace(-60.0, 60.0, 241)
 ALPHA_GRID_RAD = np.radians(ALPHA_GRID_DEG)
-# the grid as Python floats for :func:`lookup` (numpy scalars cost more per operation)
-_ALPHA_FIRST = float(ALPHA_GRID_RAD[0])
-_PER_ALPHA_STEP = 1.0 / float(ALPHA_GRID_RAD[1] - ALPHA_GRID_RAD[0])
-_ALPHA_LAST_CELL = ALPHA_GRID_RAD.size - 1.000001
+# the grid for :func:`lookup` as 0-d arrays (an operation of an array with one skips the
+# conversion of a Python float on every call, a third of its cost on a point's few dozen
+# elements; the same bits)
+_ALPHA_FIRST = np.array(float(ALPHA_GRID_RAD[0]))
+_PER_ALPHA_STEP = np.array(1.0 / float(ALPHA_GRID_RAD[1] - ALPHA_GRID_RAD[0]))
+_ALPHA_LAST_CELL = np.array(ALPHA_GRID_RAD.size - 1.000001)
+_ZERO, _CD_FLOOR = np.array(0.0), np.array(1e-6)
 
 #: transition settings (e^N Ncrit) whose full database ships as package data in
 #: ``propsched/data/`` (:func:`bundled_database_name`): 6 "propeller-like" (free-stream and
@@ -662,7 +665,7 @@ def lookup(table: TableRows, offsets, alpha, weights=None):
     and the same Re rule with cubic B-splines in alpha, is
     :class:`propsched.schedule.casadi_polars.SmoothPolars`."""
     x = (np.asarray(alpha) - _ALPHA_FIRST) * _PER_ALPHA_STEP
-    x = np.minimum(np.maximum(x, 0.0), _ALPHA_LAST_CELL)  # np.clip, cheaper on small arrays
+    x = np.minimum(np.maximum(x, _ZERO), _ALPHA_LAST_CELL)  # np.clip, cheaper on small arrays
     i = x.astype(np.intp)
     frac = x - i
     if table.plain is not None:
@@ -678,7 +681,7 @@ def lookup(table: TableRows, offsets, alpha, weights=None):
     # g (..., 16) as (..., 4, 4): (value at j, slope at j, value at j+1, slope at j+1) x
     # (cl, its alpha step, cd, its alpha step); h: the four columns mixed in ln Re
     h = np.einsum("...k,...kc->...c", weights, g.reshape(*g.shape[:-1], 4, 4))
-    return h[..., 0] + frac * h[..., 1], np.maximum(h[..., 2] + frac * h[..., 3], 1e-6)
+    return h[..., 0] + frac * h[..., 1], np.maximum(h[..., 2] + frac * h[..., 3], _CD_FLOOR)
 
 
 class RotorPolar(Protocol):

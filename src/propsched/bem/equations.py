@@ -107,14 +107,20 @@ def _prandtl_numpy(g: ElementGeometry, sphi, loss: LossModel):
     evaluates it ~10 times per element)."""
     if not (loss.tip or loss.hub):
         return 1.0
-    inv = 1.0 / np.maximum(np.abs(sphi), 1e-9)
+    inv = _ONE / np.maximum(np.abs(sphi), _SPHI_FLOOR)
     factor = None
     for on, exponent in ((loss.tip, g.tip_exponent), (loss.hub, g.hub_exponent)):
         if on:  # 2/pi acos(exp(-f)), f = B/2 (..) / (.. |sin phi|) floored at 0
-            part = np.arccos(np.exp(np.minimum(exponent * inv, 0.0)))
+            part = np.arccos(np.exp(np.minimum(exponent * inv, _ZERO)))
             factor = part if factor is None else factor * part
-    scale = (2.0 / math.pi) ** (2 if loss.tip and loss.hub else 1)
-    return np.maximum(scale * factor, F_FLOOR)
+    return np.maximum(_PRANDTL_SCALE[bool(loss.tip and loss.hub)] * factor, _F_FLOOR)
+
+
+#: constants of :func:`_prandtl_numpy` as 0-d arrays (an operation of an array with one skips
+#: the conversion of a Python float on every call; the same bits): 1, the floor of
+#: ``|sin phi|``, 0, ``F_FLOOR`` and the scale ``(2/pi)^k`` of one factor (k = 1) or two
+_ONE, _SPHI_FLOOR, _ZERO, _F_FLOOR = (np.array(x) for x in (1.0, 1e-9, 0.0, F_FLOOR))
+_PRANDTL_SCALE = {False: np.array(2.0 / math.pi), True: np.array((2.0 / math.pi) ** 2)}
 
 
 def force_coefficients(cl, cd, sphi, cphi):
