@@ -184,9 +184,11 @@ def performance_columns(prop: Propeller, rpm, *, velocity_mps=None, J=None,
         if given is not None and not np.all(np.abs(np.asarray(given, float)) < 90.0):
             raise UserError(f"{name} values must lie between -90 and 90 deg, got {given}",
                             parameters=(name,), value=given)
-    # every combination, speed fastest: (rpm, setting, speed)
-    r, p, s = (np.array(a).reshape(-1) for a in np.broadcast_arrays(
-        rpm[:, None, None], settings[None, :, None], speeds[None, None, :]))
+    # every combination, speed fastest: (rpm, setting, speed) (filled arrays: a fraction of
+    # the cost of np.broadcast_arrays for the API's one point)
+    combos = (rpm.size, settings.size, speeds.size)
+    r, p, s = (_filled(a, combos) for a in (rpm[:, None, None], settings[None, :, None],
+                                             speeds[None, None, :]))
     v = s * (r / 60.0) * prop.diameter_m if J is not None else s
     frames = []
     for part in _chunks(v.size, CHUNK_POINTS):  # bounded memory for any sweep size
@@ -216,6 +218,13 @@ def performance_columns(prop: Propeller, rpm, *, velocity_mps=None, J=None,
     return {c: np.concatenate([f[c] for f in frames]) for c in COLUMNS}, int(settings.size)
 
 
+def _filled(x, shape) -> np.ndarray:
+    """``x`` broadcast to ``shape`` as a new flat float array."""
+    out = np.empty(shape)
+    out[...] = x
+    return out.reshape(-1)
+
+
 def stall_status(res, polars) -> np.ndarray:
     """(D, P) status text of BEM results ``res`` on the rotor's ``polars``: the case status
     (``ok``, ``beyond-data``, ...), and where that is ``ok`` but some section's angle of attack
@@ -224,11 +233,14 @@ def stall_status(res, polars) -> np.ndarray:
     (k/S ...)`` (all below it)."""
     outside = res.sections_outside_trusted
     n_sections = res.alpha_trusted.shape[-1]
-    above = np.any(~res.alpha_trusted & (res.alpha > polars.alpha_trusted_max[:, None, :]),
-                   axis=-1)
     text = np.array([STATUS_TEXT[int(k)] for k in res.status.ravel()], dtype=object)
     text = text.reshape(res.status.shape)
-    for idx in zip(*np.nonzero((res.status == OK) & (outside > 0)), strict=True):
+    flagged = np.nonzero((res.status == OK) & (outside > 0))
+    if flagged[0].size == 0:
+        return text
+    above = np.any(~res.alpha_trusted & (res.alpha > polars.alpha_trusted_max[:, None, :]),
+                   axis=-1)
+    for idx in zip(*flagged, strict=True):
         kind = "stalled" if above[idx] else "negative stall"
         text[idx] = f"{kind} ({int(outside[idx])}/{n_sections} sections outside trusted alpha)"
     return text

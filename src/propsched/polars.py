@@ -792,8 +792,16 @@ class TabulatedPolars:
         already known); a Re-less table returns its (..., 1, n_sections) range."""
         if self.log_re is None or re is None:
             return self.alpha_trusted_min[..., None, :], self.alpha_trusted_max[..., None, :]
-        return level_trusted(self.log_re, self.level_trusted_min[..., None, :, :],
-                             self.level_trusted_max[..., None, :, :], re, pos)
+        lo, hi = _linear_in_levels(locate(self.log_re, re) if pos is None else pos,
+                                   self._trusted_levels)
+        return lo, hi
+
+    @cached_property
+    def _trusted_levels(self) -> np.ndarray:
+        """``level_trusted_min/max`` as :func:`level_trusted` stacks them, (2, ..., 1, S, L),
+        built once (:meth:`trusted_range` of every analysis of the table)."""
+        return np.stack(np.broadcast_arrays(self.level_trusted_min[..., None, :, :],
+                                            self.level_trusted_max[..., None, :, :]))
 
     def element_mach_data(self, shape) -> SectionMach | None:
         """The Mach-correction data of every element of an ``alpha`` array of ``shape``, flat
@@ -904,30 +912,25 @@ def level_values(log_re, levels, re, pos: ReynoldsPosition | None = None):
     arrays as they are."""
     if log_re is None or re is None:
         return list(levels if log_re is None else levels[..., -1])
-    shape = np.broadcast_shapes(np.shape(re), levels.shape[1:-1])
-    return list(_linear_in_levels(locate(log_re, re) if pos is None else pos, levels, shape))
+    return list(_linear_in_levels(locate(log_re, re) if pos is None else pos, levels))
 
 
 def level_trusted(log_re, level_min, level_max, re, pos: ReynoldsPosition | None = None):
     """The trusted range ``(lo, hi)`` at Reynolds numbers ``re`` from per-level ranges
     ``level_min/max`` (..., L) broadcasting against ``re`` (...,): linear in ``ln Re``,
     clamped beyond the levels (``pos``: as in :func:`level_values`)."""
-    shape = np.broadcast_shapes(np.shape(re), level_min.shape[:-1])
     lo, hi = _linear_in_levels(locate(log_re, re) if pos is None else pos,
-                               np.stack(np.broadcast_arrays(level_min, level_max)), shape)
+                               np.stack(np.broadcast_arrays(level_min, level_max)))
     return lo, hi
 
 
-def _linear_in_levels(pos, levels, shape):
+def _linear_in_levels(pos, levels):
     """The k per-level arrays ``levels`` (k, ..., L) at the positions ``pos`` (of
-    :func:`propsched.reynolds.locate`), linear in ``ln Re``: (k, *shape), two gathers for
-    all k (indexing the levels' own rows: nothing of ``shape`` x L is built)."""
+    :func:`propsched.reynolds.locate` of Reynolds numbers ``re``), linear in ``ln Re``:
+    (k, *shape), ``shape`` the broadcast of ``re`` and ``levels`` (...), two gathers for
+    all k (indexing the levels' own rows: nothing of ``shape`` x L is built; the row and
+    level indices broadcast against each other in the gather, no copies of them)."""
     w0, w1 = linear_weights(pos)
     rows = levels.reshape(levels.shape[0], -1, levels.shape[-1])  # (k, rows, L)
-    # the row and level indices broadcast against each other in the gather (to ``shape``,
-    # ``pos.j`` being of the shape of ``re``): no broadcast copies of them
     row = np.arange(rows.shape[1]).reshape(levels.shape[1:-1])
-    j = pos.j
-    if np.broadcast_shapes(row.shape, j.shape) != tuple(shape):
-        j = np.broadcast_to(j, shape)
-    return w0 * rows[:, row, j] + w1 * rows[:, row, j + 1]
+    return w0 * rows[:, row, pos.j] + w1 * rows[:, row, pos.j + 1]

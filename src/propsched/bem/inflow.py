@@ -207,7 +207,8 @@ class ElementResidual:
         # what a call for every element uses (a small problem's every call): the polar of
         # all elements and their geometry, built once instead of on every call
         self._polar_every = self.polar(self._every)
-        self._geometry_every = _packed_geometry(packed)
+        self._rows_every = tuple(packed)
+        self._geometry_every = _packed_geometry(self._rows_every)
 
     def at_theta(self, theta) -> ElementResidual:
         """This residual at other blade angles ``theta`` (same shape): the angle-independent
@@ -217,7 +218,8 @@ class ElementResidual:
         other = copy.copy(self)
         other._packed = self._packed.copy()
         other._packed[0].reshape(self.shape)[...] = theta
-        other._geometry_every = _packed_geometry(other._packed)
+        other._rows_every = tuple(other._packed)
+        other._geometry_every = _packed_geometry(other._rows_every)
         return other
 
     def polar(self, idx):
@@ -264,7 +266,7 @@ class ElementResidual:
             every[..., idx] = phi
             return self(every, self._every)[..., idx]
         if len(idx) == self.size:
-            theta, r, _, _, _, _, v, w, lam = self._packed
+            theta, r, _, _, _, _, v, w, lam = self._rows_every
             polar, geometry = self._polar_every, self._geometry_every
         else:
             inputs = self._inputs(idx)
@@ -350,9 +352,15 @@ def _packed_geometry(packed) -> ElementGeometry:
 def _flat(x, shape) -> np.ndarray:
     """``x`` broadcast to ``shape``, flattened (a new float array: filling one costs a
     fraction of ``np.broadcast_to(x, shape).reshape(-1)`` on a few dozen elements)."""
-    out = np.empty(shape)
+    return _filled(x, shape).reshape(-1)
+
+
+def _filled(x, shape, dtype=float) -> np.ndarray:
+    """A new array of ``shape`` holding ``x`` broadcast (``np.broadcast_to(x, shape).copy()``
+    for a fraction of its cost on small arrays)."""
+    out = np.empty(shape, dtype=dtype)
     out[...] = x
-    return out.reshape(-1)
+    return out
 
 
 def solve_elements(f: ElementResidual, idx, xtol: float = PHI_XTOL):
@@ -526,6 +534,6 @@ def analysis_of(f: ElementResidual, rotor: Rotor, op: Operating, pitch) -> BEMRe
         phi=phi, alpha=s.alpha, re=re, mach=mach, cl=s.cl, cd=s.cd, a=s.a, ap=s.ap,
         dT_dr=s.dT_dr, dQ_dr=s.dQ_dr,
         alpha_trusted=(s.alpha >= lo - ALPHA_RANGE_TOL) & (s.alpha <= hi + ALPHA_RANGE_TOL),
-        re_in_range=np.broadcast_to(re_ok, s.alpha.shape).copy(),
-        mach_in_range=np.broadcast_to(mach_in_range(mach), s.alpha.shape).copy(),
+        re_in_range=_filled(re_ok, s.alpha.shape, bool),
+        mach_in_range=_filled(mach_in_range(mach), s.alpha.shape, bool),
     )

@@ -108,7 +108,9 @@ def illinois(f, a, b, fa, fb, *, xtol: float, maxiter: int = 60, until: str = "b
         aa, bb, faa, fbb, xa, gi = a.copy(), b.copy(), fa.copy(), fb.copy(), x.copy(), idx
     left = ~done  # not compact: the problems still iterating, among all of act
     running = compact or bool(left.any())
-    half_tol = 0.5 * xtol
+    # the scalars as 0-d arrays (cheaper operands than Python floats, the same bits)
+    tol, half_tol, half, zero = (np.array(v) for v in (xtol, 0.5 * xtol, 0.5, 0.0))
+    s_fb = np.sign(fbb)  # carried: a step's sign of fb is the previous step's sign of fc
     for _ in range(maxiter):
         if act.size == 0 or not running:
             break
@@ -117,16 +119,22 @@ def illinois(f, a, b, fa, fb, *, xtol: float, maxiter: int = 60, until: str = "b
         if bracket_mode:
             tiny = np.abs(c - bb) < half_tol  # a bracket end: the minimum step (aa != bb)
             np.copyto(c, bb + np.copysign(half_tol, aa - bb), where=tiny)
-        inside = (c - aa) * (c - bb) < 0.0  # strictly inside (NaN, inf: not); else bisect
-        np.copyto(c, 0.5 * (aa + bb), where=~inside)
+        inside = (c - aa) * (c - bb) < zero  # strictly inside (NaN, inf: not); else bisect
+        np.copyto(c, half * (aa + bb), where=~inside)
         fc = f(c, gi)
-        aa, faa, _ = illinois_update(aa, faa, bb, fbb, fc)
+        # illinois_update in place (aa, faa are this loop's own arrays): where fc has the
+        # sign of fbb aa stays and faa is halved, elsewhere bb becomes the retained end
+        s_fc = np.sign(fc)
+        moved = s_fc != s_fb
+        faa *= half
+        np.copyto(aa, bb, where=moved)
+        np.copyto(faa, fbb, where=moved)
         if bracket_mode:
-            np.copyto(aa, c, where=fc == 0)
-            stop = np.abs(c - aa) < xtol
+            np.copyto(aa, c, where=fc == zero)
+            stop = np.abs(c - aa) < tol
         else:
-            stop = (np.abs(c - xa) < xtol) | (fc == 0) | (np.abs(c - aa) < xtol)
-        bb, fbb, xa = c, fc, c
+            stop = (np.abs(c - xa) < tol) | (fc == zero) | (np.abs(c - aa) < tol)
+        bb, fbb, xa, s_fb = c, fc, c, s_fc
         if not compact:  # act is every problem: masked writes
             stop &= left
             if stop.any():
@@ -143,7 +151,8 @@ def illinois(f, a, b, fa, fb, *, xtol: float, maxiter: int = 60, until: str = "b
                                                     xa[stop])
         done[out] = True
         go = ~stop
-        act, aa, bb, faa, fbb, xa, gi = (v[go] for v in (act, aa, bb, faa, fbb, xa, gi))
+        act, aa, bb, faa, fbb, xa, gi, s_fb = (v[go] for v in (act, aa, bb, faa, fbb, xa, gi,
+                                                                s_fb))
     if not compact:  # maxiter reached: the problems still iterating
         act, aa, bb, faa, fbb, xa = (v[left] for v in (act, aa, bb, faa, fbb, xa))
     a[act], fa[act], b[act], fb[act], x[act] = aa, faa, bb, fbb, xa  # maxiter reached
