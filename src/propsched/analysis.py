@@ -52,8 +52,8 @@ def _positive(values, name: str, allow_zero: bool = False) -> np.ndarray:
         v = np.atleast_1d(np.asarray(values, dtype=float))
     except (TypeError, ValueError):
         v = np.array([np.nan])
-    bad = ~np.isfinite(v) | ((v < 0) if allow_zero else (v <= 0))
-    if v.size == 0 or np.any(bad):
+    ok = np.isfinite(v) & ((v >= 0) if allow_zero else (v > 0))  # NaN: not ok
+    if v.size == 0 or not ok.all():
         raise UserError(f"{name} values must be finite and {what}, got {values}",
                         parameters=(name,), value=values)
     return v

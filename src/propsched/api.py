@@ -173,8 +173,7 @@ def analyze_point(propeller=None, *, rpm: float, velocity_mps: float | None = No
     if columns["rpm"].size != 1:
         raise UserError("analyze_point takes one rpm, one speed and one blade setting; use "
                         "analyze for sweeps")
-    return {c: columns[c][0].item() if hasattr(columns[c][0], "item") else columns[c][0]
-            for c in COLUMNS}
+    return {c: columns[c].tolist()[0] for c in COLUMNS}  # Python numbers, bools, text
 
 
 def _sweep(prop: Propeller, velocity_mps, J, altitude_m, beta75_deg, pitch_offset_deg,
