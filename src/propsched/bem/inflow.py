@@ -379,15 +379,23 @@ def solve_elements(f: ElementResidual, idx, xtol: float = PHI_XTOL):
         ak, bk, fak, fbk, found = first_bracket(f, np.full(todo.size, lo),
                                                 np.full(todo.size, hi), N_SCAN, idx[todo],
                                                 at_once=todo.size <= SMALL_PROBLEM)
+        if k == 0 and found.all():  # the usual case: every element in the propeller region
+            a, b, fa, fb = ak, bk, fak, fbk
+            region[:] = 0
+            break
         use = todo[found]
         a[use], b[use], fa[use], fb[use] = ak[found], bk[found], fak[found], fbk[found]
         region[use] = k
         todo = todo[~found]
+    compact = f.size > SMALL_PROBLEM
+    got = np.flatnonzero(region >= 0)
+    if got.size == n:  # every element bracketed: no fallback angles, no gathers
+        phi, conv = illinois(f, a, b, fa, fb, xtol=xtol, idx=idx, compact=compact)
+        return phi, conv, region
     phi = f.no_induction_phi(idx)
     conv = np.zeros(n, dtype=bool)
-    got = np.flatnonzero(region >= 0)
     phi[got], conv[got] = illinois(f, a[got], b[got], fa[got], fb[got], xtol=xtol,
-                                   idx=idx[got], compact=f.size > SMALL_PROBLEM)
+                                   idx=idx[got], compact=compact)
     return phi, conv, region
 
 

@@ -61,7 +61,8 @@ def _first_bracket_at_once(f, lo, hi, n_scan, idx, step):
     span = hi - lo
     x = np.concatenate([lo[None], lo + (np.arange(1, n_scan)[:, None] * step) * span])
     fx = f(x, idx)
-    hit = np.sign(fx[:-1]) * np.sign(fx[1:]) <= 0
+    sign = np.sign(fx)
+    hit = sign[:-1] * sign[1:] <= 0
     found = hit.any(axis=0)
     j = np.where(found, np.argmax(hit, axis=0), 0)  # not found: (lo, lo) as the scan leaves
     cols = np.arange(lo.size)
