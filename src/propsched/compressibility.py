@@ -258,11 +258,11 @@ def element_mach_state(mach, section: SectionMach, ops=np,
     if model != "prandtl-glauert":
         limit = stall_lift_limit(mach, section.thickness, section.kappa, ops, m=factors.m)
     ref = None
-    if not (ops is np and not np.any(section.mach_ref)):  # Mach-0 tables: nothing to remove
+    if not (ops is np and not np.asarray(section.mach_ref).any()):  # Mach-0: nothing to remove
         ref = mach_factors(section.mach_ref, ops)
     terms = None
-    if ops is np and limit is not None:
-        terms = np.empty((3, *np.broadcast_shapes(np.shape(limit), np.shape(factors.m))))
+    if ops is np and limit is not None:  # (the limit's shape holds m's: it is made of m)
+        terms = np.empty((3, *np.shape(limit)))
         terms[0] = -(THICKNESS_SUCTION * section.thickness)
         terms[1] = -limit
         terms[2] = factors.m - (section.kappa - section.thickness - LOCK_DMACH)

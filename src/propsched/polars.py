@@ -651,7 +651,10 @@ def mix_weights(pos: ReynoldsPosition) -> np.ndarray:
     :func:`lookup` reads them: (..., 4), ordered like the value and ``ln Re`` slope of the
     lower level, then of the upper level, in a row pair of :attr:`TableRows.pairs`."""
     w0, w1, v0, v1 = hermite_weights(pos)
-    return np.stack([w0, v0, w1, v1], axis=-1)
+    out = np.empty((*np.shape(w0), 4))  # filled column by column: cheaper than np.stack
+    for k, w in enumerate((w0, v0, w1, v1)):
+        out[..., k] = w
+    return out
 
 
 def lookup(table: TableRows, offsets, alpha, weights=None):
