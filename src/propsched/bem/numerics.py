@@ -111,7 +111,9 @@ def illinois(f, a, b, fa, fb, *, xtol: float, maxiter: int = 60, until: str = "b
     running = compact or bool(left.any())
     # the scalars as 0-d arrays (cheaper operands than Python floats, the same bits)
     tol, half_tol, half, zero = (np.array(v) for v in (xtol, 0.5 * xtol, 0.5, 0.0))
-    s_fb = np.sign(fbb)  # carried: a step's sign of fb is the previous step's sign of fc
+    # a small problem carries the sign of fb (the previous step's sign of fc); a compacted
+    # one takes it anew (cheaper than compacting it too)
+    s_fb = None if compact else np.sign(fbb)
     for _ in range(maxiter):
         if act.size == 0 or not running:
             break
@@ -119,19 +121,19 @@ def illinois(f, a, b, fa, fb, *, xtol: float, maxiter: int = 60, until: str = "b
             c = bb - fbb * (bb - aa) / (fbb - faa)
         if bracket_mode:
             tiny = np.abs(c - bb) < half_tol  # a bracket end: the minimum step (aa != bb)
-            np.copyto(c, bb + np.copysign(half_tol, aa - bb), where=tiny)
+            c = _put(c, bb + np.copysign(half_tol, aa - bb), tiny, not compact)
         inside = (c - aa) * (c - bb) < zero  # strictly inside (NaN, inf: not); else bisect
-        np.copyto(c, half * (aa + bb), where=~inside)
+        c = _put(c, half * (aa + bb), ~inside, not compact)
         fc = f(c, gi)
-        # illinois_update in place (aa, faa are this loop's own arrays): where fc has the
-        # sign of fbb aa stays and faa is halved, elsewhere bb becomes the retained end
+        # illinois_update on the loop's own arrays: where fc has the sign of fbb aa stays
+        # and faa is halved, elsewhere bb becomes the retained end
         s_fc = np.sign(fc)
-        moved = s_fc != s_fb
+        moved = s_fc != (np.sign(fbb) if compact else s_fb)
         faa *= half
-        np.copyto(aa, bb, where=moved)
-        np.copyto(faa, fbb, where=moved)
+        aa = _put(aa, bb, moved, not compact)
+        faa = _put(faa, fbb, moved, not compact)
         if bracket_mode:
-            np.copyto(aa, c, where=fc == zero)
+            aa = _put(aa, c, fc == zero, not compact)
             stop = np.abs(c - aa) < tol
         else:
             stop = (np.abs(c - xa) < tol) | (fc == zero) | (np.abs(c - aa) < tol)
@@ -152,8 +154,7 @@ def illinois(f, a, b, fa, fb, *, xtol: float, maxiter: int = 60, until: str = "b
                                                     xa[stop])
         done[out] = True
         go = ~stop
-        act, aa, bb, faa, fbb, xa, gi, s_fb = (v[go] for v in (act, aa, bb, faa, fbb, xa, gi,
-                                                                s_fb))
+        act, aa, bb, faa, fbb, xa, gi = (v[go] for v in (act, aa, bb, faa, fbb, xa, gi))
     if not compact:  # maxiter reached: the problems still iterating
         act, aa, bb, faa, fbb, xa = (v[left] for v in (act, aa, bb, faa, fbb, xa))
     a[act], fa[act], b[act], fb[act], x[act] = aa, faa, bb, fbb, xa  # maxiter reached
@@ -161,6 +162,16 @@ def illinois(f, a, b, fa, fb, *, xtol: float, maxiter: int = 60, until: str = "b
         x = np.where(np.abs(fa) < np.abs(fb), a, b)
         return x, np.abs(b - a) < max(xtol, 1e-12) * 10
     return x, done, (a, b, fa, fb)
+
+
+def _put(x, new, where, in_place: bool):
+    """``x`` with ``new`` where ``where``: written into ``x`` (``np.copyto``, cheaper on a
+    small problem's few dozen elements) or a new array (``np.where``, cheaper on large
+    ones, where a masked copy costs ~2x); the same values."""
+    if in_place:
+        np.copyto(x, new, where=where)
+        return x
+    return np.where(where, new, x)
 
 
 def illinois_update(a, fa, b, fb, fc, bracketed=True):
