@@ -100,53 +100,40 @@ def illinois(f, a, b, fa, fb, *, xtol: float, maxiter: int = 60, until: str = "b
     bracket_mode = until == "bracket"
     x = np.where(np.abs(fa) < np.abs(fb), a, b)
     done = np.abs(b - a) < xtol
-    # the iterating problems' state, compacted as problems drop out (written back on exit)
     if compact:
-        act = np.flatnonzero(~done)
-        aa, bb, faa, fbb, xa, gi = a[act], b[act], fa[act], fb[act], x[act], idx[act]
-    else:  # every problem (copies: the same values as gathering them all)
-        act = np.arange(a.size)
-        aa, bb, faa, fbb, xa, gi = a.copy(), b.copy(), fa.copy(), fb.copy(), x.copy(), idx
-    left = ~done  # not compact: the problems still iterating, among all of act
-    running = compact or bool(left.any())
-    # the scalars as 0-d arrays (cheaper operands than Python floats, the same bits)
-    tol, half_tol, half, zero = (np.array(v) for v in (xtol, 0.5 * xtol, 0.5, 0.0))
-    # a small problem carries the sign of fb (the previous step's sign of fc); a compacted
-    # one takes it anew (cheaper than compacting it too)
-    s_fb = None if compact else np.sign(fbb)
+        _illinois_compacted(f, a, b, fa, fb, x, done, idx, xtol, maxiter, bracket_mode)
+    else:
+        _illinois_every(f, a, b, fa, fb, x, done, idx, xtol, maxiter, bracket_mode)
+    if bracket_mode:
+        x = np.where(np.abs(fa) < np.abs(fb), a, b)
+        return x, np.abs(b - a) < max(xtol, 1e-12) * 10
+    return x, done, (a, b, fa, fb)
+
+
+def _illinois_compacted(f, a, b, fa, fb, x, done, idx, xtol, maxiter, bracket_mode):
+    """:func:`illinois`'s iterations with the stopped problems leaving the working arrays
+    (``compact``); writes the final state into ``a, b, fa, fb, x, done``."""
+    # the iterating problems' state, compacted as problems drop out (written back on exit)
+    act = np.flatnonzero(~done)
+    aa, bb, faa, fbb, xa, gi = a[act], b[act], fa[act], fb[act], x[act], idx[act]
     for _ in range(maxiter):
-        if act.size == 0 or not running:
+        if act.size == 0:
             break
         with np.errstate(divide="ignore", invalid="ignore"):
             c = bb - fbb * (bb - aa) / (fbb - faa)
         if bracket_mode:
-            tiny = np.abs(c - bb) < half_tol  # a bracket end: the minimum step (aa != bb)
-            c = _put(c, bb + np.copysign(half_tol, aa - bb), tiny, not compact)
-        inside = (c - aa) * (c - bb) < zero  # strictly inside (NaN, inf: not); else bisect
-        c = _put(c, half * (aa + bb), ~inside, not compact)
+            tiny = np.abs(c - bb) < 0.5 * xtol  # a bracket end: the minimum step (aa != bb)
+            c = np.where(tiny, bb + np.copysign(0.5 * xtol, aa - bb), c)
+        inside = (c - aa) * (c - bb) < 0.0  # strictly inside (NaN, inf: not); else bisect
+        c = np.where(inside, c, 0.5 * (aa + bb))
         fc = f(c, gi)
-        # illinois_update on the loop's own arrays: where fc has the sign of fbb aa stays
-        # and faa is halved, elsewhere bb becomes the retained end
-        s_fc = np.sign(fc)
-        moved = s_fc != (np.sign(fbb) if compact else s_fb)
-        faa *= half
-        aa = _put(aa, bb, moved, not compact)
-        faa = _put(faa, fbb, moved, not compact)
+        aa, faa, _ = illinois_update(aa, faa, bb, fbb, fc)
         if bracket_mode:
-            aa = _put(aa, c, fc == zero, not compact)
-            stop = np.abs(c - aa) < tol
+            aa = np.where(fc == 0, c, aa)
+            stop = np.abs(c - aa) < xtol
         else:
-            stop = (np.abs(c - xa) < tol) | (fc == zero) | (np.abs(c - aa) < tol)
-        bb, fbb, xa, s_fb = c, fc, c, s_fc
-        if not compact:  # act is every problem: masked writes
-            stop &= left
-            if stop.any():
-                for dst, src in ((a, aa), (fa, faa), (b, bb), (fb, fbb), (x, xa)):
-                    np.copyto(dst, src, where=stop)
-                done |= stop
-                left &= ~stop
-                running = bool(left.any())
-            continue
+            stop = (np.abs(c - xa) < xtol) | (fc == 0) | (np.abs(c - aa) < xtol)
+        bb, fbb, xa = c, fc, c
         if not stop.any():
             continue
         out = act[stop]
@@ -155,23 +142,55 @@ def illinois(f, a, b, fa, fb, *, xtol: float, maxiter: int = 60, until: str = "b
         done[out] = True
         go = ~stop
         act, aa, bb, faa, fbb, xa, gi = (v[go] for v in (act, aa, bb, faa, fbb, xa, gi))
-    if not compact:  # maxiter reached: the problems still iterating
-        act, aa, bb, faa, fbb, xa = (v[left] for v in (act, aa, bb, faa, fbb, xa))
     a[act], fa[act], b[act], fb[act], x[act] = aa, faa, bb, fbb, xa  # maxiter reached
-    if bracket_mode:
-        x = np.where(np.abs(fa) < np.abs(fb), a, b)
-        return x, np.abs(b - a) < max(xtol, 1e-12) * 10
-    return x, done, (a, b, fa, fb)
 
 
-def _put(x, new, where, in_place: bool):
-    """``x`` with ``new`` where ``where``: written into ``x`` (``np.copyto``, cheaper on a
-    small problem's few dozen elements) or a new array (``np.where``, cheaper on large
-    ones, where a masked copy costs ~2x); the same values."""
-    if in_place:
-        np.copyto(x, new, where=where)
-        return x
-    return np.where(where, new, x)
+def _illinois_every(f, a, b, fa, fb, x, done, idx, xtol, maxiter, bracket_mode):
+    """:func:`illinois`'s iterations with every problem in every call of ``f`` (not
+    ``compact``: a small problem): the iterates of :func:`_illinois_compacted` with fewer
+    numpy calls: the state updated in place (``np.copyto``, cheaper than ``np.where`` on a
+    few dozen elements, ~2x dearer on large arrays), the sign of ``fb`` carried from the
+    previous step's ``fc``, 0-d array scalars (cheaper operands than Python floats, the
+    same bits); a stopping problem's state is kept by masked writes into ``a, b, fa, fb,
+    x, done``."""
+    aa, bb, faa, fbb, xa = a.copy(), b.copy(), fa.copy(), fb.copy(), x.copy()
+    left = ~done  # the problems still iterating
+    tol, half_tol, half, zero = (np.array(v) for v in (xtol, 0.5 * xtol, 0.5, 0.0))
+    s_fb = np.sign(fbb)
+    running = bool(left.any())
+    for _ in range(maxiter):
+        if not running:
+            break
+        with np.errstate(divide="ignore", invalid="ignore"):
+            c = bb - fbb * (bb - aa) / (fbb - faa)
+        if bracket_mode:
+            tiny = np.abs(c - bb) < half_tol  # a bracket end: the minimum step (aa != bb)
+            np.copyto(c, bb + np.copysign(half_tol, aa - bb), where=tiny)
+        inside = (c - aa) * (c - bb) < zero  # strictly inside (NaN, inf: not); else bisect
+        np.copyto(c, half * (aa + bb), where=~inside)
+        fc = f(c, idx)
+        # illinois_update in place: where fc has the sign of fbb aa stays and faa is
+        # halved, elsewhere bb becomes the retained end
+        s_fc = np.sign(fc)
+        moved = s_fc != s_fb
+        faa *= half
+        np.copyto(aa, bb, where=moved)
+        np.copyto(faa, fbb, where=moved)
+        if bracket_mode:
+            np.copyto(aa, c, where=fc == zero)
+            stop = np.abs(c - aa) < tol
+        else:
+            stop = (np.abs(c - xa) < tol) | (fc == zero) | (np.abs(c - aa) < tol)
+        bb, fbb, xa, s_fb = c, fc, c, s_fc
+        stop &= left
+        if stop.any():
+            for dst, src in ((a, aa), (fa, faa), (b, bb), (fb, fbb), (x, xa)):
+                np.copyto(dst, src, where=stop)
+            done |= stop
+            left &= ~stop
+            running = bool(left.any())
+    for dst, src in ((a, aa), (fa, faa), (b, bb), (fb, fbb), (x, xa)):  # maxiter reached
+        np.copyto(dst, src, where=left)
 
 
 def illinois_update(a, fa, b, fb, fc, bracketed=True):
