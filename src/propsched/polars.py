@@ -46,10 +46,13 @@ from propsched.reynolds import (
 #: Common angle-of-attack grid of every polar [deg].
 ALPHA_GRID_DEG = np.linspace(-60.0, 60.0, 241)
 ALPHA_GRID_RAD = np.radians(ALPHA_GRID_DEG)
-# the grid as Python floats for :func:`lookup` (numpy scalars cost more per operation)
-_ALPHA_FIRST = float(ALPHA_GRID_RAD[0])
-_PER_ALPHA_STEP = 1.0 / float(ALPHA_GRID_RAD[1] - ALPHA_GRID_RAD[0])
-_ALPHA_LAST_CELL = ALPHA_GRID_RAD.size - 1.000001
+# the grid for :func:`lookup` as 0-d arrays (an operation of an array with one skips the
+# conversion of a Python float on every call, a third of its cost on a point's few dozen
+# elements; the same bits)
+_ALPHA_FIRST = np.array(float(ALPHA_GRID_RAD[0]))
+_PER_ALPHA_STEP = np.array(1.0 / float(ALPHA_GRID_RAD[1] - ALPHA_GRID_RAD[0]))
+_ALPHA_LAST_CELL = np.array(ALPHA_GRID_RAD.size - 1.000001)
+_ZERO, _CD_FLOOR = np.array(0.0), np.array(1e-6)
 
 #: transition settings (e^N Ncrit) whose full database ships as package data in
 #: ``propsched/data/`` (:func:`bundled_database_name`): 6 "propeller-like" (free-stream and
@@ -672,7 +675,10 @@ def mix_weights(pos: ReynoldsPosition) -> np.ndarray:
     :func:`lookup` reads them: (..., 4), ordered like the value and ``ln Re`` slope of the
     lower level, then of the upper level, in a row pair of :attr:`TableRows.pairs`."""
     w0, w1, v0, v1 = hermite_weights(pos)
-    return np.stack([w0, v0, w1, v1], axis=-1)
+    out = np.empty((*np.shape(w0), 4))  # filled column by column: cheaper than np.stack
+    for k, w in enumerate((w0, v0, w1, v1)):
+        out[..., k] = w
+    return out
 
 
 def lookup(table: TableRows, offsets, alpha, weights=None):
@@ -686,7 +692,7 @@ def lookup(table: TableRows, offsets, alpha, weights=None):
     and the same Re rule with cubic B-splines in alpha, is
     :class:`propsched.schedule.casadi_polars.SmoothPolars`."""
     x = (np.asarray(alpha) - _ALPHA_FIRST) * _PER_ALPHA_STEP
-    x = np.minimum(np.maximum(x, 0.0), _ALPHA_LAST_CELL)  # np.clip, cheaper on small arrays
+    x = np.minimum(np.maximum(x, _ZERO), _ALPHA_LAST_CELL)  # np.clip, cheaper on small arrays
     i = x.astype(np.intp)
     frac = x - i
     if table.plain is not None:
@@ -702,7 +708,7 @@ def lookup(table: TableRows, offsets, alpha, weights=None):
     # g (..., 16) as (..., 4, 4): (value at j, slope at j, value at j+1, slope at j+1) x
     # (cl, its alpha step, cd, its alpha step); h: the four columns mixed in ln Re
     h = np.einsum("...k,...kc->...c", weights, g.reshape(*g.shape[:-1], 4, 4))
-    return h[..., 0] + frac * h[..., 1], np.maximum(h[..., 2] + frac * h[..., 3], 1e-6)
+    return h[..., 0] + frac * h[..., 1], np.maximum(h[..., 2] + frac * h[..., 3], _CD_FLOOR)
 
 
 class RotorPolar(Protocol):
@@ -815,8 +821,16 @@ class TabulatedPolars:
         already known); a Re-less table returns its (..., 1, n_sections) range."""
         if self.log_re is None or re is None:
             return self.alpha_trusted_min[..., None, :], self.alpha_trusted_max[..., None, :]
-        return level_trusted(self.log_re, self.level_trusted_min[..., None, :, :],
-                             self.level_trusted_max[..., None, :, :], re, pos)
+        lo, hi = _linear_in_levels(locate(self.log_re, re) if pos is None else pos,
+                                   self._trusted_levels)
+        return lo, hi
+
+    @cached_property
+    def _trusted_levels(self) -> np.ndarray:
+        """``level_trusted_min/max`` as :func:`level_trusted` stacks them, (2, ..., 1, S, L),
+        built once (:meth:`trusted_range` of every analysis of the table)."""
+        return np.stack(np.broadcast_arrays(self.level_trusted_min[..., None, :, :],
+                                            self.level_trusted_max[..., None, :, :]))
 
     def element_mach_data(self, shape) -> SectionMach | None:
         """The Mach-correction data of every element of an ``alpha`` array of ``shape``, flat
@@ -945,26 +959,25 @@ def level_values(log_re, levels, re, pos: ReynoldsPosition | None = None):
     arrays as they are."""
     if log_re is None or re is None:
         return list(levels if log_re is None else levels[..., -1])
-    shape = np.broadcast_shapes(np.shape(re), levels.shape[1:-1])
-    return list(_linear_in_levels(locate(log_re, re) if pos is None else pos, levels, shape))
+    return list(_linear_in_levels(locate(log_re, re) if pos is None else pos, levels))
 
 
 def level_trusted(log_re, level_min, level_max, re, pos: ReynoldsPosition | None = None):
     """The trusted range ``(lo, hi)`` at Reynolds numbers ``re`` from per-level ranges
     ``level_min/max`` (..., L) broadcasting against ``re`` (...,): linear in ``ln Re``,
     clamped beyond the levels (``pos``: as in :func:`level_values`)."""
-    shape = np.broadcast_shapes(np.shape(re), level_min.shape[:-1])
     lo, hi = _linear_in_levels(locate(log_re, re) if pos is None else pos,
-                               np.stack(np.broadcast_arrays(level_min, level_max)), shape)
+                               np.stack(np.broadcast_arrays(level_min, level_max)))
     return lo, hi
 
 
-def _linear_in_levels(pos, levels, shape):
+def _linear_in_levels(pos, levels):
     """The k per-level arrays ``levels`` (k, ..., L) at the positions ``pos`` (of
-    :func:`propsched.reynolds.locate`), linear in ``ln Re``: (k, *shape), two gathers for
-    all k (indexing the levels' own rows: nothing of ``shape`` x L is built)."""
+    :func:`propsched.reynolds.locate` of Reynolds numbers ``re``), linear in ``ln Re``:
+    (k, *shape), ``shape`` the broadcast of ``re`` and ``levels`` (...), two gathers for
+    all k (indexing the levels' own rows: nothing of ``shape`` x L is built; the row and
+    level indices broadcast against each other in the gather, no copies of them)."""
     w0, w1 = linear_weights(pos)
     rows = levels.reshape(levels.shape[0], -1, levels.shape[-1])  # (k, rows, L)
-    row = np.broadcast_to(np.arange(rows.shape[1]).reshape(levels.shape[1:-1]), shape)
-    j = np.broadcast_to(pos.j, shape)
-    return w0 * rows[:, row, j] + w1 * rows[:, row, j + 1]
+    row = np.arange(rows.shape[1]).reshape(levels.shape[1:-1])
+    return w0 * rows[:, row, pos.j] + w1 * rows[:, row, pos.j + 1]
