@@ -117,6 +117,20 @@ from propsched.schedule.sections import (
 
 ELASTIC_PENALTY = 10.0  # rho_el, per unit relative thrust shortfall (objective is O(1))
 SUCCESS = ("Solve_Succeeded", "Solved_To_Acceptable_Level")
+#: Ipopt options added for a re-solve started from a previous solution with its multipliers
+#: (:meth:`MissionNLP.solve` given ``lam_g0``: the no-go enumeration's rounds and final solve,
+#: the nearest-edge rule): Ipopt's warm start (Ipopt options reference, "Warm Start") takes
+#: the given point and multipliers, pushed only 1e-9 off their bounds, and starts the barrier
+#: at mu 1e-9 instead of 0.1, so that it does not first walk away from an optimum that only a
+#: few bounds (the new band edges) move. Measured on the reference mission: those solves
+#: 11/9/11/5 -> 8/8/8/2 iterations (multi), 6/6/6/5 -> 4/5/1/2 (three), the same optima to
+#: Ipopt's tolerance.
+WARM_START_OPTIONS = {
+    "ipopt.warm_start_init_point": "yes", "ipopt.mu_init": 1e-9,
+    "ipopt.warm_start_bound_push": 1e-9, "ipopt.warm_start_bound_frac": 1e-9,
+    "ipopt.warm_start_slack_bound_push": 1e-9, "ipopt.warm_start_slack_bound_frac": 1e-9,
+    "ipopt.warm_start_mult_bound_push": 1e-9,
+}
 
 
 @dataclass
@@ -294,7 +308,9 @@ class MissionNLP:
         }
         for k, v in (ipopt_options or {}).items():
             opts[k if "." in k else f"ipopt.{k}"] = v
+        self._opts = opts
         self.solver = ca.nlpsol("mission", "ipopt", self._callbacks["nlp"], opts)
+        self._solver_is_warm = False  # self.solver has WARM_START_OPTIONS (_solver)
 
     # ------------------------------------------------------------------ the block table
     def _blocks(self) -> tuple[list[Block], list[Block]]:
@@ -624,7 +640,7 @@ class MissionNLP:
         buffers, the cached point and the layout's derivative patterns. ``pack``, ``unpack``,
         the bounds and the layout's lookup keep working; a later solve or evaluation raises
         an :class:`InternalError` (build a new NLP instead)."""
-        self.solver = self._callbacks = None
+        self.solver = self._callbacks = self._opts = None
         self._val = self._jac = self._hes = None
         self._z = self._q = self._data = self._w = None
         self._cache = self._cache_key = None
@@ -660,8 +676,26 @@ class MissionNLP:
         collective-offset bounds ``pitch_bounds`` [rad]."""
         return self.layout.x_bounds(rpm_lb=rpm_lb, rpm_ub=rpm_ub, pitch_bounds=pitch_bounds)
 
+    def _solver(self, warm: bool):
+        """The Ipopt solver with the options, and (``warm``) :data:`WARM_START_OPTIONS` on
+        top. CasADi fixes a solver's options when it is created, so a change of kind builds
+        the other solver (a few ms: the callbacks and patterns are shared) in place of this
+        one: one solver at a time, as each keeps its KKT structures and MUMPS factors between
+        solves (measured, 1 030 steps: two solvers held at once raised the peak RSS
+        361 -> 397 MB)."""
+        if warm != self._solver_is_warm:
+            import casadi as ca
+
+            self.solver = None  # freed before the other is built
+            self.solver = ca.nlpsol("mission_warm" if warm else "mission", "ipopt",
+                                    self._callbacks["nlp"],
+                                    {**self._opts, **WARM_START_OPTIONS} if warm else self._opts)
+            self._solver_is_warm = warm
+        return self.solver
+
     def solve(self, x0, lbx, ubx, lbg, ubg, lam_g0=None, lam_x0=None) -> NLPSolution:
-        """One Ipopt solve from ``x0`` (optionally warm-started multipliers).
+        """One Ipopt solve from ``x0``; given multipliers ``lam_g0`` (and ``lam_x0``), a warm
+        start (:data:`WARM_START_OPTIONS`).
 
         An exception inside a callback is re-raised after the solve
         (:class:`propsched.errors.InternalError`, or ``KeyboardInterrupt`` as itself); with
@@ -688,11 +722,12 @@ class MissionNLP:
             args["lam_g0"] = lam_g0
         if lam_x0 is not None:
             args["lam_x0"] = lam_x0
+        solver = self._solver(lam_g0 is not None)
         t0 = time.perf_counter()
         self._errors.clear()
         with ctrl_c_recorded() as interrupted:
             try:
-                sol = self.solver(**args)
+                sol = solver(**args)
             except RuntimeError as exc:
                 self._errors.reraise()
                 raise InternalError(f"CasADi failed in the mission NLP: "
@@ -701,7 +736,7 @@ class MissionNLP:
         if interrupted():  # CasADi swallowed the Ctrl-C (see ctrl_c_recorded)
             raise KeyboardInterrupt
         wall = time.perf_counter() - t0
-        stats = self.solver.stats()
+        stats = solver.stats()
         status = str(stats.get("return_status", "unknown"))
         x = np.asarray(sol["x"]).ravel()
         out = self.solution(x, np.asarray(sol["lam_g"]).ravel(), np.asarray(sol["lam_x"]).ravel(),

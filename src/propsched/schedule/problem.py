@@ -239,9 +239,11 @@ class ModeProblem:
         """Solve with the given rpm-variable bounds (intersected with the limits).
 
         The first attempt starts from ``x0``, else from ``warm`` (a previous solution, see
-        :meth:`restart_near`), else from :meth:`start`. If Ipopt fails it is retried from the
-        other trim starts (``START_FRACTIONS``); if every attempt fails, a :class:`UserError`
-        reports Ipopt's status (or, with ``must_succeed=False``, the last attempt is returned).
+        :meth:`restart_near`, with its multipliers: Ipopt's warm start,
+        :data:`~propsched.schedule.nlp.WARM_START_OPTIONS`), else from :meth:`start`. If
+        Ipopt fails it is retried from the other trim starts (``START_FRACTIONS``); if every
+        attempt fails, a :class:`UserError` reports Ipopt's status (or, with
+        ``must_succeed=False``, the last attempt is returned).
         With ``infeasible_ok``, a locally infeasible problem (possible only through the rate
         limits: the thrust is elastic) is returned at once, status ``Infeasible_Problem_Detected``.
         """
@@ -265,7 +267,10 @@ class ModeProblem:
             # the heap's free pages back to the system, if the run configured it: the numpy
             # trims before a solve leave freed blocks resident, Ipopt's memory comes on top
             runtime.release_free_memory()
-            sol = self.nlp.solve(start, lbx, ubx, self.lbg, self.ubg)
+            # from a previous solution: its multipliers too (Ipopt's warm start)
+            lam = ({"lam_g0": warm.lam_g, "lam_x0": warm.lam_x}
+                   if how == "previous solution" else {})
+            sol = self.nlp.solve(start, lbx, ubx, self.lbg, self.ubg, **lam)
             n_attempts += 1
             self.n_solves += 1
             self.solve_log.append({"label": label, "start": how, "status": sol.status,
