@@ -113,14 +113,20 @@ def retrim(rotor, mission, rpm, pitch0, rtol: float = 1e-9, first=None):
 
 
 def evaluate(problem, sol, sides=None, rpm=None, pitch0=None,
-             at_nlp: StepTable | None = None, source=None) -> StepTable:
+             at_nlp: StepTable | None = None, source=None, known_rows=()) -> StepTable:
     """Exact numpy BEM at the NLP solution ``sol`` of ``problem`` (a ModeProblem), or at the
     per-step ``rpm`` (with the pitch re-trimmed from ``pitch0``) that the exact-BEM polish
     (:mod:`propsched.schedule.polish`) found from it; the ``nlp_*`` and
     ``power_at_nlp_pitch`` fields always describe the NLP's own solution (taken from
     ``at_nlp``, this function's table at ``sol``, when given). ``source``: per step, where
-    the row came from (default ``nlp``)."""
+    the row came from (default ``nlp``). With ``at_nlp``, the steps whose ``rpm`` and
+    ``pitch0`` are the NLP's own, or those of a table of ``known_rows`` (``(rpm, pitch0,
+    table)`` triples: earlier tables of the same problem and the inputs they were evaluated
+    at), are taken from it, not analysed and re-trimmed again (:func:`_known_rows`)."""
     m = problem.mission
+    if at_nlp is not None and rpm is not None and pitch0 is not None:
+        return _known_rows(problem, sol, sides, np.asarray(rpm, dtype=float),
+                           np.asarray(pitch0, dtype=float), at_nlp, source, known_rows)
     at_sol = None if at_nlp is not None else analyze(
         problem.rotor, Operating.flight(m.velocity_mps, sol.rpm, m.altitude_m),
         sol.pitch[None, :])
@@ -139,6 +145,56 @@ def evaluate(problem, sol, sides=None, rpm=None, pitch0=None,
         nlp_pitch=sol.pitch.copy(), power_at_nlp_pitch=same_power.copy(),
         nlp_rpm=sol.rpm.copy(), trim_converged=trimmed,
         source=list(source) if source is not None else ["nlp"] * m.n_steps)
+
+
+#: the StepTable fields of the exact BEM at a step's rpm and re-trimmed pitch
+_EXACT_FIELDS = ("rpm", "pitch", "beta75", "thrust", "power", "torque", "CT", "CP", "J", "eta",
+                 "tip_mach", "status", "alpha_trusted", "trim_converged")
+
+
+def _known_rows(problem, sol, sides, rpm, pitch0, at_nlp: StepTable, source,
+                known_rows=()) -> StepTable:
+    """:func:`evaluate` at ``rpm`` with the pitch re-trimmed from ``pitch0`` (e.g. a polished
+    schedule), given ``at_nlp``, its table at ``sol``, and ``known_rows``: a step whose
+    ``rpm`` and ``pitch0`` are exactly the NLP's (``sol.rpm``, ``sol.pitch``: the polish left
+    it where it was), or exactly those a table of ``known_rows`` was evaluated at (e.g. a
+    variable the polish took from an earlier polish), gets that table's row: the same
+    analysis from the same guess followed by the same re-trim (each step's :func:`retrim` is
+    element by element independent of the others). Only the other steps are analysed and
+    re-trimmed."""
+    m = problem.mission
+    out = {name: np.array(getattr(at_nlp, name)) for name in _EXACT_FIELDS}
+    todo = np.ones(rpm.size, dtype=bool)
+    for rpm_k, pitch_k, table in ((sol.rpm, sol.pitch, at_nlp), *known_rows):
+        hit = todo & (rpm == rpm_k) & (pitch0 == pitch_k)
+        for name in _EXACT_FIELDS:
+            out[name][hit] = getattr(table, name)[hit]
+        todo &= ~hit
+    rows = np.flatnonzero(todo)
+    if rows.size:
+        sub = _Steps(m.velocity_mps[rows], m.altitude_m[rows], m.thrust_N[rows])
+        pitch, res, trimmed = retrim(problem.rotor, sub, rpm[rows], pitch0[rows])
+        out["rpm"][rows], out["pitch"][rows] = rpm[rows], pitch
+        out["beta75"][rows] = pitch + problem.twist75
+        for name in ("thrust", "power", "torque", "CT", "CP", "J", "eta", "tip_mach", "status"):
+            out[name][rows] = getattr(res, name)[0]
+        out["alpha_trusted"][rows] = res.alpha_trusted[0].all(axis=-1)
+        out["trim_converged"][rows] = trimmed
+    side_var = sides if sides is not None else ["free"] * problem.n_var
+    return StepTable(**out, nogo_side=[side_var[k] for k in problem.var_of_step],
+                     nlp_power=sol.power.copy(), nlp_pitch=sol.pitch.copy(),
+                     power_at_nlp_pitch=at_nlp.power_at_nlp_pitch.copy(),
+                     nlp_rpm=sol.rpm.copy(),
+                     source=list(source) if source is not None else ["nlp"] * m.n_steps)
+
+
+@dataclass
+class _Steps:
+    """The flight conditions of some steps of a mission, as :func:`retrim` reads them."""
+
+    velocity_mps: np.ndarray
+    altitude_m: np.ndarray
+    thrust_N: np.ndarray
 
 
 def fixed_table(rotor, mission, rpm, pitch0, twist75_rad: float, reachable) -> StepTable:

@@ -143,6 +143,9 @@ class Polished:
     table: export.StepTable
     polish: exact_polish.PolishResult
     sides: list[str] | None
+    #: (N,) the pitch guess ``table`` was re-trimmed from (with ``table.rpm``, the inputs of
+    #: its exact BEM: :func:`propsched.schedule.export.evaluate`'s ``known_rows``)
+    pitch0: np.ndarray | None = None
 
 
 @dataclass
@@ -276,13 +279,13 @@ def polish(built: Built, relaxed: Relaxed, enforced: Enforced) -> ModeOutcome:
     final = free
     if bands:
         final = _polish_solution(built, enforced.solution, enforced.source, enforced.sides,
-                                 bands=bands, branch=enforced.branch, reuse=free.polish,
+                                 bands=bands, branch=enforced.branch, reuse=free,
                                  known=free if enforced.solution is relaxed.solution else None)
     t_near = None
     if enforced.nearest is not None:  # the paper's rule: rpm pinned at the edge, the others
         pinned = np.flatnonzero(band_index(relaxed.solution.rpm_var, bands) >= 0)  # polished
         t_near = _polish_solution(built, enforced.nearest, enforced.source, pinned=pinned,
-                                  reuse=final.polish, bands=bands).table
+                                  reuse=final, bands=bands).table
     relaxed_sol = relaxed.solution
     if bands and _cost(problem, final.table) < _cost(problem, free.table):
         # the band-enforced schedule is feasible for the relaxed problem: a relaxed optimum
@@ -715,29 +718,34 @@ def _start_from_rivals(multi: ModeOutcome, rivals) -> tuple[np.ndarray, np.ndarr
 
 
 def _polish_solution(built: Built, sol: NLPSolution, source: list[str], sides=None, *,
-                     pinned=None, branch: BranchResult | None = None, reuse=None,
-                     known: Polished | None = None, bands=()) -> Polished:
+                     pinned=None, branch: BranchResult | None = None,
+                     reuse: Polished | None = None, known: Polished | None = None,
+                     bands=()) -> Polished:
     """The exact-BEM tables of ``sol`` before and after the rpm polish; the rows whose rpm it
     moves get ``+polish`` on their ``source``. The polish keeps every rpm variable on its side
     of every band of ``bands``, except that with a ``branch`` result the other side of each band the
     enumeration decided is polished too and taken where its exact energy is lower
     (:func:`~propsched.schedule.polish.side_check`; ``sides`` then follow); ``pinned``
     variables stay at the NLP's rpm; it is skipped with rate limits
-    (:data:`COUPLED_NO_POLISH`). ``reuse``: an earlier polish of the problem whose variables
-    are kept where the NLP left them where they were (:func:`~propsched.schedule.polish.
-    polish`). ``known``: the stage's result for the same solution ``sol`` without bands,
-    every variable free of them (no relaxed rpm inside a band); its tables are returned again
-    where the polish ends at the same rpm and pitch (the exact BEM would only repeat them; a
-    side moved across a band moves the rpm)."""
+    (:data:`COUPLED_NO_POLISH`). ``reuse``: an earlier stage of the problem whose polished
+    variables are kept where the NLP left them where they were (:func:`~propsched.schedule.
+    polish.polish`), and whose table rows are kept where the polish asks for the same rpm and
+    pitch guess (:func:`~propsched.schedule.export.evaluate`'s ``known_rows``). ``known``:
+    the stage's result for the same solution ``sol`` without bands, every variable free of
+    them (no relaxed rpm inside a band); its tables are returned again where the polish ends
+    at the same rpm and pitch (the exact BEM would only repeat them; a side moved across a
+    band moves the rpm)."""
     problem = built.problem
     t_nlp = known.table_nlp if known is not None else export.evaluate(problem, sol, sides,
                                                                       source=source)
     if built.inputs.limits.coupled:
-        return Polished(t_nlp, t_nlp, exact_polish.skipped(sol, COUPLED_NO_POLISH), sides)
+        return Polished(t_nlp, t_nlp, exact_polish.skipped(sol, COUPLED_NO_POLISH), sides,
+                        sol.pitch)
     lo, hi = exact_polish.allowed_segments(problem, sol.rpm_var, bands)
     if pinned is not None and len(pinned):
         lo[pinned] = hi[pinned] = sol.rpm_var[pinned]
-    pol = exact_polish.polish(problem, sol, lo, hi, reuse=reuse)
+    pol = exact_polish.polish(problem, sol, lo, hi,
+                              reuse=reuse.polish if reuse is not None else None)
     if branch is not None and bands:
         pol = exact_polish.side_check(problem, sol, pol, bands, branch.band_of_var)
         if np.any(pol.side_changed):
@@ -746,14 +754,17 @@ def _polish_solution(built: Built, sol: NLPSolution, source: list[str], sides=No
                 b = bands[pol.side_band[k]]
                 sides[k] = "below" if pol.rpm_var[k] <= b.rpm_min + 1e-3 else "above"
     if not pol.applied:
-        return Polished(t_nlp, t_nlp, pol, sides)
+        return Polished(t_nlp, t_nlp, pol, sides, sol.pitch)
     if (known is not None and np.array_equal(pol.rpm, known.polish.rpm)
             and np.array_equal(pol.pitch, known.polish.pitch)):
-        return Polished(t_nlp, known.table, pol, sides)
+        return Polished(t_nlp, known.table, pol, sides, pol.pitch)
     moved = pol.rpm != sol.rpm
+    earlier = (() if reuse is None or reuse.pitch0 is None
+               else ((reuse.table.rpm, reuse.pitch0, reuse.table),))
     return Polished(t_nlp, export.evaluate(
         problem, sol, sides, rpm=pol.rpm, pitch0=pol.pitch, at_nlp=t_nlp,
-        source=[s + POLISH if moved[i] else s for i, s in enumerate(source)]), pol, sides)
+        source=[s + POLISH if moved[i] else s for i, s in enumerate(source)],
+        known_rows=earlier), pol, sides, pol.pitch)
 
 
 def _infeasible(mode: str, exc: UserError) -> dict:
