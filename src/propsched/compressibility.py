@@ -327,6 +327,21 @@ def compressible_at(cl_ref, cd_ref, state: ElementMach, ops=np, smoothing: float
     return cl, cd - wave_drag(section.mach_ref, crit_ref, ops, state.ref.m)
 
 
+def correction_of(state: ElementMach, model: str = "karman-tsien"):
+    """``(cl_ref, cd_ref, stall) -> (cl, cd)``: :func:`compressible_at` (numpy, no
+    smoothing) of the elements of ``state`` bound once, its choice of expressions made
+    here rather than on every call (the BEM inflow solve evaluates it ~10 times per
+    element)."""
+    if state.terms is not None and model == "karman-tsien":
+        return lambda cl_ref, cd_ref, stall: _karman_tsien_numpy(cl_ref, cd_ref, state, stall)
+    return lambda cl_ref, cd_ref, stall: compressible_at(cl_ref, cd_ref, state, model=model,
+                                                         stall=stall)
+
+
+#: arrays of at most this many elements: :func:`_karman_tsien_numpy` first checks whether a
+#: part of its work changes nothing (one cheap comparison, worth it when a numpy call costs
+#: its fixed overhead rather than its size)
+SKIP_CHECK_MAX = 1024
 #: constants of :func:`_karman_tsien_numpy` as 0-d arrays: an operation of an array with a
 #: 0-d array skips the conversion of a Python float on every call (the same values, the
 #: same bits; a third cheaper on a point's few dozen elements)
@@ -347,13 +362,21 @@ def _karman_tsien_numpy(cl_ref, cd_ref, state: ElementMach, stall):
             - upper / np.maximum(f.beta + f.kt_half * upper, f.beta_half) - cl_ref)
     alpha, a_min, a_max, cl_min, cl_max = stall
     beyond = np.fmax(a_min - alpha, alpha - a_max)  # attached_weight
-    rise *= _ONE - np.fmin(np.fmax(beyond, _ZERO) / _FADE, _ONE)
+    # the weight is exactly 1 where beyond <= 0 or NaN: skipped on a few elements when it
+    # is 1 everywhere (about half the calls of a point's inflow solve; the same bits)
+    small = beyond.size <= SKIP_CHECK_MAX
+    if not small or np.count_nonzero(beyond > _ZERO):
+        rise *= _ONE - np.fmin(np.fmax(beyond, _ZERO) / _FADE, _ONE)
     lo = np.maximum(lo, np.minimum(cl_min, cl_ref))
     hi = np.minimum(state.limit, np.maximum(cl_max, cl_ref))
     cl = np.minimum(np.maximum(cl_ref + rise, lo), hi)
-    excess = np.maximum(excess0 + _TENTH * np.abs(cl), _ZERO)  # m - M_crit (Korn), Lock's law
-    excess *= excess
-    cd = cd_ref + _LOCK * (excess * excess)
+    excess = excess0 + _TENTH * np.abs(cl)  # m - M_crit (Korn), Lock's law beyond 0
+    if small and np.count_nonzero(excess <= _ZERO) == excess.size:
+        cd = cd_ref  # no wave drag anywhere: cd_ref + 0 (most calls of a point's solve)
+    else:
+        excess = np.maximum(excess, _ZERO)
+        excess *= excess
+        cd = cd_ref + _LOCK * (excess * excess)
     if state.ref is None:  # Mach-0 tables: no wave drag to remove
         return cl, cd
     section = state.section

@@ -664,6 +664,12 @@ class TableRows:
         return np.lib.stride_tricks.as_strided(rows, shape=(n - 1, 2 * width),
                                                strides=rows.strides, writeable=False)
 
+    @cached_property
+    def level_step(self) -> np.ndarray:
+        """:attr:`n_levels` as a 0-d index array (a cheaper operand of :func:`lookup`'s row
+        arithmetic than a Python int; the same values)."""
+        return np.array(self.n_levels, dtype=np.intp)
+
     @classmethod
     def pack(cls, cl: np.ndarray, cd: np.ndarray, log_re: np.ndarray | None) -> TableRows:
         return cls(packed=_pack_rows(cl, cd, log_re),
@@ -704,7 +710,7 @@ def lookup(table: TableRows, offsets, alpha, weights=None):
     if weights is None:
         g = np.take(rows, offsets + i, axis=0)
         return g[..., 0] + frac * g[..., 1], g[..., 2] + frac * g[..., 3]
-    g = table.pairs[offsets + i * table.n_levels]  # levels j and j + 1 (np.take would copy)
+    g = table.pairs[offsets + i * table.level_step]  # levels j, j + 1 (np.take would copy)
     # g (..., 16) as (..., 4, 4): (value at j, slope at j, value at j+1, slope at j+1) x
     # (cl, its alpha step, cd, its alpha step); h: the four columns mixed in ln Re
     h = np.einsum("...k,...kc->...c", weights, g.reshape(*g.shape[:-1], 4, 4))
@@ -798,6 +804,26 @@ class TabulatedPolars:
         ``pos``: :func:`~propsched.reynolds.locate` of ``re`` when already known."""
         return level_values(self.log_re, self.stall[..., None, :, :] if self.log_re is not None
                             else self.stall[..., None, :], re, pos)
+
+    def stall_and_trusted(self, re, pos: ReynoldsPosition):
+        """``(stall_data(re, pos), trusted_range(re, pos))`` of a Reynolds-dependent table
+        (the same values): both level sets mixed in one gather where their layouts agree
+        (the BEM's set-up of one point needs both)."""
+        levels = self._stall_trusted_levels
+        if levels is None:
+            return self.stall_data(re, pos), self.trusted_range(re, pos)
+        rows = _linear_in_levels(pos, levels)
+        return list(rows[:-2]), (rows[-2], rows[-1])
+
+    @cached_property
+    def _stall_trusted_levels(self) -> np.ndarray | None:
+        """The stall data's levels of :meth:`stall_data` followed by :attr:`_trusted_levels`
+        ((6, ..., 1, S, L), built once), or None where their shapes differ."""
+        stall = self.stall[..., None, :, :]
+        trusted = self._trusted_levels
+        if stall.shape[1:] != trusted.shape[1:]:
+            return None
+        return np.concatenate([stall, trusted])
 
     def element_offsets(self, shape) -> np.ndarray:
         """Flat table offsets of every element of an ``alpha`` array of ``shape`` (for

@@ -52,7 +52,9 @@ class ElementGeometry:
     Prandtl exponents (computed once per element by a solver that evaluates it many times),
     and the exponents' factors ``-B/2 (R - r) / r`` and ``-B/2 (r - R_hub) / R_hub`` (the
     exponents are these over ``|sin phi|``; the numpy evaluation of :func:`prandtl_factor`
-    uses them; with them ``tip`` and ``hub`` may be None)."""
+    uses them; with them ``tip`` and ``hub`` may be None). ``exponents_nonpositive``: the
+    caller has checked that every exponent factor is <= 0 (elements between hub and tip), so
+    that the floor of the exponents at 0 changes nothing and is skipped."""
 
     r: object
     r_hub: object
@@ -61,6 +63,7 @@ class ElementGeometry:
     hub: object
     tip_exponent: object = None
     hub_exponent: object = None
+    exponents_nonpositive: bool = False
 
 
 def element_geometry(r, chord, blades, r_tip, r_hub) -> ElementGeometry:
@@ -111,7 +114,10 @@ def _prandtl_numpy(g: ElementGeometry, sphi, loss: LossModel):
     factor = None
     for on, exponent in ((loss.tip, g.tip_exponent), (loss.hub, g.hub_exponent)):
         if on:  # 2/pi acos(exp(-f)), f = B/2 (..) / (.. |sin phi|) floored at 0
-            part = np.arccos(np.exp(np.minimum(exponent * inv, _ZERO)))
+            scaled = exponent * inv  # (<= 0 or NaN already where every factor is <= 0)
+            if not g.exponents_nonpositive:
+                scaled = np.minimum(scaled, _ZERO)
+            part = np.arccos(np.exp(scaled))
             factor = part if factor is None else factor * part
     return np.maximum(_PRANDTL_SCALE[bool(loss.tip and loss.hub)] * factor, _F_FLOOR)
 

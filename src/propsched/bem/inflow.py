@@ -13,6 +13,7 @@ import copy
 import math
 import weakref
 from dataclasses import dataclass
+from functools import lru_cache
 
 import numpy as np
 
@@ -38,7 +39,7 @@ from propsched.bem.types import (
     Rotor,
     case_status,
 )
-from propsched.compressibility import compressible_at, element_mach_state, mach_in_range
+from propsched.compressibility import correction_of, element_mach_state, mach_in_range
 from propsched.reynolds import element_reynolds, locate
 
 PHI_EPS = 1e-6
@@ -87,13 +88,16 @@ class RotorElements:
     """The operating-point independent data of a rotor's blade elements laid out flat for
     an element array of one shape (:class:`ElementResidual`): the :class:`ElementGeometry`
     rows (r, r_hub, sigma, tip_exponent, hub_exponent) (5, n), the chords (n,), and for
-    tabulated polars the table offsets and Mach-correction data of every element."""
+    tabulated polars the table offsets and Mach-correction data of every element;
+    ``nonpositive``: every Prandtl exponent factor is <= 0
+    (:attr:`~propsched.bem.equations.ElementGeometry.exponents_nonpositive`)."""
 
     rotor: weakref.ref
     geometry: np.ndarray
     chord: np.ndarray
     offsets: np.ndarray | None
     mach_data: object
+    nonpositive: bool = False
 
 
 #: (id(rotor), shape) -> RotorElements of the last few rotors (:func:`rotor_elements`)
@@ -122,7 +126,7 @@ def rotor_elements(rotor: Rotor, shape) -> RotorElements:
         offsets = pol.element_offsets(shape)
         mach_data = pol.element_mach_data(shape)
     found = RotorElements(weakref.ref(rotor), geometry, _flat(rotor.chord, shape), offsets,
-                          mach_data)
+                          mach_data, bool(np.all(geometry[3:5] <= 0.0)))
     if geometry.shape[1] > SMALL_PROBLEM:
         return found
     _ROTOR_ELEMENTS.pop(key, None)
@@ -148,7 +152,7 @@ class ElementResidual:
 
     def __init__(self, rotor: Rotor, op: Operating, theta, loss: LossModel):
         v, w = op.velocity[..., None], op.omega[..., None]
-        self.shape = np.broadcast_shapes(np.shape(theta), rotor.r.shape, v.shape)
+        self.shape = broadcast_shape(np.shape(theta), rotor.r.shape, v.shape)
         self.size = math.prod(self.shape)
         self.loss = loss
         self.rotor, self.op = rotor, op
@@ -156,6 +160,7 @@ class ElementResidual:
         shape, n = self.shape, self.size
         const = rotor_elements(rotor, shape)
         self._chord = const.chord
+        self._nonpositive = const.nonpositive
 
         # per-element inputs (phi-independent factors computed once) packed as rows of one
         # array: one gather per evaluation; rows (theta, r, r_hub, sigma, tip and hub
@@ -191,12 +196,16 @@ class ElementResidual:
                                                               offsets=const.offsets)
         # Mach-corrected polars: the (phi-independent) element Mach numbers, computed once,
         # and the trusted range that bounds the attached-flow lift correction
-        self._mach = self._mach_data = None
+        self._mach = self._mach_data = self._trusted = None
         if section_mach:
             self._mach = speed / _flat(op.speed_of_sound[..., None], shape)
             if self._table is not None:
                 self._mach_data = const.mach_data
-                stall = self._table.stall_data(*self._shaped_reynolds())
+                re, pos = self._shaped_reynolds()
+                if pos is None:
+                    stall = self._table.stall_data(re)
+                else:  # with the trusted range at the same Re (of trusted_range) at once
+                    stall, self._trusted = self._table.stall_and_trusted(re, pos)
                 self._stall = np.empty((len(stall), n))
                 for row, x in zip(self._stall, stall, strict=True):
                     row.reshape(shape)[...] = x
@@ -208,7 +217,7 @@ class ElementResidual:
         # all elements and their geometry, built once instead of on every call
         self._polar_every = self.polar(self._every)
         self._rows_every = tuple(packed)
-        self._geometry_every = _packed_geometry(self._rows_every)
+        self._geometry_every = _packed_geometry(self._rows_every, self._nonpositive)
 
     def at_theta(self, theta) -> ElementResidual:
         """This residual at other blade angles ``theta`` (same shape): the angle-independent
@@ -219,7 +228,7 @@ class ElementResidual:
         other._packed = self._packed.copy()
         other._packed[0].reshape(self.shape)[...] = theta
         other._rows_every = tuple(other._packed)
-        other._geometry_every = _packed_geometry(other._rows_every)
+        other._geometry_every = _packed_geometry(other._rows_every, self._nonpositive)
         return other
 
     def polar(self, idx):
@@ -234,10 +243,9 @@ class ElementResidual:
             if self._mach_data is None:
                 return base
             state = self._mach_state if everything else self._mach_state.take(idx)
-            stall = self._stall if everything else self._stall[:, idx]
-            model = self._model
-            return lambda alpha: compressible_at(*base(alpha), state, model=model,
-                                                 stall=(alpha, *stall))
+            stall = tuple(self._stall if everything else self._stall[:, idx])  # rows once
+            correct = correction_of(state, self._model)
+            return lambda alpha: correct(*base(alpha), (alpha, *stall))
 
         def whole(alpha):  # alpha (..., len(idx)): leading axes for several trial angles
             lead = np.shape(alpha)[:-1]
@@ -271,7 +279,7 @@ class ElementResidual:
         else:
             inputs = self._inputs(idx)
             theta, r, _, _, _, _, v, w, lam = inputs
-            polar, geometry = self.polar(idx), _packed_geometry(inputs)
+            polar, geometry = self.polar(idx), _packed_geometry(inputs, self._nonpositive)
         st = element_state(phi, theta=theta, polar=polar, loss=self.loss, geometry=geometry)
         return st.sphi * state_residual(st, r=r, velocity=v, omega=w, lam=lam)
 
@@ -325,6 +333,8 @@ class ElementResidual:
         numbers (:meth:`propsched.polars.RotorPolar.trusted_range`; a polar without it: its
         ``alpha_trusted_min/max``)."""
         pol = self.rotor.polars
+        if self._trusted is not None:
+            return self._trusted
         if getattr(pol, "trusted_range", None) is None:
             return pol.alpha_trusted_min[:, None, :], pol.alpha_trusted_max[:, None, :]
         re, pos = self._shaped_reynolds()
@@ -342,11 +352,19 @@ class ElementResidual:
         return locate(self.rotor.polars.log_re, self._re).in_range.reshape(self.shape)
 
 
-def _packed_geometry(packed) -> ElementGeometry:
+@lru_cache(maxsize=64)
+def broadcast_shape(*shapes) -> tuple:
+    """``np.broadcast_shapes(*shapes)``, kept for the few shapes a process meets (it costs
+    a few microseconds, a noticeable part of the set-up of one point's solve)."""
+    return np.broadcast_shapes(*shapes)
+
+
+def _packed_geometry(packed, nonpositive: bool = False) -> ElementGeometry:
     """The :class:`ElementGeometry` of the rows (r, r_hub, sigma, tip and hub exponent
-    factors) of :class:`ElementResidual`'s packed inputs."""
+    factors) of :class:`ElementResidual`'s packed inputs (``nonpositive``: of
+    :class:`RotorElements`)."""
     _, r, r_hub, sigma, tip_e, hub_e = packed[:6]
-    return ElementGeometry(r, r_hub, sigma, None, None, tip_e, hub_e)
+    return ElementGeometry(r, r_hub, sigma, None, None, tip_e, hub_e, nonpositive)
 
 
 def _flat(x, shape) -> np.ndarray:
@@ -371,13 +389,13 @@ def solve_elements(f: ElementResidual, idx, xtol: float = PHI_XTOL):
     n = idx.size
     a, b = np.zeros(n), np.zeros(n)
     fa, fb = np.zeros(n), np.zeros(n)
-    region = np.full(n, -1, dtype=np.int8)
+    region = _filled(-1, n, np.int8)
     todo = np.arange(n)
     for k, (lo, hi) in enumerate(REGIONS):
         if todo.size == 0:
             break
-        ak, bk, fak, fbk, found = first_bracket(f, np.full(todo.size, lo),
-                                                np.full(todo.size, hi), N_SCAN, idx[todo],
+        ak, bk, fak, fbk, found = first_bracket(f, _filled(lo, todo.size),
+                                                _filled(hi, todo.size), N_SCAN, idx[todo],
                                                 at_once=todo.size <= SMALL_PROBLEM)
         if k == 0 and found.all():  # the usual case: every element in the propeller region
             a, b, fa, fb = ak, bk, fak, fbk
@@ -503,8 +521,8 @@ def analyze(rotor: Rotor, op: Operating, pitch=0.0, loss: LossModel = LossModel(
     """BEM analysis at collective pitch offset ``pitch`` [rad] (scalar or (D|1, P)); a large
     batch of points runs in blocks on threads (:mod:`propsched.bem.blocks`)."""
     pitch = np.broadcast_to(np.asarray(pitch, dtype=float),
-                            np.broadcast_shapes(np.shape(pitch), op.velocity.shape,
-                                                (*rotor.r.shape[:1], 1)))
+                            broadcast_shape(np.shape(pitch), op.velocity.shape,
+                                            (*rotor.r.shape[:1], 1)))
     # one point is never split (point_blocks would say so after reading the thread count)
     blocks = pitch.shape[1] > 1 and point_blocks(pitch.shape[1],
                                                  pitch.shape[0] * rotor.r.shape[-1])
@@ -520,7 +538,7 @@ def analysis_of(f: ElementResidual, rotor: Rotor, op: Operating, pitch) -> BEMRe
     """:func:`analyze` of one block on a ready residual ``f`` of ``rotor`` and ``op`` at the
     blade angles ``rotor.twist + pitch[..., None]`` (e.g. :meth:`ElementResidual.at_theta`
     of the previous pitch's residual): the cold search and refinement of every element."""
-    phi, conv, region = (x.reshape(f.shape) for x in solve_elements(f, np.arange(f.size)))
+    phi, conv, region = (x.reshape(f.shape) for x in solve_elements(f, f._every))
     s = f.loads(phi)  # the loads on the element polars the solve used
     thrust = np.sum(s.dT_dr * rotor.dr, axis=-1)
     torque = np.sum(s.dQ_dr * rotor.dr, axis=-1)

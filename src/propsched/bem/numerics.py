@@ -163,11 +163,15 @@ def _illinois_every(f, a, b, fa, fb, x, done, idx, xtol, maxiter, bracket_mode):
             break
         with np.errstate(divide="ignore", invalid="ignore"):
             c = bb - fbb * (bb - aa) / (fbb - faa)
+        # (each correction only where some problem needs it: the same iterates, fewer
+        # numpy calls on most steps)
         if bracket_mode:
             tiny = np.abs(c - bb) < half_tol  # a bracket end: the minimum step (aa != bb)
-            np.copyto(c, bb + np.copysign(half_tol, aa - bb), where=tiny)
+            if np.count_nonzero(tiny):
+                np.copyto(c, bb + np.copysign(half_tol, aa - bb), where=tiny)
         inside = (c - aa) * (c - bb) < zero  # strictly inside (NaN, inf: not); else bisect
-        np.copyto(c, half * (aa + bb), where=~inside)
+        if np.count_nonzero(inside) < inside.size:
+            np.copyto(c, half * (aa + bb), where=~inside)
         fc = f(c, idx)
         # illinois_update in place: where fc has the sign of fbb aa stays and faa is
         # halved, elsewhere bb becomes the retained end
@@ -177,18 +181,20 @@ def _illinois_every(f, a, b, fa, fb, x, done, idx, xtol, maxiter, bracket_mode):
         np.copyto(aa, bb, where=moved)
         np.copyto(faa, fbb, where=moved)
         if bracket_mode:
-            np.copyto(aa, c, where=fc == zero)
+            root = fc == zero
+            if np.count_nonzero(root):
+                np.copyto(aa, c, where=root)
             stop = np.abs(c - aa) < tol
         else:
             stop = (np.abs(c - xa) < tol) | (fc == zero) | (np.abs(c - aa) < tol)
         bb, fbb, xa, s_fb = c, fc, c, s_fc
         stop &= left
-        if stop.any():
+        if np.count_nonzero(stop):  # (cheaper than stop.any() on a few dozen elements)
             for dst, src in ((a, aa), (fa, faa), (b, bb), (fb, fbb), (x, xa)):
                 np.copyto(dst, src, where=stop)
             done |= stop
             left &= ~stop
-            running = bool(left.any())
+            running = np.count_nonzero(left) > 0
     for dst, src in ((a, aa), (fa, faa), (b, bb), (fb, fbb), (x, xa)):  # maxiter reached
         np.copyto(dst, src, where=left)
 
