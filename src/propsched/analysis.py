@@ -200,14 +200,15 @@ def performance_columns(prop: Propeller, rpm, *, velocity_mps=None, J=None,
             op = _flight(vp, rp, float(altitude_m))
             res = analyze(rotor, op, p[None, part], loss)
         pitch = res.pitch[0]
+        outside = res.sections_outside_trusted
         frames.append({
             "velocity_mps": vp, "altitude_m": np.full(vp.size, float(altitude_m)), "rpm": rp,
             "pitch_offset_deg": np.degrees(pitch), "beta75_deg": np.degrees(pitch + t75),
             "thrust_N": res.thrust[0], "torque_Nm": res.torque[0],
             "power_kW": res.power[0] / 1e3, "CT": res.CT[0], "CP": res.CP[0], "J": res.J[0],
             "eta": res.eta[0], "tip_mach": res.tip_mach[0], "valid": res.valid[0],
-            "sections_outside_trusted_alpha": res.sections_outside_trusted[0],
-            "status": stall_status(res, rotor.polars)[0],
+            "sections_outside_trusted_alpha": outside[0],
+            "status": stall_status(res, rotor.polars, outside)[0],
             # every section within the compressibility model's Mach range / the database's
             # Reynolds levels (else the polar is frozen / clamped there: a flag, like stall)
             "mach_in_range": res.mach_in_range[0].all(axis=-1),
@@ -225,13 +226,14 @@ def _filled(x, shape) -> np.ndarray:
     return out.reshape(-1)
 
 
-def stall_status(res, polars) -> np.ndarray:
+def stall_status(res, polars, outside=None) -> np.ndarray:
     """(D, P) status text of BEM results ``res`` on the rotor's ``polars``: the case status
     (``ok``, ``beyond-data``, ...), and where that is ``ok`` but some section's angle of attack
     lies outside its trusted range (the schedule's rule, ``res.alpha_trusted``): ``stalled
     (k/S sections outside trusted alpha)`` when any lies above the range, else ``negative stall
-    (k/S ...)`` (all below it)."""
-    outside = res.sections_outside_trusted
+    (k/S ...)`` (all below it). ``outside``: ``res.sections_outside_trusted`` when already
+    known."""
+    outside = res.sections_outside_trusted if outside is None else outside
     n_sections = res.alpha_trusted.shape[-1]
     text = np.array([STATUS_TEXT[int(k)] for k in res.status.ravel()], dtype=object)
     text = text.reshape(res.status.shape)
@@ -260,7 +262,9 @@ def _flight(velocity, rpm, altitude_m: float) -> Operating:
     ISA state computed once per altitude (the same numbers: one point after another)."""
     v = np.asarray(velocity, dtype=float).reshape(1, -1)
     n = np.asarray(rpm, dtype=float).reshape(1, -1)
-    return Operating(v, n * math.pi / 30.0, *(np.full(v.shape, x) for x in _air(altitude_m)))
+    air = np.empty((3, *v.shape))  # filled rows: cheaper than three np.full
+    air.T[...] = _air(altitude_m)
+    return Operating(v, n * math.pi / 30.0, *air)
 
 
 def _trimmed(rotor, velocity, rpm, altitude_m, t75, thrust_N, beta75_range_deg, loss):

@@ -195,8 +195,9 @@ def _illinois_every(f, a, b, fa, fb, x, done, idx, xtol, maxiter, bracket_mode):
             done |= stop
             left &= ~stop
             running = np.count_nonzero(left) > 0
-    for dst, src in ((a, aa), (fa, faa), (b, bb), (fb, fbb), (x, xa)):  # maxiter reached
-        np.copyto(dst, src, where=left)
+    if np.count_nonzero(left):  # maxiter reached
+        for dst, src in ((a, aa), (fa, faa), (b, bb), (fb, fbb), (x, xa)):
+            np.copyto(dst, src, where=left)
 
 
 def illinois_update(a, fa, b, fb, fc, bracketed=True):
