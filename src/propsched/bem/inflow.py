@@ -202,9 +202,11 @@ class ElementResidual:
             if self._table is not None:
                 self._mach_data = const.mach_data
                 re, pos = self._shaped_reynolds()
-                if pos is None:
-                    stall = self._table.stall_data(re)
-                else:  # with the trusted range at the same Re (of trusted_range) at once
+                if pos is None or n > SMALL_PROBLEM:
+                    stall = self._table.stall_data(re, pos)
+                else:  # with the trusted range at the same Re (of trusted_range) at once:
+                    # small problems only (the 8-row temporaries of a large batch raised
+                    # the main job's peak RSS 327 -> 367 MiB)
                     stall, self._trusted = self._table.stall_and_trusted(re, pos)
                 self._stall = np.empty((len(stall), n))
                 for row, x in zip(self._stall, stall, strict=True):
