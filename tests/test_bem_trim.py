@@ -93,7 +93,7 @@ def test_the_scan_analyses_all_its_pitches_in_one_batch_bit_for_bit():
     (pitch, design, point) equals that point's own analysis at that pitch, bit for bit (two
     designs, per-design pitch bounds)."""
     from propsched.bem import Rotor
-    from propsched.bem.trim import _scan_thrust
+    from propsched.bem.trim import _per_scan_pitch, _scan_analysis
 
     one_rotor = schedule_rotor()
     prop = schedule_propeller()
@@ -102,7 +102,8 @@ def test_the_scan_analyses_all_its_pitches_in_one_batch_bit_for_bit():
     lo = np.array([[math.radians(-20.0)], [math.radians(-10.0)]]) + np.zeros((2, 4))
     hi = lo + math.radians(40.0)
     scan = lo + np.linspace(0.0, 1.0, 5)[:, None, None] * (hi - lo)
-    got = _scan_thrust(rotor, op, scan, (2, 4), LossModel())
+    got = _per_scan_pitch(_scan_analysis(rotor, op, scan, (2, 4), LossModel()).thrust, 5,
+                          (2, 4))
     assert got.shape == (5, 2, 4)
     for i, p in enumerate(scan):
         for d in range(2):

@@ -83,6 +83,29 @@ def _max_ld_alpha(polar, lo, hi, n: int) -> np.ndarray:
     return np.where(inside.any(axis=0), grid[np.argmax(ld, axis=0), 0], g[0])
 
 
+class CasesResidual:
+    """The element residual of all flat ``cases`` at any pitch (K,): its angle-independent
+    set-up (element Re and Mach numbers, polar offsets and weights, stall data) built at the
+    first pitch and shared by the later ones (:meth:`~propsched.bem.inflow.ElementResidual.
+    at_theta`): the successive pitches of one trim call."""
+
+    def __init__(self, cases: Cases, loss: LossModel):
+        self.cases, self.loss = cases, loss
+        self._first: ElementResidual | None = None
+
+    def at(self, pitch) -> ElementResidual:
+        """The residual of every case at its pitch offset ``pitch`` (K,) [rad]."""
+        theta = self.cases.rotor.twist + pitch[:, None, None]
+        if self._first is None:
+            self._first = ElementResidual(self.cases.rotor, self.cases.op, theta, self.loss)
+            return self._first
+        return self._first.at_theta(theta)
+
+    @property
+    def built(self) -> bool:
+        return self._first is not None
+
+
 @dataclass
 class FastTrim:
     pitch: np.ndarray  # (K,)
@@ -93,9 +116,8 @@ class FastTrim:
     phi: np.ndarray  # (K, S)
     slope: np.ndarray  # (K,) d thrust / d pitch [N/rad], secant of the last two steps
     evaluations: int
-    #: the element residual of all K cases (at some pitch; its angle-independent set-up
-    #: for :meth:`~propsched.bem.inflow.ElementResidual.at_theta`), None if never built
-    residual: ElementResidual | None = None
+    #: the element residual of all K cases (:class:`CasesResidual`), None if never built
+    residual: CasesResidual | None = None
 
 
 def trim_cases(cases: Cases, target, p_lo, p_hi, loss: LossModel, *, pitch0=None,
@@ -121,20 +143,12 @@ def trim_cases(cases: Cases, target, p_lo, p_hi, loss: LossModel, *, pitch0=None
     p0 = guess[:, 0] if pitch0 is None else np.broadcast_to(pitch0, (n,))
     b = np.clip(p0, p_lo, p_hi)
 
-    everything = []  # the residual of all cases at the last pitch they were evaluated at
+    everything = CasesResidual(cases, loss)  # set up once per call; a subset on its own
 
     def evaluate(idx, pitch, pred, inner, outer):
-        # all cases: the residual's angle-independent set-up is built once per call
-        # (ElementResidual.at_theta); a subset is set up on its own
         sub = cases if idx.size == n else cases.take(idx)
-        theta = sub.rotor.twist + pitch[:, None, None]
-        if idx.size < n:
-            f = ElementResidual(sub.rotor, sub.op, theta, loss)
-        elif everything:
-            f = everything[0].at_theta(theta)
-        else:
-            f = ElementResidual(sub.rotor, sub.op, theta, loss)
-            everything.append(f)
+        f = (everything.at(pitch) if idx.size == n else
+             ElementResidual(sub.rotor, sub.op, sub.rotor.twist + pitch[:, None, None], loss))
         ph, reg = solve_near(f, pred[:, None, :], inner[:, None, :], outer[:, None, :])
         t, q, ok = residual_loads(f, sub.rotor, sub.op, ph, reg)
         return ph[:, 0, :], t[:, 0], q[:, 0], ok[:, 0]
@@ -180,7 +194,7 @@ def trim_cases(cases: Cases, target, p_lo, p_hi, loss: LossModel, *, pitch0=None
     return FastTrim(pitch=root.x, thrust=root.fx + target, torque=root.payload["torque"],
                     converged=root.converged, max_thrust=max_thrust, phi=root.payload["phi"],
                     slope=root.slope, evaluations=2 + root.evaluations,
-                    residual=everything[0] if everything else None)
+                    residual=everything if everything.built else None)
 
 
 def trim_scan(rotor: Rotor, op: Operating, target, pitch_bounds, n_scan: int, loss: LossModel,
@@ -274,13 +288,6 @@ def _scan_pick(x, k, n_scan: int, shape) -> np.ndarray:
     return x[d, k, p].reshape(shape[0] * shape[1], *x.shape[3:])
 
 
-def _scan_thrust(rotor: Rotor, op: Operating, scan, shape, loss: LossModel) -> np.ndarray:
-    """Thrust (n_scan, D, P) of :func:`analyze` at every scan pitch ``scan`` (n_scan, D, P),
-    from one analysis (:func:`_scan_analysis`)."""
-    return _per_scan_pitch(_scan_analysis(rotor, op, scan, shape, loss).thrust, scan.shape[0],
-                           shape)
-
-
 def refine_on_analysis(cases: Cases | None, target, loss: LossModel, a, fa, b, fb, lo, hi, *,
                        rtol: float, maxiter: int, xtol: float = 0.0, batch=None, latest=None):
     """:func:`~propsched.bem.numerics.secant_root` on thrust - ``target`` of the flat
@@ -293,17 +300,11 @@ def refine_on_analysis(cases: Cases | None, target, loss: LossModel, a, fa, b, f
     ``{field: (K, ...) array}`` of :class:`BEMResult` fields at ``b``, updated in place with
     each case's newest analysis: on return the analysis at the returned ``x``."""
     target = np.asarray(target, dtype=float)
-    everything = []  # the residual of all cases (its set-up shared, ElementResidual.at_theta)
+    everything = None if cases is None else CasesResidual(cases, loss)
 
     def thrust_excess(sel, p, _ends):
         if cases is not None and sel.size == target.size:
-            theta = cases.rotor.twist + p[:, None, None]
-            if everything:
-                res = everything[0].at_theta(theta)
-            else:
-                res = ElementResidual(cases.rotor, cases.op, theta, loss)
-                everything.append(res)
-            done = analysis_of(res, cases.rotor, cases.op, p[:, None])
+            done = analysis_of(everything.at(p), cases.rotor, cases.op, p[:, None])
         elif cases is not None:
             sub = cases.take(sel)
             done = analyze(sub.rotor, sub.op, p[:, None], loss)
@@ -428,8 +429,7 @@ def _analysis_of_cases(residual, cases: Cases, pitch, shape, rotor: Rotor, op: O
     element the same cold analysis."""
     if residual is None:
         return analyze(rotor, op, pitch.reshape(shape), loss)
-    theta = cases.rotor.twist + pitch[:, None, None]
-    res = analysis_of(residual.at_theta(theta), cases.rotor, cases.op, pitch[:, None])
+    res = analysis_of(residual.at(pitch), cases.rotor, cases.op, pitch[:, None])
     return BEMResult(**{f.name: np.reshape(getattr(res, f.name),
                                            (*shape, *np.shape(getattr(res, f.name))[2:]))
                         for f in fields(BEMResult)})

@@ -630,7 +630,7 @@ def _with_edges(mission, rotor, limits, twist75, curves: PowerCurves, steps) -> 
     unit = np.full(mission.n_steps, -1)
     unit[steps] = np.arange(len(steps))
     sub = np.asarray(steps)
-    edges = _unit_edges(_Subset(mission, sub), rotor, limits, twist75, np.arange(sub.size),
+    edges = _unit_edges(mission.flight_of(sub), rotor, limits, twist75, np.arange(sub.size),
                         curves.rpm, curves.feasible[sub], _rows(curves.alpha_margin, sub),
                         curves.tip_rpm[sub], _rows(curves.thrust_deficit, sub))
     edges = np.setdiff1d(np.round(edges, 3), curves.rpm)
@@ -655,15 +655,6 @@ def _with_edges(mission, rotor, limits, twist75, curves: PowerCurves, steps) -> 
 
 def _rows(table, rows):
     return None if table is None else table[rows]
-
-
-class _Subset:
-    """The arrays of some steps of a mission (what :func:`_evaluate` reads)."""
-
-    def __init__(self, mission: Mission, steps):
-        self.altitude_m = mission.altitude_m[steps]
-        self.velocity_mps = mission.velocity_mps[steps]
-        self.thrust_N = mission.thrust_N[steps]
 
 
 def _assign(mission, curves, unit, unit_phase, pinned_name, names, default_lev,

@@ -172,7 +172,7 @@ def _known_rows(problem, sol, sides, rpm, pitch0, at_nlp: StepTable, source,
         todo &= ~hit
     rows = np.flatnonzero(todo)
     if rows.size:
-        sub = _Steps(m.velocity_mps[rows], m.altitude_m[rows], m.thrust_N[rows])
+        sub = m.flight_of(rows)
         pitch, res, trimmed = retrim(problem.rotor, sub, rpm[rows], pitch0[rows])
         out["rpm"][rows], out["pitch"][rows] = rpm[rows], pitch
         out["beta75"][rows] = pitch + problem.twist75
@@ -186,15 +186,6 @@ def _known_rows(problem, sol, sides, rpm, pitch0, at_nlp: StepTable, source,
                      power_at_nlp_pitch=at_nlp.power_at_nlp_pitch.copy(),
                      nlp_rpm=sol.rpm.copy(),
                      source=list(source) if source is not None else ["nlp"] * m.n_steps)
-
-
-@dataclass
-class _Steps:
-    """The flight conditions of some steps of a mission, as :func:`retrim` reads them."""
-
-    velocity_mps: np.ndarray
-    altitude_m: np.ndarray
-    thrust_N: np.ndarray
 
 
 def fixed_table(rotor, mission, rpm, pitch0, twist75_rad: float, reachable) -> StepTable:

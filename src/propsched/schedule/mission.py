@@ -89,6 +89,21 @@ class Mission:
         """The same mission with another step -> level assignment."""
         return replace(self, rpm_level=np.asarray(rpm_level, dtype=str))
 
+    def flight_of(self, steps) -> FlightSteps:
+        """The flight conditions of the steps ``steps`` (indices)."""
+        return FlightSteps(self.altitude_m[steps], self.velocity_mps[steps],
+                           self.thrust_N[steps])
+
+
+@dataclass(frozen=True)
+class FlightSteps:
+    """The flight conditions (SI) of some steps of a mission: what an exact-BEM trim of
+    those steps reads (:meth:`Mission.flight_of`)."""
+
+    altitude_m: np.ndarray
+    velocity_mps: np.ndarray
+    thrust_N: np.ndarray
+
 
 # plausibility limits of a propeller mission step (beyond them the file is surely wrong)
 MAX_VELOCITY_MPS = 300.0  # ~Mach 0.9 at sea level
