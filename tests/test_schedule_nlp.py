@@ -376,3 +376,21 @@ def test_tip_derivative_check_fails_without_the_stall_data_slopes(tmp_path, monk
         nlp._cache_key = None
         bad = check_derivatives(nlp, x, cols=nlp.layout.x["rpm"])
     assert any(b.row.block == "bem_residual" and b.row.section >= S - 3 for b in bad)
+
+
+def test_loading_ipopt_after_a_solver_prints_nothing():
+    """``load_ipopt`` (before the forks of a two-mode schedule) in a process where a solver
+    already loaded the plugin (an API user's, or an earlier schedule's) writes no CasADi
+    warning: a user's one-line error message stayed two lines when it did."""
+    import subprocess
+    import sys
+
+    code = ("import casadi as ca\n"
+            "x = ca.MX.sym('x')\n"
+            "ca.nlpsol('user', 'ipopt', {'x': x, 'f': x * x})\n"
+            "from propsched.schedule.nlp import load_ipopt\n"
+            "load_ipopt()\n")
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                          check=True, timeout=120)
+    assert "already in use" not in done.stdout + done.stderr
+    assert done.stdout + done.stderr == ""

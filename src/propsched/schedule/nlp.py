@@ -778,11 +778,15 @@ def load_ipopt() -> None:
     brings (``libcasadi-tp-openblas``, 2 threads here, a name threadpoolctl does not know):
     before a fork (:func:`propsched.schedule.run.solve_mission` with both modes at once),
     so that :class:`propsched.runtime.Forked` runs MUMPS on one BLAS thread in each process
-    as it does numpy's, instead of two spinning OpenBLAS threads per process on two cores."""
+    as it does numpy's, instead of two spinning OpenBLAS threads per process on two cores.
+    The plugin is loaded by building a one-variable solver: ``ca.load_nlpsol("ipopt")``
+    prints a CasADi warning ("Solver ipopt is already in use") when an earlier solver of the
+    process (an API user's, or one built before this call) loaded it already."""
     import casadi as ca
     from threadpoolctl import OpenBLASController, register
 
-    ca.load_nlpsol("ipopt")
+    x = ca.MX.sym("x")
+    ca.nlpsol("load_ipopt", "ipopt", {"x": x, "f": x * x})
 
     class CasadiOpenBLAS(OpenBLASController):
         filename_prefixes = ("libcasadi-tp-openblas",)
