@@ -12,6 +12,7 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 import numpy as np
+from PIL import Image
 
 from propsched.io import atomic_path
 
@@ -64,11 +65,26 @@ def _phase_marks(ax, mission, labels: bool = True):
                 fontsize=7, color="0.3", clip_on=False)
 
 
+#: resolution of the figure files [dots per inch]
+DPI = 110
+#: zlib level of the PNG files: 3 compresses the RGB figures smaller than matplotlib's RGBA
+#: at its level 6 and in half the time (a 880 x 462 figure: 44 KiB in 9 ms vs 46 KiB in 19 ms)
+PNG_COMPRESS_LEVEL = 3
+
+
 def _save(fig, path: Path) -> Path:
+    """Lay ``fig`` out (``tight_layout``), draw it once at :data:`DPI` and write it to
+    ``path`` as an RGB PNG: the pixels ``fig.savefig(path, dpi=DPI)`` writes, without its
+    alpha channel (the figures are opaque, every alpha 255) and so less to compress."""
     fig.tight_layout()
-    fig.set_layout_engine(None)  # laid out: savefig then draws once, not a dry run first
+    fig.set_layout_engine(None)  # laid out: the draw below is the only one
+    fig.set_dpi(DPI)
+    canvas = fig.canvas
+    canvas.draw()
+    rgba = Image.fromarray(np.asarray(canvas.buffer_rgba()))  # (height, width, 4) uint8
     with atomic_path(path) as tmp:
-        fig.savefig(tmp, dpi=110, format="png")
+        rgba.convert("RGB").save(tmp, format="png", dpi=(DPI, DPI),
+                                 compress_level=PNG_COMPRESS_LEVEL)
     plt.close(fig)
     return path
 
