@@ -20,13 +20,19 @@ MULTI = {"color": "tab:blue", "marker": ".", "lw": 1.2, "ms": 4}
 MULTI_FREE = {"color": "tab:blue", "ls": "--", "lw": 0.9, "alpha": 0.7}
 THREE = {"color": "tab:orange", "lw": 1.2, "marker": ".", "ms": 3}
 
+#: resolution of the figure files [dots per inch]
+DPI = 110
+#: zlib level of the PNG files: 3 compresses the RGB figures smaller than matplotlib's RGBA
+#: at its level 6 and in half the time (a 880 x 462 figure: 44 KiB in 9 ms vs 46 KiB in 19 ms)
+PNG_COMPRESS_LEVEL = 3
+
 
 #: x label of the per-step figures (the dotted lines are drawn by :func:`_phase_marks`)
 STEP_LABEL = "mission step (dotted lines: phase changes)"
 
 
 def _figure(title, ylabel, xlabel=STEP_LABEL):
-    fig, ax = plt.subplots(figsize=(8.0, 4.2))
+    fig, ax = plt.subplots(figsize=(8.0, 4.2), dpi=DPI)
     ax.set_title(title, fontsize=11, pad=22)
     ax.set_xlabel(xlabel)
     ax.set_ylabel(ylabel)
@@ -65,20 +71,13 @@ def _phase_marks(ax, mission, labels: bool = True):
                 fontsize=7, color="0.3", clip_on=False)
 
 
-#: resolution of the figure files [dots per inch]
-DPI = 110
-#: zlib level of the PNG files: 3 compresses the RGB figures smaller than matplotlib's RGBA
-#: at its level 6 and in half the time (a 880 x 462 figure: 44 KiB in 9 ms vs 46 KiB in 19 ms)
-PNG_COMPRESS_LEVEL = 3
-
-
 def _save(fig, path: Path) -> Path:
-    """Lay ``fig`` out (``tight_layout``), draw it once at :data:`DPI` and write it to
-    ``path`` as an RGB PNG: the pixels ``fig.savefig(path, dpi=DPI)`` writes, without its
-    alpha channel (the figures are opaque, every alpha 255) and so less to compress."""
+    """Lay ``fig`` (made at :data:`DPI`) out (``tight_layout``), draw it once and write it
+    to ``path`` as an RGB PNG: the pixels ``fig.savefig(path)`` writes, without its alpha
+    channel (the figures are opaque, every alpha 255) and so less to compress. Laid out and
+    drawn at one dpi, every text is measured once (matplotlib caches the metrics per dpi)."""
     fig.tight_layout()
     fig.set_layout_engine(None)  # laid out: the draw below is the only one
-    fig.set_dpi(DPI)
     canvas = fig.canvas
     canvas.draw()
     rgba = Image.fromarray(np.asarray(canvas.buffer_rgba()))  # (height, width, 4) uint8
@@ -239,7 +238,7 @@ def _eta_figure(result, out: Path) -> Path:
 
 
 def _ct_cp_figure(result, out: Path) -> Path:
-    fig, axes = plt.subplots(2, 1, figsize=(8.0, 6.0), sharex=True)
+    fig, axes = plt.subplots(2, 1, figsize=(8.0, 6.0), sharex=True, dpi=DPI)
     for ax, attr, name in ((axes[0], "CT", "thrust coefficient CT"),
                            (axes[1], "CP", "power coefficient CP")):
         _grid(ax)
