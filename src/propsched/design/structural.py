@@ -18,8 +18,9 @@ and two constraints, on by default (``checks = false`` switches them off):
 The beam: ``elements`` (default 40) adapted elements (:func:`propsched.structure.beam.
 adapted_nodes`) with torsion; frequencies per rev of the first flap, edge and torsion mode (by
 their strain energy) at the design-point rpm are reported. Computed for the designs that meet
-every other constraint only (elsewhere 0: infeasible already), one design at a time (a stations
-build, a shank sizing and a 200-dof beam: measured in ``docs/theory/structure.md``).
+every other constraint only (elsewhere 0: infeasible already), one design at a time (a shank
+sizing whose last stations build is the beam's, and a 200-dof beam: measured in
+``docs/theory/structure.md``).
 """
 
 from __future__ import annotations
@@ -33,8 +34,7 @@ from propsched.design.operating import envelope_from_requirements
 from propsched.design.requirements import Requirements
 from propsched.structure._blas import single_blas_thread
 from propsched.structure.beam import BeamModel
-from propsched.structure.sizing import highest_rpm, sized_structure
-from propsched.structure.stations import stations_from_propeller
+from propsched.structure.sizing import highest_rpm, sized_blade
 
 NAMES = ("stress", "flap_1p")
 FAMILIES = ("flap", "edge", "torsion")
@@ -50,11 +50,12 @@ class StructuralChecks:
         self.rpm_lo, self.rpm_hi = envelope_from_requirements(req).rpm_range
 
     def design(self, prop):
-        """(sized propeller, sizing dict, highest rpm) of one design."""
+        """(sized propeller, sizing dict, highest rpm, the sized blade's stations with
+        torsion) of one design."""
         rpm_max = highest_rpm(self.rpm_hi, prop.diameter_m, self.req.tip_mach)
-        sized, info = sized_structure(prop, self.spec, rpm_max,
+        sized, info, st = sized_blade(prop, self.spec, rpm_max,
                                       self.req.max_thrust / prop.blades)
-        return sized, info, rpm_max
+        return sized, info, rpm_max, st
 
     def evaluate(self, props, rpm_design) -> dict[str, np.ndarray]:
         """Per design: ``g_stress``, ``g_flap_1p``, ``root_stress_margin``,
@@ -71,8 +72,7 @@ class StructuralChecks:
     def _evaluate(self, props, rpm_design, out) -> None:
         m = self.spec.margin
         for i, prop in enumerate(props):  # one beam per design (module docstring)
-            sized, info, rpm_max = self.design(prop)
-            st = stations_from_propeller(sized, self.spec.material, n_stations=101)
+            _, info, rpm_max, st = self.design(prop)
             model = BeamModel(st, self.spec.elements, mesh="adapted")
             rpm = np.linspace(self.rpm_lo, max(rpm_max, self.rpm_lo + 1.0),
                               self.spec.rpm_samples)
@@ -93,5 +93,5 @@ class StructuralChecks:
 def with_structure(req: Requirements, prop):
     """The propeller with the requirements' blade structure: its sized shank and the JSON
     ``structure`` block (material, construction, shank rule, the sizing numbers)."""
-    sized, info, _ = StructuralChecks(req).design(prop)
+    sized, info, _, _ = StructuralChecks(req).design(prop)
     return replace(sized, structure_info={**req.blade.to_json(), "sizing": info})

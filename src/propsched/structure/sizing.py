@@ -43,7 +43,12 @@ from propsched.errors import UserError
 from propsched.geometry import Shank
 from propsched.structure.beam import outboard_integral
 from propsched.structure.sections import polygon_section_properties
-from propsched.structure.stations import STEEL, Material, stations_from_propeller
+from propsched.structure.stations import (
+    STEEL,
+    Material,
+    section_table,
+    stations_from_propeller,
+)
 
 #: the bundled blade's shank proportions (r/R) relative to its hub ratio 0.225: clamp 0.19,
 #: shank end 0.26, blend end 0.40
@@ -116,52 +121,63 @@ def highest_rpm(rpm_upper: float, diameter_m: float, tip_mach: float,
     return float(min(rpm_upper, tip_mach * speed_of_sound_mps * 60.0 / (math.pi * diameter_m)))
 
 
-def _airfoil_modulus(prop, r) -> np.ndarray:
-    """Flapwise section modulus I_min / y_max [m^3] of the airfoil sections, interpolated
-    linearly in r from the propeller's sections (batch polygon properties)."""
-    secs = prop.sections()
-    rs = np.asarray(secs.r_m, dtype=float)
-    coords = np.asarray(prop.section_coordinates(), dtype=float)
-    c = np.asarray(secs.chord_m, dtype=float)
-    p = polygon_section_properties(coords, c)
-    a = p.principal_angle[:, None]
-    dx = coords[..., 0] * c[:, None] - p.centroid_x[:, None]
-    dy = coords[..., 1] * c[:, None] - p.centroid_y[:, None]
-    y_max = np.max(np.abs(-dx * np.sin(a) + dy * np.cos(a)), axis=1)
-    return np.interp(r, rs, p.I_min / y_max)
+class _Blade:
+    """What the sizing reads from one blade, computed once for its several station builds:
+    the :class:`~propsched.structure.stations.SectionTable` (does not depend on the shank)
+    and the flapwise section modulus I_min / y_max [m^3] of each airfoil section."""
+
+    def __init__(self, prop):
+        self.prop = prop
+        self.table = tab = section_table(prop)
+        p = polygon_section_properties(tab.coords, tab.chord_m)
+        a = p.principal_angle[:, None]
+        dx = tab.coords[..., 0] * tab.chord_m[:, None] - p.centroid_x[:, None]
+        dy = tab.coords[..., 1] * tab.chord_m[:, None] - p.centroid_y[:, None]
+        y_max = np.max(np.abs(-dx * np.sin(a) + dy * np.cos(a)), axis=1)
+        self.modulus = p.I_min / y_max
+
+    def airfoil_modulus(self, r) -> np.ndarray:
+        """Flapwise section modulus of the airfoil sections at r, linear in r between the
+        sections."""
+        return np.interp(r, self.table.r_m, self.modulus)
+
+    def stations(self, material, shank: Shank | None, torsion: bool = False):
+        """The 101 stations of the blade with ``shank`` (None: bare, clamped at the hub)."""
+        return stations_from_propeller(replace(self.prop, shank=shank), material,
+                                       n_stations=101, torsion=torsion, table=self.table)
 
 
-def stress_profile(st, prop, omega: float, thrust_per_blade: float, r_thrust: float,
-                   shank: Shank | None = None) -> np.ndarray:
+def _stress_profile(st, blade: _Blade, omega: float, thrust_per_blade: float,
+                    r_thrust: float, shank: Shank | None = None) -> np.ndarray:
     """sigma(r) = F/A + M/W [Pa] at every station of ``st`` (module docstring). Inside the
     shank W is the round section's, in the blend it runs linearly to the airfoil's."""
     r = st.r_m
     f = omega**2 * outboard_integral(r, st.mass_per_length_kgpm, r, 1)
     m = thrust_per_blade * np.maximum(r_thrust - r, 0.0)
     area = st.mass_per_length_kgpm / st.meta["rho_kgpm3"]
-    w = _airfoil_modulus(prop, r)
+    w = blade.airfoil_modulus(r)
     if shank is not None:
-        tip = prop.radius_m
+        tip = blade.prop.radius_m
         r_e, r_b = shank.end_r_over_R * tip, shank.blend_end_r_over_R * tip
         w_s = math.pi * shank.minor_axis_m**2 * shank.major_axis_m / 32.0
-        w_b = float(_airfoil_modulus(prop, [r_b])[0])
+        w_b = float(blade.airfoil_modulus([r_b])[0])
         t = np.clip((r - r_e) / max(r_b - r_e, 1e-12), 0.0, 1.0)
         w = np.where(r < r_b, (1 - t) * w_s + t * w_b, w)
     return f / area + m / w
 
 
-def blend_end_for_strength(prop, material, omega, thrust_per_blade, r_thrust, sf,
-                           lowest: float) -> float | None:
+def _blend_end_for_strength(blade: _Blade, material, omega, thrust_per_blade, r_thrust, sf,
+                            lowest: float) -> float | None:
     """Smallest r/R >= ``lowest`` outboard of which every airfoil section meets
     sf sigma <= allowable (None if none inside 0.95 R): where the root fairing may end."""
-    bare = replace(prop, shank=None)
-    st = stations_from_propeller(bare, material, n_stations=101, torsion=False)
-    sig = stress_profile(st, bare, omega, thrust_per_blade, r_thrust)
-    inner = st.r_m < 0.95 * prop.radius_m
+    st = blade.stations(material, None)
+    sig = _stress_profile(st, blade, omega, thrust_per_blade, r_thrust)
+    tip = blade.prop.radius_m
+    inner = st.r_m < 0.95 * tip
     bad = np.flatnonzero((sf * sig > material.allowable_Pa) & inner)
-    r_ok = lowest * prop.radius_m if bad.size == 0 else \
-        max(lowest * prop.radius_m, float(st.r_m[min(bad[-1] + 1, st.r_m.size - 1)]))
-    return None if r_ok > 0.95 * prop.radius_m else r_ok / prop.radius_m
+    r_ok = lowest * tip if bad.size == 0 else \
+        max(lowest * tip, float(st.r_m[min(bad[-1] + 1, st.r_m.size - 1)]))
+    return None if r_ok > 0.95 * tip else r_ok / tip
 
 
 def _loads(st, r, omega: float, thrust_per_blade: float, r_thrust: float):
@@ -175,12 +191,26 @@ def sized_structure(prop, structure: BladeStructure, rpm_max: float,
 
     Returns (propeller with ``shank``, dict with the loads, stresses, diameter, margin).
     """
+    sized, info, _ = sized_blade(prop, structure, rpm_max, thrust_per_blade)
+    return sized, info
+
+
+def sized_blade(prop, structure: BladeStructure, rpm_max: float, thrust_per_blade: float):
+    """:func:`sized_structure` and the sized blade's 101 stations with torsion (the design
+    stage's beam, :mod:`propsched.design.structural`).
+
+    The blade's sections are read once (:class:`_Blade`); every station build (the bare
+    blade's for the blend end, one per fixed-point step of the shank diameter, the sized
+    blade's) interpolates them as :func:`~propsched.structure.stations.
+    stations_from_propeller` does, so the numbers are those of separate builds.
+    """
     if structure.construction not in CONSTRUCTIONS:
         raise UserError(f"construction {structure.construction!r}: only "
                         f"{', '.join(CONSTRUCTIONS)} is modelled")
     mat, rule = structure.material, structure.shank
     if mat.allowable_Pa is None:
         raise UserError(f"material {mat.name!r} has no allowable stress: give allowable_MPa")
+    blade = _Blade(prop)
     tip = prop.radius_m
     clamp, end, blend = rule.stations(prop.hub_ratio)
     omega = rpm_max * math.pi / 30.0
@@ -188,19 +218,18 @@ def sized_structure(prop, structure: BladeStructure, rpm_max: float,
     sf, allow = rule.safety_factor, mat.allowable_Pa
     strong = None
     if rule.blend_end_r_over_R is None:  # the fairing runs out where the airfoil can carry
-        strong = blend_end_for_strength(prop, mat, omega, thrust_per_blade, r_t, sf, blend)
+        strong = _blend_end_for_strength(blade, mat, omega, thrust_per_blade, r_t, sf, blend)
         blend = blend if strong is None else strong
 
-    def with_d(d):
-        return replace(prop, shank=Shank(clamp, end, blend, d, d,
-                                         note="sized by propsched.structure.sizing"))
+    def shank_of(d):
+        return Shank(clamp, end, blend, d, d, note="sized by propsched.structure.sizing")
 
     if rule.diameter_m is not None:
         d = rule.diameter_m
     else:
         d = 0.05 * tip
         for _ in range(4):  # the shank's own mass: a few fixed-point steps
-            st = stations_from_propeller(with_d(d), mat, n_stations=101, torsion=False)
+            st = blade.stations(mat, shank_of(d))
             f_c, m_c = _loads(st, st.hub_radius_m, omega, thrust_per_blade, r_t)
 
             def excess(x, f_c=f_c, m_c=m_c):
@@ -212,10 +241,10 @@ def sized_structure(prop, structure: BladeStructure, rpm_max: float,
                 break
             d = d_new
         d = math.ceil(d * 1e3 - 1e-9) / 1e3  # the next whole millimetre
-    sized = with_d(d)
-    st = stations_from_propeller(sized, mat, n_stations=101, torsion=False)
+    sized = replace(prop, shank=shank_of(d))
+    st = blade.stations(mat, sized.shank, torsion=True)
     f_c, m_c = _loads(st, st.hub_radius_m, omega, thrust_per_blade, r_t)
-    sig = stress_profile(st, prop, omega, thrust_per_blade, r_t, sized.shank)
+    sig = _stress_profile(st, blade, omega, thrust_per_blade, r_t, sized.shank)
     worst = int(np.argmax(sig))
     s_clamp = float(sig[0])
     margin = allow / (sf * float(sig[worst]))
@@ -237,4 +266,4 @@ def sized_structure(prop, structure: BladeStructure, rpm_max: float,
         "stress_max_r_over_R": round(float(st.r_m[worst]) / tip, 4),
         "blend_end_by_strength": strong is not None,
         "root_stress_margin": round(margin, 4),
-    }
+    }, st

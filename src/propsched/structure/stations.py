@@ -47,6 +47,7 @@ from propsched.errors import UserError
 from propsched.io import check_size
 from propsched.io.validate import check_blades, check_name, check_tip_mass, excerpt
 from propsched.structure.sections import (
+    SectionProperties,
     ellipse_section,
     polygon_section_properties,
     solid_torsion_constant,
@@ -372,16 +373,52 @@ def read_sections_csv(path, hub_radius_m: float | None = None,
 # --------------------------------------------------------------------------------------------
 
 
+@dataclass(frozen=True)
+class SectionTable:
+    """What :func:`stations_from_propeller` reads from a propeller's sections, independent of
+    its shank, pitch, material and stations: the section radii ``r_m``, chords ``chord_m``,
+    twist ``twist_rad``, unit-chord outlines ``coords`` (n_sections, npts, 2) and their
+    unit-chord constants ``unit`` (:func:`~propsched.structure.sections.
+    polygon_section_properties`). Computed once by :func:`section_table` for the several
+    station builds of one blade (:mod:`propsched.structure.sizing`)."""
+
+    r_m: np.ndarray
+    chord_m: np.ndarray
+    twist_rad: np.ndarray
+    coords: np.ndarray
+    unit: SectionProperties
+
+
+def section_table(prop) -> SectionTable:
+    """The :class:`SectionTable` of a ``propsched.geometry`` Propeller (checked: one outline
+    per section, positive chords)."""
+    secs = prop.sections()
+    r = np.asarray(secs.r_m, dtype=float)
+    chord = np.asarray(secs.chord_m, dtype=float)
+    coords = np.asarray(prop.section_coordinates(), dtype=float)
+    name = str(getattr(prop, "name", "propeller"))
+    if coords.ndim != 3 or coords.shape[0] != r.size:
+        raise UserError(f"propeller {name!r}: section_coordinates() must have shape "
+                        f"({r.size}, npts, 2), got {coords.shape}")
+    if np.any(chord <= 0):
+        raise UserError(f"propeller {name!r}: every section chord must be positive")
+    return SectionTable(r, chord, np.asarray(secs.twist_rad, dtype=float), coords,
+                        polygon_section_properties(coords))  # unit chord
+
+
 def stations_from_propeller(prop, material: Material = STEEL, pitch_rad: float = 0.0,
-                            n_stations: int = 201, torsion: bool = True) -> BladeStations:
+                            n_stations: int = 201, torsion: bool = True,
+                            table: SectionTable | None = None) -> BladeStations:
     """Solid-section beam properties of a ``propsched.geometry`` Propeller blade.
 
     Uses ``prop.sections()`` (r_m, chord_m, twist_rad) and ``prop.section_coordinates()``
-    (unit-chord outlines, (n_sections, npts, 2)). The unit-chord section constants (area a,
-    principal moments i_min, i_max, principal angle phi), the chord and the blade angle are
-    interpolated linearly in r onto ``n_stations`` points from the hub radius to the tip radius
-    (constant beyond the outermost sections), then scaled: m = rho a c^2, EI = E i c^4, mass
-    moments rho i c^4, GJ = G J(a c^2, (i_min + i_max) c^4) (Saint-Venant, ``sections``).
+    (unit-chord outlines, (n_sections, npts, 2)), or their ``table`` (:func:`section_table`
+    of ``prop`` or of the same blade with another shank: the same numbers, computed once).
+    The unit-chord section constants (area a, principal moments i_min, i_max, principal angle
+    phi), the chord and the blade angle are interpolated linearly in r onto ``n_stations``
+    points from the hub radius to the tip radius (constant beyond the outermost sections),
+    then scaled: m = rho a c^2, EI = E i c^4, mass moments rho i c^4,
+    GJ = G J(a c^2, (i_min + i_max) c^4) (Saint-Venant, ``sections``).
     The elastic axis and the centre of mass are taken at the section centroid (solid,
     homogeneous section; the shear centre of a solid airfoil lies within a few % chord of it).
 
@@ -396,18 +433,10 @@ def stations_from_propeller(prop, material: Material = STEEL, pitch_rad: float =
     axis lies at beta = theta + pitch - phi from the plane of rotation.
     ``torsion=False`` leaves out GJ and the mass moments (the paper's bending-only model).
     """
-    secs = prop.sections()
-    r = np.asarray(secs.r_m, dtype=float)
-    chord = np.asarray(secs.chord_m, dtype=float)
-    theta = np.asarray(secs.twist_rad, dtype=float) + float(pitch_rad)
-    coords = np.asarray(prop.section_coordinates(), dtype=float)
+    tab = section_table(prop) if table is None else table
+    r, chord, unit = tab.r_m, tab.chord_m, tab.unit
+    theta = tab.twist_rad + float(pitch_rad)
     name = str(getattr(prop, "name", "propeller"))
-    if coords.ndim != 3 or coords.shape[0] != r.size:
-        raise UserError(f"propeller {name!r}: section_coordinates() must have shape "
-                        f"({r.size}, npts, 2), got {coords.shape}")
-    if np.any(chord <= 0):
-        raise UserError(f"propeller {name!r}: every section chord must be positive")
-    unit = polygon_section_properties(coords)  # unit chord
     tip_r = float(prop.radius_m)
     shank = getattr(prop, "shank", None)
     hub = float(prop.hub_radius_m) if shank is None else shank.clamp_r_over_R * tip_r
