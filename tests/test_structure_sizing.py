@@ -123,3 +123,37 @@ def test_propeller_json_structure_block_round_trips_and_sets_the_campbell_materi
     st = blade_stations(str(tmp_path / "design.json"))
     assert st.meta["rho_kgpm3"] == 1600.0 and st.meta["E_Pa"] == pytest.approx(69.7e9, 0.005)
     assert np.isclose(st.hub_radius_m, back.shank.clamp_r_over_R * back.radius_m)
+
+
+def test_first_flap_rho_increases_with_rpm_so_the_range_ends_give_g_flap_1p():
+    # design.structural: lambda_1 is concave in Omega^2, so rho = (rpm/60)/f_1 of the lowest
+    # mode increases with rpm and the two end solves give the g of any sampling with the ends
+    from propsched.design.structural import StructuralChecks
+    from propsched.structure._blas import single_blas_thread
+    from propsched.structure.beam import BeamModel
+    from propsched.structure.stations import TipMass, with_overrides
+
+    blades = [(None, BARE), ("aircraft/velis_class.toml", replace(BARE, diameter_m=1.8)),
+              ("aircraft/atr72_class.toml", replace(BARE, hub_ratio=0.3,
+                                                    chord_m=0.7 * BARE.chord_m))]
+    for file, prop in blades:
+        req = load_requirements(file)
+        checks = StructuralChecks(req)
+        _, _, rpm_max, st = checks.design(prop)
+        top = max(rpm_max, checks.rpm_lo + 1.0)
+        extra = with_overrides(st, TipMass(0.5, 0.01, 1e-4, 1e-4, 1e-4), math.radians(5))
+        for stations in (st, extra):  # precone and a tip mass: K still affine in Omega^2
+            model = BeamModel(stations, req.blade.elements, mesh="adapted")
+            rpm = np.linspace(10.0, 1.5 * top, 60)
+            f1 = np.array([model.frequencies(r * math.pi / 30, 1)[0] for r in rpm])
+            assert np.all(np.diff(rpm / 60 / f1) > 0), file
+        # the former 5 samples over the range: the same g, bit for bit (with one BLAS thread,
+        # as the checks solve: threaded LAPACK differs in the last digits)
+        model = BeamModel(st, req.blade.elements, mesh="adapted")
+        rpm = np.linspace(checks.rpm_lo, top, 5)
+        with single_blas_thread():
+            f1 = np.array([model.frequencies(r * math.pi / 30, 1)[0] for r in rpm])
+        rho = rpm / 60 / f1
+        m = req.blade.margin
+        g5 = min(1 + m - rho.min(), rho.max() - (1 - m)) / m
+        assert checks.evaluate([prop], np.array([0.8 * top]))["g_flap_1p"][0] == g5, file

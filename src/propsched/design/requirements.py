@@ -111,8 +111,10 @@ class MissionObjective:
 class StructuralMargin:
     """The requirements' ``[structure]`` table (SI): keep the rpm range ``keep_clear_rpm``
     free of no-go bands of ``orders`` ("1,2,3,4,B,2B") at frequency ``margin``, blade of
-    ``material``; the reduced model's ``elements`` and ``rpm_samples``; ``shank`` the
-    structural root given to every design (:class:`propsched.geometry.Shank`)."""
+    ``material``; the reduced model's ``elements`` and ``rpm_samples`` (speeds over the
+    keep-clear range: this constraint's only; the design-stage ``flap_1p`` check solves at
+    the ends of its range, :mod:`propsched.design.structural`); ``shank`` the structural root
+    given to every design (:class:`propsched.geometry.Shank`)."""
 
     keep_clear_rpm: tuple[float, float]
     margin: float = 0.02
@@ -515,8 +517,7 @@ def _structure(top: _Table) -> tuple[StructuralMargin | None, BladeStructure]:
                                 material=material, elements=elements, rpm_samples=samples,
                                 shank=shank)
     s.done()
-    return nogo, BladeStructure(material, construction, rule, checks, margin, elements,
-                                samples, source)
+    return nogo, BladeStructure(material, construction, rule, checks, margin, elements, source)
 
 
 def _material(s: _Table) -> Material:

@@ -8,19 +8,36 @@ and two constraints, on by default (``checks = false`` switches them off):
              requirements allow (the envelope's top rpm capped at the static tip-Mach rpm) and
              the largest point thrust.
 ``flap_1p``  no 1/rev crossing of the lowest mode (the first flap mode; any other mode lies
-             above it) with the band margin m inside the operating rpm range (the
-             envelope's rpm range, :mod:`propsched.design.operating`, to the highest rpm
-             above): with
-             rho = (rpm/60) / f_1 at ``rpm_samples`` speeds over the range (f_1 continuous,
-             rho monotone between samples as in :mod:`propsched.design.margin`),
-             ``g = min(1 + m - min rho, max rho - (1 - m)) / m`` (<= 0: clear).
+             above it) with the band margin m inside the operating rpm range
+             [rpm_lo, rpm_hi] (the envelope's rpm range, :mod:`propsched.design.operating`,
+             to the highest rpm above): with rho = (rpm/60) / f_1,
+             ``g = min(1 + m - rho(rpm_lo), rho(rpm_hi) - (1 - m)) / m`` (<= 0: clear).
+
+Why the two ends of the range suffice (rho is the lowest mode's, and increases with rpm): the
+beam's stiffness is affine in s = Omega^2 and its mass does not depend on Omega,
+K(s) = K_e + s (K_T - K_S) (:meth:`propsched.structure.beam.BeamModel.stiffness`: tension,
+softening, precone and tip-mass terms all scale with Omega^2), so the lowest eigenvalue
+
+    lambda_1(s) = min_phi (phi^T K_e phi + s phi^T (K_T - K_S) phi) / (phi^T M phi)
+
+is a minimum of functions affine in s, hence concave (Rayleigh's minimum principle, e.g. Bathe,
+"Finite Element Procedures", 1996, chapter 10), with lambda_1(0) > 0 (the clamped blade
+at rest). For a concave lambda_1 the chord slope (lambda_1(s) - lambda_1(0)) / s does not
+increase, so lambda_1(s) / s = chord slope + lambda_1(0) / s strictly decreases, and
+rho^2 = (Omega / 2 pi)^2 / f_1^2 = s / lambda_1(s) strictly increases with s (as long as
+lambda_1 > 0; once it is not, the solve at rpm_hi raises too). So min rho is rho(rpm_lo) and
+max rho is rho(rpm_hi): the two end solves give the g of any sampling of the range that
+includes its ends (the former 5 samples: the same two solves, the same g bit for bit;
+``tests/test_structure_sizing.py`` sweeps rho densely). This holds for the lowest mode
+only: higher modes, the nogo constraint's (:mod:`propsched.design.margin`), are not
+concave and are still sampled.
 
 The beam: ``elements`` (default 40) adapted elements (:func:`propsched.structure.beam.
 adapted_nodes`) with torsion; frequencies per rev of the first flap, edge and torsion mode (by
 their strain energy) at the design-point rpm are reported. Computed for the designs that meet
 every other constraint only (elsewhere 0: infeasible already), one design at a time (a shank
-sizing whose last stations build is the beam's, and a 200-dof beam: measured in
-``docs/theory/structure.md``).
+sizing whose last stations build is the beam's, and a 200-dof beam with three eigen-solves:
+measured in ``docs/theory/structure.md``).
 """
 
 from __future__ import annotations
@@ -74,11 +91,10 @@ class StructuralChecks:
         for i, prop in enumerate(props):  # one beam per design (module docstring)
             _, info, rpm_max, st = self.design(prop)
             model = BeamModel(st, self.spec.elements, mesh="adapted")
-            rpm = np.linspace(self.rpm_lo, max(rpm_max, self.rpm_lo + 1.0),
-                              self.spec.rpm_samples)
-            f1 = np.array([model.frequencies(r * math.pi / 30.0, 1)[0] for r in rpm])
-            rho = rpm / 60.0 / f1
-            out["g_flap_1p"][i] = min(1 + m - rho.min(), rho.max() - (1 - m)) / m
+            ends = (self.rpm_lo, max(rpm_max, self.rpm_lo + 1.0))  # rho increasing: docstring
+            rho_lo, rho_hi = (r / 60.0 / model.frequencies(r * math.pi / 30.0, 1)[0]
+                              for r in ends)
+            out["g_flap_1p"][i] = min(1 + m - rho_lo, rho_hi - (1 - m)) / m
             out["root_stress_margin"][i] = info["root_stress_margin"]
             out["g_stress"][i] = 1.0 / info["root_stress_margin"] - 1.0
             out["shank_diameter_mm"][i] = info["shank_diameter_mm"]

@@ -94,7 +94,8 @@ class ShankRule:
 class BladeStructure:
     """The requirements' blade structure: material, construction, shank rule and whether the
     design stage checks the root stress and the first-flap 1/rev crossing (``checks``, with
-    the band ``margin``) on ``elements`` adapted beam elements at ``rpm_samples`` speeds."""
+    the band ``margin``) on ``elements`` adapted beam elements (at the two ends of the rpm
+    range: :mod:`propsched.design.structural`)."""
 
     material: Material = STEEL
     construction: str = "solid"
@@ -102,7 +103,6 @@ class BladeStructure:
     checks: bool = True
     margin: float = 0.02
     elements: int = 40
-    rpm_samples: int = 5
     source: str = ""
 
     def to_json(self) -> dict:
