@@ -59,6 +59,26 @@ def test_sized_blade_has_a_root_stress_margin_of_at_least_one():
     assert thin["shank_given"] and thin["root_stress_margin"] < 1
 
 
+
+def test_mass_per_length_is_the_stations_mass_bit_for_bit():
+    # the shank sizing's fixed point uses it in place of full station builds
+    from propsched.geometry import Shank
+    from propsched.structure.stations import (
+        mass_per_length,
+        section_table,
+        stations_from_propeller,
+    )
+
+    table = section_table(BARE)
+    shanks = (None, PAPER.shank, Shank(0.19, 0.26, 0.26, 0.05, 0.05),  # no blend length
+              Shank(0.15, 0.2, 0.55, 0.07, 0.04))
+    for shank in shanks:
+        prop = replace(BARE, shank=shank)
+        st = stations_from_propeller(prop, PRESETS["carbon_epoxy_qi"], n_stations=57)
+        r, m = mass_per_length(prop, PRESETS["carbon_epoxy_qi"], 57, table)
+        assert np.array_equal(r, st.r_m) and np.array_equal(m, st.mass_per_length_kgpm)
+
+
 def _base(structure):
     return {"aircraft": {"propellers": 2},
             "point": [{"name": "toc", "design": True, "altitude_m": 3048.0,

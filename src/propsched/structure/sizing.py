@@ -46,6 +46,7 @@ from propsched.structure.sections import polygon_section_properties
 from propsched.structure.stations import (
     STEEL,
     Material,
+    mass_per_length,
     section_table,
     stations_from_propeller,
 )
@@ -146,6 +147,11 @@ class _Blade:
         return stations_from_propeller(replace(self.prop, shank=shank), material,
                                        n_stations=101, torsion=torsion, table=self.table)
 
+    def mass(self, material, shank: Shank):
+        """(r, m) of :meth:`stations` (the same numbers), the mass only."""
+        return mass_per_length(replace(self.prop, shank=shank), material, n_stations=101,
+                               table=self.table)
+
 
 def _stress_profile(st, blade: _Blade, omega: float, thrust_per_blade: float,
                     r_thrust: float, shank: Shank | None = None) -> np.ndarray:
@@ -180,9 +186,10 @@ def _blend_end_for_strength(blade: _Blade, material, omega, thrust_per_blade, r_
     return None if r_ok > 0.95 * tip else r_ok / tip
 
 
-def _loads(st, r, omega: float, thrust_per_blade: float, r_thrust: float):
-    f = omega**2 * outboard_integral(st.r_m, st.mass_per_length_kgpm, [r], 1)[0]
-    return float(f), float(thrust_per_blade * max(r_thrust - r, 0.0))
+def _loads(r_m, m, omega: float, thrust_per_blade: float, r_thrust: float):
+    """Centrifugal force and thrust bending moment at the clamp r_m[0] (module docstring)."""
+    f = omega**2 * outboard_integral(r_m, m, r_m[:1], 1)[0]
+    return float(f), float(thrust_per_blade * max(r_thrust - r_m[0], 0.0))
 
 
 def sized_structure(prop, structure: BladeStructure, rpm_max: float,
@@ -199,10 +206,11 @@ def sized_blade(prop, structure: BladeStructure, rpm_max: float, thrust_per_blad
     """:func:`sized_structure` and the sized blade's 101 stations with torsion (the design
     stage's beam, :mod:`propsched.design.structural`).
 
-    The blade's sections are read once (:class:`_Blade`); every station build (the bare
-    blade's for the blend end, one per fixed-point step of the shank diameter, the sized
-    blade's) interpolates them as :func:`~propsched.structure.stations.
-    stations_from_propeller` does, so the numbers are those of separate builds.
+    The blade's sections are read once (:class:`_Blade`); the station builds (the bare
+    blade's for the blend end, the sized blade's) interpolate them as
+    :func:`~propsched.structure.stations.stations_from_propeller` does and each fixed-point
+    step of the shank diameter needs only the mass (:func:`~propsched.structure.stations.
+    mass_per_length`), so the numbers are those of separate full builds.
     """
     if structure.construction not in CONSTRUCTIONS:
         raise UserError(f"construction {structure.construction!r}: only "
@@ -229,8 +237,7 @@ def sized_blade(prop, structure: BladeStructure, rpm_max: float, thrust_per_blad
     else:
         d = 0.05 * tip
         for _ in range(4):  # the shank's own mass: a few fixed-point steps
-            st = blade.stations(mat, shank_of(d))
-            f_c, m_c = _loads(st, st.hub_radius_m, omega, thrust_per_blade, r_t)
+            f_c, m_c = _loads(*blade.mass(mat, shank_of(d)), omega, thrust_per_blade, r_t)
 
             def excess(x, f_c=f_c, m_c=m_c):
                 return sf * (4 * f_c / (math.pi * x * x) + 32 * m_c / (math.pi * x**3)) - allow
@@ -243,7 +250,7 @@ def sized_blade(prop, structure: BladeStructure, rpm_max: float, thrust_per_blad
         d = math.ceil(d * 1e3 - 1e-9) / 1e3  # the next whole millimetre
     sized = replace(prop, shank=shank_of(d))
     st = blade.stations(mat, sized.shank, torsion=True)
-    f_c, m_c = _loads(st, st.hub_radius_m, omega, thrust_per_blade, r_t)
+    f_c, m_c = _loads(st.r_m, st.mass_per_length_kgpm, omega, thrust_per_blade, r_t)
     sig = _stress_profile(st, blade, omega, thrust_per_blade, r_t, sized.shank)
     worst = int(np.argmax(sig))
     s_clamp = float(sig[0])

@@ -434,17 +434,12 @@ def stations_from_propeller(prop, material: Material = STEEL, pitch_rad: float =
     ``torsion=False`` leaves out GJ and the mass moments (the paper's bending-only model).
     """
     tab = section_table(prop) if table is None else table
-    r, chord, unit = tab.r_m, tab.chord_m, tab.unit
+    r, unit = tab.r_m, tab.unit
     theta = tab.twist_rad + float(pitch_rad)
     name = str(getattr(prop, "name", "propeller"))
     tip_r = float(prop.radius_m)
-    shank = getattr(prop, "shank", None)
-    hub = float(prop.hub_radius_m) if shank is None else shank.clamp_r_over_R * tip_r
-    rr = np.linspace(hub, tip_r, n_stations)
-    if shank is not None:  # stations exactly at the shank end and the blend end
-        rr = np.union1d(rr, [shank.end_r_over_R * tip_r, shank.blend_end_r_over_R * tip_r])
-    c = np.interp(rr, r, chord)
-    area = np.interp(rr, r, unit.area) * c**2
+    hub, rr, shank = _station_radii(prop, n_stations)
+    c, area = _chord_area(tab, rr)
     i_min = np.interp(rr, r, unit.I_min) * c**4
     i_max = np.interp(rr, r, unit.I_max) * c**4
     phi = np.interp(rr, r, np.unwrap(unit.principal_angle, period=np.pi))
@@ -466,22 +461,64 @@ def stations_from_propeller(prop, material: Material = STEEL, pitch_rad: float =
         blades=int(getattr(prop, "blades", 0)) or None, meta=meta, **extra)
 
 
+def mass_per_length(prop, material: Material = STEEL, n_stations: int = 201,
+                    table: SectionTable | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """(r_m, mass_per_length_kgpm) of :func:`stations_from_propeller` with these arguments,
+    the same numbers, from the section areas alone (no stiffness, angles or BladeStations
+    checks): for loops that need only the mass of a blade whose shank changes (the shank
+    sizing's fixed point, :mod:`propsched.structure.sizing`)."""
+    tab = section_table(prop) if table is None else table
+    _, rr, shank = _station_radii(prop, n_stations)
+    area = _chord_area(tab, rr)[1]
+    if shank is not None:
+        w, inside, r_blend = _shank_weights(rr, shank, float(prop.radius_m))
+        a_s = ellipse_section(shank.major_axis_m, shank.minor_axis_m)[0]
+        area = _blend(area, a_s, np.interp(r_blend, rr, area), w, inside)
+    return rr, material.rho_kgpm3 * area
+
+
+def _station_radii(prop, n_stations: int):
+    """(clamp radius, station radii, shank or None): ``n_stations`` from the clamp (the hub,
+    or the shank's clamp) to the tip, with a shank also exactly its end and blend end."""
+    tip_r = float(prop.radius_m)
+    shank = getattr(prop, "shank", None)
+    hub = float(prop.hub_radius_m) if shank is None else shank.clamp_r_over_R * tip_r
+    rr = np.linspace(hub, tip_r, n_stations)
+    if shank is not None:
+        rr = np.union1d(rr, [shank.end_r_over_R * tip_r, shank.blend_end_r_over_R * tip_r])
+    return hub, rr, shank
+
+
+def _chord_area(tab: SectionTable, rr):
+    """Chord and airfoil section area at the stations rr (linear in r between sections)."""
+    c = np.interp(rr, tab.r_m, tab.chord_m)
+    return c, np.interp(rr, tab.r_m, tab.unit.area) * c**2
+
+
+def _shank_weights(rr, shank, tip_r):
+    """(w, inside, r_blend): blend weight 0 (shank) .. 1 (airfoil) at rr, rr < blend end."""
+    r_end, r_blend = shank.end_r_over_R * tip_r, shank.blend_end_r_over_R * tip_r
+    if r_blend > r_end:
+        w = np.clip((rr - r_end) / (r_blend - r_end), 0.0, 1.0)
+    else:
+        w = (rr > r_end).astype(float)
+    return w, rr < r_blend, r_blend
+
+
+def _blend(v, v_shank, v_blend, w, inside):
+    """The shank's value blended linearly into the airfoil's value at the blend end inside
+    it, the airfoil's ``v`` outboard."""
+    return np.where(inside, (1 - w) * v_shank + w * v_blend, v)
+
+
 def _blend_shank(rr, area, i_min, i_max, beta, shank, tip_r):
     """Shank ellipse inboard of its end, linear blend of the section constants to the airfoil
     values at the blend end, airfoil outboard; principal angle fixed inboard of the blend end."""
-    r_end, r_blend = shank.end_r_over_R * tip_r, shank.blend_end_r_over_R * tip_r
-    a_s, imin_s, imax_s = ellipse_section(shank.major_axis_m, shank.minor_axis_m)
-    if r_blend > r_end:
-        w = np.clip((rr - r_end) / (r_blend - r_end), 0.0, 1.0)  # 0 shank .. 1 airfoil
-    else:
-        w = (rr > r_end).astype(float)
-    at_blend = [np.interp(r_blend, rr, v) for v in (area, i_min, i_max, beta)]
-    inside = rr < r_blend
-    out = []
-    for v, v_b, v_s in zip((area, i_min, i_max), at_blend[:3], (a_s, imin_s, imax_s),
-                           strict=True):
-        out.append(np.where(inside, (1 - w) * v_s + w * v_b, v))
-    out.append(np.where(inside, at_blend[3], beta))
+    w, inside, r_blend = _shank_weights(rr, shank, tip_r)
+    at_shank = ellipse_section(shank.major_axis_m, shank.minor_axis_m)
+    out = [_blend(v, v_s, np.interp(r_blend, rr, v), w, inside)
+           for v, v_s in zip((area, i_min, i_max), at_shank, strict=True)]
+    out.append(np.where(inside, np.interp(r_blend, rr, beta), beta))
     return tuple(out)
 
 
