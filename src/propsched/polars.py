@@ -604,11 +604,36 @@ def _pack_level_rows(cols) -> np.ndarray:
     return out.reshape(-1, 2 * len(cols))
 
 
-def stall_stats(cl: np.ndarray, trusted_min, trusted_max) -> np.ndarray:
+def stall_columns(trusted_min, trusted_max) -> slice:
+    """The columns of the common grid that :func:`stall_stats` reads for trusted ranges
+    ``trusted_min/max`` (broadcasting): from the first grid angle inside any range to the
+    last one, or from the grid's first angle where some range holds none (its stall data
+    are then that angle's). Over these columns every range's extremes are those over the
+    whole grid (a design batch's ranges span ~1/3 of it)."""
+    grid = ALPHA_GRID_RAD
+    lo, hi = np.broadcast_arrays(np.asarray(trusted_min, dtype=float) - 1e-12,
+                                 np.asarray(trusted_max, dtype=float) + 1e-12)
+    if lo.size == 0:
+        return slice(0, grid.size)
+    first = grid.searchsorted(lo, side="left")  # the first angle >= lo
+    end = grid.searchsorted(hi, side="right")  # past the last angle <= hi
+    some = (end > first) & ~np.isnan(lo) & ~np.isnan(hi)
+    if not some.all():
+        return slice(0, max(int(end[some].max()) if some.any() else 0, 1))
+    return slice(int(first.min()), int(end.max()))
+
+
+def stall_stats(cl: np.ndarray, trusted_min, trusted_max, columns: slice | None = None
+                ) -> np.ndarray:
     """``(alpha_clmin, alpha_clmax, cl_min, cl_max)`` (4, ...) of polars ``cl`` (..., n_alpha)
     on the common grid within their trusted ranges (...): the stall angles and lift extremes
-    the Mach correction keeps (:func:`propsched.compressibility.compressible`)."""
-    grid = ALPHA_GRID_RAD
+    the Mach correction keeps (:func:`propsched.compressibility.compressible`). Only the
+    grid columns :func:`stall_columns` are read; ``columns``: ``cl`` holds only those
+    (..., columns) (e.g. a mix computed there alone)."""
+    if columns is None:
+        columns = stall_columns(trusted_min, trusted_max)
+        cl = np.asarray(cl)[..., columns]
+    grid = ALPHA_GRID_RAD[columns]
     inside = ((grid >= np.asarray(trusted_min)[..., None] - 1e-12)
               & (grid <= np.asarray(trusted_max)[..., None] + 1e-12))
     hi = np.where(inside, cl, -np.inf)
