@@ -57,10 +57,12 @@ class DesignPointPolars:
     reynolds_dependent = True
 
     def __init__(self, weights, cl, cd, trusted_min, trusted_max, alpha, log_re,
-                 section_mach=None, compressibility="karman-tsien", stall=None):
-        """``weights`` (S, K); station tables ``cl, cd`` (N, K, L, n_alpha); station trusted
-        ranges (N, L, K); ``alpha`` (N, S); ``section_mach``: (N, S) SectionMach or None;
-        ``stall``: the sections' :func:`section_stall` (4, N, S, L) if already known."""
+                 section_mach=None, compressibility="karman-tsien", stall=None, rows=None):
+        """``weights`` (S, K); station tables ``cl, cd`` (N, K, L, n_alpha), or with ``rows``
+        (N, K, L) polar tables (n, n_alpha) and the rows of the station tables in them (only
+        the columns used are gathered); station trusted ranges (N, L, K); ``alpha`` (N, S);
+        ``section_mach``: (N, S) SectionMach or None; ``stall``: the sections'
+        :func:`section_stall` (4, N, S, L) if already known."""
         from propsched.polars import ALPHA_GRID_RAD
         from propsched.reynolds import pchip_slopes
 
@@ -70,10 +72,14 @@ class DesignPointPolars:
                     grid.size - 1.000001)
         i = x.astype(np.intp)
         self._frac = (x - i)[:, None, :]  # (N, 1, S)
-        n, k_st, n_lev = cl.shape[0], cl.shape[1], cl.shape[2]
         cols = np.stack([i, i + 1], axis=-1)[:, :, None, None, :]  # (N, S, 1, 1, 2)
-        at = (np.arange(n)[:, None, None, None, None], np.arange(k_st)[None, None, :, None, None],
-              np.arange(n_lev)[None, None, None, :, None], cols)
+        if rows is None:
+            n, k_st, n_lev = cl.shape[0], cl.shape[1], cl.shape[2]
+            at = (np.arange(n)[:, None, None, None, None],
+                  np.arange(k_st)[None, None, :, None, None],
+                  np.arange(n_lev)[None, None, None, :, None], cols)
+        else:
+            at = (np.asarray(rows)[:, None, :, :, None], cols)
         # (N, S, L, 2): the sections' lift and drag at the two angles, their ln-Re slopes
         sec_cl = np.einsum("sk,nskla->nsla", weights, cl[at])
         sec_cd = np.einsum("sk,nskla->nsla", weights, cd[at])
@@ -89,7 +95,8 @@ class DesignPointPolars:
                 section_mach.thickness, section_mach.kappa, section_mach.mach_ref)))
             # (N, S, L, 4): the stall data of each level, gathered like the polars
             if stall is None:
-                stall = section_stall(weights, cl, trusted_min, trusted_max)
+                stall = section_stall(weights, cl if rows is None else cl[rows], trusted_min,
+                                      trusted_max)
             self._stall = np.moveaxis(stall, 0, -1).copy()
         self.compressibility = compressibility
         self._index()
@@ -172,12 +179,13 @@ def section_stall(weights, cl, trusted_min, trusted_max) -> np.ndarray:
     """Stall data (4, N, S, L) (:func:`propsched.polars.stall_stats`) of the sections mixed
     by ``weights`` (S, K) from station tables ``cl`` (N, K, L, n_alpha) at every Re level,
     within the intersection of the mixed stations' trusted ranges (N, L, K)."""
-    from propsched.polars import stall_stats
+    from propsched.polars import stall_columns, stall_stats
 
     used = (weights > 1e-12)[:, None, :]  # (S, 1, K)
     lo = np.max(np.where(used, trusted_min[..., None, :, :], -np.inf), axis=-1)  # (N, S, L)
     hi = np.min(np.where(used, trusted_max[..., None, :, :], np.inf), axis=-1)
-    return stall_stats(np.einsum("sk,nkla->nsla", weights, cl), lo, hi)
+    cols = stall_columns(lo, hi)  # the sections mixed at the angles stall_stats reads only
+    return stall_stats(np.einsum("sk,nkla->nsla", weights, cl[..., cols]), lo, hi, cols)
 
 
 def chord_peak(c_over_R: np.ndarray, *, variation_tol: float = PEAK_VARIATION_TOL,

@@ -418,12 +418,13 @@ class DesignProblem(Problem):
         af = self.db.polar_airfoil[polar_index]
         rows = lv.rows[af]  # (N, 4, L)
         mach = self._station_mach(af, model)
-        return DesignPointPolars(self.weights, lv.cl[rows], lv.cd[rows],
+        return DesignPointPolars(self.weights, lv.cl, lv.cd,
                                  np.swapaxes(lv.trusted_min[rows], -1, -2),
                                  np.swapaxes(lv.trusted_max[rows], -1, -2), alpha,
                                  log_levels(lv.re), mach,
                                  model if model != "off" else "karman-tsien",
-                                 stall=None if mach is None else self.section_stall(af))
+                                 stall=None if mach is None else self.section_stall(af),
+                                 rows=rows)
 
     def section_stall(self, af) -> np.ndarray:
         """Stall data (4, N, S, L) of the Reynolds-dependent sections of station airfoils
