@@ -139,7 +139,9 @@ def trim_cases(cases: Cases, target, p_lo, p_hi, loss: LossModel, *, pitch0=None
     p_lo = np.broadcast_to(np.asarray(p_lo, dtype=float), (n,))
     p_hi = np.broadcast_to(np.asarray(p_hi, dtype=float), (n,))
     tol = rtol * np.abs(target)
-    guess, phi_guess = pitch_guess(cases.rotor, cases.op, target[:, None])
+    guess = phi_guess = None
+    if pitch0 is None or phi0 is None:  # (a warm start from a nearby trim needs neither)
+        guess, phi_guess = pitch_guess(cases.rotor, cases.op, target[:, None])
     p0 = guess[:, 0] if pitch0 is None else np.broadcast_to(pitch0, (n,))
     b = np.clip(p0, p_lo, p_hi)
 
