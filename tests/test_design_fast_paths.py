@@ -10,7 +10,7 @@ previous version by hand (docs/benchmarks/design.md: pareto.csv and evaluations.
 import numpy as np
 import pytest
 
-from propsched.design.problem import DesignProblem, database_levels
+from propsched.design.problem import MIL_ROW_FIELDS, DesignProblem, database_levels
 from propsched.geometry import mix_levels
 from propsched.polars import _pack_rows, level_values
 from propsched.reynolds import linear_weights, locate, pchip_slopes
@@ -160,6 +160,30 @@ def test_repair_passes_that_redesign_only_the_changed_designs_give_the_full_repa
     np.testing.assert_array_equal(ev.F, want.F)
     np.testing.assert_array_equal(ev.G, want.G)
     assert problem.kept_mil(repaired).keys() == kept.keys()  # not taken: designed again
+
+
+def test_a_block_with_some_designs_kept_designs_the_others_as_the_whole_block_does():
+    """Where the repair kept the MIL results of only some designs of a block (its last pass
+    changed the others), the evaluation takes the kept results whose MIL inputs equal the
+    block's and designs only the other designs, with the block's inputs: the MIL results
+    of designing the whole block. A kept result from other inputs (here a changed design
+    angle: e.g. a product over another batch rounded otherwise) is designed again."""
+    problem, fresh = DesignProblem(), DesignProblem()
+    repaired = problem.snap_reynolds(_random_designs(problem, 40, 11))
+    kept = problem.kept_mil(repaired)
+    assert 0 < len(kept) < len(repaired)
+    other = kept[next(iter(kept))][0]
+    other["alpha"] = other["alpha"] + 1e-3
+    sizes = []
+    design = problem._mil_batch
+    problem._mil_batch = lambda X, *args: sizes.append(len(X)) or design(X, *args)
+    got = problem.mil_batch(repaired, design_point_only=True)
+    want = fresh._mil_batch(repaired, True)
+    assert len(sizes) == 1 and len(repaired) - len(kept) + 1 <= sizes[0] < len(repaired)
+    for name in MIL_ROW_FIELDS:
+        np.testing.assert_array_equal(getattr(got[3], name), getattr(want[3], name))
+    np.testing.assert_array_equal(got[4], want[4])
+    np.testing.assert_array_equal(got[5], want[5])
 
 
 def test_kept_mil_results_sent_to_another_problem_evaluate_as_there():

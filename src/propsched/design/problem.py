@@ -411,13 +411,16 @@ class DesignProblem(Problem):
                            self.db.airfoil_korn_kappa[af] @ self.weights.T,
                            np.zeros((af.shape[0], self.n_sections)))
 
-    def design_point_table(self, polar_index, alpha, model: str) -> DesignPointPolars:
+    def design_point_table(self, polar_index, alpha, model: str,
+                           mach: SectionMach | None = None) -> DesignPointPolars:
         """The Reynolds-dependent section polars of station polars (N, 4) at the design
-        angles ``alpha`` (N, S) only (:class:`DesignPointPolars`: the table's values there)."""
+        angles ``alpha`` (N, S) only (:class:`DesignPointPolars`: the table's values there);
+        ``mach``: their :meth:`_station_mach` if already known."""
         lv = database_levels(self.db)
         af = self.db.polar_airfoil[polar_index]
         rows = lv.rows[af]  # (N, 4, L)
-        mach = self._station_mach(af, model)
+        if mach is None:
+            mach = self._station_mach(af, model)
         return DesignPointPolars(self.weights, lv.cl, lv.cd,
                                  np.swapaxes(lv.trusted_min[rows], -1, -2),
                                  np.swapaxes(lv.trusted_max[rows], -1, -2), alpha,
@@ -470,11 +473,13 @@ class DesignProblem(Problem):
         evaluates (the Reynolds repair, and the evaluation, which builds the whole table for
         the designs with a MIL blade only). ``keep``: with Reynolds-dependent polars the
         designs' MIL results are kept for the next call without ``keep`` under the same run
-        configuration, which takes them when every design of its batch was kept and returns
-        ``table`` None (the Reynolds repair designs the designs the evaluation designs
-        again; a design's MIL result is a function of that design and the configuration
-        only, and the evaluation reads ``table`` only for its type); otherwise it designs the
-        whole batch again."""
+        configuration, which takes them and returns ``table`` None (the Reynolds repair
+        designs the designs the evaluation designs again; the evaluation reads ``table``
+        only for its type): when every design of its batch was kept, all of them; otherwise
+        the results a design of the whole batch gives: a design's MIL result depends on
+        that design and its MIL inputs alone (:meth:`_mil_inputs`, products over the batch
+        whose rounding may depend on the batch), so a kept result is taken where its inputs
+        equal the batch's, and the other designs are designed with the batch's inputs."""
         cfg = current_config()
         if not (design_point_only and cfg.reynolds == "flight"):
             return self._mil_batch(X, design_point_only)
@@ -485,19 +490,29 @@ class DesignProblem(Problem):
             if sum(map(len, self._mil_kept.values())) + len(keys) > MIL_KEPT:
                 self._mil_kept.clear()
                 kept = self._mil_kept.setdefault(cfg, {})
-            kept.update(zip(keys, _mil_rows(*out[3:]), strict=True))
+            kept.update(zip(keys, _mil_rows(*out[3:], out[2].section_mach), strict=True))
             return out
-        if not keys or not all(k in kept for k in keys):
-            # the whole block designed again, not only its missing designs: designing only
-            # those (a sub-batch of a few) changed a 2-worker run's evaluations against one
-            # worker's by up to 6e-7 relative (3 rows of 1000; cause not pinned down)
+        if not keys or not any(k in kept for k in keys):
             return self._mil_batch(X, design_point_only)
-        rows = [kept[k] for k in keys]
-        for k in keys:
-            kept.pop(k, None)
+        layout = self._layout(X)
+        if all(k in kept for k in keys):
+            rows = [kept[k] for k in keys]
+            for k in keys:
+                kept.pop(k, None)
+        else:  # as a design of the whole batch (a kept result where its inputs are the same;
+            # the results stay kept, as they would for a design of the whole batch)
+            inputs = self._mil_inputs(layout[0][0], cfg.compressibility)
+            same = np.array([k in kept and _same_inputs(kept[k][0], inputs, i)
+                             for i, k in enumerate(keys)])
+            todo = np.flatnonzero(~same)
+            alpha_d, mach = inputs
+            part = self._mil_batch(X[todo], design_point_only, (alpha_d[todo], None if mach is
+                                   None else _map_mach(mach, lambda a: a[todo])))
+            new = iter(_mil_rows(*part[3:], part[2].section_mach))
+            rows = [kept[k] if ok else next(new) for k, ok in zip(keys, same, strict=True)]
         mil = MILResult(**{f: np.stack([r[0][f] for r in rows]) for f in MIL_ROW_FIELDS},
                         iterations=max(r[0]["iterations"] for r in rows))
-        return (*self._layout(X), None, mil, np.array([r[1] for r in rows]),
+        return (*layout, None, mil, np.array([r[1] for r in rows]),
                 np.stack([r[2] for r in rows]))
 
     def kept_mil(self, X) -> dict:
@@ -526,13 +541,25 @@ class DesignProblem(Problem):
         dr = (R * (1.0 - h) / S)[:, None] * np.ones(S)
         return (idx, D, B, h, rpm), (R, r_over_R, r, dr)
 
-    def _mil_batch(self, X, design_point_only: bool):
+    def _mil_inputs(self, idx, model: str):
+        """``(alpha_d, mach)`` of a batch's Reynolds-dependent MIL design (station polars
+        ``idx`` (N, 4)): the sections' design angles (N, S) and :meth:`_station_mach`, both
+        products over the batch (BLAS: their rounding may depend on the batch)."""
+        return (self.alpha_design[idx] @ self.weights.T,
+                self._station_mach(self.db.polar_airfoil[idx], model))
+
+    def _mil_batch(self, X, design_point_only: bool, inputs=None):
+        """:meth:`mil_batch` designing every design of ``X``; ``inputs``: the designs'
+        :meth:`_mil_inputs` (design-point-only Reynolds-dependent design) if already
+        known."""
         (idx, D, B, h, rpm), (R, r_over_R, r, dr) = self._layout(X)
-        alpha_d = self.alpha_design[idx] @ self.weights.T  # (N, S)
         cfg = current_config()
         if design_point_only and cfg.reynolds == "flight":
-            table = self.design_point_table(idx, alpha_d, cfg.compressibility)
+            alpha_d, mach = (self._mil_inputs(idx, cfg.compressibility) if inputs is None
+                             else inputs)
+            table = self.design_point_table(idx, alpha_d, cfg.compressibility, mach)
         else:
+            alpha_d = self.alpha_design[idx] @ self.weights.T  # (N, S)
             table = self.section_table(idx)
         dp, atm = self.dp, self.atm_design
         omega = rpm * math.pi / 30.0
@@ -861,12 +888,35 @@ def join_evaluations(parts: list[Evaluation]) -> Evaluation:
                          for f in fields(Evaluation)})
 
 
-def _mil_rows(mil: MILResult, mil_ok, st_re) -> list[tuple[dict, bool, np.ndarray]]:
+def _mil_rows(mil: MILResult, mil_ok, st_re, mach: SectionMach | None
+              ) -> list[tuple[dict, bool, np.ndarray]]:
     """Per design of a MIL batch: its :data:`MIL_ROW_FIELDS` (and the batch's iteration
-    count), ``mil_ok`` and station Re, as :meth:`DesignProblem.mil_batch` keeps them."""
+    count, and the section Mach data ``mach`` (N, 1, S) of its polars: with ``alpha``, its
+    :meth:`DesignProblem._mil_inputs`), ``mil_ok`` and station Re, as
+    :meth:`DesignProblem.mil_batch` keeps them."""
     return [({**{f: getattr(mil, f)[i] for f in MIL_ROW_FIELDS},
-              "iterations": mil.iterations}, mil_ok[i], st_re[i])
+              "iterations": mil.iterations,
+              "section_mach": None if mach is None else (mach.thickness[i, 0],
+                                                         mach.kappa[i, 0])},
+             mil_ok[i], st_re[i])
             for i in range(len(mil_ok))]
+
+
+def _same_inputs(row: dict, inputs, i: int) -> bool:
+    """The kept MIL result ``row`` (:func:`_mil_rows`) was designed from the MIL inputs
+    (:meth:`DesignProblem._mil_inputs`) of design ``i`` of a batch, bit for bit."""
+    alpha_d, mach = inputs
+    if not np.array_equal(row["alpha"], alpha_d[i]):
+        return False
+    kept = row["section_mach"]
+    if mach is None or kept is None:
+        return mach is None and kept is None
+    return np.array_equal(kept[0], mach.thickness[i]) and np.array_equal(kept[1], mach.kappa[i])
+
+
+def _map_mach(mach: SectionMach, index) -> SectionMach:
+    """``index`` applied to each per-section array of ``mach``."""
+    return SectionMach(index(mach.thickness), index(mach.kappa), index(mach.mach_ref))
 
 
 def case_polars(table: SectionPolars | PolarTable, k) -> CasePolars:
