@@ -208,44 +208,45 @@ def design_mil(r, dr, r_tip, r_hub, blades, velocity, omega, rho, nu, speed_of_s
     zeta = np.sqrt(1.0 + Tc) - 1.0  # actuator-disk start: zeta = 2a, Tc = 4a(1+a)
     feasible = np.ones((n_d, 1), dtype=bool)
     tc_ratio = np.zeros((n_d, 1))
-    change = np.full((n_d, 1), np.inf)
     done = np.zeros((n_d, 1), dtype=bool)
     it = 0
     pol, n_k = polars, n_d  # the polars of the designs still iterating, and their count
     for it in range(1, maxiter + 1):  # noqa: B007
-        phi = np.arctan(lam * (1.0 + 0.5 * zeta) / xi)
+        # each design stops on its own (its result does not depend on the rest of the
+        # batch): an iteration works on the designs still iterating only
+        k = np.flatnonzero(~done[:, 0])
+        xi_k, lam_k, zeta_k = xi[k], lam[k], zeta[k]
+        phi = np.arctan(lam_k * (1.0 + 0.5 * zeta_k) / xi_k)
         sphi, cphi = np.sin(phi), np.cos(phi)
         tphi = sphi / cphi
-        F = prandtl_loss(phi, r, R, Rh, B, loss)
-        G = F * x * cphi * sphi
-        upd = ~done
+        F = prandtl_loss(phi, r[k], R[k], Rh[k], B[k], loss, sphi=sphi)
+        G = F * x[k] * cphi * sphi
+        re_change = None
         if by_re:  # the polars at the element Re of this zeta's chord (the BEM's Re)
-            k = np.flatnonzero(upd[:, 0])  # the designs still iterating
-            chord = _chord(zeta[k], lam[k], G[k], V[k], R[k], cl[k], B[k], eps[k], cphi[k],
-                           sphi[k], tphi[k])
+            chord = _chord(zeta_k, lam_k, G, V[k], R[k], cl[k], B[k], eps[k], cphi, sphi,
+                           tphi)
             re_new = element_reynolds(chord, V[k], Om[k], r[k], nu_[k])
             if k.size != n_k:  # the designs' polars, taken again only when some stopped
                 pol, n_k = polars if k.size == n_d else _designs(polars, k), k.size
             cl_new, cd_new = _section_polar(pol, alpha[k], mach[k], re_new)
-            re_change = np.zeros((n_d, 1))
-            re_change[k, 0] = np.max(np.abs(re_new / re_el[k] - 1.0), axis=1)
+            re_change = np.max(np.abs(re_new / re_el[k] - 1.0), axis=1, keepdims=True)
             re_el[k] = re_new
             cl[k] = np.maximum(cl_new, CL_MIN_DESIGN)
             cd[k] = cd_new
-            eps = cd / cl
-        i1p = 4.0 * xi * G * (1.0 - eps * tphi)
-        i2p = lam * i1p / (2.0 * xi) * (1.0 + eps / tphi) * sphi * cphi
-        I1 = np.sum(i1p * dxi, axis=1, keepdims=True)
-        I2 = np.sum(i2p * dxi, axis=1, keepdims=True)
+            eps[k] = cd[k] / cl[k]
+        eps_k = eps[k]
+        i1p = 4.0 * xi_k * G * (1.0 - eps_k * tphi)
+        i2p = lam_k * i1p / (2.0 * xi_k) * (1.0 + eps_k / tphi) * sphi * cphi
+        I1 = np.sum(i1p * dxi[k], axis=1, keepdims=True)
+        I2 = np.sum(i2p * dxi[k], axis=1, keepdims=True)
         half = I1 / (2.0 * I2)
-        disc = half * half - Tc / I2
+        disc = half * half - Tc[k] / I2
         zeta_new = half - np.sqrt(np.maximum(disc, 0.0))
-        # each design stops on its own (its result does not depend on the rest of the batch)
-        feasible = np.where(upd, disc >= 0.0, feasible)
-        tc_ratio = np.where(upd, Tc / (I2 * half * half), tc_ratio)
-        change = np.where(upd, np.abs(zeta_new - zeta), change)
-        zeta = np.where(upd, zeta_new, zeta)
-        done = done | ((change < tol) & (re_change < RE_RTOL) if by_re else change < tol)
+        feasible[k] = disc >= 0.0
+        tc_ratio[k] = Tc[k] / (I2 * half * half)
+        change = np.abs(zeta_new - zeta_k)
+        zeta[k] = zeta_new
+        done[k] = (change < tol) & (re_change < RE_RTOL) if by_re else change < tol
         if done.all():
             break
     converged = feasible & done
