@@ -237,8 +237,10 @@ class ElementMach:
     limit: object  # stall_lift_limit, Karman-Tsien model only (None for Prandtl-Glauert)
     ref: MachFactors | None  # factors at section.mach_ref, None where every M_ref is 0
     #: numpy Karman-Tsien only: the per-element constants of :func:`_karman_tsien_numpy`
-    #: (3, ...): the thickness suction ``-2 t/c``, ``-cl_lim`` and ``m - (kappa - t/c -
-    #: (0.1/80)^(1/3))`` (``m - M_crit`` at zero lift); None: the general expressions
+    #: (7, ...): the thickness suction ``-2 t/c``, ``-cl_lim``, ``m - (kappa - t/c -
+    #: (0.1/80)^(1/3))`` (``m - M_crit`` at zero lift), the factors ``beta``, ``kt_half``,
+    #: ``beta_half`` and ``cl_lim`` (copies: one array holds all it reads); None: the
+    #: general expressions
     terms: np.ndarray | None = None
 
     def take(self, index) -> ElementMach:
@@ -248,6 +250,14 @@ class ElementMach:
                            None if self.limit is None else self.limit[index],
                            None if self.ref is None else self.ref.take(index),
                            None if self.terms is None else self.terms[:, index])
+
+    def take_terms(self, index) -> ElementMach:
+        """The elements ``index`` for :func:`correction_of` alone: with :attr:`terms` and
+        every ``M_ref`` 0, the numpy Karman-Tsien correction reads only the terms (one
+        gather; the other fields None), else :meth:`take`."""
+        if self.terms is None or self.ref is not None:
+            return self.take(index)
+        return ElementMach(None, None, None, None, None, self.terms[:, index])
 
 
 def element_mach_state(mach, section: SectionMach, ops=np,
@@ -262,10 +272,12 @@ def element_mach_state(mach, section: SectionMach, ops=np,
         ref = mach_factors(section.mach_ref, ops)
     terms = None
     if ops is np and limit is not None:  # (the limit's shape holds m's: it is made of m)
-        terms = np.empty((3, *np.shape(limit)))
+        terms = np.empty((7, *np.shape(limit)))
         terms[0] = -(THICKNESS_SUCTION * section.thickness)
         terms[1] = -limit
         terms[2] = factors.m - (section.kappa - section.thickness - LOCK_DMACH)
+        terms[3], terms[4], terms[5] = factors.beta, factors.kt_half, factors.beta_half
+        terms[6] = limit
     return ElementMach(mach, section, factors, limit, ref, terms)
 
 
@@ -354,12 +366,11 @@ def _karman_tsien_numpy(cl_ref, cd_ref, state: ElementMach, stall):
     same expressions (with :func:`attached_weight`'s) on the per-element constants
     ``state.terms`` (fewer numpy calls per evaluation: the BEM inflow solve evaluates it ~10
     times per element)."""
-    f = state.factors
-    suction, lo, excess0 = state.terms
+    suction, lo, excess0, beta, kt_half, beta_half, limit = state.terms
     half = _HALF * cl_ref
     lower, upper = suction + half, suction - half  # two-surface pressures Cp_0
-    rise = (lower / np.maximum(f.beta + f.kt_half * lower, f.beta_half)
-            - upper / np.maximum(f.beta + f.kt_half * upper, f.beta_half) - cl_ref)
+    rise = (lower / np.maximum(beta + kt_half * lower, beta_half)
+            - upper / np.maximum(beta + kt_half * upper, beta_half) - cl_ref)
     alpha, a_min, a_max, cl_min, cl_max = stall
     beyond = np.fmax(a_min - alpha, alpha - a_max)  # attached_weight
     # the weight is exactly 1 where beyond <= 0 or NaN: skipped on a few elements when it
@@ -368,7 +379,7 @@ def _karman_tsien_numpy(cl_ref, cd_ref, state: ElementMach, stall):
     if not small or np.count_nonzero(beyond > _ZERO):
         rise *= _ONE - np.fmin(np.fmax(beyond, _ZERO) / _FADE, _ONE)
     lo = np.maximum(lo, np.minimum(cl_min, cl_ref))
-    hi = np.minimum(state.limit, np.maximum(cl_max, cl_ref))
+    hi = np.minimum(limit, np.maximum(cl_max, cl_ref))
     cl = np.minimum(np.maximum(cl_ref + rise, lo), hi)
     excess = excess0 + _TENTH * np.abs(cl)  # m - M_crit (Korn), Lock's law beyond 0
     if small and np.count_nonzero(excess <= _ZERO) == excess.size:

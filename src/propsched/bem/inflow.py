@@ -240,11 +240,12 @@ class ElementResidual:
             reynolds = self._reynolds
             if reynolds is not None and not everything:
                 reynolds = reynolds.take(idx)
-            base = self._table.at(self._offsets if everything else self._offsets[idx],
-                                  reynolds)
+            # (a Reynolds-dependent table reads the offsets of ``reynolds``)
+            base = self._table.at(self._offsets if everything or reynolds is not None
+                                  else self._offsets[idx], reynolds)
             if self._mach_data is None:
                 return base
-            state = self._mach_state if everything else self._mach_state.take(idx)
+            state = self._mach_state if everything else self._mach_state.take_terms(idx)
             stall = tuple(self._stall if everything else self._stall[:, idx])  # rows once
             correct = correction_of(state, self._model)
             return lambda alpha: correct(*base(alpha), (alpha, *stall))
