@@ -83,9 +83,13 @@ class DesignPointPolars:
         # (N, S, L, 2): the sections' lift and drag at the two angles, their ln-Re slopes
         sec_cl = np.einsum("sk,nskla->nsla", weights, cl[at])
         sec_cd = np.einsum("sk,nskla->nsla", weights, cd[at])
-        # (N, S, L, 2, 4): (cl, m_cl, cd, m_cd) at the two angles, one gather per level
-        self._rows = np.stack([sec_cl, pchip_slopes(log_re, sec_cl, -2), sec_cd,
-                               pchip_slopes(log_re, sec_cd, -2)], axis=-1)
+        # (N, S, L, 2, 4): (cl, m_cl, cd, m_cd) at the two angles
+        two = np.stack([sec_cl, pchip_slopes(log_re, sec_cl, -2), sec_cd,
+                        pchip_slopes(log_re, sec_cd, -2)], axis=-1)
+        # (N, S, L, 4): at the design angle, linear between the two (the kernel's step, done
+        # once: the angles are fixed)
+        f = self._frac[:, 0, :, None, None]
+        at = two[..., 0, :] + f * (two[..., 1, :] - two[..., 0, :])
         self.log_re = log_re
         self.section_mach = None
         if section_mach is not None:
@@ -93,24 +97,24 @@ class DesignPointPolars:
 
             self.section_mach = SectionMach(*(np.asarray(a, dtype=float)[:, None, :] for a in (
                 section_mach.thickness, section_mach.kappa, section_mach.mach_ref)))
-            # (N, S, L, 4): the stall data of each level, gathered like the polars
+            # the stall data of each level after the polars: (N, S, L, 8), one gather
             if stall is None:
                 stall = section_stall(weights, cl if rows is None else cl[rows], trusted_min,
                                       trusted_max)
-            self._stall = np.moveaxis(stall, 0, -1).copy()
+            at = np.concatenate([at, np.moveaxis(stall, 0, -1)], axis=-1)
+        self._rows = at
         self.compressibility = compressibility
         self._index()
 
     def _index(self) -> None:
-        """Gather views of the rows: ``_pairs`` (N S L - 1, 16) holds a (design, section,
-        level) row followed by the next level's (the two levels an element mixes, one
-        gather, no copy), ``_stall_pairs`` the same of the stall data, ``_base`` (N, S) the
-        row of each element's level 0; and no element Mach state yet (:meth:`_mach_state`)."""
+        """Gather views of the rows: ``_pairs`` (N S L - 1, 2 w) holds a (design, section,
+        level) row of ``_rows`` (N, S, L, w: (cl, m_cl, cd, m_cd) at the design angle, then
+        the stall data where Mach-corrected) followed by the next level's (the two levels
+        an element mixes, one gather, no copy), ``_base`` (N, S) the row of each element's
+        level 0; and no element Mach state yet (:meth:`_mach_state`)."""
         n, s, n_lev = self._rows.shape[:3]
         self._base = (np.arange(n * s) * n_lev).reshape(n, s)
         self._pairs = _level_pairs(self._rows.reshape(n * s * n_lev, -1))
-        if self.section_mach is not None:
-            self._stall_pairs = _level_pairs(self._stall.reshape(n * s * n_lev, -1))
         self._state = None  # (mach, its ElementMach)
 
     def take(self, k) -> DesignPointPolars:
@@ -121,7 +125,6 @@ class DesignPointPolars:
         if self.section_mach is not None:
             m = self.section_mach
             out.section_mach = type(m)(m.thickness[k], m.kappa[k], m.mach_ref[k])
-            out._stall = self._stall[k]
         out._index()
         return out
 
@@ -148,21 +151,18 @@ class DesignPointPolars:
         pos = locate(self.log_re, re)
         row = self._base + pos.j[:, 0, :]  # (N, S): the element's lower level
         w0, w1, v0, v1 = (w[:, 0, :] for w in hermite_weights(pos))
-        f = self._frac[:, 0, :, None]
-        # (N, S, 2, 2, 4): (level j, j + 1) x (the two angles) x (cl, m_cl, cd, m_cd)
-        g = self._pairs[row].reshape(*row.shape, 2, 2, 4)
-        lo = g[..., 0, 0, :] + f * (g[..., 0, 1, :] - g[..., 0, 0, :])  # linear in alpha
-        hi = g[..., 1, 0, :] + f * (g[..., 1, 1, :] - g[..., 1, 0, :])
+        g = self._pairs[row]  # (N, S, 2 w): level j, then j + 1
+        width = self._rows.shape[-1]
+        lo, hi = g[..., :4], g[..., width:width + 4]  # (cl, m_cl, cd, m_cd) at the angle
         cl = (w0 * lo[..., 0] + w1 * hi[..., 0] + v0 * lo[..., 1] + v1 * hi[..., 1])[:, None]
         cd = np.maximum(w0 * lo[..., 2] + w1 * hi[..., 2] + v0 * lo[..., 3] + v1 * hi[..., 3],
                         1e-6)[:, None]
         if mach is None or self.section_mach is None:
             return cl, cd
         # the stall data linear in ln Re at the same levels (as polars.level_values)
-        g = self._stall_pairs[row]  # (N, S, 8): level j, then j + 1
         w0, w1 = linear_weights(pos)
-        stall = list(np.moveaxis(w0[:, 0, :, None] * g[..., :4] + w1[:, 0, :, None]
-                                 * g[..., 4:], -1, 0)[:, :, None, :])
+        stall = list(np.moveaxis(w0[:, 0, :, None] * g[..., 4:8] + w1[:, 0, :, None]
+                                 * g[..., width + 4:], -1, 0)[:, :, None, :])
         return compressible_at(cl, cd, self._mach_state(mach), model=self.compressibility,
                                stall=(alpha, *stall))
 
