@@ -367,8 +367,8 @@ def test_tip_derivative_check_fails_without_the_stall_data_slopes(tmp_path, monk
         S = nlp.n_sections
         full = nlp.smooth.stall_model
 
-        def without_slopes(re):
-            model = list(full(re))
+        def without_slopes(re, pos=None):
+            model = list(full(re, pos))
             model[1::2] = [np.zeros_like(v) for v in model[1::2]]
             return tuple(model)
 

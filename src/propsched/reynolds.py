@@ -87,6 +87,11 @@ class ReynoldsPosition:
     h: np.ndarray
     in_range: np.ndarray
 
+    def __getitem__(self, index) -> ReynoldsPosition:
+        """The positions of the elements ``index`` (any numpy index of the arrays)."""
+        return ReynoldsPosition(self.j[index], self.t[index], self.h[index],
+                                self.in_range[index])
+
 
 #: relative tolerance on the end levels before an element counts as beyond the database
 RANGE_RTOL = 1e-9

@@ -73,10 +73,14 @@ def _basis(t: np.ndarray):
     return b, d1, d2
 
 
-def _mix(parts, k, w):
-    """``sum_q w_q parts_q[k]``: the Hermite mix (:mod:`propsched.reynolds`) of the k-th
-    alpha derivative of the splines of levels j, j+1 and of their ln-Re slopes."""
-    return sum(wq * pq[k] for wq, pq in zip(w, parts, strict=True))
+def _mix(splines, w):
+    """``sum_q w_q splines_q`` for cl and for cd at once: the Hermite mix
+    (:mod:`propsched.reynolds`) of one alpha derivative ``splines`` (8, ...) of the splines of
+    levels j, j+1 and of their ln-Re slopes (cl's four, then cd's) with the weights ``w``
+    (4 arrays (...)); returns (2, ...). The sum runs over q in order, from 0.0 as Python's
+    ``sum`` did (the same float operations, the same signed zeros)."""
+    parts = splines.reshape(2, 4, *splines.shape[1:])
+    return 0.0 + np.sum(parts * np.stack(w), axis=1)
 
 
 class SmoothPolars:
@@ -140,14 +144,17 @@ class SmoothPolars:
             tables += [pchip_slopes(self.log_re, cl, -2).reshape(S * n_lev, -1),
                        pchip_slopes(self.log_re, cd, -2).reshape(S * n_lev, -1)]
         rhs = design.T @ np.concatenate(tables).T  # (n_coef, n_tables * S * L)
-        coef = np.linalg.solve(lhs, rhs).T
+        #: every fit's coefficients in one table (``coef_*`` are views of its row blocks:
+        #: cl, cd[, their ln-Re slopes]): :meth:`_evaluate` gathers its splines in one take
+        self._coef_all = np.ascontiguousarray(np.linalg.solve(lhs, rhs).T)
         rows = S * n_lev
-        self.coef_cl = np.ascontiguousarray(coef[:rows])
-        self.coef_cd = np.ascontiguousarray(coef[rows:2 * rows])
+        self.coef_cl, self.coef_cd = self._coef_all[:rows], self._coef_all[rows:2 * rows]
         self.coef_mcl = self.coef_mcd = None
+        self._trusted_levels = None  # (2, S, L) per-level trusted range (:meth:`trusted_model`)
         if self.log_re is not None:
-            self.coef_mcl = np.ascontiguousarray(coef[2 * rows:3 * rows])
-            self.coef_mcd = np.ascontiguousarray(coef[3 * rows:])
+            self.coef_mcl = self._coef_all[2 * rows:3 * rows]
+            self.coef_mcd = self._coef_all[3 * rows:]
+            self._trusted_levels = np.stack((self.level_trusted_min, self.level_trusted_max))
 
     @property
     def reynolds_dependent(self) -> bool:
@@ -169,27 +176,20 @@ class SmoothPolars:
             out[rows, j + m] = b[m]
         return out
 
-    def _splines(self, pairs, alpha, derivatives: int):
-        """Values (and alpha derivatives) at ``alpha`` of the spline rows ``row`` of
-        ``coef`` for each ``(coef, row)`` of ``pairs`` (the knot interval and the basis at
-        ``alpha`` computed once for all of them)."""
+    def _splines(self, rows, alpha, derivatives: int):
+        """Values (and alpha derivatives) at ``alpha`` (...) of the splines of rows ``rows``
+        (P, ...) of :attr:`_coef_all`: ``(val,)`` or ``(val, d/dalpha, d2/dalpha2)``, each
+        (P, ...) (the knot interval and the basis at ``alpha`` computed once for all P)."""
         j, t, inside = self._locate(alpha)
         b, d1, d2 = _basis(t)
         cols = np.stack([j + m for m in range(4)])
-        flat = {}  # the (4, ...) flat indices of the coefficients, per row array
-        out = []
-        for coef, row in pairs:
-            if id(row) not in flat:
-                flat[id(row)] = row * coef.shape[1] + cols
-            c = coef.ravel().take(flat[id(row)])
-            val = np.sum(c * b, axis=0)
-            if derivatives == 0:
-                out.append((val,))
-                continue
-            g1 = np.where(inside, np.sum(c * d1, axis=0) / self.h, 0.0)
-            g2 = np.where(inside, np.sum(c * d2, axis=0) / self.h**2, 0.0)
-            out.append((val, g1, g2))
-        return out
+        c = self._coef_all.ravel().take(rows[:, None] * self._coef_all.shape[1] + cols)
+        val = np.sum(c * b, axis=1)  # (P, 4, ...) -> (P, ...)
+        if derivatives == 0:
+            return (val,)
+        g1 = np.where(inside, np.sum(c * d1, axis=1) / self.h, 0.0)
+        g2 = np.where(inside, np.sum(c * d2, axis=1) / self.h**2, 0.0)
+        return val, g1, g2
 
     def evaluate(self, alpha, derivatives: int = 0, re=None):
         """Spline polars at ``alpha`` [rad], shape (..., S) (last axis = section), at the
@@ -203,48 +203,47 @@ class SmoothPolars:
             return full[0], full[1]
         return full[:6]
 
-    def _evaluate(self, alpha, re, derivatives: int):
+    def _evaluate(self, alpha, re, derivatives: int, pos=None):
         """(cl, [cl_a, cl_aa,] cd, [...]) and with derivatives also the ln-Re ones
-        ``(clx, clax, clxx, cdx, cdax, cdxx)`` (zeros for a Re-less table)."""
+        ``(clx, clax, clxx, cdx, cdax, cdxx)`` (zeros for a Re-less table); ``pos``:
+        :func:`~propsched.reynolds.locate` of ``re`` when already known."""
         alpha = np.asarray(alpha, dtype=float)
         sec = np.broadcast_to(np.arange(self.n_sections), alpha.shape)
         if self.log_re is None:
-            (cl, cd) = self._splines(((self.coef_cl, sec), (self.coef_cd, sec)), alpha,
-                                     derivatives)
+            # rows of coef_cl, then of coef_cd
+            sp = self._splines(np.stack((sec, sec + self.n_sections)), alpha, derivatives)
             if derivatives == 0:
-                return cl[0], cd[0]
+                return sp[0][0], sp[0][1]
             zero = np.zeros_like(alpha)
-            return (*cl, *cd, zero, zero, zero, zero, zero, zero)
+            return (sp[0][0], sp[1][0], sp[2][0], sp[0][1], sp[1][1], sp[2][1],
+                    zero, zero, zero, zero, zero, zero)
         if re is None:
             raise ValueError("a Reynolds-dependent smooth polar needs the element Re")
-        pos = locate(self.log_re, np.broadcast_to(re, alpha.shape))
+        if pos is None:
+            pos = locate(self.log_re, np.broadcast_to(re, alpha.shape))
         row = sec * self.n_levels + pos.j
-        nxt = row + 1
-        # levels j, j+1 and their ln-Re slopes, of cl then cd
-        splines = self._splines([(c, r) for coef, slope in ((self.coef_cl, self.coef_mcl),
-                                                            (self.coef_cd, self.coef_mcd))
-                                 for c, r in ((coef, row), (coef, nxt), (slope, row),
-                                              (slope, nxt))], alpha, derivatives)
+        # levels j, j+1 and their ln-Re slopes, of cl then cd (blocks of :attr:`_coef_all`:
+        # cl, cd, cl slope, cd slope)
+        R = self.n_sections * self.n_levels
+        sp = self._splines(np.stack([row + (block * R + nxt) for block in (0, 2, 1, 3)
+                                     for nxt in (0, 1)]), alpha, derivatives)
         w = hermite_weights(pos)
         if derivatives:
             w1, w2 = hermite_weights(pos, 1), hermite_weights(pos, 2)
-        out = []
-        for parts in (splines[:4], splines[4:]):
-            if derivatives == 0:
-                out.append((_mix(parts, 0, w),))
-                continue
-            out.append(tuple(_mix(parts, k, wk) for k, wk in
-                             ((0, w), (1, w), (2, w), (0, w1), (1, w1), (0, w2))))
-        (cl, cd) = out
         if derivatives == 0:
-            return cl[0], np.maximum(cd[0], 1e-6)
-        return (*cl[:3], *cd[:3], *cl[3:], *cd[3:])
+            cl, cd = _mix(sp[0], w)
+            return cl, np.maximum(cd, 1e-6)
+        # (cl, cd) of: the value, d/dalpha, d2/dalpha2, d/dx, d2/dalpha dx, d2/dx2
+        (cl, cd), (cla, cda), (claa, cdaa), (clx, cdx), (clax, cdax), (clxx, cdxx) = (
+            _mix(sp[k], wk) for k, wk in ((0, w), (1, w), (2, w), (0, w1), (1, w1), (0, w2)))
+        return cl, cla, claa, cd, cda, cdaa, clx, clax, clxx, cdx, cdax, cdxx
 
-    def model_inputs(self, alpha, re=None) -> np.ndarray:
+    def model_inputs(self, alpha, re=None, pos=None) -> np.ndarray:
         """Rows ``MODEL_FIELDS`` (14, ...) of the local quadratic model about ``alpha`` (and
-        ``ln re``, clamped to the levels, for a Reynolds-dependent table)."""
+        ``ln re``, clamped to the levels, for a Reynolds-dependent table; ``pos``:
+        :func:`~propsched.reynolds.locate` of ``re`` when already known)."""
         alpha = np.asarray(alpha, dtype=float)
-        d = self._evaluate(alpha, re, 2)
+        d = self._evaluate(alpha, re, 2, pos)
         if self.log_re is None:
             x0 = np.zeros_like(alpha)
         else:
@@ -259,33 +258,33 @@ class SmoothPolars:
             return list(self.stall)
         return level_values(self.log_re, self.stall, re)
 
-    def _linear_model(self, per_level, re):
-        """Values at the element Reynolds numbers ``re`` (..., S) of per-level data (each
-        (S, L), linear in ``ln Re`` between levels, :func:`propsched.polars.level_values`) and
-        their slopes in ``ln Re`` (zero where clamped): ``(v_0, v_0x, v_1, v_1x, ...)``; within
-        a level interval ``v + v_x (x - x0)`` is exact."""
-        pos = locate(self.log_re, re)
-        shape = np.shape(pos.j)
-        j = pos.j[..., None]
-        out = []
-        for levels in per_level:
-            lv = np.broadcast_to(levels, (*shape, levels.shape[-1]))
-            a, b = (np.take_along_axis(lv, k, -1)[..., 0] for k in (j, j + 1))
-            out += [a + pos.t * (b - a), np.where(pos.in_range, (b - a) / pos.h, 0.0)]
-        return tuple(out)
+    def _linear_model(self, per_level, re, pos=None):
+        """Values at the element Reynolds numbers ``re`` (..., S) of per-level data
+        ``per_level`` (k, S, L) (linear in ``ln Re`` between levels,
+        :func:`propsched.polars.level_values`) and their slopes in ``ln Re`` (zero where
+        clamped): ``(v_0, v_0x, v_1, v_1x, ...)``; within a level interval ``v + v_x (x - x0)``
+        is exact. ``pos``: :func:`~propsched.reynolds.locate` of ``re`` when already known.
+        All k in two gathers (each section's own row, at levels j and j + 1)."""
+        if pos is None:
+            pos = locate(self.log_re, re)
+        sec = np.arange(self.n_sections)
+        a, b = per_level[:, sec, pos.j], per_level[:, sec, pos.j + 1]  # (k, ..., S)
+        d = b - a
+        values, slopes = a + pos.t * d, np.where(pos.in_range, d / pos.h, 0.0)
+        return tuple(v for pair in zip(values, slopes, strict=True) for v in pair)
 
-    def stall_model(self, re):
+    def stall_model(self, re, pos=None):
         """:meth:`stall_data` at the element Reynolds numbers ``re`` (..., S) of a
         Reynolds-dependent table with the slopes in ``ln Re``, interleaved as
         :meth:`_linear_model` returns them (``STALL_FIELDS`` order, each followed by its
         slope): the NLP's stall data follow the element Re through the rpm unknown."""
-        return self._linear_model(self.stall, re)
+        return self._linear_model(self.stall, re, pos)
 
-    def trusted_model(self, re):
+    def trusted_model(self, re, pos=None):
         """Trusted range at the element Reynolds numbers ``re`` (..., S) and its slopes in
         ``ln Re`` (zero where clamped): ``(lo, lo_x, hi, hi_x)``; the range is linear in ln Re
         between levels, so ``lo + lo_x (x - x0)`` is exact within the interval."""
-        return self._linear_model((self.level_trusted_min, self.level_trusted_max), re)
+        return self._linear_model(self._trusted_levels, re, pos)
 
     def trusted_over(self, re_lo, re_hi):
         """Trusted alpha range ``(lo, hi)`` (..., S) valid at every Reynolds number between

@@ -86,7 +86,7 @@ from propsched.bem.equations import LossModel
 from propsched.config import RunConfig
 from propsched.config import current as current_config
 from propsched.errors import InternalError
-from propsched.reynolds import element_reynolds
+from propsched.reynolds import element_reynolds, locate
 from propsched.schedule.callbacks import CallbackErrors, ctrl_c_recorded, make_callbacks
 from propsched.schedule.casadi_polars import MODEL_FIELDS, TRUSTED_FIELDS, SmoothPolars
 from propsched.schedule.derivative_check import check_derivatives
@@ -515,21 +515,22 @@ class MissionNLP:
         alpha = var["alpha"].reshape(self.n_steps, S)
         rows = max(1, CHUNK // S)  # the spline's temporaries (~240 B per instance) in chunks
         q = self._data
-        re = None
+        re = pos = None
         if self.reynolds:
             re = element_reynolds(q["chord"], q["velocity"], self._z[:, 0], q["r"], q["nu"])
             re = re.reshape(self.n_steps, S)
-            trusted = self.smooth.trusted_model(re)
+            pos = locate(self.smooth.log_re, re)  # once for every use of re below
+            trusted = self.smooth.trusted_model(re, pos)
             q.set_group(TRUSTED_FIELDS, np.stack(trusted))
             lo, hi = trusted[0], trusted[2]
             alpha = lo + alpha * (hi - lo)
             if self.compressible:
-                model = self.smooth.stall_model(re)
+                model = self.smooth.stall_model(re, pos)
                 q.set_group(STALL_FIELDS, np.stack(model[0::2]))
                 q.set_group(STALL_SLOPE_FIELDS, np.stack(model[1::2]))
         for a in range(0, self.n_steps, rows):
-            part = None if re is None else re[a:a + rows]
-            q.set_group(MODEL_FIELDS, self.smooth.model_inputs(alpha[a:a + rows], part),
+            part = (None, None) if re is None else (re[a:a + rows], pos[a:a + rows])
+            q.set_group(MODEL_FIELDS, self.smooth.model_inputs(alpha[a:a + rows], *part),
                         slice(a * S, (a + rows) * S))
         self._cache_key = key
         self._cache = Point(x=x, var=var, vals=self._val().T.copy())
