@@ -156,7 +156,7 @@ def array_bytes(obj, seen=None, depth=0) -> int:
 def nlp_sizes(nlp) -> str:
     lay = nlp.layout
     parts = {"layout": array_bytes(lay)}
-    for name in ("_val", "_jac", "_hes"):
+    for name in ("_val_jac", "_hes"):
         m = getattr(nlp, name, None)
         if m is not None:
             parts[f"map{name}"] = m.out.nbytes

@@ -135,11 +135,11 @@ def test_casadi_section_function_is_the_shared_numpy_equations(compressible, rey
     funs_of = (section_functions(compressible=compressible, reynolds=reynolds),
                compiled_section_functions(compressible=compressible, reynolds=reynolds)[0])
     for funs in funs_of:
-        got = np.asarray(funs[0](ca.DM([omega, pitch, z2]), ca.DM(q))).ravel()
+        got = np.asarray(funs[0](ca.DM([omega, pitch, z2]), ca.DM(q))).ravel()[:3]
         assert np.allclose(got, ref, rtol=1e-12, atol=1e-13)
     if compressible:  # the correction changes the answer: the test exercises it
         z = ca.DM([omega, pitch, z2])
-        plain = np.asarray(section_functions(reynolds=reynolds)[0](z, ca.DM(q))).ravel()
+        plain = np.asarray(section_functions(reynolds=reynolds)[0](z, ca.DM(q))).ravel()[:3]
         assert abs(plain[1] / ref[1] - 1) > 1e-3
 
 

@@ -63,8 +63,8 @@ def test_chunked_section_map_equals_one_map_exactly():
     # tip and hub radius around the section radii
     q[:, SECTION.column("r_tip")], q[:, SECTION.column("r_hub")] = 1.5, 0.2
     w = rng.normal(size=(n, 3))
-    for fun, inputs, width in zip(compiled_section_functions()[0], ([z, q], [z, q], [z, q, w]),
-                                  (3, 9, 6), strict=True):
+    for fun, inputs, width in zip(compiled_section_functions()[0], ([z, q], [z, q, w]),
+                                  (12, 6), strict=True):
         chunked = BufferedMap(fun, n, inputs, width, chunk=7)
         whole = BufferedMap(fun, n, inputs, width, chunk=n)
         assert len(chunked._calls) == 8 and len(whole._calls) == 1

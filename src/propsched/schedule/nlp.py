@@ -220,7 +220,7 @@ class Point:
     x: np.ndarray
     var: dict  # block name -> values
     vals: np.ndarray  # (3, M) section outputs R, dT, dP
-    jac: np.ndarray | None = None  # (9, M) section Jacobians, computed on demand
+    jac: np.ndarray  # (9, M) section Jacobians (column-major d out / d z)
     consumption: np.ndarray | None = None  # (6, N) powertrain F and derivatives, on demand
 
 
@@ -279,7 +279,7 @@ class MissionNLP:
         # ---- CasADi pieces: per-section functions mapped over all instances, in place
         self.compressible = smooth.section_mach is not None
         self.reynolds = smooth.reynolds_dependent
-        (val, jac, hes), self.backend = compiled_section_functions(
+        (val_jac, hes), self.backend = compiled_section_functions(
             loss.tip, loss.hub, SMOOTHING, self.compressible, self.reynolds,
             smooth.compressibility, jit=cfg.jit, compiler=cfg.c_compiler,
             cache_home=cfg.cache_home)
@@ -287,8 +287,7 @@ class MissionNLP:
         self._data = SectionData(M)  # the named section inputs q of every instance
         self._q = self._data.array
         self._w = np.zeros((M, 3))
-        self._val = BufferedMap(val, M, [self._z, self._q], 3)
-        self._jac = BufferedMap(jac, M, [self._z, self._q], 9)
+        self._val_jac = BufferedMap(val_jac, M, [self._z, self._q], 12)
         self._hes = BufferedMap(hes, M, [self._z, self._q, self._w], 6)
         self._cache_key = None
         self._cache: Point | None = None
@@ -533,14 +532,9 @@ class MissionNLP:
             q.set_group(MODEL_FIELDS, self.smooth.model_inputs(alpha[a:a + rows], *part),
                         slice(a * S, (a + rows) * S))
         self._cache_key = key
-        self._cache = Point(x=x, var=var, vals=self._val().T.copy())
+        out = self._val_jac().T  # (12, M): values, then Jacobians (section_functions)
+        self._cache = Point(x=x, var=var, vals=out[:3].copy(), jac=out[3:].copy())
         return self._cache
-
-    def _jac_values(self, pt: Point) -> np.ndarray:
-        if pt.jac is None:
-            self._point(pt.x)  # the in-place inputs hold this point
-            pt.jac = self._jac().T.copy()  # (9, M)
-        return pt.jac
 
     def _consumption_values(self, pt: Point) -> np.ndarray:
         """Powertrain ``(F, F_omega, F_P, F_omega_omega, F_omega_P, F_PP)`` (6, N) at ``pt``
@@ -579,15 +573,14 @@ class MissionNLP:
             grad[self.layout.x["rpm"]] = self._w_p * d[1] * OMEGA_PER_U
             grad[self.layout.x["shaft_power"]] = self._w_p * d[2] * self.objective.power_scale
         else:
-            grad = self.layout.section_gradient(self._jac_values(pt),
-                                                self._w_p[self.step_of_inst])
+            grad = self.layout.section_gradient(pt.jac, self._w_p[self.step_of_inst])
         grad[self.layout.x["thrust_excess"]] = ELASTIC_PENALTY
         grad[self.layout.x["thrust_shortfall"]] = ELASTIC_PENALTY
         return grad
 
     def eval_jac_g(self, x) -> np.ndarray:
         """Nonzeros of the constraint Jacobian in the order of ``self.jac_sp``."""
-        return self.layout.jac_values(self._jac_values(self._point(x)))
+        return self.layout.jac_values(self._point(x).jac)
 
     def eval_hess(self, x, lam_f: float, lam_g) -> np.ndarray:
         """Nonzeros of the upper triangle of the Lagrangian Hessian (order of ``hess_sp``)."""
@@ -642,7 +635,7 @@ class MissionNLP:
         the bounds and the layout's lookup keep working; a later solve or evaluation raises
         an :class:`InternalError` (build a new NLP instead)."""
         self.solver = self._callbacks = self._opts = None
-        self._val = self._jac = self._hes = None
+        self._val_jac = self._hes = None
         self._z = self._q = self._data = self._w = None
         self._cache = self._cache_key = None
         self.layout.release_derivatives()

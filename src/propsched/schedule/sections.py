@@ -118,11 +118,19 @@ def section_functions(tip: bool = True, hub: bool = True, smoothing: float = SMO
     :meth:`SmoothPolars.local_model_mach`; ``reynolds``: the polar's local model also in the
     element's ``ln Re = ln(c sqrt(V^2 + (Omega r)^2) / nu)``).
 
-    ``val(z, q) -> [R, dT, dP]`` with ``z = (Omega, pitch, alpha)`` (inflow angle
-    ``phi = twist + pitch - alpha``) and ``q`` laid out as :data:`SECTION`:
-    Ning's residual, the element thrust ``dT/dr dr`` [N] and power ``Omega dQ/dr dr`` [W];
-    ``jac(z, q) -> vec(d[R, dT, dP]/dz)`` (column-major 3x3); ``hess(z, q, w) -> upper triangle
+    ``val_jac(z, q) -> [R, dT, dP, vec(d[R, dT, dP]/dz)]`` with ``z = (Omega, pitch, alpha)``
+    (inflow angle ``phi = twist + pitch - alpha``) and ``q`` laid out as :data:`SECTION`:
+    Ning's residual, the element thrust ``dT/dr dr`` [N] and power ``Omega dQ/dr dr`` [W],
+    then their Jacobian (column-major 3x3); ``hess(z, q, w) -> upper triangle
     (00, 01, 02, 11, 12, 22)`` of ``d2(w . [R, dT, dP])/dz2``.
+
+    The values and the Jacobian are one function: the Jacobian's expressions contain the
+    values', so one pass gives both (measured, 3 193 instances of the reference mission:
+    1.87 ms against 1.08 + 1.73 ms for separate value and Jacobian functions, the same
+    values bit for bit). Ipopt asks for the Jacobian at every point it accepts, so only a
+    rejected trial point pays for a Jacobian it does not need (+0.8 ms there); points with a
+    Jacobian among those evaluated, measured: 75 of 75 (missions/reference_103.csv), 69 of
+    69 (regional_hop_44), 27 of 47 (velis_class).
     """
     import casadi as ca
 
@@ -165,10 +173,10 @@ def section_functions(tip: bool = True, hub: bool = True, smoothing: float = SMO
     w = ca.SX.sym("w", 3)
     hess = ca.hessian(ca.dot(w, out), z)[0]
     upper = ca.vertcat(hess[0, 0], hess[0, 1], hess[0, 2], hess[1, 1], hess[1, 2], hess[2, 2])
-    val = ca.Function("sec_val", [z, q], [ca.cse(out)])
-    jac = ca.Function("sec_jac", [z, q], [ca.cse(ca.vec(ca.jacobian(out, z)))])
+    val_jac = ca.Function("sec_val_jac", [z, q],
+                          [ca.cse(ca.vertcat(out, ca.vec(ca.jacobian(out, z))))])
     hes = ca.Function("sec_hess", [z, q, w], [ca.cse(upper)])
-    return val, jac, hes
+    return val_jac, hes
 
 
 def set_mach_columns(data: SectionData, speed_of_sound, section_mach, step, section,
