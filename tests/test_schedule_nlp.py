@@ -135,11 +135,11 @@ def test_casadi_section_function_is_the_shared_numpy_equations(compressible, rey
     funs_of = (section_functions(compressible=compressible, reynolds=reynolds),
                compiled_section_functions(compressible=compressible, reynolds=reynolds)[0])
     for funs in funs_of:
-        got = np.asarray(funs[0](ca.DM([omega, pitch, z2]), ca.DM(q))).ravel()
+        got = np.asarray(funs[0](ca.DM([omega, pitch, z2]), ca.DM(q))).ravel()[:3]
         assert np.allclose(got, ref, rtol=1e-12, atol=1e-13)
     if compressible:  # the correction changes the answer: the test exercises it
         z = ca.DM([omega, pitch, z2])
-        plain = np.asarray(section_functions(reynolds=reynolds)[0](z, ca.DM(q))).ravel()
+        plain = np.asarray(section_functions(reynolds=reynolds)[0](z, ca.DM(q))).ravel()[:3]
         assert abs(plain[1] / ref[1] - 1) > 1e-3
 
 
@@ -367,8 +367,8 @@ def test_tip_derivative_check_fails_without_the_stall_data_slopes(tmp_path, monk
         S = nlp.n_sections
         full = nlp.smooth.stall_model
 
-        def without_slopes(re):
-            model = list(full(re))
+        def without_slopes(re, pos=None):
+            model = list(full(re, pos))
             model[1::2] = [np.zeros_like(v) for v in model[1::2]]
             return tuple(model)
 
