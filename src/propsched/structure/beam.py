@@ -252,25 +252,32 @@ class BeamModel:
                 "p": np.array([4, nd + 4])}
         self._dofs = dofs
         nel = 2 * nd
-        ndof = nd * (ne + 1)
         idx = nd * np.arange(ne)[:, None] + np.arange(nel)[None, :]
         self._elem_idx = idx
-        rows = np.broadcast_to(idx[:, :, None], (ne, nel, nel)).ravel()
-        cols = np.broadcast_to(idx[:, None, :], (ne, nel, nel)).ravel()
+        local = {"v": slice(0, 2), "w": slice(2, 4), "p": slice(4, 5)}  # dofs within a node
+        free = np.arange(ne)  # nodes 1..ne, the root node clamped
 
         def assemble(blocks, point=None):
-            ke = np.zeros((ne, nel, nel))
+            """Global matrix of the element blocks (element e joins nodes e and e + 1), clamped
+            root rows/columns left out. A node's diagonal block is the sum of its two
+            elements' blocks in element order, as a scatter-add in element order sums them;
+            the other blocks are one element's."""
+            ke = np.zeros((ne, 2, nd, 2, nd))  # (element, end, dof, end, dof)
             for (a, b), blk in blocks.items():
-                ke[:, dofs[a][:, None], dofs[b][None, :]] += blk
+                blk = blk.reshape(ne, 2, blk.shape[1] // 2, 2, blk.shape[2] // 2)
+                ke[:, :, local[a], :, local[b]] += blk
                 if a != b:
-                    ke[:, dofs[b][:, None], dofs[a][None, :]] += np.transpose(blk, (0, 2, 1))
-            gmat = np.zeros(ndof * ndof)
-            np.add.at(gmat, rows * ndof + cols, ke.ravel())
-            gmat = gmat.reshape(ndof, ndof)
+                    ke[:, :, local[b], :, local[a]] += np.transpose(blk, (0, 3, 4, 1, 2))
+            diag = ke[:, 1, :, 1, :].copy()
+            diag[:-1] += ke[1:, 0, :, 0, :]
             if point is not None:
-                gmat[-nd:, -nd:] += point
-            gmat = gmat[nd:, nd:]  # clamp at the root: all dofs of node 0 fixed
-            return 0.5 * (gmat + gmat.T)
+                diag[-1] += point
+            upper, lower = ke[1:, 0, :, 1, :], ke[1:, 1, :, 0, :]  # (node k, k + 1), (k + 1, k)
+            gmat = np.zeros((ne, nd, ne, nd))  # (G + G^T) / 2, block by block
+            gmat[free, :, free, :] = 0.5 * (diag + np.transpose(diag, (0, 2, 1)))
+            gmat[free[:-1], :, free[1:], :] = 0.5 * (upper + np.transpose(lower, (0, 2, 1)))
+            gmat[free[1:], :, free[:-1], :] = 0.5 * (lower + np.transpose(upper, (0, 2, 1)))
+            return gmat.reshape(ne * nd, ne * nd)
 
         tip_m, tip_s, tip_t = self._tip_matrices(sp, rot)
         self.K_elastic = assemble(blocks_e)
