@@ -72,12 +72,23 @@ def _hermite(xi: np.ndarray):
     return n0, n1, n2
 
 
+#: the Hermite functions (n0, n1, n2) and the linear ones (1 - xi, xi) at the Gauss points
+_HERMITE_GAUSS = _hermite(_GAUSS_X)
+_LINEAR_GAUSS = np.stack([1 - _GAUSS_X, _GAUSS_X], -1)
+
+
 def outboard_integral(knots: np.ndarray, m_knots: np.ndarray, r, power: int) -> np.ndarray:
     """int_r^R m(rho) rho^power d rho for m linear between ``knots`` (R = knots[-1]).
 
     Exact (3-point Gauss per segment, the integrand has degree <= 2). Paper/Rao & Gupta
     centrifugal force T(z) = Omega^2 int_z^R rho A r dr uses power 1 (r from the axis).
     """
+    return _outboard_integrals(knots, m_knots, r, (power,))[0]
+
+
+def _outboard_integrals(knots: np.ndarray, m_knots: np.ndarray, r, powers) -> list:
+    """:func:`outboard_integral` for each of ``powers``, the segments, Gauss points and
+    m samples computed once for all of them."""
     r = np.asarray(r, dtype=float)
     a, l_k = knots[:-1], np.diff(knots)
 
@@ -85,13 +96,15 @@ def outboard_integral(knots: np.ndarray, m_knots: np.ndarray, r, power: int) -> 
         mid, half = 0.5 * (lo + hi), 0.5 * (hi - lo)
         x = mid[..., None] + half[..., None] * _G3_X
         m = np.interp(x, knots, m_knots)
-        return half * np.sum(_G3_W * m * x**power, axis=-1)
+        return [half * np.sum(_G3_W * m * x**p, axis=-1) for p in powers]
 
-    full = seg(a, knots[1:])
-    outboard = np.concatenate([np.cumsum(full[::-1])[::-1], [0.0]])  # from knot k to the tip
     k = np.clip(np.searchsorted(knots, r, side="right") - 1, 0, a.size - 1)
     rc = np.clip(r, knots[0], knots[-1])
-    return seg(rc, a[k] + l_k[k]) + outboard[k + 1]
+    out = []
+    for full, part in zip(seg(a, knots[1:]), seg(rc, a[k] + l_k[k]), strict=True):
+        outboard = np.concatenate([np.cumsum(full[::-1])[::-1], [0.0]])  # knot k to the tip
+        out.append(part + outboard[k + 1])
+    return out
 
 
 def graded_nodes(r0: float, r1: float, n_elements: int, grading: float = 1.0) -> np.ndarray:
@@ -203,22 +216,21 @@ class BeamModel:
         hub = st.hub_radius_m
         tip = st.tip
         tip_mass = 0.0 if tip is None else tip.mass_kg
-        # T/Omega^2 = cos b_p [(1 - cos b_p) R_h int m + cos b_p int m r] + tip mass term
-        t_g = cp * ((1 - cp) * hub * outboard_integral(knots, at_knots["m"], r_g, 0)
-                    + cp * outboard_integral(knots, at_knots["m"], r_g, 1)) \
+        # T/Omega^2 = cos b_p [(1 - cos b_p) R_h int m + cos b_p int m r] + tip mass term,
+        # at the Gauss points and (last) at the clamp R_h
+        int_m, int_mr = _outboard_integrals(knots, at_knots["m"], np.append(r_g, hub), (0, 1))
+        t_all = cp * ((1 - cp) * hub * int_m + cp * int_mr) \
             + cp * tip_mass * (hub + (st.tip_radius_m - hub) * cp)
-        self.tension_per_omega2_root = float(
-            cp * ((1 - cp) * hub * outboard_integral(knots, at_knots["m"], [hub], 0)[0]
-                  + cp * outboard_integral(knots, at_knots["m"], [hub], 1)[0])
-            + cp * tip_mass * (hub + (st.tip_radius_m - hub) * cp))  # T(R_h)/Omega^2 [kg m]
+        t_g = t_all[:-1].reshape(r_g.shape)
+        self.tension_per_omega2_root = float(t_all[-1])  # T(R_h)/Omega^2 [kg m]
 
-        n0, n1, n2 = _hermite(_GAUSS_X)  # (ng, 4)
+        n0, n1, n2 = _HERMITE_GAUSS
         scale = np.stack([np.ones(ne), l_e, np.ones(ne), l_e], -1)[:, None, :]
         h0 = n0[None] * scale
         h1 = n1[None] * scale / l_e[:, None, None]
         h2 = n2[None] * scale / l_e[:, None, None] ** 2
         self._h2 = h2
-        p0 = np.broadcast_to(np.stack([1 - _GAUSS_X, _GAUSS_X], -1)[None], (ne, 5, 2))
+        p0 = np.broadcast_to(_LINEAR_GAUSS[None], (ne, 5, 2))
         p1 = np.broadcast_to(np.array([-1.0, 1.0])[None, None, :] / l_e[:, None, None],
                              (ne, 5, 2))
         self._p1 = p1
@@ -227,15 +239,17 @@ class BeamModel:
             return np.einsum("eg,egi,egj->eij", c, a, b)
 
         rot = 1.0 if self.rotary_inertia else 0.0
+        # blocks shared by K_T (vv, ww), K_S and M: each integral computed once
+        mass = ein(wts * m, h0, h0)
+        rot_v, rot_w, rot_vw = (rot * ein(wts * j, h1, h1) for j in (jxx, jyy, jxy))
+        tension = ein(wts * t_g, h1, h1)
         blocks_e = {("v", "v"): ein(wts * eiy, h2, h2), ("w", "w"): ein(wts * eix, h2, h2),
                     ("v", "w"): ein(wts * eixy, h2, h2)}
-        blocks_t = {("v", "v"): ein(wts * t_g, h1, h1), ("w", "w"): ein(wts * t_g, h1, h1)}
-        blocks_s = {("v", "v"): ein(wts * m, h0, h0) + rot * ein(wts * jxx, h1, h1),
-                    ("w", "w"): sp**2 * ein(wts * m, h0, h0) + rot * ein(wts * jyy, h1, h1),
-                    ("v", "w"): rot * ein(wts * jxy, h1, h1)}
-        blocks_m = {("v", "v"): ein(wts * m, h0, h0) + rot * ein(wts * jxx, h1, h1),
-                    ("w", "w"): ein(wts * m, h0, h0) + rot * ein(wts * jyy, h1, h1),
-                    ("v", "w"): rot * ein(wts * jxy, h1, h1)}
+        blocks_t = {("v", "v"): tension, ("w", "w"): tension}
+        blocks_s = {("v", "v"): mass + rot_v, ("w", "w"): sp**2 * mass + rot_w,
+                    ("v", "w"): rot_vw}
+        blocks_m = {("v", "v"): blocks_s["v", "v"], ("w", "w"): mass + rot_w,
+                    ("v", "w"): rot_vw}
         if self.torsion:
             k2 = (jxx + jyy) / m if tension_torsion else 0.0 * m
             blocks_e["p", "p"] = ein(wts * g["GJ"], p1, p1)
@@ -245,7 +259,7 @@ class BeamModel:
             blocks_s["p", "p"] = ein(wts * (jyy - jxx), p0, p0)
             blocks_s["v", "p"] = ein(wts * (-m * yc), h0, p0)
             blocks_m["p", "p"] = ein(wts * (jxx + jyy), p0, p0)
-            blocks_m["v", "p"] = ein(wts * (-m * yc), h0, p0)
+            blocks_m["v", "p"] = blocks_s["v", "p"]
             blocks_m["w", "p"] = ein(wts * (m * xc), h0, p0)
 
         dofs = {"v": np.array([0, 1, nd, nd + 1]), "w": np.array([2, 3, nd + 2, nd + 3]),
