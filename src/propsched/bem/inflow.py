@@ -40,6 +40,7 @@ from propsched.bem.types import (
     case_status,
 )
 from propsched.compressibility import correction_of, element_mach_state, mach_in_range
+from propsched.polars import ElementReynolds
 from propsched.reynolds import element_reynolds, locate
 
 PHI_EPS = 1e-6
@@ -231,6 +232,51 @@ class ElementResidual:
         other._packed[0].reshape(self.shape)[...] = theta
         other._rows_every = tuple(other._packed)
         other._geometry_every = _packed_geometry(other._rows_every, self._nonpositive)
+        return other
+
+    def take_cases(self, k, rotor: Rotor, op: Operating, theta) -> ElementResidual:
+        """The residual of the cases ``k`` of this case problem (shape (K, 1, S), a
+        tabulated polar: :class:`propsched.bem.cases.Cases`) at blade angles ``theta``
+        (len(k), 1, S); ``rotor``, ``op``: those cases' (:meth:`~propsched.bem.cases.Cases.
+        take`). The angle-independent set-up (geometry, element Re and Mach numbers, polar
+        offsets and Hermite weights, stall data, the Mach part of the correction) is
+        gathered from this residual's instead of computed again: every set-up value is a
+        function of its own element, so element by element these are the values a residual
+        built for those cases holds (tests/test_bem_inflow_take.py); the trim's steps on
+        the cases still iterating (:func:`propsched.bem.trim.trim_cases`)."""
+        if self._table is None or len(self.shape) != 3 or self.shape[1] != 1:
+            return ElementResidual(rotor, op, theta, self.loss)
+        k = np.asarray(k)
+        per = self.shape[2]
+        el = (k[:, None] * per + np.arange(per)).reshape(-1)
+        other = copy.copy(self)
+        other.rotor, other.op, other._table = rotor, op, rotor.polars
+        other.shape = (k.size, 1, per)
+        other.size = el.size
+        other._every = np.arange(el.size)
+        other._packed = self._packed[:, el]
+        other._packed[0].reshape(other.shape)[...] = theta
+        other._chord = self._chord[el]
+        other._nonpositive = bool(np.all(other._packed[4:6] <= 0.0))
+        other._offsets = self._offsets[el]
+        if self._re is not None:
+            other._re = self._re[el]
+        if self._reynolds is not None:
+            r = self._reynolds
+            other._reynolds = ElementReynolds(
+                r.offsets[el], r.weights[el], r.in_range[el],
+                None if r.position is None else r.position[el])
+        other._trusted = None if self._trusted is None else tuple(
+            x.reshape(-1)[el].reshape(other.shape) for x in self._trusted)
+        if self._mach is not None:
+            other._mach = self._mach[el]
+            if self._mach_data is not None:
+                other._mach_data = self._mach_data.take(el)
+                other._stall = self._stall[:, el]
+                other._mach_state = self._mach_state.take(el)
+        other._polar_every = other.polar(other._every)
+        other._rows_every = tuple(other._packed)
+        other._geometry_every = _packed_geometry(other._rows_every, other._nonpositive)
         return other
 
     def polar(self, idx):

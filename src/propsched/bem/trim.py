@@ -101,6 +101,16 @@ class CasesResidual:
             return self._first
         return self._first.at_theta(theta)
 
+    def subset(self, idx, sub: Cases, pitch) -> ElementResidual:
+        """The residual of the cases ``idx`` (their :meth:`Cases.take` ``sub``) at pitch
+        offsets ``pitch`` (len(idx),): the set-up gathered from the residual of every case
+        once that is built (:meth:`~propsched.bem.inflow.ElementResidual.take_cases`: the
+        same values), else built for them."""
+        theta = sub.rotor.twist + pitch[:, None, None]
+        if self._first is None:
+            return ElementResidual(sub.rotor, sub.op, theta, self.loss)
+        return self._first.take_cases(idx, sub.rotor, sub.op, theta)
+
     @property
     def built(self) -> bool:
         return self._first is not None
@@ -145,12 +155,11 @@ def trim_cases(cases: Cases, target, p_lo, p_hi, loss: LossModel, *, pitch0=None
     p0 = guess[:, 0] if pitch0 is None else np.broadcast_to(pitch0, (n,))
     b = np.clip(p0, p_lo, p_hi)
 
-    everything = CasesResidual(cases, loss)  # set up once per call; a subset on its own
+    everything = CasesResidual(cases, loss)  # set up once per call; subsets gathered from it
 
     def evaluate(idx, pitch, pred, inner, outer):
         sub = cases if idx.size == n else cases.take(idx)
-        f = (everything.at(pitch) if idx.size == n else
-             ElementResidual(sub.rotor, sub.op, sub.rotor.twist + pitch[:, None, None], loss))
+        f = everything.at(pitch) if idx.size == n else everything.subset(idx, sub, pitch)
         ph, reg = solve_near(f, pred[:, None, :], inner[:, None, :], outer[:, None, :])
         t, q, ok = residual_loads(f, sub.rotor, sub.op, ph, reg)
         return ph[:, 0, :], t[:, 0], q[:, 0], ok[:, 0]
