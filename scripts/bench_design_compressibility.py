@@ -18,10 +18,14 @@ few % slower) and prints per design: the BEM element-state evaluations (elements
 calls), the trims, the MIL design iterations (designs x iterations), and the CPU per
 element-state evaluation inside the residual and per MIL design iteration, so that "the
 correction costs X per evaluation" and "the compressible run evaluates more" can be told
-apart.
+apart. ``--same-designs`` evaluates the designs of one run per setting under both settings
+(:meth:`propsched.design.problem.DesignProblem.evaluate_batch` in blocks of ``--pop``): the
+cost per design with the two studies' different designs taken out (the designs of a run
+evolved under one setting are more often feasible, and reach the structural checks, under
+it).
 
     python scripts/bench_design_compressibility.py [--pop 100] [--gen 10] [--seed 1]
-        [--repeat 3] [--breakdown] [--versus TREE]
+        [--repeat 3] [--breakdown] [--same-designs] [--versus TREE]
 """
 
 from __future__ import annotations
@@ -31,6 +35,7 @@ import os
 import statistics
 import subprocess
 import sys
+import tempfile
 
 #: run in a child process: CPU seconds per evaluated design of one in-process NSGA-II run
 #: under ``compressibility`` (argv[4]), with counters when argv[5] is "count"
@@ -43,6 +48,9 @@ pop, gen, seed, model, mode = int(sys.argv[1]), int(sys.argv[2]), int(sys.argv[3
     sys.argv[4], sys.argv[5]
 clock = time.process_time
 count = {}
+#: the design variables as evaluations.csv holds them
+VARIABLES = ["x1_polar", "x2_polar", "x3_polar", "x4_polar", "diameter_mm", "blades",
+             "hub_ratio", "rpm_toc"]
 
 def counted(owner, name, items):
     f = getattr(owner, name)
@@ -80,13 +88,34 @@ if mode == "count":
     counted(mil, "design_mil", lambda a, r: r.iterations * np.shape(r.chord)[0])
     problem.design_mil = mil.design_mil
 
+if mode.startswith("designs="):  # the designs of one run per setting, for "same="
+    X = []
+    for m in ("karman-tsien", "off"):
+        with use(RunConfig(compressibility=m)):
+            runs = run_study(["nsga2"], 1, pop, gen, seed=seed, workers=1,
+                             show_progress=False)
+        X.append(runs[0].evaluations[VARIABLES].to_numpy(float))
+    X = np.concatenate(X)
+    X[:, 6] = np.rint(1000.0 * X[:, 6])  # hub ratio -> its variable (per mille)
+    np.save(mode.split("=", 1)[1], X)
+    sys.exit(0)
 with use(RunConfig(compressibility=model)):
-    run_study(["nsga2"], 1, 8, 1, seed=5, workers=1, show_progress=False)
-    count.clear()
-    t = clock()
-    runs = run_study(["nsga2"], 1, pop, gen, seed=seed, workers=1, show_progress=False)
-    cpu = clock() - t
-n = sum(r.n_eval for r in runs)
+    if mode.startswith("same="):  # those designs evaluated, in blocks of a population
+        from propsched.design.problem import DesignProblem
+        X = np.load(mode.split("=", 1)[1])
+        problem = DesignProblem()
+        problem.evaluate_batch(X[:8])
+        t = clock()
+        for b in range(0, len(X), pop):
+            problem.evaluate_batch(X[b:b + pop])
+        cpu, n = clock() - t, len(X)
+    else:
+        run_study(["nsga2"], 1, 8, 1, seed=5, workers=1, show_progress=False)
+        count.clear()
+        t = clock()
+        runs = run_study(["nsga2"], 1, pop, gen, seed=seed, workers=1, show_progress=False)
+        cpu = clock() - t
+        n = sum(r.n_eval for r in runs)
 print("COST", cpu / n, n)
 for k, (calls, items, sec) in count.items():
     print("COUNT", k, calls, items, sec)
@@ -101,6 +130,8 @@ def child(tree: str, model: str, args, mode: str = "plain") -> tuple[float, dict
                            str(args.seed), model, mode], capture_output=True, text=True,
                           env=env, cwd=tree)
     cost = [x.split() for x in done.stdout.splitlines() if x.startswith("COST")]
+    if mode.startswith("designs=") and done.returncode == 0:
+        return 0.0, {}
     if done.returncode != 0 or not cost:
         sys.exit(f"bench_design_compressibility: {tree} {model} failed:\n{done.stderr}")
     counts = {x.split()[1]: [float(v) for v in x.split()[2:]]
@@ -128,6 +159,29 @@ def breakdown(name: str, tree: str, args) -> None:
         print(f"  {label:48s} {on:10.3f} {off:10.3f}  {on / off:5.2f}x")
 
 
+def same_designs(trees: dict, args) -> None:
+    """``--same-designs``: the designs of one run per setting (made by the first tree),
+    each evaluated under both settings, alternating: the cost per design without the
+    difference between the two studies' designs (and without pymoo and the repair)."""
+    with tempfile.TemporaryDirectory() as tmp:
+        path = os.path.join(tmp, "designs.npy")
+        child(next(iter(trees.values())), "karman-tsien", args, f"designs={path}")
+        cost: dict[tuple[str, str], list[float]] = {(t, m): [] for t in trees
+                                                    for m in SETTINGS}
+        for r in range(args.repeat):
+            for t, tree in trees.items():
+                for m in SETTINGS:
+                    value, c = child(tree, m, args, f"same={path}")
+                    cost[t, m].append(value)
+                    print(f"  same designs, repeat {r + 1} {t} {m}: {1e3 * value:.2f} CPU ms "
+                          f"per design ({c['designs']}; load {os.getloadavg()[0]:.1f})",
+                          flush=True)
+    for t in trees:
+        on, off = (statistics.median(cost[t, m]) for m in SETTINGS)
+        print(f"{t}, same designs: median {1e3 * on:.2f} CPU ms per design on, "
+              f"{1e3 * off:.2f} off: on/off {on / off:.3f}")
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--pop", type=int, default=100)
@@ -136,6 +190,9 @@ def main(argv=None) -> int:
     ap.add_argument("--repeat", type=int, default=3)
     ap.add_argument("--breakdown", action="store_true",
                     help="also the per-part work and cost of each setting (counted runs)")
+    ap.add_argument("--same-designs", action="store_true",
+                    help="also the same designs (one run's per setting) evaluated under "
+                         "both settings")
     ap.add_argument("--versus", metavar="TREE", default=None,
                     help="also measure another checkout TREE (e.g. git worktree add /tmp/old "
                          "main), alternating")
@@ -162,6 +219,8 @@ def main(argv=None) -> int:
         for m in SETTINGS:
             a, b = (statistics.median(cost[t, m]) for t in ("this", "versus"))
             print(f"{m}: this/versus {a / b:.3f}")
+    if args.same_designs:
+        same_designs(trees, args)
     if args.breakdown:
         for t, tree in trees.items():
             breakdown(t, tree, args)
