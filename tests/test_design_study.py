@@ -94,6 +94,22 @@ def test_single_run_population_parallel_equals_serial(tmp_path, small_runs):
         assert (a / name).read_bytes() == (b / name).read_bytes()
 
 
+def test_outputs_shared_with_forked_children_are_the_same_files(tmp_path, small_runs):
+    """write_outputs(workers=3) re-evaluates the front designs and the paper propeller in
+    shares (outputs.front_jobs), all but the first in forked children (at least one: a front
+    design and the paper propeller make two shares): every file is the same as from one
+    process, byte for byte."""
+    a, b = tmp_path / "a", tmp_path / "b"
+    one = write_outputs(small_runs, a)
+    three = write_outputs(small_runs, b, workers=3)
+    for name in ("pareto.csv", "evaluations.csv", "hypervolume.csv", "design.json",
+                 "summary.json"):
+        assert (a / name).read_bytes() == (b / name).read_bytes(), name
+    for name in ARCHIVE_FIELDS:
+        assert np.array_equal(getattr(one.paper_evaluation, name),
+                              getattr(three.paper_evaluation, name), equal_nan=True), name
+
+
 def test_final_population_from_the_archive_equals_its_evaluation():
     """archived_evaluation takes a population's rows from the archive: each equals a fresh
     evaluation of the design in another batch, exactly (a design's evaluation depends on that

@@ -8,6 +8,7 @@ import sys
 from pathlib import Path
 
 from propsched.commands.common import holding_output_lock
+from propsched.commands.forked import can_fork
 from propsched.design import checkpoint as ckpt
 from propsched.design.outputs import DesignSettings, run_design, write_outputs
 from propsched.design.problem import with_mission_arrays
@@ -96,15 +97,17 @@ def _study(args, settings, requirements, out: Path) -> int:
         print(f"note: no checkpoints for {', '.join(lost)}: their worker does not see "
               f"{out / ckpt.FOLDER} (put --out on a folder shared by all machines to resume "
               "cluster studies)")
+    # local processes share the outputs' work and draw the figures unless the runs went to
+    # a remote Dask cluster
+    local = settings.scheduler in (None, "", "none", "local")
     with staged_folder(out) as stage:
         written = write_outputs(runs, stage, pick=settings.pick, wall_seconds=wall,
-                                settings=settings, requirements=requirements)
+                                settings=settings, requirements=requirements,
+                                workers=settings.workers if local and can_fork() else 1)
         if args.plots != "none":
             # imported when drawing: matplotlib would slow the start of every other subcommand
             from propsched.design.plots import all_figures
 
-            # local processes draw the figures unless the runs went to a remote Dask cluster
-            local = settings.scheduler in (None, "", "none", "local")
             all_figures(stage, written, workers=settings.workers if local else 1)
     summary = written.summary
     selected = ", ".join(f"{c.rsplit('_', 1)[0]} {v:.1f} {c.rsplit('_', 1)[1]}"

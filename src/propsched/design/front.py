@@ -165,13 +165,26 @@ def select(front: pd.DataFrame, pick: str | None, objectives) -> tuple[int, str]
     return row, rule
 
 
-def propeller_from_row(problem, row: pd.Series, name: str, extra: dict):
-    """The Propeller (JSON-ready) of one design row, re-evaluated."""
+def row_variables(problem, row: pd.Series) -> np.ndarray:
+    """The Eq. 1 variables (1, 8) of one design row (of evaluations.csv or pareto.csv)."""
     rows = np.array([row[[f"x{k}_polar" for k in range(1, 5)]].to_list()], dtype=np.int64)
     X = [*problem.variables_from_rows(rows)[0], row["diameter_mm"], row["blades"],
          round(float(row["hub_ratio"]) * 1000), row[f"rpm_{problem.dp.name}"]]
-    X = np.array([X], dtype=np.int64)
-    ev = problem.evaluate_batch(X)
+    return np.array([X], dtype=np.int64)
+
+
+def row_evaluation(problem, row: pd.Series):
+    """One design row re-evaluated on its own (a batch of one design: the evaluation that
+    design.json has always been written from)."""
+    return problem.evaluate_batch(row_variables(problem, row))
+
+
+def propeller_from_row(problem, row: pd.Series, name: str, extra: dict, ev=None):
+    """The Propeller (JSON-ready) of one design row, re-evaluated (``ev``: its
+    :func:`row_evaluation` if already made; the same propeller)."""
+    X = row_variables(problem, row)
+    if ev is None:
+        ev = problem.evaluate_batch(X)
     db = problem.db
     h = float(ev.hub_ratio[0])
     stations = tuple(AirfoilStation(float(h + (1 - h) * t),

@@ -8,12 +8,15 @@ from __future__ import annotations
 
 import numbers
 import time
+from contextlib import ExitStack
 from dataclasses import asdict, dataclass, fields, replace
 from pathlib import Path
 
 import numpy as np
 import pandas as pd
 
+from propsched import runtime
+from propsched.config import current as current_config
 from propsched.design import checkpoint as ckpt
 from propsched.design.feasibility import feasibility_report
 from propsched.design.front import (
@@ -21,10 +24,16 @@ from propsched.design.front import (
     merged_front,
     paper_design_variables,
     propeller_from_row,
+    row_evaluation,
     select,
 )
 from propsched.design.operating import envelope_from_requirements
-from propsched.design.problem import DesignProblem, Evaluation, candidate_rows
+from propsched.design.problem import (
+    DesignProblem,
+    Evaluation,
+    candidate_rows,
+    database_levels,
+)
 from propsched.design.requirements import Requirements
 from propsched.design.structural import StructuralChecks, with_structure
 from propsched.design.study import ALGORITHM_LABEL, ALGORITHMS, RunResult, run_study
@@ -141,6 +150,11 @@ def run_design(settings: DesignSettings, out: str | Path, show_progress: bool = 
     if requirements is not None:  # and on unknown airfoils
         for k, names in enumerate(requirements.airfoils):
             candidate_rows(requirements, db, k, names)
+    if current_config().reynolds == "flight":
+        # the polar levels of Reynolds-dependent polars, made once per process at the first
+        # evaluation: made here, before local workers are forked, they inherit them, and so
+        # do this process's outputs (which evaluate the front designs again)
+        database_levels(db)
     t0 = time.perf_counter()
     runs = run_study(settings.algorithms, settings.seeds, settings.pop, settings.gen,
                      settings.seed, settings.workers, show_progress,
@@ -166,9 +180,13 @@ class StudyOutputs:
 def write_outputs(runs: list[RunResult], out: Path, *, pick: str | None = None,
                   wall_seconds: float | None = None,
                   settings: DesignSettings | None = None,
-                  requirements: Requirements | None = None) -> StudyOutputs:
+                  requirements: Requirements | None = None,
+                  workers: int = 1) -> StudyOutputs:
     """Write pareto.csv, evaluations.csv, hypervolume.csv, design.json and summary.json of a
-    finished study (``requirements``: as given to :func:`run_design`)."""
+    finished study (``requirements``: as given to :func:`run_design`). ``workers`` > 1: the
+    front designs' re-evaluation and structure (:func:`front_jobs`) are shared with
+    ``workers - 1`` forked children of this process (Linux; the caller decides), the same
+    files."""
     out = Path(out)
     problem = DesignProblem(requirements)
     objectives = list(problem.objective_names)
@@ -178,19 +196,25 @@ def write_outputs(runs: list[RunResult], out: Path, *, pick: str | None = None,
     feasibility = feasibility_report(evals, problem.constraints)
     if not len(front):
         raise UserError(f"no feasible design found: {feasibility['warning']}")
-    front = with_structure_columns(problem, front)
     row, rule = select(front, pick, objectives)  # before writing: no partial output
     out.mkdir(parents=True, exist_ok=True)
     fmt = "%.10g"
+    with ExitStack() as stack:  # leaving early (an error) stops the children
+        jobs = [stack.enter_context(j) for j in
+                front_jobs(problem, front, workers, paper=requirements is None)]
+        write_csv_atomic_fmt(out / "evaluations.csv", evals, fmt)  # while the children work
+        front_evs, structure, paper_ev = joined_front_jobs([j.result() for j in jobs])
+    front = front.copy()
+    for c in STRUCTURE_COLUMNS:
+        front[c] = structure[c]
     with_index = front.copy()
     with_index.insert(0, "row", np.arange(len(front)))
     write_csv_atomic_fmt(out / "pareto.csv", with_index, fmt)
-    write_csv_atomic_fmt(out / "evaluations.csv", evals, fmt)
     hv = hypervolume_table(runs, front, objectives) if len(front) else pd.DataFrame()
     if len(hv):
         write_csv_atomic_fmt(out / "hypervolume.csv", hv, fmt)
     prop, _ = propeller_from_row(problem, front.iloc[row], "propsched design study selection",
-                                 {"selection": rule, "pareto_row": row})
+                                 {"selection": rule, "pareto_row": row}, front_evs[row])
     # the aircraft's envelope travels with the propeller (campbell and schedule defaults)
     # ... and so does the transition setting of the polars it was designed with
     prop = replace(prop, operating=envelope_from_requirements(problem.req),
@@ -219,10 +243,8 @@ def write_outputs(runs: list[RunResult], out: Path, *, pick: str | None = None,
         "selection_rule": rule,
         "selected": {c: float(front.iloc[row][c]) for c in objectives},
     }
-    paper_ev = None
     if requirements is None:  # the paper's problem: compare with the paper's propeller
         paper_X = paper_design_variables(problem)
-        paper_ev = problem.evaluate_batch(paper_X)
         F = front[objectives].to_numpy()
         pf = paper_ev.objectives[0] / 1e3
         dominating = int(np.sum(np.all(F <= pf, axis=1))) if np.all(np.isfinite(pf)) else None
@@ -235,7 +257,7 @@ def write_outputs(runs: list[RunResult], out: Path, *, pick: str | None = None,
             "front_designs_weakly_dominating_it": dominating,
         }
     if problem.margin is not None:
-        summary["structure"] = structural_agreement(problem, front)
+        summary["structure"] = structural_agreement(problem, front, front_evs)
     if settings is not None:
         summary["options"] = settings.options()
     write_json_atomic(out / "summary.json", summary)
@@ -247,28 +269,56 @@ STRUCTURE_COLUMNS = ("flap1_per_rev", "edge1_per_rev", "torsion1_per_rev",
                      "root_stress_margin", "shank_diameter_mm")
 
 
-def with_structure_columns(problem: DesignProblem, front: pd.DataFrame) -> pd.DataFrame:
-    """``front`` with :data:`STRUCTURE_COLUMNS`: each design's first flap, edge and torsion
-    frequency per rev at its design-point rpm, root stress margin and shank diameter."""
-    checks = StructuralChecks(problem.req)
-    props = [propeller_from_row(problem, front.iloc[k], "front design", {})[0]
-             for k in range(len(front))]
-    rpm = front[f"rpm_{problem.dp.name}"].to_numpy(dtype=float)
-    cols = checks.evaluate(props, rpm)
-    out = front.copy()
-    for c in STRUCTURE_COLUMNS:
-        out[c] = cols[c]
-    return out
+def front_jobs(problem: DesignProblem, front: pd.DataFrame, workers: int = 1,
+               paper: bool = False) -> list[runtime.Forked]:
+    """The front designs' re-evaluation and structure (:func:`front_share`) in contiguous
+    shares of the rows, the paper propeller (``paper``) with the last share: the first share
+    runs in this process when its ``result()`` is asked for, each other one in a child forked
+    now (``workers`` shares at most). A design's re-evaluation is a batch of one design, as
+    always (:func:`propsched.design.front.row_evaluation`), and its structure one beam per
+    design, so the shares give the results of one process; join the ``result()`` values,
+    in order, with :func:`joined_front_jobs`."""
+    n = len(front)
+    shares = np.array_split(np.arange(n), max(1, min(workers, n + int(paper))))
+    return [runtime.Forked(front_share, problem, front, share, paper and k == len(shares) - 1,
+                           fork=k > 0) for k, share in enumerate(shares)]
 
 
-def structural_agreement(problem: DesignProblem, front: pd.DataFrame) -> dict:
+def front_share(problem: DesignProblem, front: pd.DataFrame, rows, paper: bool):
+    """Rows ``rows`` of ``front`` each re-evaluated on its own
+    (:func:`propsched.design.front.row_evaluation`), their :data:`STRUCTURE_COLUMNS` (each
+    design's first flap, edge and torsion frequency per rev at its design-point rpm, root
+    stress margin and shank diameter: :class:`StructuralChecks`) and, with ``paper``, the
+    paper propeller's evaluation (else None)."""
+    evs = [row_evaluation(problem, front.iloc[k]) for k in rows]
+    props = [propeller_from_row(problem, front.iloc[k], "front design", {}, ev)[0]
+             for k, ev in zip(rows, evs, strict=True)]
+    rpm = front[f"rpm_{problem.dp.name}"].to_numpy(dtype=float)[rows]
+    cols = StructuralChecks(problem.req).evaluate(props, rpm)
+    paper_ev = problem.evaluate_batch(paper_design_variables(problem)) if paper else None
+    return evs, {c: cols[c] for c in STRUCTURE_COLUMNS}, paper_ev
+
+
+def joined_front_jobs(parts):
+    """The :func:`front_share` results of :func:`front_jobs` joined: every front row's
+    evaluation, the structure columns over the front, the paper propeller's evaluation."""
+    evs = [ev for part in parts for ev in part[0]]
+    structure = {c: np.concatenate([part[1][c] for part in parts]) for c in STRUCTURE_COLUMNS}
+    paper = next((part[2] for part in parts if part[2] is not None), None)
+    return evs, structure, paper
+
+
+def structural_agreement(problem: DesignProblem, front: pd.DataFrame,
+                         evaluations=None) -> dict:
     """The reduced ``nogo`` constraint against the full Campbell sweep on the front designs
-    (:func:`propsched.design.margin.NogoMargin.full_check`)."""
+    (:func:`propsched.design.margin.NogoMargin.full_check`); ``evaluations``: the rows'
+    :func:`propsched.design.front.row_evaluation` if already made."""
     spec = problem.req.structure
     rows = []
     t0 = time.perf_counter()
     for k in range(len(front)):
-        prop, _ = propeller_from_row(problem, front.iloc[k], "front design", {})
+        prop, _ = propeller_from_row(problem, front.iloc[k], "front design", {},
+                                     None if evaluations is None else evaluations[k])
         prop = replace(prop, shank=spec.shank)
         full = problem.margin.full_check(prop)
         reduced_clear = bool(front.iloc[k]["g_nogo"] <= 0)
