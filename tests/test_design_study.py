@@ -13,7 +13,12 @@ from propsched.design.front import merged_front, select
 from propsched.design.outputs import write_outputs
 from propsched.design.plots import all_figures
 from propsched.design.problem import DesignProblem
-from propsched.design.study import archived_evaluation, make_algorithm, run_study
+from propsched.design.study import (
+    Population,
+    archived_evaluation,
+    make_algorithm,
+    run_study,
+)
 from propsched.geometry import load_propeller
 
 POP, GEN = 24, 6
@@ -108,6 +113,16 @@ def test_outputs_shared_with_forked_children_are_the_same_files(tmp_path, small_
     for name in ARCHIVE_FIELDS:
         assert np.array_equal(getattr(one.paper_evaluation, name),
                               getattr(three.paper_evaluation, name), equal_nan=True), name
+
+
+def test_population_blocks_hold_two_designs_at_least():
+    """Population splits a batch over idle workers but never into a block of one design out
+    of a larger batch (a design alone rounds otherwise: the Population docstring)."""
+    run = Population(None, DesignProblem(), workers=2)
+    sizes = {n: [len(b) for b in run._split(np.zeros((n, 8)))] for n in (1, 2, 3, 4, 5, 100)}
+    assert sizes == {1: [1], 2: [2], 3: [3], 4: [2, 2], 5: [3, 2], 100: [50, 50]}
+    many = Population(None, DesignProblem(), workers=4)
+    assert [len(b) for b in many._split(np.zeros((5, 8)))] == [3, 2]
 
 
 def test_final_population_from_the_archive_equals_its_evaluation():

@@ -213,9 +213,13 @@ class Population:
     fixed part (the BEM's sequential trim iterations) plus a part per design, so it is split
     only as far as the idle workers need: into ``ceil(workers / runs)`` blocks, ``runs()``
     being the number of runs sending batches to the same workers at that moment (two blocks
-    for one run on two workers; whole batches for three runs). ``problem`` is the run's
-    problem: a shallow copy of the workers' one whose batches go to the engine (the workers'
-    copy keeps the plain methods)."""
+    for one run on two workers; whole batches for three runs), and never into a block of one
+    design out of a larger batch: a design alone is computed with other rounding than in a
+    batch (measured: off-design powers up to 3e-4 W apart, chords 7e-16 m; the repair's MIL
+    blade is kept for the evaluation), which made a two-design refill of the repair, split
+    in two, change a structural constraint of evaluations.csv in its 9th digit.
+    ``problem`` is the run's problem: a shallow copy of the workers' one whose batches go to
+    the engine (the workers' copy keeps the plain methods)."""
 
     def __init__(self, eng, workers_problem, workers: int, runs=lambda: 1):
         self.eng, self.workers, self.runs = eng, max(1, workers), runs
@@ -228,7 +232,7 @@ class Population:
     def _split(self, X):
         X = np.asarray(X)
         blocks = -(-self.workers // max(1, self.runs()))
-        return [b for b in np.array_split(X, min(blocks, max(len(X), 1))) if len(b)]
+        return [b for b in np.array_split(X, max(1, min(blocks, len(X) // 2))) if len(b)]
 
     def evaluate(self, X):
         kept, self._kept = self._kept, {}
