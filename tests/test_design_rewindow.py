@@ -47,12 +47,14 @@ def test_window_is_narrower_than_the_levels(problem):
     assert win._table.packed.shape[0] * full.log_re.size == full._table.packed.shape[0] * width
 
 
-@pytest.mark.parametrize("width", [2, 3, 5])
-def test_packed_rows_are_the_whole_tables_rows(problem, width):
+@pytest.mark.parametrize("width, chunk", [(2, 8), (3, 8), (5, 8), (3, 2)])
+def test_packed_rows_are_the_whole_tables_rows(problem, width, chunk, monkeypatch):
     """Every packed row of a windowed table (value, ln Re slope and their angle steps, for cl
     and cd) is bitwise the whole table's row at the same level, for windows starting
     anywhere: at the first level, inside, ending at the last level (where the slopes use the
-    end formula)."""
+    end formula), and for designs in any chunk (:data:`~propsched.design.rewindow.
+    WINDOW_CHUNK`: 9 designs in chunks of 8 and 1, or of 2 and a last one)."""
+    monkeypatch.setattr(rewindow, "WINDOW_CHUNK", chunk)
     rng = np.random.default_rng(20 + width)
     n, s = 9, problem.n_sections
     X = problem.on_grid(np.array([rng.integers(problem.xl, problem.xu + 1) for _ in range(n)]))

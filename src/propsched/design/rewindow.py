@@ -44,6 +44,11 @@ from propsched.reynolds import log_levels, pchip_slopes
 #: relative widening of the element Re bounds before they pick levels (the bound uses the
 #: BEM's own formula; the margin covers rounding and an ISA state computed separately)
 WINDOW_MARGIN = 0.05
+#: designs whose levels :func:`windowed_table` mixes and differentiates at a time: their
+#: mixed cl, cd (~8 MB for 8 designs of 31 sections on 8 levels) and slope temporaries stay
+#: in the cache instead of a whole block's ~50 MB going through memory (~0.8x the time of
+#: the whole block at once, the same numbers: every step is per row)
+WINDOW_CHUNK = 8
 
 
 def flight_reynolds_bounds(chord, r, r_tip, points, tip_mach: float):
@@ -109,20 +114,24 @@ def windowed_table(weights, levels, af, section_mach, model: str, stall,
     rows = levels.rows[af]  # (N, 4, L)
     (n, n_sec), n_lev, n_alpha = start.shape, levels.re.size, ALPHA_GRID_RAD.size
     log_re = log_levels(levels.re)
-    mixed = [np.einsum("sk,...kla->...sla", weights, values[rows]).reshape(-1, n_lev, n_alpha)
-             for values in (levels.cl, levels.cd)]  # as mix_levels, rows (N x S, L, n_alpha)
     cols = np.empty((4, n * n_sec, width, n_alpha))
-    flat_start = start.reshape(-1)
-    for a in np.unique(flat_start):  # the distinct windows (at most L - W + 1), not rows
-        sel = np.flatnonzero(flat_start == a)
-        e0, e1 = max(a - 1, 0), min(a + width, n_lev - 1)  # the window and one level beyond
-        k = slice(a - e0, a - e0 + width)
-        inner = e0 == a - 1 and e1 == a + width  # no database end in the window
-        for c, values in enumerate(mixed):
-            ext = values[sel, e0:e1 + 1]
-            cols[c, sel] = ext[:, k]
-            cols[2 + c, sel] = (pchip_slopes(log_re[e0:e1 + 1], ext, -2, interior=True)
-                                if inner else pchip_slopes(log_re[e0:e1 + 1], ext, -2)[:, k])
+    for d in range(0, n, WINDOW_CHUNK):  # WINDOW_CHUNK designs at a time (cached)
+        part = slice(d, min(d + WINDOW_CHUNK, n))
+        # as mix_levels mixes, rows (designs x S, L, n_alpha)
+        mixed = [np.einsum("sk,...kla->...sla", weights, values[rows[part]]
+                           ).reshape(-1, n_lev, n_alpha) for values in (levels.cl, levels.cd)]
+        out = cols[:, part.start * n_sec:part.stop * n_sec]  # the chunk's rows (a view)
+        flat_start = start[part].reshape(-1)
+        for a in np.unique(flat_start):  # the distinct windows (at most L - W + 1), not rows
+            sel = np.flatnonzero(flat_start == a)
+            e0, e1 = max(a - 1, 0), min(a + width, n_lev - 1)  # the window, one level beyond
+            k = slice(a - e0, a - e0 + width)
+            inner = e0 == a - 1 and e1 == a + width  # no database end in the window
+            for c, values in enumerate(mixed):
+                ext = values[sel, e0:e1 + 1]
+                out[c, sel] = ext[:, k]
+                out[2 + c, sel] = (pchip_slopes(log_re[e0:e1 + 1], ext, -2, interior=True)
+                                   if inner else pchip_slopes(log_re[e0:e1 + 1], ext, -2)[:, k])
     packed = TableRows(packed=_pack_level_rows(list(cols)), n_levels=width, window=True)
     grid = np.full((n, 4), ALPHA_GRID_RAD[0]), np.full((n, 4), ALPHA_GRID_RAD[-1])
     ranges = mix_level_ranges(weights, *grid, np.swapaxes(levels.trusted_min[rows], -1, -2),
