@@ -88,20 +88,21 @@ def outboard_integral(knots: np.ndarray, m_knots: np.ndarray, r, power: int) -> 
 
 def _outboard_integrals(knots: np.ndarray, m_knots: np.ndarray, r, powers) -> list:
     """:func:`outboard_integral` for each of ``powers``, the segments, Gauss points and
-    m samples computed once for all of them."""
+    m samples computed once for all of them: the whole segments and the parts from each r to
+    the end of its segment in one pass (each a row of its own, the same numbers as two)."""
     r = np.asarray(r, dtype=float)
     a, l_k = knots[:-1], np.diff(knots)
-
-    def seg(lo, hi):  # int_lo^hi m rho^p on segments k (lo, hi arrays, same shape as k)
-        mid, half = 0.5 * (lo + hi), 0.5 * (hi - lo)
-        x = mid[..., None] + half[..., None] * _G3_X
-        m = np.interp(x, knots, m_knots)
-        return [half * np.sum(_G3_W * m * x**p, axis=-1) for p in powers]
-
     k = np.clip(np.searchsorted(knots, r, side="right") - 1, 0, a.size - 1)
-    rc = np.clip(r, knots[0], knots[-1])
+    rc = np.clip(r, knots[0], knots[-1]).ravel()
+    lo = np.concatenate([a, rc])  # segment k, then the part of r's segment from r
+    hi = np.concatenate([knots[1:], (a[k] + l_k[k]).ravel()])
+    mid, half = 0.5 * (lo + hi), 0.5 * (hi - lo)
+    x = mid[:, None] + half[:, None] * _G3_X
+    m = np.interp(x, knots, m_knots)
     out = []
-    for full, part in zip(seg(a, knots[1:]), seg(rc, a[k] + l_k[k]), strict=True):
+    for p in powers:  # int_lo^hi m rho^p on each row
+        both = half * np.sum(_G3_W * m * x**p, axis=-1)
+        full, part = both[:a.size], both[a.size:].reshape(r.shape)
         outboard = np.concatenate([np.cumsum(full[::-1])[::-1], [0.0]])  # knot k to the tip
         out.append(part + outboard[k + 1])
     return out
@@ -299,7 +300,8 @@ class BeamModel:
         self.K_softening = assemble(blocks_s, tip_s)  # per unit Omega^2, subtracted
         self.M = assemble(blocks_m, tip_m)
         self.n_dof = self.M.shape[0]
-        self._sparse = None  # (K_elastic, K_tension - K_softening, M) for _eigsh
+        self.K_omega2 = self.K_tension - self.K_softening  # K(Omega) = K_e + Omega^2 K_omega2
+        self._sparse = None  # (K_elastic, K_omega2, M) for _eigsh
 
     def _tip_matrices(self, sp: float, rot: float):
         """Tip-node (nd x nd) mass, softening and tension-offset matrices of the tip mass."""
@@ -340,7 +342,7 @@ class BeamModel:
     def stiffness(self, omega_rad_s: float) -> np.ndarray:
         """K(Omega) = K_e + Omega^2 (K_T - K_S)."""
         om2 = float(omega_rad_s) ** 2
-        return self.K_elastic + om2 * (self.K_tension - self.K_softening)
+        return self.K_elastic + om2 * self.K_omega2
 
     def solve(self, omega_rad_s: float, n_modes: int | None = None):
         """Natural frequencies [Hz] (ascending) and mass-normalised mode shapes (n_dof, k).
@@ -398,7 +400,7 @@ class BeamModel:
         None when K(Omega) is singular or ARPACK does not converge (the dense path decides)."""
         if self._sparse is None:
             self._sparse = tuple(scipy.sparse.csc_matrix(a) for a in (
-                self.K_elastic, self.K_tension - self.K_softening, self.M))
+                self.K_elastic, self.K_omega2, self.M))
         ke, kw, mm = self._sparse
         kmat = (ke + float(omega_rad_s) ** 2 * kw).tocsc()
         try:
@@ -499,7 +501,7 @@ class RitzReduction:
         self.Q = b @ (u[:, keep] / np.sqrt(s[keep]))
         self.model = model
         self.K_elastic = self.Q.T @ model.K_elastic @ self.Q
-        self.K_omega2 = self.Q.T @ (model.K_tension - model.K_softening) @ self.Q
+        self.K_omega2 = self.Q.T @ model.K_omega2 @ self.Q
         self.n_dof = self.Q.shape[1]
 
     def solve(self, omega_rad_s: float, n_modes: int | None = None):

@@ -147,20 +147,20 @@ class _Blade:
         return stations_from_propeller(replace(self.prop, shank=shank), material,
                                        n_stations=101, torsion=torsion, table=self.table)
 
-    def mass(self, material, shank: Shank):
+    def mass(self, material, shank: Shank | None):
         """(r, m) of :meth:`stations` (the same numbers), the mass only."""
         return mass_per_length(replace(self.prop, shank=shank), material, n_stations=101,
                                table=self.table)
 
 
-def _stress_profile(st, blade: _Blade, omega: float, thrust_per_blade: float,
+def _stress_profile(r, mass, rho, blade: _Blade, omega: float, thrust_per_blade: float,
                     r_thrust: float, shank: Shank | None = None) -> np.ndarray:
-    """sigma(r) = F/A + M/W [Pa] at every station of ``st`` (module docstring). Inside the
-    shank W is the round section's, in the blend it runs linearly to the airfoil's."""
-    r = st.r_m
-    f = omega**2 * outboard_integral(r, st.mass_per_length_kgpm, r, 1)
+    """sigma(r) = F/A + M/W [Pa] at the stations r of mass per length ``mass`` of material
+    density ``rho`` (module docstring). Inside the shank W is the round section's, in the
+    blend it runs linearly to the airfoil's."""
+    f = omega**2 * outboard_integral(r, mass, r, 1)
     m = thrust_per_blade * np.maximum(r_thrust - r, 0.0)
-    area = st.mass_per_length_kgpm / st.meta["rho_kgpm3"]
+    area = mass / rho
     w = blade.airfoil_modulus(r)
     if shank is not None:
         tip = blade.prop.radius_m
@@ -175,14 +175,16 @@ def _stress_profile(st, blade: _Blade, omega: float, thrust_per_blade: float,
 def _blend_end_for_strength(blade: _Blade, material, omega, thrust_per_blade, r_thrust, sf,
                             lowest: float) -> float | None:
     """Smallest r/R >= ``lowest`` outboard of which every airfoil section meets
-    sf sigma <= allowable (None if none inside 0.95 R): where the root fairing may end."""
-    st = blade.stations(material, None)
-    sig = _stress_profile(st, blade, omega, thrust_per_blade, r_thrust)
+    sf sigma <= allowable (None if none inside 0.95 R): where the root fairing may end.
+    The bare blade's stations and mass: :meth:`_Blade.mass` (those of its station build)."""
+    r, mass = blade.mass(material, None)
+    sig = _stress_profile(r, mass, material.rho_kgpm3, blade, omega, thrust_per_blade,
+                          r_thrust)
     tip = blade.prop.radius_m
-    inner = st.r_m < 0.95 * tip
+    inner = r < 0.95 * tip
     bad = np.flatnonzero((sf * sig > material.allowable_Pa) & inner)
     r_ok = lowest * tip if bad.size == 0 else \
-        max(lowest * tip, float(st.r_m[min(bad[-1] + 1, st.r_m.size - 1)]))
+        max(lowest * tip, float(r[min(bad[-1] + 1, r.size - 1)]))
     return None if r_ok > 0.95 * tip else r_ok / tip
 
 
@@ -251,7 +253,8 @@ def sized_blade(prop, structure: BladeStructure, rpm_max: float, thrust_per_blad
     sized = replace(prop, shank=shank_of(d))
     st = blade.stations(mat, sized.shank, torsion=True)
     f_c, m_c = _loads(st.r_m, st.mass_per_length_kgpm, omega, thrust_per_blade, r_t)
-    sig = _stress_profile(st, blade, omega, thrust_per_blade, r_t, sized.shank)
+    sig = _stress_profile(st.r_m, st.mass_per_length_kgpm, mat.rho_kgpm3, blade, omega,
+                          thrust_per_blade, r_t, sized.shank)
     worst = int(np.argmax(sig))
     s_clamp = float(sig[0])
     margin = allow / (sf * float(sig[worst]))
