@@ -9,10 +9,12 @@ constraint), then evaluates them all through ``StructuralChecks.evaluate`` in a 
 per tree (``PYTHONPATH=TREE/src``), alternating the trees ``--repeat`` times so that load from
 other processes hits both alike, and prints each pass's CPU ms per checked design, the
 medians and their ratio, and whether both trees gave the same outputs (every value of
-``evaluate`` and every sizing dict bit for bit; a difference is an error, exit 1).
+``evaluate`` and every sizing dict bit for bit; a difference is an error, exit 1, unless
+every relative difference is within ``--tolerance``; the largest of each output printed,
+absolute and relative).
 
     PYTHONPATH=src python scripts/bench_design_structural.py [--pop 100] [--gen 20] [--seed 0]
-        [--repeat 3] [--versus /tmp/old]
+        [--repeat 3] [--versus /tmp/old] [--tolerance 1e-4]
 """
 
 from __future__ import annotations
@@ -73,6 +75,23 @@ def same(a, b) -> bool:
             and info_a == info_b)
 
 
+def differences(a, b) -> dict[str, tuple[float, float]]:
+    """Largest absolute and relative (to |x_b|) difference of each ``evaluate`` output
+    (NaN where one tree has NaN and the other not)."""
+    (_, out_a, _), (_, out_b, _) = a, b
+    out = {}
+    for k in out_a:
+        x, y = out_a[k], out_b[k]
+        if not np.array_equal(np.isnan(x), np.isnan(y)):
+            out[k] = (float("nan"), float("nan"))
+            continue
+        ok = ~np.isnan(x)
+        d = np.abs(x[ok] - y[ok])
+        rel = d / np.maximum(np.abs(y[ok]), 1e-300)
+        out[k] = (float(d.max()), float(rel.max())) if d.size else (0.0, 0.0)
+    return out
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--pop", type=int, default=100)
@@ -80,6 +99,10 @@ def main(argv=None) -> int:
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--repeat", type=int, default=3)
     ap.add_argument("--versus", metavar="TREE", default=None)
+    ap.add_argument("--tolerance", type=float, default=0.0,
+                    help="largest relative difference of an evaluate output between the "
+                         "trees that is not an error (default 0: bit for bit, sizing dicts "
+                         "equal)")
     a = ap.parse_args(argv)
     props, rpm, n_eval = record(a.pop, a.gen, a.seed)
     print(f"{len(props)} of {n_eval} designs reach the checks (NSGA-II {a.pop} x {a.gen}, "
@@ -114,8 +137,14 @@ def main(argv=None) -> int:
     print(f"load average {os.getloadavg()[0]:.2f}")
     if a.versus:
         if not same(results["this"], results["versus"]):
-            print("outputs DIFFER between the trees")
-            return 1
+            diff = differences(results["this"], results["versus"])
+            print("outputs differ between the trees; largest absolute / relative difference:")
+            for k, (d_abs, d_rel) in diff.items():
+                print(f"  {k}: {d_abs:.2e} / {d_rel:.2e}")
+            info_same = results["this"][2] == results["versus"][2]
+            print(f"sizing dicts {'identical' if info_same else 'DIFFER'}")
+            within = info_same and all(d <= a.tolerance for _, d in diff.values())
+            return 0 if within else 1
         print("outputs identical in both trees (every evaluate value and sizing dict)")
     return 0
 

@@ -167,8 +167,13 @@ def test_first_flap_rho_increases_with_rpm_so_the_range_ends_give_g_flap_1p():
             rpm = np.linspace(10.0, 1.5 * top, 60)
             f1 = np.array([model.frequencies(r * math.pi / 30, 1)[0] for r in rpm])
             assert np.all(np.diff(rpm / 60 / f1) > 0), file
-        # the former 5 samples over the range: the same g, bit for bit (with one BLAS thread,
-        # as the checks solve: threaded LAPACK differs in the last digits)
+            # the checks' first-mode solver: the dense lowest frequency to the ~1e-7 the
+            # problem defines it to (BeamModel.first_frequencies), rho increasing as well
+            fast = model.first_frequencies(rpm * math.pi / 30)
+            assert np.allclose(fast, f1, rtol=1e-6, atol=0), file
+            assert np.all(np.diff(rpm / 60 / fast) > 0), file
+        # the former 5 dense samples over the range: the same g within what the first
+        # frequency's precision moves it by (~1e-7 relative in rho, / margin)
         model = BeamModel(st, req.blade.elements, mesh="adapted")
         rpm = np.linspace(checks.rpm_lo, top, 5)
         with single_blas_thread():
@@ -176,4 +181,27 @@ def test_first_flap_rho_increases_with_rpm_so_the_range_ends_give_g_flap_1p():
         rho = rpm / 60 / f1
         m = req.blade.margin
         g5 = min(1 + m - rho.min(), rho.max() - (1 - m)) / m
-        assert checks.evaluate([prop], np.array([0.8 * top]))["g_flap_1p"][0] == g5, file
+        g = checks.evaluate([prop], np.array([0.8 * top]))["g_flap_1p"][0]
+        assert abs(g - g5) <= 1e-4 * max(1.0, abs(g5)), file
+
+
+def test_first_frequencies_certify_the_lowest_mode_and_fall_back_to_the_dense_solve():
+    from propsched.design.structural import StructuralChecks
+    from propsched.structure.beam import BeamModel
+
+    checks = StructuralChecks(load_requirements(None))
+    _, _, rpm_max, st = checks.design(BARE)
+    model = BeamModel(st, 40, mesh="adapted")
+    om = rpm_max * math.pi / 30
+    f, shapes = model.solve(om, 6)
+    ke, kw, mb = model._banded()
+    # a start block without the first mode (modes 2-5, M-orthogonal to it) converges to the
+    # second eigenvalue; the inertia certificate rejects it (the dense solve decides)
+    lam, _ = model._first_eigenvalue(ke + om**2 * kw, mb, shapes[:, 1:5].copy())
+    assert lam is None
+    assert np.isclose(model.first_frequencies([om])[0], f[0], rtol=1e-6, atol=0)
+    # K(Omega) not positive definite (softening made to win): the dense path raises
+    model.K_omega2 = model.K_omega2 - 50.0 * model.M
+    model._band = None
+    with pytest.raises(UserError, match="non-positive eigenvalue"):
+        model.first_frequencies([om])

@@ -27,17 +27,21 @@ increase, so lambda_1(s) / s = chord slope + lambda_1(0) / s strictly decreases,
 rho^2 = (Omega / 2 pi)^2 / f_1^2 = s / lambda_1(s) strictly increases with s (as long as
 lambda_1 > 0; once it is not, the solve at rpm_hi raises too). So min rho is rho(rpm_lo) and
 max rho is rho(rpm_hi): the two end solves give the g of any sampling of the range that
-includes its ends (the former 5 samples: the same two solves, the same g bit for bit;
-``tests/test_structure_sizing.py`` sweeps rho densely). This holds for the lowest mode
-only: higher modes, the nogo constraint's (:mod:`propsched.design.margin`), are not
-concave and are still sampled.
+includes its ends (``tests/test_structure_sizing.py`` sweeps rho densely). The two solves
+are :meth:`~propsched.structure.beam.BeamModel.first_frequencies`: the lowest eigenvalue by
+block inverse iteration on the banded matrices, certified by Sylvester's law of inertia to
+be the lowest mode's (so the argument above applies to what is computed), equal to the dense
+solution to the ~1e-7 relative to which the double-precision matrices define it (the former
+5 dense samples: the same g to ~1e-5). This holds for the lowest mode only: higher modes,
+the nogo constraint's (:mod:`propsched.design.margin`), are not concave and are still
+sampled.
 
 The beam: ``elements`` (default 40) adapted elements (:func:`propsched.structure.beam.
 adapted_nodes`) with torsion; frequencies per rev of the first flap, edge and torsion mode (by
 their strain energy) at the design-point rpm are reported. Computed for the designs that meet
 every other constraint only (elsewhere 0: infeasible already), one design at a time (a shank
-sizing whose last stations build is the beam's, and a 200-dof beam with three eigen-solves:
-measured in ``docs/theory/structure.md``).
+sizing whose last stations build is the beam's, and a 200-dof beam with two first-mode
+solves and one dense eigen-solve with mode shapes: measured in ``docs/theory/structure.md``).
 """
 
 from __future__ import annotations
@@ -92,8 +96,8 @@ class StructuralChecks:
             _, info, rpm_max, st = self.design(prop)
             model = BeamModel(st, self.spec.elements, mesh="adapted")
             ends = (self.rpm_lo, max(rpm_max, self.rpm_lo + 1.0))  # rho increasing: docstring
-            rho_lo, rho_hi = (r / 60.0 / model.frequencies(r * math.pi / 30.0, 1)[0]
-                              for r in ends)
+            f_1 = model.first_frequencies([r * math.pi / 30.0 for r in ends])
+            rho_lo, rho_hi = (r / 60.0 / f for r, f in zip(ends, f_1, strict=True))
             out["g_flap_1p"][i] = min(1 + m - rho_lo, rho_hi - (1 - m)) / m
             out["root_stress_margin"][i] = info["root_stress_margin"]
             out["g_stress"][i] = 1.0 / info["root_stress_margin"] - 1.0

@@ -47,6 +47,7 @@ import math
 
 import numpy as np
 import scipy.linalg
+import scipy.linalg.lapack
 import scipy.sparse
 import scipy.sparse.linalg
 
@@ -127,6 +128,13 @@ def graded_nodes(r0: float, r1: float, n_elements: int, grading: float = 1.0) ->
 
 #: models with at least this many dofs solve for a few modes by sparse shift-invert Lanczos
 SPARSE_MIN_DOF = 300
+
+#: :meth:`BeamModel.first_frequencies`: block size, relative change of the lowest Ritz value
+#: that ends the iteration, iteration cap, relative margin of the inertia certificate
+FIRST_MODE_BLOCK = 4
+FIRST_MODE_RTOL = 1e-13
+FIRST_MODE_MAXITER = 50
+FIRST_MODE_CERTIFY = 1e-6
 
 #: weight of the property-change density against the uniform one in :func:`adapted_nodes`
 ADAPT_WEIGHT = 2.0
@@ -302,6 +310,7 @@ class BeamModel:
         self.n_dof = self.M.shape[0]
         self.K_omega2 = self.K_tension - self.K_softening  # K(Omega) = K_e + Omega^2 K_omega2
         self._sparse = None  # (K_elastic, K_omega2, M) for _eigsh
+        self._band = None  # their upper band storage, for first_frequencies
 
     def _tip_matrices(self, sp: float, rot: float):
         """Tip-node (nd x nd) mass, softening and tension-offset matrices of the tip mass."""
@@ -361,6 +370,88 @@ class BeamModel:
         if n_modes is None or int(n_modes) >= self.n_dof:
             return self.solve(omega_rad_s, n_modes)[0]
         return np.sqrt(self._eigh(omega_rad_s, n_modes, shapes=False)) / (2 * math.pi)
+
+    def first_frequencies(self, omegas_rad_s) -> np.ndarray:
+        """The lowest natural frequency [Hz] at each rotor speed of ``omegas_rad_s``: the
+        first of :meth:`frequencies` to the precision the double-precision problem defines
+        (below), for checks that need the first mode only (the design stage's 1/rev check,
+        :mod:`propsched.design.structural`).
+
+        Block inverse (subspace) iteration with Rayleigh-Ritz (Bathe, "Finite Element
+        Procedures", 1996, section 11.6) on the banded matrices: X <- K(Omega)^-1 M X with
+        the band Cholesky factor of K(Omega) (LAPACK dpbtrf/dpbtrs, half-bandwidth
+        2 dofs_per_node - 1), then the Ritz problem on span(X), ``FIRST_MODE_BLOCK``
+        vectors, the converged block of one speed starting the next; until the lowest Ritz
+        value theta changes by <= ``FIRST_MODE_RTOL`` of itself. theta >= lambda_1 (a Ritz
+        value is an upper bound), and a band Cholesky factor of
+        K(Omega) - (1 - FIRST_MODE_CERTIFY) theta M exists only when every eigenvalue lies
+        above (1 - FIRST_MODE_CERTIFY) theta (Sylvester's law of inertia): so theta is
+        certified to be the lowest mode's eigenvalue (within 1e-6 of it), never a higher
+        mode's. Where K(Omega) is not positive definite, the iteration does not converge or
+        the certificate fails, the dense :meth:`frequencies` decides (and raises for a
+        non-positive eigenvalue).
+
+        Precision: a sized blade's K has a condition number ~1e11, so its matrices define
+        lambda_1 to ~1e-7 relatively only: on the 1532 range-end solves of 766 sized blades
+        the dense solution moves by up to 3.4e-7 when the dofs are numbered in reverse (the
+        same eigenproblem), and this one differs from the dense one by up to 1.9e-7 (median
+        2.9e-9; ``docs/theory/structure.md``).
+        """
+        omegas = np.atleast_1d(np.asarray(omegas_rad_s, dtype=float))
+        ke, kw, mb = self._banded()
+        nd, n, p = self.dofs_per_node, self.n_dof, min(FIRST_MODE_BLOCK, self.n_dof)
+        x = np.zeros((n, p))  # start: a ramp along the span in each of the first p dofs
+        for c in range(p):
+            x[c % nd::nd, c] = 1.0 + np.arange(x[c % nd::nd].shape[0]) * (c // nd + 1)
+        out = np.empty(omegas.size)
+        for i, om in enumerate(omegas):
+            lam, x = self._first_eigenvalue(ke + om**2 * kw, mb, x)
+            out[i] = math.sqrt(lam) / (2 * math.pi) if lam is not None else \
+                self.frequencies(om, 1)[0]
+        return out
+
+    def _first_eigenvalue(self, k_band, m_band, x):
+        """(lambda_1, the converged block) of :meth:`first_frequencies` at one speed, or
+        (None, x) where the dense solution must decide."""
+        dpbtrf, dpbtrs = scipy.linalg.lapack.dpbtrf, scipy.linalg.lapack.dpbtrs
+        chol, info = dpbtrf(k_band)
+        if info:
+            return None, x
+        m, prev = self.M, math.inf
+        mx = m @ x
+        try:
+            for _ in range(FIRST_MODE_MAXITER):
+                y, _ = dpbtrs(chol, mx)
+                my = m @ y
+                a, b = y.T @ mx, y.T @ my  # Ritz matrices: y^T K y = y^T M x, y^T M y
+                li = np.linalg.inv(np.linalg.cholesky(0.5 * (b + b.T)))
+                theta, q = np.linalg.eigh(li @ (0.5 * (a + a.T)) @ li.T)
+                t = li.T @ q
+                x, mx = y @ t, my @ t  # M-orthonormal Ritz vectors (ascending), M x
+                if abs(theta[0] - prev) <= FIRST_MODE_RTOL * theta[0]:
+                    break
+                prev = theta[0]
+            else:
+                return None, x
+        except np.linalg.LinAlgError:
+            return None, x
+        lam = float(theta[0])
+        if not lam > 0 or dpbtrf(k_band - (1.0 - FIRST_MODE_CERTIFY) * lam * m_band)[1]:
+            return None, x
+        return lam, x
+
+    def _banded(self):
+        """K_elastic, K_omega2 and M in LAPACK's upper band storage, ab[u + i - j, j] =
+        a[i, j] for max(0, j - u) <= i <= j, u = 2 dofs_per_node - 1 (an element couples the
+        dofs of its two nodes only)."""
+        if self._band is None:
+            u, j = 2 * self.dofs_per_node - 1, np.arange(self.n_dof)
+            i = j[None, :] - (u - np.arange(u + 1))[:, None]
+            inside = i >= 0
+            i = np.where(inside, i, 0)
+            self._band = tuple(np.where(inside, a[i, j], 0.0)
+                               for a in (self.K_elastic, self.K_omega2, self.M))
+        return self._band
 
     def _eigh(self, omega_rad_s: float, n_modes: int | None, shapes: bool):
         """Eigenvalues omega^2 (ascending) of the lowest ``n_modes`` and, with ``shapes``,
