@@ -219,7 +219,12 @@ class ElementResidual:
         # what a call for every element uses (a small problem's every call): the polar of
         # all elements and their geometry, built once instead of on every call
         self._polar_every = self.polar(self._every)
-        self._rows_every = tuple(packed)
+        self._pack_every()
+
+    def _pack_every(self) -> None:
+        """The rows and geometry of every element from ``_packed`` (after its angle row or
+        elements changed)."""
+        self._rows_every = tuple(self._packed)
         self._geometry_every = _packed_geometry(self._rows_every, self._nonpositive)
 
     def at_theta(self, theta) -> ElementResidual:
@@ -230,8 +235,7 @@ class ElementResidual:
         other = copy.copy(self)
         other._packed = self._packed.copy()
         other._packed[0].reshape(self.shape)[...] = theta
-        other._rows_every = tuple(other._packed)
-        other._geometry_every = _packed_geometry(other._rows_every, self._nonpositive)
+        other._pack_every()
         return other
 
     def take_cases(self, k, rotor: Rotor, op: Operating, theta) -> ElementResidual:
@@ -275,8 +279,7 @@ class ElementResidual:
                 other._stall = self._stall[:, el]
                 other._mach_state = self._mach_state.take(el)
         other._polar_every = other.polar(other._every)
-        other._rows_every = tuple(other._packed)
-        other._geometry_every = _packed_geometry(other._rows_every, other._nonpositive)
+        other._pack_every()
         return other
 
     def polar(self, idx):
