@@ -125,6 +125,20 @@ def test_population_blocks_hold_two_designs_at_least():
     assert [len(b) for b in many._split(np.zeros((5, 8)))] == [3, 2]
 
 
+
+def test_design_blocks_leave_no_one_design_tail():
+    """DesignProblem cuts a batch into blocks of at most DESIGN_BLOCK designs, a last block
+    of one design joined to the one before (a design alone rounds otherwise: the
+    design_blocks docstring), so e.g. --pop 51 gives the same bits on one worker (one block)
+    as split over two (26 + 25)."""
+    problem = DesignProblem()
+    sizes = {n: [s.stop - s.start for s in problem.design_blocks(n)]
+             for n in (1, 2, 50, 51, 52, 100, 101)}
+    assert sizes == {1: [1], 2: [2], 50: [50], 51: [51], 52: [50, 2], 100: [50, 50],
+                     101: [50, 51]}
+    assert [(s.start, s.stop) for s in problem.design_blocks(7, 3)] == [(0, 3), (3, 7)]
+    assert [(s.start, s.stop) for s in problem.design_blocks(0)] == [(0, 0)]
+
 def test_final_population_from_the_archive_equals_its_evaluation():
     """archived_evaluation takes a population's rows from the archive: each equals a fresh
     evaluation of the design in another batch, exactly (a design's evaluation depends on that

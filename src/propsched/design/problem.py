@@ -585,9 +585,17 @@ class DesignProblem(Problem):
         Reynolds-dependent polars each design holds a (S x L x n_alpha) table of ~4 MB while
         it is evaluated, so batches are cut into blocks of at most :data:`DESIGN_BLOCK`
         designs (``most``; a design's evaluation depends on that design only: the results
-        are those of one batch)."""
+        are those of one batch), a last block of one design joined to the one before: a
+        design alone is computed with other rounding than in a block of two or more
+        (measured: 51 designs as 50 + 1 and as 26 + 25 differ in the powers, pitches and
+        twist of the 51st only), so a one-design tail made the results depend on where the
+        batch was cut (``--pop 51`` on one worker or split over two:
+        :class:`propsched.design.study.Population`)."""
         size = most if current_config().reynolds == "flight" else max(n, 1)
-        return [slice(a, min(a + size, n)) for a in range(0, max(n, 1), size)]
+        starts = list(range(0, max(n, 1), size))
+        if len(starts) > 1 and n - starts[-1] == 1:
+            starts.pop()
+        return [slice(a, b) for a, b in zip(starts, [*starts[1:], n], strict=True)]
 
     def evaluate_batch(self, X) -> Evaluation:
         """Objectives, constraints and details of a batch of designs X (N, 8), evaluated in

@@ -217,7 +217,8 @@ class Population:
     design out of a larger batch: a design alone is computed with other rounding than in a
     batch (measured: off-design powers up to 3e-4 W apart, chords 7e-16 m; the repair's MIL
     blade is kept for the evaluation), which made a two-design refill of the repair, split
-    in two, change a structural constraint of evaluations.csv in its 9th digit.
+    in two, change a structural constraint of evaluations.csv in its 9th digit (the rule
+    of :meth:`~propsched.design.problem.DesignProblem.design_blocks` too).
     ``problem`` is the run's problem: a shallow copy of the workers' one whose batches go to
     the engine (the workers' copy keeps the plain methods)."""
 
