@@ -89,6 +89,27 @@ def test_cached_section_stall_is_the_tables_own(problem):
         np.testing.assert_allclose(g, w, rtol=1e-14, atol=1e-15)
 
 
+def test_a_full_stall_cache_starts_again_from_the_batch(problem, monkeypatch):
+    """A batch that would overfill the stall cache, holding combinations already cached beside
+    new ones, gets every combination's stall data (a default study, pop 100, crashed with a
+    KeyError at generation 44 when the cache was emptied under the batch's cached keys), equal
+    to those of an empty cache."""
+    import propsched.design.problem as problem_module
+
+    rng = np.random.default_rng(11)
+    X = problem.on_grid(np.array([rng.integers(problem.xl, problem.xu + 1) for _ in range(6)]))
+    af = problem.db.polar_airfoil[problem.polar_rows(X)]
+    assert len({row.tobytes() for row in af}) == 6
+    monkeypatch.setattr(problem_module, "STALL_CACHE", 4)
+    problem._stall_cache.clear()
+    problem.section_stall(af[:3])
+    mixed = af[2:5]  # one cached combination, two new: 3 + 2 > 4 empties the cache
+    got = problem.section_stall(mixed)
+    assert len(problem._stall_cache) == 3
+    problem._stall_cache.clear()
+    np.testing.assert_array_equal(got, problem.section_stall(mixed))
+
+
 def test_evaluation_after_the_repair_equals_a_fresh_one(problem):
     """The evaluation takes the MIL results the Reynolds repair kept (mil_batch keep=True):
     its objectives and constraints equal those of a problem that designs again (exact: a

@@ -433,7 +433,8 @@ class DesignProblem(Problem):
         """Stall data (4, N, S, L) of the Reynolds-dependent sections of station airfoils
         ``af`` (N, 4) (:func:`propsched.design.blade.section_stall`): they depend on the
         airfoils alone, which the Reynolds repair keeps, so each combination is computed once
-        (kept for the last :data:`STALL_CACHE` combinations, ~8 kB each)."""
+        (at most :data:`STALL_CACHE` combinations are kept, ~8 kB each; a batch that would
+        overfill the cache empties it and keeps its own combinations)."""
         lv = database_levels(self.db)
         if len(af) == 0:  # no design of the batch reaches this point: (4, 0, S, L)
             rows = lv.rows[af]
@@ -442,10 +443,12 @@ class DesignProblem(Problem):
                                  np.swapaxes(lv.trusted_max[rows], -1, -2))
         keys = [row.tobytes() for row in np.ascontiguousarray(af, dtype=np.int64)]
         cache = self._stall_cache
-        new = [k for k in dict.fromkeys(keys) if k not in cache]
+        unique = list(dict.fromkeys(keys))
+        new = [k for k in unique if k not in cache]
+        if len(cache) + len(new) > STALL_CACHE:
+            cache.clear()  # the batch's cached combinations go too: compute all of them
+            new = unique
         if new:
-            if len(cache) + len(new) > STALL_CACHE:
-                cache.clear()
             rows = lv.rows[np.array([np.frombuffer(k, dtype=np.int64) for k in new])]
             stall = section_stall(self.weights, lv.cl[rows],
                                   np.swapaxes(lv.trusted_min[rows], -1, -2),
