@@ -115,29 +115,36 @@ def test_outputs_shared_with_forked_children_are_the_same_files(tmp_path, small_
                               getattr(three.paper_evaluation, name), equal_nan=True), name
 
 
-def test_population_blocks_hold_two_designs_at_least():
-    """Population splits a batch over idle workers but never into a block of one design out
-    of a larger batch (a design alone rounds otherwise: the Population docstring)."""
+def test_population_blocks_split_a_batch_over_idle_workers():
+    """Population cuts a batch into ceil(workers / runs) contiguous blocks, none empty."""
     run = Population(None, DesignProblem(), workers=2)
-    sizes = {n: [len(b) for b in run._split(np.zeros((n, 8)))] for n in (1, 2, 3, 4, 5, 100)}
-    assert sizes == {1: [1], 2: [2], 3: [3], 4: [2, 2], 5: [3, 2], 100: [50, 50]}
+    sizes = {n: [len(b) for b in run._split(np.zeros((n, 8)))] for n in (1, 2, 3, 100)}
+    assert sizes == {1: [1], 2: [1, 1], 3: [2, 1], 100: [50, 50]}
     many = Population(None, DesignProblem(), workers=4)
-    assert [len(b) for b in many._split(np.zeros((5, 8)))] == [3, 2]
+    assert [len(b) for b in many._split(np.zeros((5, 8)))] == [2, 1, 1, 1]
 
 
-
-def test_design_blocks_leave_no_one_design_tail():
-    """DesignProblem cuts a batch into blocks of at most DESIGN_BLOCK designs, a last block
-    of one design joined to the one before (a design alone rounds otherwise: the
-    design_blocks docstring), so e.g. --pop 51 gives the same bits on one worker (one block)
-    as split over two (26 + 25)."""
+def test_a_design_alone_evaluates_as_in_a_batch():
+    """Every field of a design's evaluation is the same to the bit alone as in a batch (and
+    so wherever a batch is cut into blocks or over workers). The station mixes are summed
+    per design: a BLAS product rounds a one-design batch (a matrix-vector kernel) otherwise
+    than a larger one, which moved powers by up to 1.6e-5 W and constraints by 4e-9."""
     problem = DesignProblem()
-    sizes = {n: [s.stop - s.start for s in problem.design_blocks(n)]
-             for n in (1, 2, 50, 51, 52, 100, 101)}
-    assert sizes == {1: [1], 2: [2], 50: [50], 51: [51], 52: [50, 2], 100: [50, 50],
-                     101: [50, 51]}
-    assert [(s.start, s.stop) for s in problem.design_blocks(7, 3)] == [(0, 3), (3, 7)]
-    assert [(s.start, s.stop) for s in problem.design_blocks(0)] == [(0, 0)]
+    rng = np.random.default_rng(0)
+    X = problem.snap_reynolds(problem.on_grid(
+        np.array([rng.integers(problem.xl, problem.xu + 1) for _ in range(12)])))
+    batch = problem.evaluate_batch(X)
+    names = [k for k, v in vars(batch).items()
+             if isinstance(v, np.ndarray) and v.shape[:1] == (len(X),)]
+    assert {"objectives", "G", "chord", "twist", "point_power"} <= set(names)
+    for i in (3, 8, 10):  # designs whose powers moved alone before the per-design sums
+        alone = problem.evaluate_batch(X[i:i + 1])
+        for name in names:
+            np.testing.assert_array_equal(getattr(alone, name)[0], getattr(batch, name)[i],
+                                          err_msg=name)
+    assert [(s.start, s.stop) for s in problem.design_blocks(7, 3)] == [(0, 3), (3, 6),
+                                                                          (6, 7)]
+
 
 def test_final_population_from_the_archive_equals_its_evaluation():
     """archived_evaluation takes a population's rows from the archive: each equals a fresh

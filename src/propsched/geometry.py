@@ -299,6 +299,15 @@ def blend_weights(station_r, section_r) -> np.ndarray:
                     axis=1)
 
 
+def per_design(values, weights) -> np.ndarray:
+    """Values at the stations (N, K) of N designs blended by ``weights`` (S, K), e.g.
+    :func:`blend_weights`: (N, S), each design's sums on their own (``np.einsum``). A BLAS
+    product ``values @ weights.T`` rounds a one-design batch (a matrix-vector kernel)
+    otherwise than a batch of two or more (a matrix-matrix kernel), which made a design's
+    evaluation depend on its batch."""
+    return np.einsum("nk,sk->ns", values, weights)
+
+
 def _model(compressibility: bool | str) -> str:
     """The compressibility model name of a bool (True: Karman-Tsien) or model name."""
     return {True: "karman-tsien", False: "off"}.get(compressibility, compressibility)

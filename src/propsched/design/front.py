@@ -174,8 +174,8 @@ def row_variables(problem, row: pd.Series) -> np.ndarray:
 
 
 def row_evaluation(problem, row: pd.Series):
-    """One design row re-evaluated on its own (a batch of one design: the evaluation that
-    design.json has always been written from)."""
+    """One design row re-evaluated on its own (a batch of one design, equal to the bit to
+    the row's evaluation in its study's batch)."""
     return problem.evaluate_batch(row_variables(problem, row))
 
 

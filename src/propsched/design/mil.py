@@ -57,6 +57,7 @@ from propsched.geometry import (
     blend_polars,
     blend_weights,
     paper_station_positions,
+    per_design,
     section_positions,
 )
 from propsched.polars import ALPHA_GRID_RAD, PolarTable, load_database
@@ -345,7 +346,7 @@ def station_reynolds(section_t, section_re, station_t) -> np.ndarray:
     out = np.empty((section_re.shape[0], len(station_t)))
     # one interpolation matrix for all designs: the same t grids for every design
     w = blend_weights(np.asarray(section_t), np.asarray(station_t))  # (K, S)
-    out[:] = section_re @ w.T
+    out[:] = per_design(section_re, w)
     return out
 
 

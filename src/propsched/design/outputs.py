@@ -274,9 +274,10 @@ def front_jobs(problem: DesignProblem, front: pd.DataFrame, workers: int = 1,
     """The front designs' re-evaluation and structure (:func:`front_share`) in contiguous
     shares of the rows, the paper propeller (``paper``) with the last share: the first share
     runs in this process when its ``result()`` is asked for, each other one in a child forked
-    now (``workers`` shares at most). A design's re-evaluation is a batch of one design, as
-    always (:func:`propsched.design.front.row_evaluation`), and its structure one beam per
-    design, so the shares give the results of one process; join the ``result()`` values,
+    now (``workers`` shares at most). A design's re-evaluation
+    (:func:`propsched.design.front.row_evaluation`) gives the bits of its evaluation in the
+    study, and its structure is one beam per design, so the shares give the results of one
+    process; join the ``result()`` values,
     in order, with :func:`joined_front_jobs`."""
     n = len(front)
     shares = np.array_split(np.arange(n), max(1, min(workers, n + int(paper))))

@@ -93,7 +93,7 @@ from propsched.design.mil import MILResult, design_mil, max_ld_alpha
 from propsched.design.requirements import Requirements, load_requirements
 from propsched.design.rewindow import flight_reynolds_bounds, reynolds_window, windowed_table
 from propsched.errors import UserError
-from propsched.geometry import N_SECTIONS, blend_weights, mix_levels
+from propsched.geometry import N_SECTIONS, blend_weights, mix_levels, per_design
 from propsched.polars import (
     ALPHA_GRID_RAD,
     PolarDatabase,
@@ -394,8 +394,8 @@ class DesignProblem(Problem):
         model = current_config().compressibility
         if model != "off":
             af = self.db.polar_airfoil[polar_index]  # (N, 4)
-            mach = SectionMach(self.db.airfoil_thickness[af] @ w.T,
-                               self.db.airfoil_korn_kappa[af] @ w.T, np.zeros((n, s)))
+            mach = SectionMach(per_design(self.db.airfoil_thickness[af], w),
+                               per_design(self.db.airfoil_korn_kappa[af], w), np.zeros((n, s)))
         return SectionPolars(cl, cd, np.full((n, s), grid_lo), np.full((n, s), grid_hi),
                              sec_min, sec_max, mach, compressibility=model)
 
@@ -407,8 +407,8 @@ class DesignProblem(Problem):
         """Blended t/c and Korn factor of the sections of station airfoils ``af`` (N, 4)."""
         if model == "off":
             return None
-        return SectionMach(self.db.airfoil_thickness[af] @ self.weights.T,
-                           self.db.airfoil_korn_kappa[af] @ self.weights.T,
+        return SectionMach(per_design(self.db.airfoil_thickness[af], self.weights),
+                           per_design(self.db.airfoil_korn_kappa[af], self.weights),
                            np.zeros((af.shape[0], self.n_sections)))
 
     def design_point_table(self, polar_index, alpha, model: str,
@@ -547,8 +547,8 @@ class DesignProblem(Problem):
     def _mil_inputs(self, idx, model: str):
         """``(alpha_d, mach)`` of a batch's Reynolds-dependent MIL design (station polars
         ``idx`` (N, 4)): the sections' design angles (N, S) and :meth:`_station_mach`, both
-        products over the batch (BLAS: their rounding may depend on the batch)."""
-        return (self.alpha_design[idx] @ self.weights.T,
+        both mixed per design (:func:`per_design`)."""
+        return (per_design(self.alpha_design[idx], self.weights),
                 self._station_mach(self.db.polar_airfoil[idx], model))
 
     def _mil_batch(self, X, design_point_only: bool, inputs=None):
@@ -562,7 +562,7 @@ class DesignProblem(Problem):
                              else inputs)
             table = self.design_point_table(idx, alpha_d, cfg.compressibility, mach)
         else:
-            alpha_d = self.alpha_design[idx] @ self.weights.T  # (N, S)
+            alpha_d = per_design(self.alpha_design[idx], self.weights)  # (N, S)
             table = self.section_table(idx)
         dp, atm = self.dp, self.atm_design
         omega = rpm * math.pi / 30.0
@@ -573,9 +573,7 @@ class DesignProblem(Problem):
         mil_ok = (mil.converged & np.all(np.isfinite(mil.chord), axis=1)
                   & np.all(mil.chord > 0, axis=1) & np.isfinite(mil.power) & (mil.power > 0))
         re_sec = np.where(mil_ok[:, None], mil.re, np.nan)
-        # per design, not a BLAS product over the batch (whose rounding may depend on the
-        # batch size): a design's evaluation depends on that design only
-        st_re = np.einsum("ns,ks->nk", re_sec, self.station_interp)  # (N, 4)
+        st_re = per_design(re_sec, self.station_interp)  # (N, 4)
         return (idx, D, B, h, rpm), (R, r_over_R, r, dr), table, mil, mil_ok, st_re
 
     def _fly(self, rotor, velocity, altitude, thrust, rpm_bounds, beta75_bounds, cost=None):
@@ -587,17 +585,10 @@ class DesignProblem(Problem):
         """Contiguous blocks of a batch of ``n`` designs evaluated one after the other: with
         Reynolds-dependent polars each design holds a (S x L x n_alpha) table of ~4 MB while
         it is evaluated, so batches are cut into blocks of at most :data:`DESIGN_BLOCK`
-        designs (``most``; a design's evaluation depends on that design only: the results
-        are those of one batch), a last block of one design joined to the one before: a
-        design alone is computed with other rounding than in a block of two or more
-        (measured: 51 designs as 50 + 1 and as 26 + 25 differ in the powers, pitches and
-        twist of the 51st only), so a one-design tail made the results depend on where the
-        batch was cut (``--pop 51`` on one worker or split over two:
-        :class:`propsched.design.study.Population`)."""
+        designs (``most``; a design's evaluation depends on that design only, to the bit, so
+        the results are those of one batch wherever it is cut)."""
         size = most if current_config().reynolds == "flight" else max(n, 1)
         starts = list(range(0, max(n, 1), size))
-        if len(starts) > 1 and n - starts[-1] == 1:
-            starts.pop()
         return [slice(a, b) for a, b in zip(starts, [*starts[1:], n], strict=True)]
 
     def evaluate_batch(self, X) -> Evaluation:

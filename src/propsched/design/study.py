@@ -213,12 +213,8 @@ class Population:
     fixed part (the BEM's sequential trim iterations) plus a part per design, so it is split
     only as far as the idle workers need: into ``ceil(workers / runs)`` blocks, ``runs()``
     being the number of runs sending batches to the same workers at that moment (two blocks
-    for one run on two workers; whole batches for three runs), and never into a block of one
-    design out of a larger batch: a design alone is computed with other rounding than in a
-    batch (measured: off-design powers up to 3e-4 W apart, chords 7e-16 m; the repair's MIL
-    blade is kept for the evaluation), which made a two-design refill of the repair, split
-    in two, change a structural constraint of evaluations.csv in its 9th digit (the rule
-    of :meth:`~propsched.design.problem.DesignProblem.design_blocks` too).
+    for one run on two workers; whole batches for three runs); a design alone gives the same
+    bits as in a batch, so a block may hold one design.
     ``problem`` is the run's problem: a shallow copy of the workers' one whose batches go to
     the engine (the workers' copy keeps the plain methods)."""
 
@@ -233,7 +229,7 @@ class Population:
     def _split(self, X):
         X = np.asarray(X)
         blocks = -(-self.workers // max(1, self.runs()))
-        return [b for b in np.array_split(X, max(1, min(blocks, len(X) // 2))) if len(b)]
+        return [b for b in np.array_split(X, max(1, min(blocks, len(X)))) if len(b)]
 
     def evaluate(self, X):
         kept, self._kept = self._kept, {}
