@@ -205,3 +205,84 @@ def test_first_frequencies_certify_the_lowest_mode_and_fall_back_to_the_dense_so
     model._band = None
     with pytest.raises(UserError, match="non-positive eigenvalue"):
         model.first_frequencies([om])
+
+
+def _sized_models():
+    """(model, design-point-like omega) of sized paper, Velis-class and ATR-class blades, one
+    with a tip mass and precone as well (test_first_flap_rho_increases_... blades)."""
+    from propsched.design.structural import StructuralChecks
+    from propsched.structure.beam import BeamModel
+    from propsched.structure.stations import TipMass, with_overrides
+
+    blades = [(None, BARE), ("aircraft/velis_class.toml", replace(BARE, diameter_m=1.8)),
+              ("aircraft/atr72_class.toml", replace(BARE, hub_ratio=0.3,
+                                                    chord_m=0.7 * BARE.chord_m))]
+    for file, prop in blades:
+        req = load_requirements(file)
+        _, _, rpm_max, st = StructuralChecks(req).design(prop)
+        extra = with_overrides(st, TipMass(0.5, 0.01, 1e-4, 1e-4, 1e-4), math.radians(5))
+        for stations in (st, extra):
+            for share in (0.0, 0.6, 1.0):
+                yield (BeamModel(stations, req.blade.elements, mesh="adapted"),
+                       share * rpm_max * math.pi / 30)
+
+
+def test_lowest_modes_match_the_dense_generalised_eigenproblem():
+    # BeamModel.lowest_modes (certified Lanczos on the banded matrices) against LAPACK's
+    # dense solution of K phi = omega^2 M phi on the assembled matrices: frequencies to 1e-6
+    # relative (the problem defines them to ~1e-7: K's condition number ~1e11), the same
+    # shapes (|phi^T M phi_dense| = 1 for mass-normalised shapes) and energy families
+    import scipy.linalg
+
+    for model, om in _sized_models():
+        fast = model.lowest_modes(om, 4)
+        assert fast is not None
+        f, shapes = fast
+        k = model.stiffness(om)
+        lam, vec = scipy.linalg.eigh(k, model.M, subset_by_index=[0, 3])
+        assert np.allclose(f, np.sqrt(lam) / (2 * math.pi), rtol=1e-6, atol=0)
+        overlap = np.abs(np.sum(shapes * (model.M @ vec), axis=0))  # eigh: M-normalised
+        assert np.allclose(overlap, 1.0, atol=1e-6)
+        assert np.array_equal(np.argmax(model.strain_energy_split(shapes), axis=1),
+                              np.argmax(model.strain_energy_split(vec), axis=1))
+
+
+def test_lowest_modes_certificate_rejects_a_missing_mode_and_the_checks_fall_back():
+    from propsched.design import structural
+    from propsched.structure.beam import BeamModel, _negative_eigenvalues
+
+    # the inertia count of the certificate: Bunch-Kaufman 1x1 and 2x2 pivots
+    rng = np.random.default_rng(3)
+    for n in (1, 2, 7, 30):
+        a = rng.standard_normal((n, n))
+        for mat in (a + a.T, np.kron(np.eye(n), [[0.0, 1.0], [1.0, 0.0]])):
+            assert _negative_eigenvalues(mat) == np.sum(np.linalg.eigvalsh(mat) < 0)
+    assert _negative_eigenvalues(np.zeros((3, 3))) is None
+
+    checks = structural.StructuralChecks(load_requirements(None))
+    _, _, rpm_max, st = checks.design(BARE)
+    model = BeamModel(st, 40, mesh="adapted")
+    om = rpm_max * math.pi / 30
+    f = model.solve(om, 8)[0]
+    lam = (2 * math.pi * f) ** 2
+    # the certificate counts the eigenvalues below sigma = (1 + 1e-3) lambda_k: 4 for the
+    # lowest 4, but 5 for Ritz values that had missed the first mode (modes 2-5)
+    assert model._modes_below(om, (1 + 1e-3) * lam[3]) == 4
+    assert model._modes_below(om, (1 + 1e-3) * lam[4]) == 5
+    fast = model.lowest_modes(om, 4)
+    assert np.allclose(fast[0], f[:4], rtol=1e-6, atol=0)
+    dense = structural.design_point_modes(model, om)
+    assert np.array_equal(dense[0], fast[0])
+    # a count that is not 4 (here made so): not certified, the design-point modes are the
+    # dense 8, the same first 4 families
+    model._modes_below = lambda omega, sigma: 5
+    assert model.lowest_modes(om, 4) is None
+    f_d, fam_d = structural.design_point_modes(model, om)
+    assert f_d.size == 8 and np.array_equal(f_d, f)
+    assert np.array_equal(fam_d[:4], dense[1]) and np.allclose(dense[0], f_d[:4], rtol=1e-6)
+    # K(Omega) not positive definite (softening made to win): None, and the dense path raises
+    model = BeamModel(st, 40, mesh="adapted")
+    model.K_omega2 = model.K_omega2 - 50.0 * model.M
+    assert model.lowest_modes(om, 4) is None
+    with pytest.raises(UserError, match="non-positive eigenvalue"):
+        structural.design_point_modes(model, om)

@@ -41,7 +41,12 @@ adapted_nodes`) with torsion; frequencies per rev of the first flap, edge and to
 their strain energy) at the design-point rpm are reported. Computed for the designs that meet
 every other constraint only (elsewhere 0: infeasible already), one design at a time (a shank
 sizing whose last stations build is the beam's, and a 200-dof beam with two first-mode
-solves and one dense eigen-solve with mode shapes: measured in ``docs/theory/structure.md``).
+solves and one design-point solve with mode shapes: measured in ``docs/theory/structure.md``).
+The design-point solve (:func:`design_point_modes`) looks for each family's first mode among
+the lowest 8; when the lowest 4 already hold all three families (every sized paper blade
+but 5 of 1893 seen, 287 of 315 Velis- and ATR-class ones) those 4 decide alone, by
+:meth:`~propsched.structure.beam.BeamModel.lowest_modes` (Lanczos on the banded matrices,
+certified by a Sturm count), the dense 8-mode solve otherwise.
 """
 
 from __future__ import annotations
@@ -59,6 +64,11 @@ from propsched.structure.sizing import highest_rpm, sized_blade
 
 NAMES = ("stress", "flap_1p")
 FAMILIES = ("flap", "edge", "torsion")
+#: the design-point modes searched for each family's first, and the fewer solved for first
+#: (a sized blade's lowest 4 are flap 1, edge 1 and flap 2 and torsion 1 in either order,
+#: except where torsion 1 lies above flap 3: module docstring)
+MODES = 8
+FAST_MODES = 4
 
 
 class StructuralChecks:
@@ -102,12 +112,27 @@ class StructuralChecks:
             out["root_stress_margin"][i] = info["root_stress_margin"]
             out["g_stress"][i] = 1.0 / info["root_stress_margin"] - 1.0
             out["shank_diameter_mm"][i] = info["shank_diameter_mm"]
-            f, shapes = model.solve(float(rpm_design[i]) * math.pi / 30.0, 8)
-            fam = np.argmax(model.strain_energy_split(shapes), axis=1)
+            f, fam = design_point_modes(model, float(rpm_design[i]) * math.pi / 30.0)
             for k, name in enumerate(FAMILIES):
                 hit = np.flatnonzero(fam == k)
                 if hit.size:
                     out[f"{name}1_per_rev"][i] = f[hit[0]] / (float(rpm_design[i]) / 60.0)
+
+
+def design_point_modes(model: BeamModel, omega_rad_s: float):
+    """(frequencies [Hz], family index into ``FAMILIES`` by strain energy) of the lowest
+    ``MODES`` modes, of which the checks report each family's first; or of the lowest
+    ``FAST_MODES`` only when these already hold a mode of every family (the first of each is
+    then the same): from :meth:`~propsched.structure.beam.BeamModel.lowest_modes`
+    (certified Lanczos on the banded matrices), the dense :meth:`~propsched.structure.
+    beam.BeamModel.solve` where that is not certified or a family is missing."""
+    fast = model.lowest_modes(omega_rad_s, FAST_MODES)
+    if fast is not None:
+        fam = np.argmax(model.strain_energy_split(fast[1]), axis=1)
+        if np.all(np.isin(np.arange(len(FAMILIES)), fam)):
+            return fast[0], fam
+    f, shapes = model.solve(omega_rad_s, MODES)
+    return f, np.argmax(model.strain_energy_split(shapes), axis=1)
 
 
 def with_structure(req: Requirements, prop):

@@ -109,6 +109,27 @@ def _outboard_integrals(knots: np.ndarray, m_knots: np.ndarray, r, powers) -> li
     return out
 
 
+def _negative_eigenvalues(a: np.ndarray) -> int | None:
+    """The number of negative eigenvalues of the symmetric matrix ``a`` from its
+    Bunch-Kaufman factorisation P A P^T = L D L^T (LAPACK dsytrf): by Sylvester's law of
+    inertia D has the inertia of A, and D is block diagonal with 1x1 blocks and 2x2 blocks
+    [[a, b], [b, c]] (which have one negative eigenvalue when a c - b^2 < 0, two when
+    a c - b^2 > 0 and a + c < 0). None where D is singular (a zero eigenvalue)."""
+    lu, ipiv, info = scipy.linalg.lapack.dsytrf(a, lower=1)
+    if info:  # info > 0: D(info, info) is exactly zero
+        return None
+    d = np.diag(lu)
+    two = np.flatnonzero(ipiv < 0)  # rows of the 2x2 blocks, in pairs (k, k + 1)
+    one = np.ones(d.size, dtype=bool)
+    one[two] = False
+    first = two[0::2]
+    a11, a22, a21 = d[first], d[first + 1], lu[first + 1, first]
+    det = a11 * a22 - a21 * a21
+    if np.any(d[one] == 0) or np.any(det == 0):
+        return None
+    return int(np.sum(d[one] < 0) + np.sum(det < 0) + 2 * np.sum((det > 0) & (a11 + a22 < 0)))
+
+
 def graded_nodes(r0: float, r1: float, n_elements: int, grading: float = 1.0) -> np.ndarray:
     """Node radii of ``n_elements`` elements in geometric progression from r0 to r1.
 
@@ -135,6 +156,14 @@ FIRST_MODE_BLOCK = 4
 FIRST_MODE_RTOL = 1e-13
 FIRST_MODE_MAXITER = 50
 FIRST_MODE_CERTIFY = 1e-6
+
+#: :meth:`BeamModel.lowest_modes`: basis size (per wanted mode) from which the residuals are
+#: checked, relative residual that ends the iteration, step cap, relative margin of the
+#: Sturm certificate
+LOWEST_MODES_CHECK = 4
+LOWEST_MODES_RTOL = 1e-6
+LOWEST_MODES_MAXSTEPS = 12
+LOWEST_MODES_CERTIFY = 1e-3
 
 #: weight of the property-change density against the uniform one in :func:`adapted_nodes`
 ADAPT_WEIGHT = 2.0
@@ -439,6 +468,96 @@ class BeamModel:
         if not lam > 0 or dpbtrf(k_band - (1.0 - FIRST_MODE_CERTIFY) * lam * m_band)[1]:
             return None, x
         return lam, x
+
+    def lowest_modes(self, omega_rad_s: float, n_modes: int):
+        """The lowest ``n_modes`` natural frequencies [Hz] (ascending) and mass-normalised
+        mode shapes of :meth:`solve`, to the precision the double-precision problem defines
+        them (below), or None where they are not certified (the caller solves densely).
+
+        Block shift-invert Lanczos (Krylov subspace) with Rayleigh-Ritz and full
+        re-orthogonalisation (Bathe, "Finite Element Procedures", 1996, section 11.5;
+        Grimes, Lewis & Simon, SIAM J. Matrix Anal. Appl. 15, 1994) on S = K(Omega)^-1 M,
+        self-adjoint in the M inner product: the blocks Q_0, Q_1, ... are M-orthonormal,
+        Q_0 from one ramp along the span per kind of dof (so that no family of modes is
+        missing from the start), Q_j from S Q_(j-1) with the band Cholesky factor of
+        K(Omega) (dpbtrf/dpbtrs); the Ritz values mu of Q^T M S Q approximate the largest
+        eigenvalues 1/lambda of S, and 1/mu >= lambda_i (Cauchy interlacing: upper bounds).
+        K S Q = M Q, so the projection needs M products only (the inverse form of
+        :meth:`_eigh`, precise where K is badly conditioned). It stops when every wanted
+        Ritz vector's relative residual ||S q - mu q||_M / mu is <= ``LOWEST_MODES_RTOL``,
+        checked from ``LOWEST_MODES_CHECK`` basis vectors per wanted mode on; the shapes are
+        S q (one more inverse iteration).
+
+        Certificate (Sturm sequence check, Bathe section 11.4.3 / 11.6.4): K - sigma M with
+        sigma = (1 + ``LOWEST_MODES_CERTIFY``) lambda_k (the k-th Ritz value) has exactly as
+        many negative eigenvalues as the pencil has eigenvalues below sigma (Sylvester's law
+        of inertia; counted from the Bunch-Kaufman factorisation, LAPACK dsytrf). Exactly k
+        means that no mode below the k-th is missing from the basis, so the Ritz pairs are
+        the lowest k modes. None where K(Omega) is not positive definite, the basis breaks
+        down or does not converge in ``LOWEST_MODES_MAXSTEPS`` steps, or the count is not k
+        (a missing mode, or the (k+1)-th eigenvalue within the margin of the k-th).
+
+        Precision: equal to the dense :meth:`solve` within the ~1e-7 relative to which a
+        sized blade's matrices (K's condition number ~1e11) define the frequencies
+        (``docs/theory/structure.md``).
+        """
+        nd, n = self.dofs_per_node, self.n_dof
+        k = max(1, min(int(n_modes), n))
+        x = np.zeros((n, nd))
+        for c in range(nd):  # a ramp along the span in each kind of dof
+            x[c::nd, c] = 1.0 + np.arange(n // nd)
+        return self._lowest_modes(omega_rad_s, k, x)
+
+    def _lowest_modes(self, omega_rad_s: float, k: int, x: np.ndarray):
+        """:meth:`lowest_modes` from the start block ``x`` (n_dof, b)."""
+        ke, kw, _ = self._banded()
+        om2 = float(omega_rad_s) ** 2
+        chol, info = scipy.linalg.lapack.dpbtrf(ke + om2 * kw)
+        if info:
+            return None
+        m = self.M
+        n, b = x.shape
+        steps = min(LOWEST_MODES_MAXSTEPS, n // b)
+        # Q, M Q, S Q by block, column-major so that the first blocks are contiguous
+        q, mq, y = (np.empty((n, b * steps), order="F") for _ in range(3))
+        w = x
+        for j in range(steps):
+            c0, c1 = j * b, (j + 1) * b
+            for _ in range(2 if j else 0):  # M-orthogonal to the blocks so far, twice
+                w = w - q[:, :c0] @ (mq[:, :c0].T @ w)
+            mw = m @ w
+            g = w.T @ mw
+            try:
+                r_inv = np.linalg.inv(np.linalg.cholesky(0.5 * (g + g.T))).T
+            except np.linalg.LinAlgError:  # breakdown: the caller solves densely
+                return None
+            q[:, c0:c1], mq[:, c0:c1] = w @ r_inv, mw @ r_inv
+            y[:, c0:c1] = scipy.linalg.lapack.dpbtrs(chol, mq[:, c0:c1])[0]
+            w = y[:, c0:c1]
+            if c1 < min(LOWEST_MODES_CHECK * k, n) or c1 <= k:
+                continue
+            t = mq[:, :c1].T @ y[:, :c1]  # Q^T M S Q
+            mu, v = np.linalg.eigh(0.5 * (t + t.T))
+            mu, v = mu[:-k - 1:-1], v[:, :-k - 1:-1]  # the k largest, descending
+            shapes = y[:, :c1] @ v
+            res = shapes - q[:, :c1] @ (v * mu)
+            if np.all(np.sqrt(np.sum(res * (m @ res), axis=0)) <= LOWEST_MODES_RTOL * mu):
+                break
+        else:
+            return None
+        if not np.all(mu > 0):
+            return None
+        lam = 1.0 / mu
+        if self._modes_below(omega_rad_s, (1.0 + LOWEST_MODES_CERTIFY) * lam[-1]) != k:
+            return None
+        shapes = shapes / np.sqrt(np.sum(shapes * (m @ shapes), axis=0))
+        return np.sqrt(lam) / (2 * math.pi), shapes
+
+    def _modes_below(self, omega_rad_s: float, sigma: float) -> int | None:
+        """The number of eigenvalues omega^2 < sigma at ``omega_rad_s``: the negative
+        eigenvalues of K(Omega) - sigma M (Sylvester's law of inertia), None where sigma is
+        one."""
+        return _negative_eigenvalues(self.stiffness(omega_rad_s) - sigma * self.M)
 
     def _banded(self):
         """K_elastic, K_omega2 and M in LAPACK's upper band storage, ab[u + i - j, j] =
