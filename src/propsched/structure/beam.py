@@ -506,18 +506,29 @@ class BeamModel:
         x = np.zeros((n, nd))
         for c in range(nd):  # a ramp along the span in each kind of dof
             x[c::nd, c] = 1.0 + np.arange(n // nd)
-        return self._lowest_modes(omega_rad_s, k, x)
-
-    def _lowest_modes(self, omega_rad_s: float, k: int, x: np.ndarray):
-        """:meth:`lowest_modes` from the start block ``x`` (n_dof, b)."""
         ke, kw, _ = self._banded()
-        om2 = float(omega_rad_s) ** 2
-        chol, info = scipy.linalg.lapack.dpbtrf(ke + om2 * kw)
+        chol, info = scipy.linalg.lapack.dpbtrf(ke + float(omega_rad_s) ** 2 * kw)
         if info:
             return None
+        try:
+            mu, shapes = self._lanczos(chol, x, k, min(LOWEST_MODES_MAXSTEPS, n // nd))
+        except np.linalg.LinAlgError:  # breakdown of the basis: the caller solves densely
+            return None
+        if mu is None or not np.all(mu > 0):
+            return None
+        lam = 1.0 / mu
+        if self._modes_below(omega_rad_s, (1.0 + LOWEST_MODES_CERTIFY) * lam[-1]) != k:
+            return None
+        shapes = shapes / np.sqrt(np.sum(shapes * (self.M @ shapes), axis=0))
+        return np.sqrt(lam) / (2 * math.pi), shapes
+
+    def _lanczos(self, chol, x: np.ndarray, k: int, steps: int):
+        """(the k largest Ritz values mu of S, descending, and the shapes S q) of the block
+        Krylov iteration of :meth:`lowest_modes` from ``x`` with the band Cholesky factor
+        ``chol`` of K(Omega), or (None, None) where it does not converge in ``steps``
+        blocks; raises LinAlgError where the basis breaks down."""
         m = self.M
         n, b = x.shape
-        steps = min(LOWEST_MODES_MAXSTEPS, n // b)
         # Q, M Q, S Q by block, column-major so that the first blocks are contiguous
         q, mq, y = (np.empty((n, b * steps), order="F") for _ in range(3))
         w = x
@@ -527,10 +538,7 @@ class BeamModel:
                 w = w - q[:, :c0] @ (mq[:, :c0].T @ w)
             mw = m @ w
             g = w.T @ mw
-            try:
-                r_inv = np.linalg.inv(np.linalg.cholesky(0.5 * (g + g.T))).T
-            except np.linalg.LinAlgError:  # breakdown: the caller solves densely
-                return None
+            r_inv = np.linalg.inv(np.linalg.cholesky(0.5 * (g + g.T))).T
             q[:, c0:c1], mq[:, c0:c1] = w @ r_inv, mw @ r_inv
             y[:, c0:c1] = scipy.linalg.lapack.dpbtrs(chol, mq[:, c0:c1])[0]
             w = y[:, c0:c1]
@@ -542,16 +550,8 @@ class BeamModel:
             shapes = y[:, :c1] @ v
             res = shapes - q[:, :c1] @ (v * mu)
             if np.all(np.sqrt(np.sum(res * (m @ res), axis=0)) <= LOWEST_MODES_RTOL * mu):
-                break
-        else:
-            return None
-        if not np.all(mu > 0):
-            return None
-        lam = 1.0 / mu
-        if self._modes_below(omega_rad_s, (1.0 + LOWEST_MODES_CERTIFY) * lam[-1]) != k:
-            return None
-        shapes = shapes / np.sqrt(np.sum(shapes * (m @ shapes), axis=0))
-        return np.sqrt(lam) / (2 * math.pi), shapes
+                return mu, shapes
+        return None, None
 
     def _modes_below(self, omega_rad_s: float, sigma: float) -> int | None:
         """The number of eigenvalues omega^2 < sigma at ``omega_rad_s``: the negative
