@@ -139,6 +139,30 @@ def test_design_blocks_leave_no_one_design_tail():
     assert [(s.start, s.stop) for s in problem.design_blocks(7, 3)] == [(0, 3), (3, 7)]
     assert [(s.start, s.stop) for s in problem.design_blocks(0)] == [(0, 0)]
 
+def test_a_design_repaired_alone_evaluates_as_in_a_batch():
+    """The Reynolds repair keeps each design's MIL result for the evaluation; a repair pass
+    of one design (a batch whose other designs the last pass left unchanged, or a block of
+    it on a worker) used to design it alone, which rounds otherwise, so `design --workers 2`
+    on data/aircraft/hialt.toml (pop 40, gen 16) wrote its generation-8 design 319 with
+    beta75_cruise_deg 42.98815433 against 42.98815432 on one worker (5.0e-11 rad). Two
+    designs of that study, repaired one at a time, evaluate as repaired together."""
+    from pathlib import Path
+
+    from propsched.commands.design import read_requirements
+
+    req, _ = read_requirements(Path(__file__).parent / "data" / "aircraft" / "hialt.toml")
+    X = np.array([[8344, 13891, 3442, 8137, 2800, 4, 195, 1469],
+                  [8766, 14346, 13003, 15824, 2790, 4, 196, 1452]])
+    together = DesignProblem(req)
+    together.snap_reynolds(X)
+    alone = DesignProblem(req)
+    for k in range(len(X)):
+        alone.snap_reynolds(X[[k]])
+    a, b = together.evaluate_batch(X), alone.evaluate_batch(X)
+    for name in ARCHIVE_FIELDS:
+        assert np.array_equal(getattr(a, name), getattr(b, name), equal_nan=True), name
+
+
 def test_final_population_from_the_archive_equals_its_evaluation():
     """archived_evaluation takes a population's rows from the archive: each equals a fresh
     evaluation of the design in another batch, exactly (a design's evaluation depends on that
