@@ -4,10 +4,12 @@ pareto.csv and evaluations.csv to the serial, uninterrupted run."""
 
 import json
 import os
+import shutil
 import signal
 import subprocess
 import sys
 import time
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -175,3 +177,64 @@ def test_a_worker_that_does_not_see_the_folder_runs_without_checkpoints(tmp_path
     result = run_job(job)
     assert not result.checkpointed and len(result.evaluations) > 0
     assert not nowhere.exists()
+
+
+AIRCRAFT = Path(__file__).parent / "data" / "aircraft" / "hialt.toml"
+
+
+def test_resume_of_a_requirements_study_needs_only_out(tmp_path, capsys, monkeypatch):
+    """``design --requirements FILE`` records FILE with its checkpoints, so ``design
+    --resume --out OUT`` (what an interrupted study prints) continues it; it used to refuse
+    with a requirements hash (the empty text's, e3b0c442...) instead. FILE given relative
+    and read back by its absolute path is the same study (the hash is of the values, not of
+    the path's spelling; the outputs record the path as first given while it names the
+    same file). When FILE is gone the error names --requirements."""
+    monkeypatch.chdir(tmp_path)
+    req = tmp_path / "aircraft.toml"
+    shutil.copy(AIRCRAFT, req)
+    out = tmp_path / "study"
+    argv = ["design", "--requirements", "aircraft.toml", "--algorithms", "nsga2", "--seeds",
+            "1", "--pop", "8", "--gen", "2", "--plots", "none", "--out", "study"]
+    assert main(argv) == 0
+    first = {k: (out / k).read_bytes() for k in ("pareto.csv", "evaluations.csv",
+                                                 "design.json")}
+    capsys.readouterr()
+    assert main(["design", "--resume", "--plots", "none", "--out", "study"]) == 0
+    assert {k: (out / k).read_bytes() for k in first} == first  # the path as it was given
+    (tmp_path / "elsewhere").mkdir()
+    monkeypatch.chdir(tmp_path / "elsewhere")  # where aircraft.toml names nothing
+    assert main(["design", "--resume", "--plots", "none", "--out", str(out)]) == 0
+    assert (out / "pareto.csv").read_bytes() == first["pareto.csv"]
+    capsys.readouterr()
+    req.rename(tmp_path / "moved.toml")
+    assert main(["design", "--resume", "--plots", "none", "--out", str(out)]) == 2
+    err = capsys.readouterr().err.strip()
+    assert "which is gone" in err and "--requirements FILE" in err and "\n" not in err
+
+
+def test_an_interrupted_study_prints_a_resume_command_that_works(tmp_path, capsys,
+                                                                  monkeypatch):
+    """The line printed on Ctrl-C repeats the physics options the study was given (the
+    checkpoints refuse a resume without them: their hash is a setting)."""
+    import propsched.commands.design as design_command
+
+    def interrupted(*args, **kwargs):
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(design_command, "run_design", interrupted)
+    out = tmp_path / "a study"
+    assert main(["design", "--requirements", str(AIRCRAFT), "--compressibility", "off",
+                 "--reynolds", "station", "--out", str(out)]) == 130
+    err = capsys.readouterr().err
+    assert (f"continue with: python -m propsched design --resume --compressibility off "
+            f"--reynolds station --out '{out}'") in err
+
+
+def test_resume_with_other_requirements_names_them(small_checkpointed, capsys):
+    """A paper-requirements study resumed with a requirements file: the error says which
+    requirements each is (it printed --requirements_sha256 and two hashes)."""
+    code = main(["design", "--resume", "--requirements", str(AIRCRAFT), "--out",
+                 str(small_checkpointed)])
+    err = capsys.readouterr().err.strip()
+    assert code == 2 and "\n" not in err
+    assert "with requirements of the paper, not requirements of sha256 " in err

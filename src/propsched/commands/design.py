@@ -4,6 +4,7 @@
 from __future__ import annotations
 
 import argparse
+import shlex
 import sys
 from pathlib import Path
 
@@ -56,21 +57,24 @@ def read_requirements(path):
 def run(args: argparse.Namespace) -> int:
     """Run the study and write the output folder; unset study options take the
     requirements' ``[study]`` values or the defaults or, with ``--resume``, the checkpointed
-    study's values."""
+    study's values (its requirements file too)."""
     out = Path(args.out)
-    requirements, study = read_requirements(args.requirements)
+    path = args.requirements
+    if args.resume and path is None:  # the checkpointed study's requirements file
+        path = ckpt.requirements_file(out / ckpt.FOLDER)
+    requirements, study = read_requirements(path)
     settings = DesignSettings.resolve(
         out, study, algorithms=parse_algorithms(args.algorithms), seeds=args.seeds,
         pop=args.pop, gen=args.gen, seed=args.seed, workers=args.workers,
         scheduler=args.scheduler, resume=args.resume, pick=args.pick,
-        requirements=args.requirements)
+        requirements=path)
     settings.check_pick((requirements or load_requirements(None)).objective_names)
     existed, had_checkpoints = out.exists(), (out / ckpt.FOLDER).exists()
     try:
         return _study(args, settings, requirements, out)
     except KeyboardInterrupt:
-        print(f"checkpoints in {out / ckpt.FOLDER}; continue with: python -m propsched "
-              f"design --resume --out {out}", file=sys.stderr)
+        print(f"checkpoints in {out / ckpt.FOLDER}; continue with: {_resume_command(args)}",
+              file=sys.stderr)
         raise
     except (UserError, MemoryError) as exc:
         # a study that failed on its input leaves nothing of its own: checkpoints this run
@@ -80,6 +84,20 @@ def run(args: argparse.Namespace) -> int:
             remove_if_created(out / ckpt.FOLDER, had_checkpoints)
             remove_if_created(out, existed)
         raise
+
+
+def _resume_command(args) -> str:
+    """The command that continues this study: ``--resume --out`` with the physics options
+    it was given (the checkpoints hold their outcome, not the options themselves; the
+    requirements file is recorded with them)."""
+    polars = getattr(args, "polars", None)
+    words = ["python -m propsched"] + ([f"--polars {shlex.quote(str(polars))}"] if polars
+                                       else []) + ["design --resume"]
+    for flag, value in (("--compressibility", args.compressibility),
+                        ("--reynolds", args.reynolds), ("--ncrit", args.ncrit)):
+        if value is not None:
+            words.append(f"{flag} {shlex.quote(str(value))}")
+    return " ".join([*words, "--out", shlex.quote(str(args.out))])
 
 
 def _study(args, settings, requirements, out: Path) -> int:

@@ -31,7 +31,7 @@ FLAGS = {
     # design
     "algorithms": "--algorithms", "seeds": "--seeds", "pop": "--pop", "gen": "--gen",
     "seed": "--seed", "workers": "--workers", "scheduler": "--scheduler", "pick": "--pick",
-    "resume": "--resume", "out": "--out",
+    "resume": "--resume", "out": "--out", "requirements": "--requirements",
     # schedule
     "levels": "--levels", "baselines": "--baseline", "reference_rpm": "--reference-rpm",
     "past_tip_mach": "--baseline-past-tip-mach", "bands": "--nogo", "mode": "--mode",

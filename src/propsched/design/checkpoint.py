@@ -64,7 +64,7 @@ import os
 import shutil
 import time
 import zipfile
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, replace
 from functools import lru_cache
 from pathlib import Path
 
@@ -75,6 +75,7 @@ import propsched
 from propsched.config import current as current_config
 from propsched.errors import UserError
 from propsched.io import atomic_path, read_json, write_json_atomic
+from propsched.io.validate import excerpt
 from propsched.polars import default_database_path
 
 #: format tag of every checkpoint file (bump when the layout or the meaning changes)
@@ -114,14 +115,30 @@ def database_sha256(path: str | os.PathLike | None = None) -> str:
 def study_settings(algorithms, seeds: int, pop: int, gen: int, seed: int,
                    requirements=None) -> dict:
     """Everything the results of a study depend on (besides the code itself); the
-    requirements (None: the paper's) enter as the SHA-256 of their values."""
-    req = json.dumps(asdict(requirements), sort_keys=True) if requirements is not None else ""
+    requirements (None: the paper's) enter as the SHA-256 of their values, not of where they
+    were read from (:func:`_located_nowhere`)."""
+    req = ("" if requirements is None
+           else json.dumps(asdict(_located_nowhere(requirements)), sort_keys=True))
     return {"algorithms": list(algorithms), "seeds": int(seeds), "pop": int(pop),
             "gen": int(gen), "seed": int(seed), "database_sha256": database_sha256(),
             "compressibility": current_config().compressible,
             "physics": [current_config().compressibility, current_config().reynolds],
             "requirements_sha256": hashlib.sha256(req.encode()).hexdigest(),
             "pymoo": pymoo.__version__, "propsched": propsched.__version__}
+
+
+def _located_nowhere(requirements):
+    """``requirements`` without the spelling of their paths: the file's name (``source``)
+    and the mission CSV's (its values are the mission arrays) blank, a powertrain file's
+    path absolute. The same file given as ``aircraft.toml`` or by its absolute path (as
+    ``design --resume`` reads it from ``study.json``) is the same study."""
+    mission = requirements.mission
+    if mission is not None:
+        train = mission.powertrain
+        if train is not None and Path(train).is_file():
+            train = str(Path(train).resolve())
+        mission = replace(mission, file="", powertrain=train)
+    return replace(requirements, source="", mission=mission)
 
 
 def settings_hash(settings: dict) -> str:
@@ -133,6 +150,10 @@ def run_name(algorithm: str, seed: int) -> str:
     return f"{algorithm}_seed{seed}"
 
 
+#: ``requirements_sha256`` of a study of the paper's requirements (no ``--requirements``)
+_EMPTY_SHA256 = hashlib.sha256(b"").hexdigest()
+
+
 def _describe(settings: dict, keys) -> str:
     parts = []
     for k in keys:
@@ -141,10 +162,13 @@ def _describe(settings: dict, keys) -> str:
             v = ",".join(v) if isinstance(v, list) else v
         elif k == "database_sha256":
             k, v = "polar database sha256", str(v)[:12]
+        elif k == "requirements_sha256":  # the empty text's: the paper's requirements
+            k, v = "requirements", ("of the paper" if v == _EMPTY_SHA256
+                                    else f"of sha256 {str(v)[:12]}")
         elif k in ("pymoo", "propsched"):
             v = f"version {v}"
-        parts.append(f"{k} {v}" if k in ("polar database sha256", "pymoo", "propsched")
-                     else f"--{k} {v}")
+        parts.append(f"{k} {v}" if k in ("polar database sha256", "requirements", "pymoo",
+                                         "propsched") else f"--{k} {v}")
     return " ".join(parts)
 
 
@@ -171,12 +195,16 @@ def read_study(folder: str | os.PathLike) -> dict:
     return data
 
 
-def prepare(folder: str | os.PathLike, settings: dict, resume: bool) -> str:
+def prepare(folder: str | os.PathLike, settings: dict, resume: bool,
+            requirements_file: str | os.PathLike | None = None) -> str:
     """Set up the checkpoint folder of a study; return the settings hash.
 
     Fresh study: an old checkpoint folder of ours is removed (a folder of the same name that
-    is not ours is an error), then ``study.json`` is written. ``resume``: the saved settings
-    must equal ``settings`` (else a one-line UserError naming the differences)."""
+    is not ours is an error), then ``study.json`` is written, with the absolute path of
+    ``requirements_file`` (the requirements TOML the study read, for
+    :func:`requirements_file`; not a setting: the settings hold its values' hash).
+    ``resume``: the saved settings must equal ``settings`` (else a one-line UserError naming
+    the differences)."""
     folder = Path(folder)
     digest = settings_hash(settings)
     if resume:
@@ -204,9 +232,34 @@ def prepare(folder: str | os.PathLike, settings: dict, resume: bool) -> str:
         else:
             raise UserError(f"{folder} exists and is not a propsched checkpoint folder; "
                             "remove it or choose another out", parameters=("out",))
-    write_json_atomic(folder / STUDY_FILE, {"format": FORMAT, "settings": settings,
-                                            "settings_sha256": digest})
+    data = {"format": FORMAT, "settings": settings, "settings_sha256": digest}
+    if requirements_file is not None:  # as given, and absolute
+        data["requirements_file"] = [str(requirements_file),
+                                     str(Path(requirements_file).resolve())]
+    write_json_atomic(folder / STUDY_FILE, data)
     return digest
+
+
+def requirements_file(folder: str | os.PathLike) -> str | None:
+    """The requirements TOML of the study checkpointed in ``folder`` (None: the paper's, or
+    a study checkpointed before the path was recorded): as the study was given it where
+    that still names the same file (the outputs, which record the path, are then the
+    uninterrupted study's), else its absolute path; a UserError when that file is gone, or
+    when there is nothing to resume."""
+    saved = read_study(folder).get("requirements_file")
+    if saved is None:
+        return None
+    ok = (isinstance(saved, list) and len(saved) == 2
+          and all(isinstance(p, str) and p for p in saved))
+    given, path = saved if ok else ("", "")
+    if ok and Path(given).resolve() == Path(path) and Path(given).is_file():
+        return given
+    if not ok or not Path(path).is_file():
+        raise UserError(f"resume: the study in {folder} read "
+                        f"{excerpt(path or saved, 1024)}, which is gone; give that file's "
+                        "content again with requirements FILE, or run without resume to "
+                        "start over", parameters=("resume", "requirements"))
+    return path
 
 
 # ------------------------------------------------------------------------------ one run

@@ -159,7 +159,8 @@ def run_design(settings: DesignSettings, out: str | Path, show_progress: bool = 
     runs = run_study(settings.algorithms, settings.seeds, settings.pop, settings.gen,
                      settings.seed, settings.workers, show_progress,
                      scheduler=settings.scheduler, checkpoint_dir=out / ckpt.FOLDER,
-                     resume=settings.resume, requirements=requirements)
+                     resume=settings.resume, requirements=requirements,
+                     requirements_file=settings.requirements)
     return runs, time.perf_counter() - t0
 
 

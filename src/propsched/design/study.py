@@ -362,7 +362,8 @@ def _population_parallel(scheduler, workers: int, n_jobs: int) -> bool:
 def run_study(algorithms, seeds: int, pop: int, gen: int, seed: int = 0, workers: int = 1,
               show_progress: bool = True, *, scheduler: str | None = None,
               checkpoint_dir=None, resume: bool = False,
-              on_generation=None, requirements=None) -> list[RunResult]:
+              on_generation=None, requirements=None,
+              requirements_file=None) -> list[RunResult]:
     """All (algorithm, seed) runs, returned in that fixed order whatever the engine.
 
     ``scheduler``/``workers`` choose the engine (:func:`propsched.parallel.engine`): in this
@@ -371,14 +372,15 @@ def run_study(algorithms, seeds: int, pop: int, gen: int, seed: int = 0, workers
     (:mod:`propsched.design.checkpoint`); ``resume`` continues from those checkpoints (the
     study settings must be the same). ``on_generation``: test hook, in-process runs only.
     ``requirements``: the aircraft's (:func:`propsched.design.requirements.load_requirements`,
-    mission arrays loaded), the paper's by default."""
+    mission arrays loaded), the paper's by default; ``requirements_file`` the TOML they
+    were read from, recorded with the checkpoints for ``design --resume``."""
     algorithms = list(algorithms)
     population = _population_parallel(scheduler, workers, len(algorithms) * seeds)
     in_process = population or _in_process(scheduler, workers, len(algorithms) * seeds)
     digest = None
     if checkpoint_dir is not None:
         settings = ckpt.study_settings(algorithms, seeds, pop, gen, seed, requirements)
-        digest = ckpt.prepare(checkpoint_dir, settings, resume)
+        digest = ckpt.prepare(checkpoint_dir, settings, resume, requirements_file)
         checkpoint_dir = str(Path(checkpoint_dir).resolve())
     elif resume:
         raise ValueError("resume needs a checkpoint_dir")
