@@ -137,3 +137,16 @@ def test_given_schedule_from_a_csv_and_renamed_columns(tmp_path):
     short.write_text("step,rpm\n1,2000\n")
     with pytest.raises(UserError, match="1 rows, the mission has 5 steps"):
         load_rpm_schedule(short, m)
+
+
+def test_a_note_on_steps_of_several_levels_names_each_level():
+    """Steps of two levels at one rpm inside a band (or past the tip-Mach limit): the note
+    names both levels, not the first step's alone (it said "level takeoff (1700 rpm) ...
+    at step(s) 1-11, 36-41" where steps 2-11 flew the climb level and 39-41 go-around)."""
+    m = _mission()
+    lv = parse_levels("takeoff=1700,climb=2300,cruise=2000,descent=1700")
+    out = evaluate_fixed(Baseline("levels", "levels", levels=lv), m, schedule_propeller(),
+                         schedule_rotor(), LIMITS, [Band(1650.0, 1750.0)])
+    note = next(n for n in out.notes if "no-go band" in n)
+    assert note.startswith("levels takeoff (1700 rpm), descent (1700 rpm) lie inside the "
+                           "no-go band 1650-1750 rpm at step(s) 1, 4-5"), note

@@ -403,12 +403,22 @@ def evaluate_fixed(baseline: Baseline, mission: Mission, prop, rotor, limits: Li
     rpm, lev = step_rpm(baseline, mission)
     if rpm.shape != (mission.n_steps,):
         raise UserError(f"baseline {baseline.name}: {rpm.size} rpm for {mission.n_steps} steps")
-    what = (lambda idx: f"level {lev[idx[0]]} ({rpm[idx[0]]:.0f} rpm)") if lev is not None \
-        else (lambda idx: f"rpm {rpm[idx].min():.0f}-{rpm[idx].max():.0f}")
+
+    def what(idx):
+        """The levels (or the rpm range) of steps ``idx``, and the verb that agrees."""
+        if lev is None:
+            return f"rpm {rpm[idx].min():.0f}-{rpm[idx].max():.0f}", "lies"
+        first = {}  # each level of idx at its first step, in step order
+        for i in idx:
+            first.setdefault(lev[i], i)
+        names = ", ".join(f"{n} ({rpm[i]:.0f} rpm)" for n, i in first.items())
+        return (f"level {names}", "lies") if len(first) == 1 else (f"levels {names}", "lie")
+
     outside = np.flatnonzero((rpm < limits.rpm_min - 1e-9) | (rpm > limits.rpm_max + 1e-9))
     if outside.size:
-        raise UserError(f"baseline {baseline.name}: {what(outside)} at step(s) "
-                        f"{_groups(mission.step[outside])} lies outside the rpm range "
+        names, verb = what(outside)
+        raise UserError(f"baseline {baseline.name}: {names} at step(s) "
+                        f"{_groups(mission.step[outside])} {verb} outside the rpm range "
                         f"{limits.rpm_min:g}..{limits.rpm_max:g}"
                         + (f" ({scaled})" if scaled else "") + "; change the level or "
                         "rpm_min/rpm_max", parameters=("rpm_min", "rpm_max"))
@@ -418,7 +428,9 @@ def evaluate_fixed(baseline: Baseline, mission: Mission, prop, rotor, limits: Li
     over = np.flatnonzero(rpm > tip_rpm + TIP_MACH_TOL_RPM)
     notes = [] if scaled is None else [scaled]
     if over.size:
-        text = (f"{what(over)} exceeds the tip-Mach limit {limits.tip_mach_max:g} at step(s) "
+        names, verb = what(over)
+        text = (f"{names} {'exceeds' if verb == 'lies' else 'exceed'} the tip-Mach limit "
+                f"{limits.tip_mach_max:g} at step(s) "
                 f"{_groups(mission.step[over])} (at most {tip_rpm[over].min():.0f} rpm there)")
         if not baseline.past_tip_mach:
             raise UserError(f"baseline {baseline.name}: {text}; lower it or allow it with "
@@ -438,7 +450,8 @@ def evaluate_fixed(baseline: Baseline, mission: Mission, prop, rotor, limits: Li
             steps = _groups(mission.step[idx])
             in_band.append({"band": band.name, "steps": steps, "rpm": sorted(set(
                 np.round(rpm[idx], 2).tolist()))})
-            notes.append(f"{what(idx)} lies inside the no-go band {band.name} at step(s) "
+            names, verb = what(idx)
+            notes.append(f"{names} {verb} inside the no-go band {band.name} at step(s) "
                          f"{steps} (kept there: a fixed baseline is not moved)")
     bad = np.flatnonzero(~reachable)
     max_thrust = np.full(mission.n_steps, np.nan)  # filled where the thrust is out of reach
