@@ -250,3 +250,24 @@ def test_with_bands_the_exact_bem_decides_too(tmp_path, capsys, band, code):
     else:
         rpm = pd.read_csv(out / "schedule_multi.csv").rpm
         assert not np.any((rpm > band[0] + 1e-3) & (rpm < band[1] - 1e-3))
+
+
+def test_a_thrust_out_of_reach_within_the_rate_limits_is_refused(tmp_path, capsys):
+    """With rate limits the NLP may miss a thrust because the limits couple the steps (a
+    go-around after a descent at --max-pitch-step 1 --max-rpm-step 100); the exact-BEM
+    table re-trims the pitch to the thrust, and used to be written (exit 0) with the blade
+    angle changing by 8.9 deg between steps 1 and 2. It is refused, naming the limits."""
+    mission = tmp_path / "m.csv"
+    mission.write_text("step,phase,altitude_m,velocity_mps,thrust_N\n"
+                       "1,descent,300,62,1500\n2,go_around,300,64,8600\n3,climb,500,70,7000\n")
+    code = main(["schedule", str(mission), "--propeller",
+                 str(Path(__file__).parent / "data" / "schedule" / "test_propeller.json"),
+                 "--nogo", "none", "--mode", "multi", "--plots", "none", "--no-diagnostics",
+                 "--max-pitch-step", "1", "--max-rpm-step", "100", "--out",
+                 str(tmp_path / "out")])
+    err = capsys.readouterr().err.strip().splitlines()[-1]
+    assert code == 2, err
+    assert re.search(r"out of reach within the rate limits: flying it changes the blade "
+                     r"angle by \d+\.\d deg between steps 1 and 2 \(--max-pitch-step 1 deg\)",
+                     err), err
+    assert not (tmp_path / "out" / "schedule_multi.csv").exists()

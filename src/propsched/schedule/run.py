@@ -18,6 +18,7 @@ resolves its inputs and calls :func:`solve_mission`; ``python -m propsched sched
 from __future__ import annotations
 
 import itertools
+import math
 import time
 from dataclasses import dataclass, replace
 
@@ -275,7 +276,7 @@ def polish(built: Built, relaxed: Relaxed, enforced: Enforced) -> ModeOutcome:
     problem, bands = built.problem, built.inputs.bands
     problem.release_nlp()  # the mode's last solve: the polish and the outcome need the trim only
     free = _polish_solution(built, relaxed.solution, relaxed.source)
-    _judge_recovery(relaxed.recovery, problem.mission, free.table)
+    _judge_recovery(relaxed.recovery, problem.mission, free.table, problem.limits)
     final = free
     if bands:
         final = _polish_solution(built, enforced.solution, enforced.source, enforced.sides,
@@ -566,7 +567,9 @@ def _enumerate(problem: ModeProblem, relaxed: NLPSolution, bands, progress):
     propsched, :class:`InternalError`, exit 1); else the steps no grid point flies go to the
     reach search on each gap between the bands, and one it reaches in none is out of reach
     (:class:`ModeUnreachable`, naming its best gap's figures); a 3-speed level each of whose
-    steps flies alone but not together is refused as in :func:`_relaxation`."""
+    steps flies alone but not together is refused as in :func:`_relaxation`. With rate
+    limits the steps are coupled, so points that fly each step alone prove nothing: the
+    enumeration's failure is a UserError naming the rate limits."""
     try:
         return enumerate_bands(problem, relaxed, bands, progress=progress, label=problem.mode)
     except UserError as exc:
@@ -588,6 +591,11 @@ def _enumerate(problem: ModeProblem, relaxed: NLPSolution, bands, progress):
                                                       pts.variables[~pts.found])],
                            "outside the no-go bands: " + _no_common_rpm_message(problem, pts)
                            ) from failure
+    if problem.limits.coupled:  # points that fly each step alone may not fly the mission
+        raise UserError(f"{m.source or m.name} ({problem.mode}): {failure}; each step flies "
+                        "alone outside the bands, but the rate limits couple them "
+                        "(max_rpm_step/max_pitch_step_rad)",
+                        parameters=("max_rpm_step", "max_pitch_step_rad")) from failure
     raise InternalError(f"{m.source or m.name} ({problem.mode}): the no-go band enumeration "
                         f"found no feasible side ({' '.join(str(failure).split())}), but "
                         "exact-BEM points outside every band fly every step: a defect of "
@@ -607,17 +615,22 @@ def _gaps(problem: ModeProblem, var: int, bands):
         yield lb, ub
 
 
-def _judge_recovery(record: dict | None, mission: Mission, table) -> None:
+def _judge_recovery(record: dict | None, mission: Mission, table, limits=None) -> None:
     """Judge the steps the relaxed NLP still misses after every restart of
     :func:`_relaxation` on its exact-BEM table (the pitch re-trimmed at the NLP's rpm, then
     the rpm polished): where the table meets their thrust within :data:`THRUST_RTOL` with a
     valid BEM state and every section trusted, the shortfall was the smooth NLP model's own
     and the written schedule flies them (``resolved``); else ``defect``: a bug of propsched
     that :meth:`ScheduleResult.check_failures` reports (exit 1; the files and this record
-    in summary.json kept)."""
+    in summary.json kept). With rate limits (``limits.coupled``) the re-trimmed table must
+    also keep them (within :data:`RATE_RTOL`) between a missed step and its neighbours:
+    else the shortfall was the rate limits', and the thrust is out of reach within them (a
+    UserError, nothing written)."""
     if not record or not record.get("nlp_missed_steps"):
         return
     at = np.flatnonzero(np.isin(mission.step, record["nlp_missed_steps"]))
+    if limits is not None and limits.coupled:
+        _check_rates(mission, table, limits, at)
     err = np.abs(table.thrust[at] / mission.thrust_N[at] - 1.0)
     flies = (err <= THRUST_RTOL) & table.alpha_trusted[at] & (table.status[at] == OK)
     if np.all(flies):
@@ -627,6 +640,36 @@ def _judge_recovery(record: dict | None, mission: Mission, table) -> None:
         record["defect"] = ("the schedule misses the thrust of step(s) "
                             + ", ".join(str(mission.step[i]) for i in at[~flies][:10])
                             + " that the exact-BEM reach search reaches, after every restart")
+
+
+#: relative excess over a rate limit that the exact-BEM table of a missed step may show (its
+#: pitch re-trimmed on the exact BEM: the smooth NLP model's ~0.2 % power difference moves
+#: it by hundredths of a degree)
+RATE_RTOL = 0.01
+
+
+def _check_rates(mission: Mission, table, limits, at: np.ndarray) -> None:
+    """UserError when the exact-BEM ``table`` breaks ``limits``' rpm or blade-angle rate
+    limit by more than :data:`RATE_RTOL` between a step of ``at`` and a neighbour."""
+    pairs = np.unique(np.concatenate([at - 1, at]))
+    pairs = pairs[(pairs >= 0) & (pairs < mission.n_steps - 1)]
+    for name, values, limit, unit, scale in (
+            ("max_rpm_step", table.rpm, limits.max_rpm_step, "rpm", 1.0),
+            ("max_pitch_step_rad", table.beta75, limits.max_pitch_step_rad, "deg",
+             180.0 / math.pi)):
+        if limit is None or not pairs.size:
+            continue
+        jump = np.abs(values[pairs + 1] - values[pairs])
+        k = int(np.argmax(jump))
+        if jump[k] > limit * (1.0 + RATE_RTOL):
+            missed = ", ".join(str(s) for s in mission.step[at][:10])
+            raise UserError(
+                f"{mission.source or mission.name}: the thrust of step(s) {missed} is out of "
+                f"reach within the rate limits: flying it changes the "
+                f"{'rpm' if unit == 'rpm' else 'blade angle'} by {jump[k] * scale:.1f} {unit} "
+                f"between steps {mission.step[pairs[k]]} and {mission.step[pairs[k] + 1]} "
+                f"({name} {limit * scale:g} {unit}); relax max_rpm_step/max_pitch_step_rad",
+                parameters=("max_rpm_step", "max_pitch_step_rad"))
 
 
 def _start_at_points(problem: ModeProblem, sol: NLPSolution | None,
