@@ -149,10 +149,11 @@ def test_a_design_alone_evaluates_as_in_a_batch():
 def test_a_design_repaired_alone_evaluates_as_in_a_batch():
     """The Reynolds repair keeps each design's MIL result for the evaluation; a repair pass
     of one design (a batch whose other designs the last pass left unchanged, or a block of
-    it on a worker) used to design it alone, which rounds otherwise, so `design --workers 2`
-    on data/aircraft/hialt.toml (pop 40, gen 16) wrote its generation-8 design 319 with
-    beta75_cruise_deg 42.98815433 against 42.98815432 on one worker (5.0e-11 rad). Two
-    designs of that study, repaired one at a time, evaluate as repaired together."""
+    it on a worker) designed it alone, which rounded otherwise before the per-design station
+    mixes (geometry.per_design), so `design --workers 2` on data/aircraft/hialt.toml (pop 40,
+    gen 16) wrote its generation-8 design 319 with beta75_cruise_deg 42.98815433 against
+    42.98815432 on one worker (5.0e-11 rad). Two designs of that study, repaired one at a
+    time, evaluate as repaired together."""
     from pathlib import Path
 
     from propsched.commands.design import read_requirements

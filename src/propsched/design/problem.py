@@ -861,14 +861,7 @@ class DesignProblem(Problem):
         db = self.db
         todo = np.arange(len(X))  # the designs a pass designs: those the last pass changed
         for _ in range(n_iter):
-            # a pass of one design designs it twice over: alone it rounds otherwise than in
-            # a batch (the design_blocks docstring), and its MIL result is kept for the
-            # evaluation, so which pass left it alone (one design changed in the pass of a
-            # whole batch, or of a block of it on a worker) reached evaluations.csv in its
-            # 10th digit (--workers 2 against 1: tests/test_design_study.py)
-            both = np.repeat(todo, 2) if len(todo) == 1 else todo
-            *_, mil_ok, st_re = self.mil_batch(X[both], design_point_only=True, keep=True)
-            mil_ok, st_re = mil_ok[:len(todo)], st_re[:len(todo)]
+            *_, mil_ok, st_re = self.mil_batch(X[todo], design_point_only=True, keep=True)
             idx = self.polar_rows(X[todo])
             with np.errstate(invalid="ignore", divide="ignore"):
                 want = np.argmin(np.abs(np.log(st_re[..., None] / self.re_sorted)), axis=-1)
