@@ -131,6 +131,7 @@ E2E: dict[str, tuple[str, ...]] = {
     "test_output_folders": (
         "test_a_full_disk_is_one_line_exit_2_and_no_partial_output",
         "test_a_failed_run_leaves_no_folder_made_for_its_lock",
+        "test_a_rerun_leaves_no_result_of_the_earlier_run",
         "test_a_rerun_replaces_the_files_of_an_existing_folder",
         "test_a_second_run_on_the_same_folder_is_refused",
         "test_an_interrupted_write_leaves_no_mission_folder",

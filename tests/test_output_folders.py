@@ -176,6 +176,45 @@ def test_a_rerun_replaces_the_files_of_an_existing_folder(tmp_path, mission):
     assert sorted(p.name for p in tmp_path.iterdir()) == ["m3.csv", "out"]
 
 
+def test_a_rerun_leaves_no_result_of_the_earlier_run(tmp_path, mission):
+    """A run into a folder holding an earlier run's results (with no-go bands, both modes)
+    that writes fewer files (no bands, multi only, no figures) removes the earlier results it
+    does not write again: schedule_three.csv, the *_unconstrained.csv and figures of the
+    first run stayed beside the new summary.json before. The user's own files are kept."""
+    out = tmp_path / "out"
+    nogo = Path(__file__).resolve().parents[1] / "missions" / "nogo_paper.json"
+    assert main(["schedule", str(mission), "--nogo", str(nogo), "--no-diagnostics",
+                 "--out", str(out)]) == 0
+    first = set(os.listdir(out))
+    assert {"schedule_three.csv", "schedule_multi_unconstrained.csv", "fig16_rpm.png"} <= first
+    (out / "notes.txt").write_text("kept")
+    (out / "fig_mine.txt").write_text("kept")
+    assert main(["schedule", str(mission), "--nogo", "none", "--mode", "multi",
+                 "--plots", "none", "--no-diagnostics", "--out", str(out)]) == 0
+    assert sorted(os.listdir(out)) == ["fig_mine.txt", "notes.txt", "schedule_multi.csv",
+                                       "summary.json"]
+
+
+def test_staged_folder_removes_only_the_owned_names_not_written_again(tmp_path):
+    from propsched.io import staged_folder
+
+    final = tmp_path / "run"
+    final.mkdir()
+    for name in ("fig1.png", "fig2.png", "a.csv", "summary.json", "fig_user.txt"):
+        (final / name).write_text("old")
+    (final / "figdir.png").mkdir()  # a folder of an owned name is not a result: kept
+    (final / "fig3.png").symlink_to(final / "a.csv")  # nor a link
+    with staged_folder(final, owned=("fig*.png", "summary.json")) as stage:
+        (stage / "fig1.png").write_text("new")
+        (stage / "summary.json").write_text("new")
+    assert sorted(os.listdir(final)) == ["a.csv", "fig1.png", "fig3.png", "fig_user.txt",
+                                         "figdir.png", "summary.json"]
+    assert (final / "fig1.png").read_text() == "new"
+    with staged_folder(final) as stage:  # no owned names: nothing removed (the former rule)
+        (stage / "summary.json").write_text("newer")
+    assert "fig1.png" in os.listdir(final)
+
+
 def test_batch_jobs_carry_absolute_paths(tmp_path, monkeypatch):
     """Paths are resolved on the client: a Dask worker started in another folder gets
     absolute mission, propeller, no-go and output paths."""

@@ -27,6 +27,10 @@ from propsched.structure.stations import (
     with_overrides,
 )
 
+#: the names of a campbell folder's results (an earlier run's that a new run into the same
+#: folder does not write again are removed: the folder never mixes two runs)
+OUTPUT_NAMES = ("frequencies.csv", "nogo.json", "campbell*.png")
+
 
 def _stations(args: argparse.Namespace, material: Material | None, custom: bool
               ) -> tuple[BladeStations, Envelope | None]:
@@ -83,7 +87,8 @@ def run(args: argparse.Namespace) -> int:
                     modes=args.modes, material=None if args.sections else material,
                     operating=envelope)
     out = Path(args.out)
-    with staged_folder(out, last="nogo.json") as stage:  # complete or unchanged (full disk)
+    # complete or unchanged (full disk), no earlier run's results left beside the new ones
+    with staged_folder(out, last="nogo.json", owned=OUTPUT_NAMES) as stage:
         files = run_.write(stage)
         if args.plots != "none":
             files += write_figures(run_, stage, zoom=zoom)

@@ -18,6 +18,11 @@ from propsched.io import staged_folder
 from propsched.io.folders import WriteError, remove_if_created
 
 #: spellings accepted by --algorithms
+#: the names of a design folder's results (an earlier run's that a new run into the same
+#: folder does not write again are removed: the folder never mixes two runs; checkpoints/
+#: is kept)
+OUTPUT_NAMES = ("pareto.csv", "evaluations.csv", "hypervolume.csv", "exploration.csv",
+                "design.json", "summary.json", "fig*.png")
 ALIASES = {"nsgaii": "nsga2", "nsga2": "nsga2", "agemoea": "agemoea", "smsemoa": "smsemoa"}
 
 
@@ -100,7 +105,7 @@ def _study(args, settings, requirements, out: Path) -> int:
     # local processes share the outputs' work and draw the figures unless the runs went to
     # a remote Dask cluster
     local = settings.scheduler in (None, "", "none", "local")
-    with staged_folder(out) as stage:
+    with staged_folder(out, owned=OUTPUT_NAMES) as stage:
         written = write_outputs(runs, stage, pick=settings.pick, wall_seconds=wall,
                                 settings=settings, requirements=requirements,
                                 workers=settings.workers if local and can_fork() else 1)

@@ -142,6 +142,9 @@ def write_all(result: ScheduleResult, out_dir, plots: bool = True) -> list[Path]
 
 #: the batch table a batch of missions writes; never read back as a mission
 BATCH_SUMMARY = "batch_summary.csv"
+#: the names of a schedule folder's results (an earlier run's that a new run into the same
+#: folder does not write again are removed: the folder never mixes two runs)
+OUTPUT_NAMES = ("schedule_*.csv", "fig*.png", "powertrain_map.png", "summary.json")
 #: without --out, the folder (beside the first mission) that gets the batch table
 BATCH_DIR = "batch_out"
 
@@ -389,7 +392,7 @@ def _schedule_job(job: ScheduleJob) -> dict:
                                   diagnostics=job.diagnostics, powertrain=powertrain,
                                   objective=job.objective)
         if job.out_dir is not None:
-            with staged_folder(job.out_dir) as stage:
+            with staged_folder(job.out_dir, owned=OUTPUT_NAMES) as stage:
                 write_all(result, stage, plots=job.plots)
     except UserError as exc:
         return {**row, "status": "failed", "error": " ".join(str(in_cli_terms(exc)).split())}
@@ -533,7 +536,7 @@ def run(args: argparse.Namespace) -> int:
             import casadi  # noqa: F401
 
             import propsched.schedule.plots  # noqa: F401 (the figure child inherits it)
-        with output_lock(out_dir), staged_folder(out_dir) as stage:
+        with output_lock(out_dir), staged_folder(out_dir, owned=OUTPUT_NAMES) as stage:
             early = _figures_while_waiting(campbell, mission, stage) if plots else ([], [])
             bands, source = campbell.result()
             with runtime.configured(parallel_modes=can_fork()):  # both modes at once

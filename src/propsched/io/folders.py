@@ -24,6 +24,10 @@ and only where propsched writes (beside ``OUT`` under ``OUT``'s own name, in ``O
 :data:`CLEAN_DEPTH` - 1 levels below), never through a symbolic link. The owner must be on
 this host and gone (no such process, or one started after the entry was written: a reused
 pid). A file that merely looks like a temporary (``.notes.txt.abcdefgh.tmp``) is the user's.
+When a run publishes a folder into one that already holds an earlier run's results, the
+earlier results that the new run does not write again are removed (:func:`staged_folder`'s
+``owned`` names: the command's own output names, such as ``schedule_*.csv``), so the folder
+never mixes two runs; any other file in it is the user's and is kept.
 A lock is stale when its owner is gone or when it is empty or unreadable (propsched writes
 its locks whole, by a hard link of a complete file, so a live run's lock is never empty);
 a lock of another host is never taken over (the message names the file to remove).
@@ -40,6 +44,7 @@ writing at the same time cannot see a wrong one.
 from __future__ import annotations
 
 import errno
+import fnmatch
 import hashlib
 import json
 import os
@@ -220,12 +225,28 @@ def _make_stage(final: Path) -> Path:
     return stage
 
 
+def _stale_outputs(final: Path, written: set[str], owned: tuple[str, ...]) -> list[Path]:
+    """Entries of ``final`` named like a result of the command (a name matching a glob of
+    ``owned``) that this run did not write: an earlier run's results. Plain files only (a
+    folder or a symbolic link of such a name is not propsched's), no hidden names."""
+    if not owned:
+        return []
+    return sorted(p for p in final.iterdir()
+                  if p.name not in written and not p.name.startswith(".")
+                  and any(fnmatch.fnmatchcase(p.name, pattern) for pattern in owned)
+                  and p.is_file() and not p.is_symlink())
+
+
 @contextmanager
-def staged_folder(final: str | os.PathLike, last: str = "summary.json"):
+def staged_folder(final: str | os.PathLike, last: str = "summary.json",
+                  owned: tuple[str, ...] = ()):
     """Yield a staging folder beside ``final``; if the block succeeds, publish it: renamed
     onto ``final`` when that does not exist (the folder is then complete or absent), else
-    its files moved into ``final`` one by one (each rename atomic), ``last`` last, so a
-    complete ``last`` marks a complete folder. On failure the staging folder is removed."""
+    every file of ``final`` named like a result of the command (a glob of ``owned``, e.g.
+    ``"fig*.png"``) that this run did not write removed (an earlier run's: the folder must
+    not mix two runs' results), then the new files moved in one by one (each rename
+    atomic), ``last`` last, so a complete ``last`` marks a complete folder. On failure the
+    staging folder is removed and ``final`` is unchanged."""
     final = Path(final)
     make_folders(final.parent)
     stage = _make_stage(final)
@@ -239,6 +260,8 @@ def staged_folder(final: str | os.PathLike, last: str = "summary.json"):
             os.rename(stage, final)
             return
         names = sorted((p.name for p in stage.iterdir()), key=lambda n: (n == last, n))
+        for path in _stale_outputs(final, set(names), owned):
+            path.unlink(missing_ok=True)
         for name in names:
             target = final / name
             if target.is_dir() and not target.is_symlink():
