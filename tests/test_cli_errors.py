@@ -139,3 +139,21 @@ def test_an_unwritable_plot_is_refused_before_the_work(tmp_path, capsys, monkeyp
         code = main(["analyze", "--rpm", "2000", "--velocity", "50", "--plot", str(plot)])
         err = capsys.readouterr().err
         assert code == 2 and err.startswith("propsched: error: --plot") and err.count("\n") == 1
+
+
+def test_an_input_warning_is_one_line_and_the_run_goes_on(tmp_path, capsys):
+    """A mission with a column the format does not know was refused (exit 2) before; now it
+    is flown, and the warning is one ``propsched: warning:`` line (not Python's
+    ``file:line: UserWarning`` with the source line of the call)."""
+    mission = tmp_path / "m.csv"
+    mission.write_text("step,phase,altitude_m,velocity_mps,thrust_N,notes\n"
+                       "1,cruise,1000,60,1200,level\n")
+    out = tmp_path / "out"
+    code = main(["schedule", str(mission), "--propeller", str(DATA / "test_propeller.json"),
+                 "--nogo", "none", "--mode", "multi", "--plots", "none", "--no-diagnostics",
+                 "--out", str(out)])
+    err = [line for line in capsys.readouterr().err.splitlines() if line.strip()]
+    assert code == 0 and (out / "schedule_multi.csv").is_file()
+    assert err == [f"propsched: warning: {mission}: column(s) notes ignored (a mission CSV "
+                   "reads step, phase, altitude_m, velocity_mps, thrust_N, duration_s, "
+                   "rpm_level, rpm)"]

@@ -84,8 +84,28 @@ def test_rpm_level_column_overrides_the_phase(tmp_path):
      "line 2, column phase: no rpm level known"),
     ("step,phase,altitude_m,velocity_mps,thrust_N,duration_s\n1,climb,0,50,100,0\n",
      "line 2, column duration_s"),
-    ("step,phase,altitude_m,velocity_mps,thrust_N,speed\n1,climb,0,50,100,3\n",
-     "unknown column(s) speed"),
+    ("step,phase,altitude_m,velocity_mps,thrust_N,duration\n1,climb,0,50,100,3\n",
+     "column 'duration' is not a mission column; did you mean duration_s?"),
+    ("step,phase,altitude_m,velocity_mps,thrust_N,RPM\n1,climb,0,50,100,3\n",
+     "did you mean rpm?"),
+    # the second thrust_N was called 'thrust_N.1', an unknown column, before
+    ("step,phase,altitude_m,velocity_mps,thrust_N,thrust_N\n1,climb,0,50,100,100\n",
+     "line 1: column 'thrust_N' given twice"),
+    # one line with a field too many: named by its file line
+    ("step,phase,altitude_m,velocity_mps,thrust_N\n1,climb,0,50,100\n2,climb,0,50,100,7\n",
+     "line 3: 6 fields, the header has 5"),
+    # every line with a field too many: pandas took the steps for an index and blamed the
+    # step column for the phase before
+    ("step,phase,altitude_m,velocity_mps,thrust_N\n1,climb,0,50,100,\n",
+     "more fields than the header's 5 column(s)"),
+    # empty cells were reported as "nan is not a finite number"
+    ("step,phase,altitude_m,velocity_mps,thrust_N\n1,climb,,50,100\n",
+     "line 2, column altitude_m: empty; give a number"),
+    ("step,phase,altitude_m,velocity_mps,thrust_N\n1,climb,0,50\n",
+     "line 2, column thrust_N: empty"),
+    ("step,phase,altitude_m,velocity_mps,thrust_N\n1,climb,nan,50,100\n",
+     "line 2, column altitude_m: 'nan' is not a finite number"),
+    ("", "empty file; a mission CSV needs a header line"),
     ("step,phase,altitude_m,velocity_mps,thrust_N\n", "no steps"),
     # comment and blank lines count: the message names the line an editor shows
     ("# a mission\n# two comment lines\nstep,phase,altitude_m,velocity_mps,thrust_N\n"
@@ -98,6 +118,33 @@ def test_malformed_mission_names_line_and_column(tmp_path, text, expect):
     msg = str(err.value)
     assert expect in msg
     assert "\n" not in msg and str(p) in msg
+
+
+def test_a_mission_not_in_utf8_is_one_line_naming_the_encoding(tmp_path):
+    """A Latin-1 export (a spreadsheet's plain "CSV") quoted the codec's message and asked
+    for the columns before."""
+    p = tmp_path / "m.csv"
+    p.write_bytes("step,phase,altitude_m,velocity_mps,thrust_N\n1,mont\xe9e climb,0,50,100\n"
+                  .encode("latin-1"))
+    with pytest.raises(UserError, match=r"m\.csv: not UTF-8 text; save the mission CSV as "
+                                        "UTF-8"):
+        load_mission(p)
+
+
+def test_an_extra_column_is_ignored_with_a_warning(tmp_path):
+    """A column the format does not know (notes, a flight-data export's time_s) was refused
+    before; now the mission loads as without it, with one warning naming the column."""
+    from propsched.errors import InputWarning
+
+    body = ["1,climb,0,50,100", "2,cruise,3000,110,3000"]
+    plain = load_mission(_write(tmp_path, "step,phase,altitude_m,velocity_mps,thrust_N\n"
+                                + "\n".join(body) + "\n", "plain.csv"))
+    extra = _write(tmp_path, "step,phase,altitude_m,velocity_mps,thrust_N,notes,time_s\n"
+                   + "".join(f"{b},flaps 10,{k}\n" for k, b in enumerate(body)), "extra.csv")
+    with pytest.warns(InputWarning, match=r"extra\.csv: column\(s\) notes, time_s ignored"):
+        m = load_mission(extra)
+    for field in ("altitude_m", "velocity_mps", "thrust_N", "duration_s", "phase", "rpm_level"):
+        assert np.array_equal(getattr(m, field), getattr(plain, field)), field
 
 
 def test_missing_mission_file(tmp_path):

@@ -69,3 +69,8 @@ class UserError(Exception):
 
 class InternalError(Exception):
     """A bug in propsched (not the user's input): the CLI reports it with exit code 1."""
+
+
+class InputWarning(UserWarning):
+    """Something in a user's input that propsched accepts but the user should know about (a
+    column it ignores, say): the CLI prints it as one line ``propsched: warning: ...``."""

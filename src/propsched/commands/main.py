@@ -16,13 +16,14 @@ import importlib
 import os
 import sys
 import traceback
+import warnings
 from pathlib import Path
 from typing import TYPE_CHECKING
 
 from propsched import __version__
 from propsched.commands.flags import in_cli_terms
 from propsched.commands.help import HelpFormatter
-from propsched.errors import UserError
+from propsched.errors import InputWarning, UserError
 
 if TYPE_CHECKING:
     from propsched.config import RunConfig
@@ -276,7 +277,9 @@ def main(argv: list[str] | None = None) -> int:
         use_run_config(run_config(args))
         runtime.set_bem_threads(args.threads if args.threads is not None
                                 else threads_from_environment(os.environ))
-        code = int(args.func(args) or 0)
+        with warnings.catch_warnings():  # restores the handler for an in-process caller
+            warnings.showwarning = _warning_printer(warnings.showwarning)
+            code = int(args.func(args) or 0)
         sys.stdout.flush()  # inside the try: a closed pipe is reported here, not at exit
         return code
     except BrokenPipeError:
@@ -308,6 +311,20 @@ def main(argv: list[str] | None = None) -> int:
         return _internal_error(exc)
     finally:
         _restore_run_config(*saved)
+
+
+def _warning_printer(default):
+    """A ``warnings.showwarning`` that prints an :class:`~propsched.errors.InputWarning` as
+    one line ``propsched: warning: ...`` (no file, line and source of the warning call) and
+    leaves every other warning to ``default``."""
+
+    def show(message, category, filename, lineno, file=None, line=None):
+        if issubclass(category, InputWarning):
+            print(f"propsched: warning: {_one_line(message)}", file=sys.stderr)
+        else:
+            default(message, category, filename, lineno, file, line)
+
+    return show
 
 
 def _internal_error(exc: BaseException) -> int:

@@ -10,14 +10,24 @@ nominal :data:`DEFAULT_STEP_S` is used only to express energies in kWh — the e
 
 from __future__ import annotations
 
+import csv
+import difflib
 import math
+import re
+import warnings
 from dataclasses import dataclass, replace
 
 import numpy as np
 
 from propsched.atmosphere import H_MAX, H_MIN
-from propsched.errors import UserError
-from propsched.io import check_size, csv_comment_fields, csv_data_line_numbers, found_columns_text
+from propsched.errors import InputWarning, UserError
+from propsched.io import (
+    check_size,
+    csv_comment_fields,
+    csv_data_line_numbers,
+    found_columns_text,
+    read_text_lines,
+)
 from propsched.io.validate import check_labels, excerpt
 
 REQUIRED_COLUMNS = ("step", "phase", "altitude_m", "velocity_mps", "thrust_N")
@@ -132,8 +142,12 @@ def _column(frame, col: str, path: str, lines, *, positive: bool = False, lo=Non
 
     values = pd.to_numeric(frame[col], errors="coerce").to_numpy(dtype=float)
     raw = frame[col].to_numpy()
+    empty = (frame[col].isna() | (frame[col].astype(str).str.strip() == "")).to_numpy()
     for k, v in enumerate(values):
         row = lines[k]
+        if empty[k]:
+            raise UserError(f"{path}, line {row}, column {col}: empty; give a number",
+                            file=path, row=row, column=col)
         if not math.isfinite(v):
             raise UserError(f"{path}, line {row}, column {col}: {excerpt(raw[k])} is not a finite "
                             "number; fix the value", file=path, row=row, column=col)
@@ -147,6 +161,44 @@ def _column(frame, col: str, path: str, lines, *, positive: bool = False, lo=Non
     return values
 
 
+#: most column names quoted in a warning
+MAX_SHOWN = 6
+
+
+def _field_count_error(path, exc) -> UserError:
+    """The one-line error of a line with more fields than the header (pandas' ParserError
+    names the file line: comment and blank lines counted, as an editor shows)."""
+    found = re.search(r"Expected (\d+) fields in line (\d+), saw (\d+)", str(exc))
+    if found is None:
+        return UserError(f"{path}: cannot read as CSV ({excerpt(exc, 80)}); expected columns "
+                         f"{', '.join(REQUIRED_COLUMNS)}", file=path)
+    want, line, saw = (int(g) for g in found.groups())
+    return UserError(f"{path}, line {line}: {saw} fields, the header has {want}; remove the "
+                     "extra commas (or quote a value holding a comma)", file=path, row=line)
+
+
+def _check_header(path, columns) -> None:
+    """A header naming a column twice (pandas renames the second ``thrust_N.1``), or a column
+    that is a misspelt mission column (``Thrust_N``, ``duration``): a one-line UserError
+    naming the column. Any other unknown column is ignored with a warning."""
+    header = next((line for line in read_text_lines(path)
+                   if line.strip() and not line.lstrip().startswith("#")), "")
+    names = [c.strip() for c in next(csv.reader([header]), [])]
+    for k, name in enumerate(names):
+        if name in names[:k]:
+            raise UserError(f"{path}, line 1: column {excerpt(name)} given twice; keep one",
+                            file=path, column=name)
+    known = REQUIRED_COLUMNS + OPTIONAL_COLUMNS
+    for name in columns:
+        if name in known:
+            continue
+        near = [c for c in known if c.lower() == name.lower()] or difflib.get_close_matches(
+            name, known, n=1, cutoff=0.8)
+        if near and near[0] not in columns:
+            raise UserError(f"{path}: column {excerpt(name)} is not a mission column; did you "
+                            f"mean {near[0]}? rename it", file=path, column=name)
+
+
 def load_mission(path) -> Mission:
     """Read and validate a mission CSV (format: ``missions/README.md``).
 
@@ -156,13 +208,27 @@ def load_mission(path) -> Mission:
 
     path = check_size(path, "mission")
     try:
+        # a BOM (Excel) tolerated; no text read as NaN: an empty cell is '' and 'nan' is text
         frame = pd.read_csv(path, comment="#", dtype=str, skipinitialspace=True,
-                            encoding="utf-8-sig")  # tolerate a BOM (Excel)
-    except (pd.errors.ParserError, pd.errors.EmptyDataError, UnicodeDecodeError, ValueError,
-            OSError) as exc:
-        raise UserError(f"{path}: cannot read as CSV ({exc}); expected columns "
+                            encoding="utf-8-sig", keep_default_na=False)
+    except UnicodeDecodeError:
+        raise UserError(f"{path}: not UTF-8 text; save the mission CSV as UTF-8 (CSV UTF-8 in "
+                        "a spreadsheet)", file=path) from None
+    except pd.errors.EmptyDataError:
+        raise UserError(f"{path}: empty file; a mission CSV needs a header line "
+                        f"{','.join(REQUIRED_COLUMNS)} and one line per step",
+                        file=path) from None
+    except pd.errors.ParserError as exc:
+        raise _field_count_error(path, exc) from None
+    except (ValueError, OSError) as exc:
+        raise UserError(f"{path}: cannot read as CSV ({excerpt(exc, 80)}); expected columns "
                         f"{', '.join(REQUIRED_COLUMNS)}") from None
+    if not isinstance(frame.index, pd.RangeIndex):  # pandas took the first field as the index
+        raise UserError(f"{path}: the lines have more fields than the header's "
+                        f"{len(frame.columns)} column(s); remove the extra commas (a trailing "
+                        "comma, or a value holding a comma: quote it)", file=path)
     frame.columns = [str(c).strip() for c in frame.columns]
+    _check_header(path, frame.columns)
     missing = [c for c in REQUIRED_COLUMNS if c not in frame.columns]
     if missing:
         raise UserError(f"{path}: missing column(s) {', '.join(missing)}; "
@@ -172,8 +238,11 @@ def load_mission(path) -> Mission:
     reject_renamed(frame.columns, str(path))
     unknown = [c for c in frame.columns if c not in REQUIRED_COLUMNS + OPTIONAL_COLUMNS]
     if unknown:
-        raise UserError(f"{path}: unknown column(s) {', '.join(unknown)}; allowed: "
-                        f"{', '.join(REQUIRED_COLUMNS + OPTIONAL_COLUMNS)}")
+        warnings.warn(f"{path}: column(s) {', '.join(unknown[:MAX_SHOWN])}"
+                      f"{' and more' if len(unknown) > MAX_SHOWN else ''} ignored (a mission "
+                      f"CSV reads {', '.join(REQUIRED_COLUMNS + OPTIONAL_COLUMNS)})",
+                      InputWarning, stacklevel=2)
+        frame = frame.drop(columns=unknown)
     if len(frame) == 0:
         raise UserError(f"{path}: the mission has no steps")
     where = str(path)
