@@ -292,6 +292,23 @@ def test_a_huge_requirements_toml_is_refused_unread(tmp_path, capsys, monkeypatc
     _one_line_exit_2(code, capsys, "limit", "r.toml")
 
 
+def test_toml_files_with_a_bom_or_crlf_read_as_without(tmp_path):
+    """A requirements or powertrain TOML saved with a BOM (Windows Notepad) was refused:
+    'not valid TOML (Invalid statement (at line 1, column 1))'."""
+    from propsched.design.requirements import PAPER_REQUIREMENTS_FILE, load_requirements
+    from propsched.powertrain.files import load_powertrain
+
+    text = PAPER_REQUIREMENTS_FILE.read_text()
+    plain, bom = tmp_path / "plain.toml", tmp_path / "bom.toml"
+    plain.write_text(text)
+    bom.write_bytes(b"\xef\xbb\xbf" + text.replace("\n", "\r\n").encode())
+    assert load_requirements(bom).points == load_requirements(plain).points
+    bundled = PAPER_REQUIREMENTS_FILE.parents[1] / "powertrain"
+    pt = tmp_path / "pt.toml"
+    pt.write_bytes(b"\xef\xbb\xbf" + (bundled / "e811_class.toml").read_bytes())
+    assert load_powertrain(pt).name == load_powertrain(bundled / "e811_class.toml").name
+
+
 def test_excerpts_are_short_and_printable():
     from propsched.io.validate import excerpt
 

@@ -107,14 +107,15 @@ def _user_text(path: Path, what: str, encoding: str = "utf-8") -> str:
 
 def read_toml(path: str | os.PathLike, kind: str = "requirements") -> dict:
     """Read a user TOML file: size (:data:`MAX_BYTES`) and bracket nesting checked before
-    parsing, UTF-8, every value within the TOML limits of :mod:`propsched.io.validate`
-    (nesting, integer size, text and array length); every failure a one-line UserError."""
+    parsing, UTF-8 with or without a BOM (Windows editors write one; tomllib refuses it),
+    every value within the TOML limits of :mod:`propsched.io.validate` (nesting, integer
+    size, text and array length); every failure a one-line UserError."""
     import tomllib
 
     from propsched.io import validate
 
     path = check_size(path, kind)
-    text = _user_text(path, f"{kind} TOML")
+    text = _user_text(path, f"{kind} TOML", "utf-8-sig")
     if validate.toml_depth(text) > validate.MAX_TOML_DEPTH:
         raise UserError(f"{path}: TOML nested deeper than {validate.MAX_TOML_DEPTH} levels; "
                         f"not a {kind} file")
