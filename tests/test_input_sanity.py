@@ -142,6 +142,11 @@ def test_broken_database_files_are_one_line_exit_2(tmp_path, small_db, capsys):
                      "--out", str(out)])
         err = _one_line_exit_2(code, capsys, str(path))
         assert text in err, (label, err)
+        # a file that is no archive (text, empty, a pickle) quoted numpy's "This file
+        # contains pickled (object) data. If you trust the file ..." before
+        said = err.replace(str(path), "")
+        if label in ("text", "empty", "pickled"):
+            assert "trust" not in said and "pickle" not in said, (label, err)
         assert not out.exists(), label
         n += 1
     assert n == 12

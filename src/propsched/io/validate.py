@@ -202,6 +202,11 @@ _KINDS = {"airfoil_names": _TEXT, "airfoil_title": _TEXT, "rejected_names": _TEX
           "rejected_reason": _TEXT, "polar_airfoil": "iu"}
 
 
+#: the first bytes of a zip archive (an .npz) and of a NumPy .npy file
+_ZIP_MAGIC = b"PK"
+_NPY_MAGIC = b"\x93NUMPY"
+
+
 class PolarDatabaseFile:
     """The arrays of a polar database ``.npz``, each checked when first read (kind, shape,
     physical sanity: the module docstring); ``files`` lists the members. Every failure is a
@@ -216,6 +221,16 @@ class PolarDatabaseFile:
         if size > MAX_DATABASE_BYTES:
             raise UserError(f"{path}: {size / 1e6:.0f} MB is larger than any polar database "
                             f"propsched reads (limit {MAX_DATABASE_BYTES / 1e6:g} MB)")
+        try:
+            with open(path, "rb") as fh:
+                head = fh.read(len(_NPY_MAGIC))
+        except OSError as exc:
+            raise UserError(f"{path}: cannot read the polar database ({exc.strerror})") from None
+        if not head.startswith((_ZIP_MAGIC, _NPY_MAGIC)):
+            # np.load would try it as a pickle and refuse it with "if you trust the file,
+            # allow_pickle=True": no advice to give about a CSV or a text file
+            raise self._bad("not a readable .npz archive (it does not start as a zip archive "
+                            "does)")
         try:
             npz = np.load(path, allow_pickle=False)
         except (OSError, ValueError, EOFError, zipfile.BadZipFile) as exc:
