@@ -152,6 +152,9 @@ def test_custom_requirements_define_the_problem(tmp_path):
     (("design = true\n", ""), "point", "design = true"),
     (("thrust_total_N = 600.0", "thrust_total_N = -1"), "point[0].thrust_total_N",
      "positive"),
+    # a bound on one side only read "1 outside 4 .. None" before
+    (("[aircraft]", "[study]\npop = 1\n[aircraft]"), "study.pop", "1 must be >= 4"),
+    (("[aircraft]", "[polars]\nncrit = 99\n[aircraft]"), "polars.ncrit", "99 must be <= 14"),
 ])
 def test_mistakes_are_one_line_errors_naming_file_and_key(tmp_path, change, key, text):
     p = _write(tmp_path, MINIMAL.replace(*change))

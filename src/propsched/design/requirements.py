@@ -190,6 +190,16 @@ class Requirements:
 
 
 # ------------------------------------------------------------------------------ reading
+def _allowed(lo, hi) -> str:
+    """``outside 1 .. 64``, or with one bound only ``must be >= 4`` / ``must be <= 14``
+    (not ``outside 4 .. None``)."""
+    if lo is None:
+        return f"must be <= {hi:g}"
+    if hi is None:
+        return f"must be >= {lo:g}"
+    return f"outside {lo:g} .. {hi:g}"
+
+
 class _Table:
     """A TOML table being read: typed getters that name the file and key on error, and a
     check that no unknown key is left."""
@@ -223,7 +233,7 @@ class _Table:
         if positive and v <= 0:
             self.fail(name, f"{excerpt(v)} must be positive")
         if (lo is not None and v < lo) or (hi is not None and v > hi):
-            self.fail(name, f"{excerpt(v)} outside {lo} .. {hi}")
+            self.fail(name, f"{excerpt(v)} {_allowed(lo, hi)}")
         return int(v) if integer else float(v)
 
     def pair(self, name: str, default=None, *, required=False, lo=None, hi=None,
@@ -239,7 +249,7 @@ class _Table:
         if integer and any(x != int(x) for x in v):
             self.fail(name, f"{excerpt(v)} must be whole numbers")
         if (lo is not None and v[0] < lo) or (hi is not None and v[1] > hi):
-            self.fail(name, f"{excerpt(v)} outside {lo} .. {hi}")
+            self.fail(name, f"{excerpt(v)} {_allowed(lo, hi)}")
         return (int(v[0]), int(v[1])) if integer else (float(v[0]), float(v[1]))
 
     def text(self, name: str, default=None, *, required=False, choices=None):
