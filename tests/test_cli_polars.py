@@ -37,3 +37,13 @@ def test_polars_list_names_the_transition_setting_and_how_to_build_another(capsy
     err = capsys.readouterr().err
     assert "no bundled polar database for Ncrit 5" in err and "Ncrit 6 and 9" in err
     assert "scripts/build_polars.py --ncrit 5" in err
+
+
+def test_polars_show_plot_to_a_folder_is_one_line_naming_it(tmp_path, capsys):
+    """--plot naming a folder failed on the temporary file beside it: 'error:
+    /tmp/.x.propsched-...tmp: Is a directory' named no file of the user's."""
+    assert main(["polars", "show", "m5", "--plot", str(tmp_path)]) == 2
+    err = capsys.readouterr().err
+    assert err == (f"propsched: error: --plot: {tmp_path} is a folder; give a file name "
+                   f"(e.g. {tmp_path / 'm5.png'})\n")
+    assert list(tmp_path.iterdir()) == [] and not list(tmp_path.parent.glob(".*.tmp"))

@@ -84,8 +84,11 @@ def run_show(args: argparse.Namespace) -> int:
     """Per-Re summary of one airfoil and an optional cl/cd/L-D plot."""
     import numpy as np
 
+    from propsched.io import check_output_file
     from propsched.polars import ALPHA_GRID_DEG, load_database
 
+    if args.plot:  # before the work: a folder, a dangling link, /proc (as analyze --plot)
+        check_output_file(args.plot, "--plot", f"{args.name}.png")
     db = load_database()
     i = db.airfoil_index(args.name)
     rows = np.flatnonzero(db.polar_airfoil == i)
