@@ -45,12 +45,38 @@ def test_json_round_trip_preserves_the_propeller(tmp_path):
     (lambda d: d["sections"].update(r_over_R=list(reversed(d["sections"]["r_over_R"]))),
      "must increase"),
     (lambda d: d["stations"].reverse(), "sorted by increasing"),
+    # a misspelt optional field was silently ignored before (the station's polar Re, the
+    # operating envelope fell back to the defaults)
+    (lambda d: d["stations"][0].update(Thickness=d["stations"][0].pop("thickness")),
+     r"x.json: stations\[0\]: field 'Thickness' is not a propeller field; did you mean "
+     r"thickness\?"),
+    (lambda d: d.update(operatng={"rpm": [800, 2000]}),
+     "field 'operatng' is not a propeller field; did you mean operating"),
+    (lambda d: d["sections"].update(twist_dg=d["sections"].pop("twist_deg")),
+     "field 'twist_dg' is not a propeller field; did you mean twist_deg"),
 ])
 def test_bad_propeller_json_gives_clear_error(mutate, message):
     doc = _doc()
     mutate(doc)
     with pytest.raises(UserError, match=message):
         propeller_from_json(doc, where="x.json")
+
+
+def test_an_unknown_propeller_field_is_ignored_with_a_warning():
+    """A field no propeller JSON has (a note of where the blade came from) is ignored, with
+    one warning naming it: the propeller is the one without it."""
+    from propsched.errors import InputWarning
+
+    doc = _doc()
+    doc["notes"] = "scanned blade, 2026"
+    doc["stations"][1]["source"] = "wind tunnel"
+    with pytest.warns(InputWarning) as seen:
+        prop = propeller_from_json(doc, where="x.json")
+    assert [str(w.message) for w in seen] == [
+        "x.json: field(s) notes ignored (not propeller fields)",
+        "x.json: stations[1]: field(s) source ignored (not propeller fields)"]
+    plain = propeller_from_json(_doc(), where="x.json")
+    assert prop.stations == plain.stations and np.array_equal(prop.chord_m, plain.chord_m)
 
 
 def test_invalid_json_text_names_line_and_column(tmp_path):

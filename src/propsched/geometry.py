@@ -26,6 +26,7 @@ from __future__ import annotations
 import json
 import math
 import os
+import warnings
 from dataclasses import dataclass, field, replace
 from importlib import resources
 from itertools import pairwise
@@ -37,9 +38,9 @@ from propsched.compressibility import SectionMach, incompressible_lift
 from propsched.config import RunConfig
 from propsched.config import current as current_config
 from propsched.envelope import Envelope, envelope_from_json
-from propsched.errors import UserError
+from propsched.errors import InputWarning, UserError
 from propsched.io import read_json, write_json_atomic
-from propsched.io.validate import check_name, excerpt
+from propsched.io.validate import check_name, excerpt, unknown_names
 from propsched.polars import (
     Polar,
     PolarLevels,
@@ -456,10 +457,28 @@ def _require(data: dict, key: str, kind, where: str):
 MAX_SECTIONS = 2000
 
 
+#: the fields of a propeller JSON, of a station and of ``sections`` (docs/reference/file-formats.md)
+TOP_FIELDS = ("format", "format_version", "name", "diameter_m", "hub_ratio", "blades",
+              "stations", "sections", "structure", "operating", "polars", "design")
+STATION_FIELDS = ("r_over_R", "airfoil", "re", "polar_csv", "thickness")
+SECTION_FIELDS = ("r_over_R", "chord_m", "twist_deg")
+
+
+def _ignore_unknown(block: dict, known: tuple[str, ...], where: str, prefix: str) -> None:
+    """A field of ``block`` not in ``known``: a misspelt one (``Re``, ``operatng``) is a
+    UserError naming the one meant, any other is ignored with an InputWarning."""
+    unknown = unknown_names(list(block), known, where, "field", "propeller")
+    if unknown:
+        shown = ", ".join(prefix + excerpt(k).strip("'") for k in unknown[:6])
+        warnings.warn(f"{where}: field(s) {shown}{' and more' if len(unknown) > 6 else ''} "
+                      f"ignored (not propeller fields)", InputWarning, stacklevel=3)
+
+
 def propeller_from_json(data, where: str = "propeller JSON", base_dir: str = ".") -> Propeller:
     """Validate a parsed propeller JSON document and build the :class:`Propeller`."""
     if not isinstance(data, dict):
         raise UserError(f"{where}: top level must be a JSON object")
+    _ignore_unknown(data, TOP_FIELDS, where, "")
     if data.get("format") != FORMAT:
         raise UserError(f"{where}: field 'format' must be {FORMAT!r}")
     version = _require(data, "format_version", int, where)
@@ -486,6 +505,7 @@ def propeller_from_json(data, where: str = "propeller JSON", base_dir: str = "."
         w = f"{where}: stations[{i}]"
         if not isinstance(st, dict):
             raise UserError(f"{w} must be an object")
+        _ignore_unknown(st, STATION_FIELDS, w, "")
         r = _require(st, "r_over_R", float, w)
         if not 0.0 <= r <= 1.0:
             raise UserError(f"{w}: r_over_R must lie in 0..1, got {r}")
@@ -503,6 +523,7 @@ def propeller_from_json(data, where: str = "propeller JSON", base_dir: str = "."
     if any(b.r_over_R <= a.r_over_R for a, b in pairwise(stations)):
         raise UserError(f"{where}: stations must be sorted by increasing r_over_R")
     sec = _require(data, "sections", dict, where)
+    _ignore_unknown(sec, SECTION_FIELDS, where, "sections.")
     arrays = {}
     for key in ("r_over_R", "chord_m", "twist_deg"):
         values = _require(sec, key, list, f"{where}: sections")

@@ -67,6 +67,26 @@ def excerpt(value, limit: int = EXCERPT_CHARS) -> str:
     return repr(text[:limit] + "..." if len(text) > limit else text)
 
 
+def unknown_names(names, known, where: str, what: str, of: str) -> list[str]:
+    """The names of ``names`` (columns, keys) not in ``known``, for the caller to ignore with
+    a warning; a UserError for one that reads as a misspelt known name (the same letters in
+    another case, or a difflib ratio >= 0.8: ``duration`` for ``duration_s``, ``Re`` for
+    ``re``) when that name itself is absent: a typo must not pass as an ignored extra. The
+    message calls a name a ``what`` (column, field) of an ``of`` (mission, propeller)."""
+    import difflib
+
+    known = tuple(known)
+    unknown = [n for n in names if n not in known]
+    for name in unknown:
+        text = str(name)
+        near = [k for k in known if k.lower() == text.lower()] or difflib.get_close_matches(
+            text, known, n=1, cutoff=0.8)
+        if near and near[0] not in names:
+            raise UserError(f"{where}: {what} {excerpt(text)} is not a {of} {what}; did you "
+                            f"mean {near[0]}? rename it", file=where)
+    return unknown
+
+
 def check_labels(names, where: str, lines, column: str) -> None:
     """Every name of ``column`` (phase, level) printable and at most :data:`MAX_LABEL`
     characters."""

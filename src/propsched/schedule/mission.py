@@ -11,7 +11,6 @@ nominal :data:`DEFAULT_STEP_S` is used only to express energies in kWh — the e
 from __future__ import annotations
 
 import csv
-import difflib
 import math
 import re
 import warnings
@@ -28,7 +27,7 @@ from propsched.io import (
     found_columns_text,
     read_text_lines,
 )
-from propsched.io.validate import check_labels, excerpt
+from propsched.io.validate import check_labels, excerpt, unknown_names
 
 REQUIRED_COLUMNS = ("step", "phase", "altitude_m", "velocity_mps", "thrust_N")
 OPTIONAL_COLUMNS = ("duration_s", "rpm_level", "rpm")
@@ -178,9 +177,8 @@ def _field_count_error(path, exc) -> UserError:
 
 
 def _check_header(path, columns) -> None:
-    """A header naming a column twice (pandas renames the second ``thrust_N.1``), or a column
-    that is a misspelt mission column (``Thrust_N``, ``duration``): a one-line UserError
-    naming the column. Any other unknown column is ignored with a warning."""
+    """A header naming a column twice (pandas renames the second ``thrust_N.1``): a one-line
+    UserError naming the column."""
     header = next((line for line in read_text_lines(path)
                    if line.strip() and not line.lstrip().startswith("#")), "")
     names = [c.strip() for c in next(csv.reader([header]), [])]
@@ -188,15 +186,6 @@ def _check_header(path, columns) -> None:
         if name in names[:k]:
             raise UserError(f"{path}, line 1: column {excerpt(name)} given twice; keep one",
                             file=path, column=name)
-    known = REQUIRED_COLUMNS + OPTIONAL_COLUMNS
-    for name in columns:
-        if name in known:
-            continue
-        near = [c for c in known if c.lower() == name.lower()] or difflib.get_close_matches(
-            name, known, n=1, cutoff=0.8)
-        if near and near[0] not in columns:
-            raise UserError(f"{path}: column {excerpt(name)} is not a mission column; did you "
-                            f"mean {near[0]}? rename it", file=path, column=name)
 
 
 def load_mission(path) -> Mission:
@@ -236,7 +225,9 @@ def load_mission(path) -> Mission:
                         f"{', '.join(REQUIRED_COLUMNS)} (optional: {', '.join(OPTIONAL_COLUMNS)})"
                         ", comma separated")
     reject_renamed(frame.columns, str(path))
-    unknown = [c for c in frame.columns if c not in REQUIRED_COLUMNS + OPTIONAL_COLUMNS]
+    # a misspelt column (Thrust_N, duration) is refused; any other is ignored with a warning
+    unknown = unknown_names(list(frame.columns), REQUIRED_COLUMNS + OPTIONAL_COLUMNS, str(path),
+                            "column", "mission")
     if unknown:
         warnings.warn(f"{path}: column(s) {', '.join(unknown[:MAX_SHOWN])}"
                       f"{' and more' if len(unknown) > MAX_SHOWN else ''} ignored (a mission "
