@@ -136,3 +136,21 @@ def test_polar_csv_column_names_any_case(tmp_path):
     assert p.re == 1e6
     i0 = int(np.argmin(np.abs(ALPHA_GRID_RAD)))
     assert p.cl[i0] == pytest.approx(0.1) and p.cd[i0] == pytest.approx(0.01)
+
+
+def test_an_unknown_airfoil_is_named_with_its_file_and_station(tmp_path):
+    """The message named the airfoil only ('unknown airfoil ...'): not which file, nor
+    which of its stations."""
+    doc = json.loads((Path(__file__).resolve().parents[1] / "src" / "propsched" / "data"
+                      / "paper_propeller.json").read_text())
+    doc["stations"][2]["airfoil"] = "nosuchfoil"
+    path = tmp_path / "p.json"
+    path.write_text(json.dumps(doc))
+    prop = load_propeller(path)
+    for build in (prop.polar_table, prop.section_coordinates):
+        with pytest.raises(UserError) as exc:
+            build()
+        r = doc["stations"][2]["r_over_R"]
+        assert str(exc.value).startswith(f"{path}: stations[2] (r/R = {r:g}): unknown airfoil "
+                                         "'nosuchfoil'")
+        assert exc.value.file == str(path)

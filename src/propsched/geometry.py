@@ -27,6 +27,7 @@ import json
 import math
 import os
 import warnings
+from contextlib import contextmanager
 from dataclasses import dataclass, field, replace
 from importlib import resources
 from itertools import pairwise
@@ -146,6 +147,8 @@ class Propeller:
     #: the e^N transition setting of the polars the propeller was designed with (JSON
     #: ``"polars": {"ncrit": N}``): the later stages' default (:func:`propeller_ncrit`)
     ncrit: float | None = None
+    #: what the propeller was read from (the JSON file), for messages; not part of its value
+    source: str = field(default="", compare=False)
 
     @property
     def radius_m(self) -> float:
@@ -182,8 +185,22 @@ class Propeller:
                     path = Path(self.base_dir) / path
                 out.append(levels_from_csv(path, s.thickness))
             else:
-                out.append(load_database().airfoil_levels(s.airfoil))
+                with self._naming_station(s):
+                    out.append(load_database().airfoil_levels(s.airfoil))
         return out
+
+    @contextmanager
+    def _naming_station(self, station: AirfoilStation):
+        """A UserError about a station's airfoil (not in the database) restated with the
+        propeller and the station it comes from: the message named the airfoil only."""
+        try:
+            yield
+        except UserError as exc:
+            where = self.source or f"propeller {excerpt(self.name, 60)}"
+            k = self.stations.index(station)
+            raise UserError(f"{where}: stations[{k}] (r/R = {station.r_over_R:g}): {exc}",
+                            parameters=exc.parameters, file=self.source or exc.file,
+                            fix=exc.fix) from None
 
     def station_polars(self) -> list[Polar]:
         """The polar of each station at its fixed ``re`` (the paper's station Reynolds number;
@@ -247,7 +264,8 @@ class Propeller:
                 raise UserError(f"station at r/R={s.r_over_R} uses a polar CSV and has no "
                                 "airfoil shape; the structure model needs database airfoils "
                                 "(or give a sections table)", parameters=("sections",))
-            coords.append(db.coordinates(s.airfoil))
+            with self._naming_station(s):
+                coords.append(db.coordinates(s.airfoil))
         return np.einsum("sk,kpd->spd", self.station_weights(), np.stack(coords))
 
     def to_json(self) -> dict:
@@ -557,7 +575,7 @@ def propeller_from_json(data, where: str = "propeller JSON", base_dir: str = "."
                      twist_rad=np.radians(arrays["twist_deg"]),
                      design=design if isinstance(design, dict) else {}, base_dir=base_dir,
                      shank=shank, operating=operating, structure_info=info,
-                     ncrit=_ncrit_from_json(data.get("polars"), where))
+                     ncrit=_ncrit_from_json(data.get("polars"), where), source=where)
 
 
 def _ncrit_from_json(block, where: str) -> float | None:
