@@ -292,3 +292,17 @@ def test_bundled_paper_propeller_gives_physical_campbell_curves():
     assert 0.0 < k < 2.5
     assert np.all(np.diff(res.freq_hz, axis=0) > 0)
     assert res.mac.min() > 0.8
+
+
+def test_a_one_element_mesh_runs_without_a_numpy_warning(tmp_path, capsys):
+    """campbell --elements 1 printed numpy's 'RuntimeWarning: invalid value encountered in
+    divide' and its source line (the flapwise share of a pure torsion mode, 0/0) on stderr of
+    a successful run."""
+    import warnings
+
+    out = tmp_path / "c"
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", RuntimeWarning)
+        assert main(["campbell", "--elements", "1", "--plots", "none", "--out", str(out)]) == 0
+    assert capsys.readouterr().err == ""
+    assert (out / "frequencies.csv").is_file() and (out / "nogo.json").is_file()

@@ -64,7 +64,8 @@ class CampbellResult:
 
     rpm (n,); mode_names (k,); freq_hz (n, k); mac (n, k): MAC of each mode with its match at
     the previous rpm (1 at the first rpm); flap_fraction (n, k): flapwise share of the bending
-    strain energy; out_of_plane (n, k): share of the kinetic energy in out-of-plane motion;
+    strain energy (NaN for a mode without bending: pure torsion on a one-element mesh);
+    out_of_plane (n, k): share of the kinetic energy in out-of-plane motion;
     info: blade name, blades, hub radius, length, elements, material.
     With a sweep of a model: ``model``, ``sorted_hz`` (n, c) the lowest c eigenfrequencies at
     every rpm in ascending order (continuous branches for the crossing search), ``shapes``
@@ -227,7 +228,8 @@ def _sweep(model, rpm, max_order, margin, n_modes) -> CampbellResult:
     freq = np.take_along_axis(freqs, sel_idx, axis=1)
     shapes = np.stack([vecs[i][:, sel_idx[i]] for i in range(rpm.size)])
     energy = np.stack([model.strain_energy_split(s) for s in shapes])
-    flap_frac = energy[..., 0] / (energy[..., 0] + energy[..., 1])
+    with np.errstate(invalid="ignore", divide="ignore"):  # NaN: a mode with no bending
+        flap_frac = energy[..., 0] / (energy[..., 0] + energy[..., 1])
     oop = np.stack([model.out_of_plane_fraction(s) for s in shapes])
     names = _mode_names(np.argmax(energy[0], axis=1))
     n_sorted = n_cand if limit is None else int(min(n_cand, below.max() + 2))
