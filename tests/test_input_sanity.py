@@ -225,6 +225,48 @@ def test_absurd_section_headers_are_refused(tmp_path, capsys, header, text):
     assert not out.exists()
 
 
+def test_a_sections_csv_with_a_bom_keeps_its_header(tmp_path):
+    """Saved with a BOM (Excel's CSV UTF-8), the '# blades = 8' line before the columns was
+    not read (the BOM hid its '#'): campbell then refused orders B, 2B for want of a blade
+    count."""
+    from propsched.structure.stations import read_sections_csv
+
+    text = "# blades = 8\n# hub_radius_m = 0.15\n" + SECTIONS
+    plain, bom = tmp_path / "plain.csv", tmp_path / "bom.csv"
+    plain.write_text(text)
+    bom.write_bytes(b"\xef\xbb\xbf" + text.replace("\n", "\r\n").encode())
+    a, b = read_sections_csv(plain), read_sections_csv(bom)
+    assert b.blades == a.blades == 8 and b.hub_radius_m == a.hub_radius_m == 0.15
+    assert np.array_equal(b.r_m, a.r_m) and np.array_equal(b.EI_flap_Nm2, a.EI_flap_Nm2)
+
+
+@pytest.mark.parametrize("columns, extra, text", [
+    # a misspelt optional column silently dropped torsion before
+    (",GJ_Nm", ",1e3", "column 'GJ_Nm' is not a section-property column; did you mean GJ_Nm2?"),
+    # the second EI_edge_Nm2 was read as an ignored 'EI_edge_Nm2.1' before
+    (",EI_edge_Nm2", ",1e5", "column EI_edge_Nm2 given twice; keep one"),
+])
+def test_a_misspelt_or_doubled_sections_column_is_refused(tmp_path, columns, extra, text):
+    from propsched.structure.stations import read_sections_csv
+
+    head, *rows = SECTIONS.splitlines()
+    path = tmp_path / "s.csv"
+    path.write_text("\n".join([head + columns] + [r + extra for r in rows]) + "\n")
+    with pytest.raises(UserError, match=text):
+        read_sections_csv(path)
+
+
+def test_an_unknown_sections_column_is_ignored_with_a_warning(tmp_path):
+    from propsched.errors import InputWarning
+    from propsched.structure.stations import read_sections_csv
+
+    head, *rows = SECTIONS.splitlines()
+    path = tmp_path / "s.csv"
+    path.write_text("\n".join([head + ",notes"] + [r + ",scan" for r in rows]) + "\n")
+    with pytest.warns(InputWarning, match=r"s\.csv: column\(s\) 'notes' ignored"):
+        read_sections_csv(path)
+
+
 def test_a_non_utf8_sections_csv_is_one_line(tmp_path, capsys):
     path = tmp_path / "s.csv"
     path.write_bytes(b"# name = bl\xe4de\xff\n" + SECTIONS.encode())

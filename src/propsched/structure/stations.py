@@ -43,9 +43,15 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from propsched.errors import UserError
+from propsched.errors import InputWarning, UserError
 from propsched.io import check_size
-from propsched.io.validate import check_blades, check_name, check_tip_mass, excerpt
+from propsched.io.validate import (
+    check_blades,
+    check_name,
+    check_tip_mass,
+    excerpt,
+    unknown_names,
+)
 from propsched.structure.sections import (
     SectionProperties,
     ellipse_section,
@@ -262,7 +268,7 @@ _TIP_KEYS = ("tip_mass_kg", "tip_offset_m", "tip_inertia_flap_kgm2", "tip_inerti
 
 def _read_header(path: Path) -> dict[str, str]:
     header: dict[str, str] = {}
-    with path.open() as fh:
+    with path.open(encoding="utf-8-sig") as fh:  # a BOM (Excel) before the first comment
         for line in fh:
             if not line.lstrip().startswith("#"):
                 if line.strip():
@@ -299,14 +305,26 @@ def read_sections_csv(path, hub_radius_m: float | None = None,
         raise UserError(f"{path}: not UTF-8 text; save the section-property CSV as UTF-8"
                         ) from None
     try:
-        df = pd.read_csv(path, comment="#", skipinitialspace=True)
+        df = pd.read_csv(path, comment="#", skipinitialspace=True, encoding="utf-8-sig")
     except (pd.errors.ParserError, pd.errors.EmptyDataError, UnicodeDecodeError) as exc:
         raise UserError(f"{path}: cannot read as CSV ({str(exc).splitlines()[0]})") from exc
     df.columns = [str(c).strip() for c in df.columns]
+    twice = [c for c in df.columns if re.fullmatch(r"(.+)\.\d+", c)
+             and re.fullmatch(r"(.+)\.\d+", c)[1] in df.columns]
+    if twice:  # pandas renames the second of two equal names 'EI_edge_Nm2.1'
+        raise UserError(f"{path}: column {twice[0].rsplit('.', 1)[0]} given twice; keep one",
+                        file=path, column=twice[0].rsplit(".", 1)[0])
     missing = [c for c in SECTION_COLUMNS if c not in df.columns]
     if missing:
         raise UserError(f"{path}: missing column(s) {', '.join(missing)}; expected "
                         f"{','.join(SECTION_COLUMNS)}")
+    # a misspelt optional column (GJ_Nm for GJ_Nm2 would drop torsion) is refused; any other
+    # unknown column is ignored with a warning
+    unknown = unknown_names(list(df.columns), SECTION_COLUMNS + OPTIONAL_COLUMNS, str(path),
+                            "column", "section-property")
+    if unknown:
+        warnings.warn(f"{path}: column(s) {', '.join(excerpt(c) for c in unknown[:6])} "
+                      "ignored (not section-property columns)", InputWarning, stacklevel=2)
     values = {}
     for col in SECTION_COLUMNS + tuple(c for c in OPTIONAL_COLUMNS if c in df.columns):
         num = pd.to_numeric(df[col], errors="coerce")
