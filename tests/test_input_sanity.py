@@ -196,6 +196,23 @@ def test_a_given_schedule_with_wrong_steps_is_refused(tmp_path, mission, capsys,
     assert not out.exists()
 
 
+@pytest.mark.parametrize("text, message", [
+    # the second rpm column was ignored (read as 'rpm.1'): which one flew was a guess
+    ("step,rpm,rpm\n1,2000,2100\n2,2000,2100\n3,2000,2100\n4,2000,2100\n",
+     "column rpm given twice"),
+    # an empty cell was quoted as 'nan is not a positive rpm'
+    ("step,rpm\n1,2000\n2,\n3,2000\n4,2000\n", "line 3, column rpm: empty is not a positive"),
+])
+def test_a_given_schedule_with_a_doubled_column_or_empty_cell(tmp_path, mission, text,
+                                                              message):
+    from propsched.schedule.baselines import load_rpm_schedule
+
+    given = tmp_path / "g.csv"
+    given.write_text(text)
+    with pytest.raises(UserError, match=message):
+        load_rpm_schedule(given, _mission_obj(mission))
+
+
 def test_a_given_schedule_needs_a_step_column(tmp_path, mission):
     from propsched.schedule.baselines import load_rpm_schedule
 

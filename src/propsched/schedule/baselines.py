@@ -165,6 +165,10 @@ def load_rpm_schedule(path, mission: Mission) -> np.ndarray:
     reject_renamed(frame.columns, str(path))
     if "rpm" not in frame.columns:
         raise UserError(f"{path}: no rpm column; a given rpm schedule needs columns step, rpm")
+    for name in ("step", "rpm"):  # pandas renames the second of two equal names 'rpm.1'
+        if f"{name}.1" in frame.columns:
+            raise UserError(f"{path}: column {name} given twice; keep the one to fly",
+                            file=path, column=name)
     if len(frame) != mission.n_steps:
         raise UserError(f"{path}: {len(frame)} rows, the mission has {mission.n_steps} steps; "
                         "give one rpm per step")
@@ -174,9 +178,9 @@ def load_rpm_schedule(path, mission: Mission) -> np.ndarray:
     bad = np.flatnonzero(~np.isfinite(rpm) | (rpm <= 0))
     if bad.size:
         k = int(bad[0])
-        raise UserError(f"{path}, line {lines[k]}, column rpm: {excerpt(frame['rpm'].iloc[k])} "
-                        "is not a positive rpm; fix the value",
-                        file=path, row=lines[k], column="rpm")
+        what = "empty" if pd.isna(frame["rpm"].iloc[k]) else excerpt(frame["rpm"].iloc[k])
+        raise UserError(f"{path}, line {lines[k]}, column rpm: {what} is not a positive rpm; "
+                        "fix the value", file=path, row=lines[k], column="rpm")
     return rpm[given_step_order(frame, mission.step, path, lines)]
 
 
