@@ -67,6 +67,10 @@ def test_bug_deep_in_the_schedule_is_not_dressed_as_a_user_error(tmp_path, monke
     (["analyze", "missing.json", "--rpm", "2000", "--velocity", "50"], "missing.json"),
     (["schedule", REFERENCE, "--rpm-min", "-5"],
      "--rpm-min must be positive"),
+    # the degrees went through radians: '59.99999999999999..10.0 deg' before
+    (["analyze", "--rpm", "2000", "--velocity", "50", "--thrust-N", "1000",
+      "--beta75-min-deg", "60", "--beta75-max-deg", "10"],
+     "--beta75-min-deg/--beta75-max-deg 60..10 deg must be finite and increasing"),
 ])
 def test_user_mistakes_stay_one_line_exit_2(argv, text, capsys):
     code = main(argv)

@@ -275,7 +275,7 @@ def _trimmed(rotor, velocity, rpm, altitude_m, t75, thrust_N, beta75_range_deg, 
                         parameters=("thrust_N",), value=thrust_N)
     lo_deg, hi_deg = beta75_range_deg
     if not (math.isfinite(lo_deg) and math.isfinite(hi_deg) and lo_deg < hi_deg):
-        raise UserError(f"blade-angle range beta75_range_deg {lo_deg}..{hi_deg} deg must be "
+        raise UserError(f"blade-angle range beta75_range_deg {lo_deg:g}..{hi_deg:g} deg must be "
                         "finite and increasing", parameters=("beta75_range_deg",),
                         value=beta75_range_deg)
     bounds = (math.radians(lo_deg) - t75, math.radians(hi_deg) - t75)
