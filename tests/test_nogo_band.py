@@ -32,3 +32,27 @@ def test_merging_keeps_every_cause_and_a_single_band_as_it_was():
 def test_a_band_made_by_hand_names_itself():
     assert Band(1650.0, 1750.0, "test band").label == "test band"
     assert Band(1650.0, 1750.0).label == ""
+
+
+def test_bands_covering_the_whole_rpm_range_name_the_step_and_range(tmp_path, capsys):
+    """A nogo.json whose band covers every rpm the step may fly (a hand-edited band,
+    500-4000 rpm) read 'outside the no-go bands: no rpm outside the no-go bands flies it':
+    no step, no range."""
+    import json
+    from pathlib import Path
+
+    from propsched.cli import main
+
+    mission = tmp_path / "m.csv"
+    mission.write_text("step,phase,altitude_m,velocity_mps,thrust_N\n1,cruise,1000,60,1200\n")
+    nogo = tmp_path / "nogo.json"
+    nogo.write_text(json.dumps({"format_version": 1, "bands": [
+        {"rpm_min": 500.0, "rpm_max": 4000.0, "mode": "flap1", "engine_order": 2}]}))
+    prop = Path(__file__).resolve().parent / "data" / "schedule" / "test_propeller.json"
+    out = tmp_path / "out"
+    code = main(["schedule", str(mission), "--propeller", str(prop), "--nogo", str(nogo),
+                 "--mode", "multi", "--plots", "none", "--no-diagnostics", "--rpm-min", "800",
+                 "--rpm-max", "3000", "--out", str(out)])
+    err = capsys.readouterr().err
+    assert code == 2 and err.count("\n") == 1 and not out.exists()
+    assert "step 1: the no-go bands cover its whole rpm range 800.." in err, err

@@ -580,8 +580,11 @@ def _enumerate(problem: ModeProblem, relaxed: NLPSolution, bands, progress):
         if not any(not r.outside(m.thrust_N[[i]])[0] for r in reaches):
             best = max(reaches, key=lambda r: np.nan_to_num(r.max_thrust[0], nan=-np.inf),
                        default=None)
-            text = ("no rpm outside the no-go bands flies it" if best is None else
-                    out_of_reach_message(problem, best))
+            var = problem.var_of_step[i]
+            text = (f"step {int(m.step[i])}: the no-go bands cover its whole rpm range "
+                    f"{problem.rpm_lb0[var]:.0f}..{problem.rpm_ub0[var]:.0f} rpm (no rpm outside "
+                    "them); check the no-go bands or widen the rpm range"
+                    if best is None else out_of_reach_message(problem, best))
             raise _unreachable(problem, [i], f"outside the no-go bands: {text}") from failure
     if problem.mode == "three" and not pts.found.all():
         raise _unreachable(problem, pts.steps[np.isin(problem.var_of_step[pts.steps],
