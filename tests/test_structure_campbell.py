@@ -306,3 +306,26 @@ def test_a_one_element_mesh_runs_without_a_numpy_warning(tmp_path, capsys):
         assert main(["campbell", "--elements", "1", "--plots", "none", "--out", str(out)]) == 0
     assert capsys.readouterr().err == ""
     assert (out / "frequencies.csv").is_file() and (out / "nogo.json").is_file()
+
+
+@pytest.mark.parametrize("extra, msg", [
+    # E in Pa where GPa is asked: a blade 1e9 times too stiff was swept before (exit 0)
+    (["--E-GPa", "200e9"], "E = 2e+11 GPa is outside 0.05 .. 2000 GPa"),
+    # a density in g/cm^3: a blade 1000 times too light was swept before
+    (["--density", "7.85"], "density 7.85 kg/m^3 is outside 10 .. 30000 kg/m^3"),
+])
+def test_a_material_value_in_another_unit_is_refused(tmp_path, capsys, extra, msg):
+    out = tmp_path / "o"
+    rc = main(["campbell", "--plots", "none", "--out", str(out), *extra])
+    err = capsys.readouterr().err
+    assert rc == 2 and msg in err and err.count("\n") == 1 and not out.exists()
+
+
+def test_a_requirements_material_in_another_unit_is_refused(tmp_path):
+    from propsched.design.requirements import PAPER_REQUIREMENTS_FILE, load_requirements
+
+    path = tmp_path / "r.toml"
+    path.write_text(PAPER_REQUIREMENTS_FILE.read_text().replace(
+        'material = "steel"', 'material = "steel"\nE_GPa = 2e11'))
+    with pytest.raises(UserError, match="E = 2e\\+11 GPa is outside"):
+        load_requirements(path)

@@ -59,6 +59,11 @@ from propsched.structure.sections import (
     solid_torsion_constant,
 )
 
+#: plausible Young's modulus [Pa] and density [kg/m^3] of a blade material (structural
+#: foams ~0.1 GPa, 30 kg/m^3; diamond ~1200 GPa; osmium 22 590 kg/m^3)
+MIN_E_PA, MAX_E_PA = 0.05e9, 2000e9
+MIN_DENSITY, MAX_DENSITY = 10.0, 30000.0
+
 
 @dataclass(frozen=True)
 class Material:
@@ -80,6 +85,16 @@ class Material:
         if not (self.E_Pa > 0 and self.rho_kgpm3 > 0 and 0 <= self.poisson < 0.5):
             raise UserError(f"material {self.name!r}: E and density must be positive and "
                             "Poisson's ratio in [0, 0.5)")
+        # beyond every solid a blade is made of: a value in another unit (E in Pa where GPa
+        # was asked, 200e9 GPa; a density in g/cm^3, 7.85 kg/m^3)
+        if not MIN_E_PA <= self.E_Pa <= MAX_E_PA:
+            raise UserError(f"material {self.name!r}: E = {self.E_Pa / 1e9:.4g} GPa is outside "
+                            f"{MIN_E_PA / 1e9:g} .. {MAX_E_PA / 1e9:g} GPa (foams to diamond); "
+                            "check the value and its unit (E_GPa, --E-GPa are in GPa)")
+        if not MIN_DENSITY <= self.rho_kgpm3 <= MAX_DENSITY:
+            raise UserError(f"material {self.name!r}: density {self.rho_kgpm3:.4g} kg/m^3 is "
+                            f"outside {MIN_DENSITY:g} .. {MAX_DENSITY:g} kg/m^3; check the value "
+                            "and its unit (kg/m^3, steel 7850: not g/cm^3)")
         for key in ("shear_Pa", "allowable_Pa"):
             v = getattr(self, key)
             if v is not None and not (math.isfinite(v) and v > 0):
