@@ -213,6 +213,14 @@ def test_staged_folder_removes_only_the_owned_names_not_written_again(tmp_path):
     with staged_folder(final) as stage:  # no owned names: nothing removed (the former rule)
         (stage / "summary.json").write_text("newer")
     assert "fig1.png" in os.listdir(final)
+    # a folder without an earlier run's summary is the user's: a file there that merely
+    # shares a result's name is kept
+    mine = tmp_path / "mine"
+    mine.mkdir()
+    (mine / "fig_plan.png").write_text("user's")
+    with staged_folder(mine, owned=("fig*.png", "summary.json")) as stage:
+        (stage / "summary.json").write_text("new")
+    assert sorted(os.listdir(mine)) == ["fig_plan.png", "summary.json"]
 
 
 def test_batch_jobs_carry_absolute_paths(tmp_path, monkeypatch):

@@ -24,10 +24,11 @@ and only where propsched writes (beside ``OUT`` under ``OUT``'s own name, in ``O
 :data:`CLEAN_DEPTH` - 1 levels below), never through a symbolic link. The owner must be on
 this host and gone (no such process, or one started after the entry was written: a reused
 pid). A file that merely looks like a temporary (``.notes.txt.abcdefgh.tmp``) is the user's.
-When a run publishes a folder into one that already holds an earlier run's results, the
-earlier results that the new run does not write again are removed (:func:`staged_folder`'s
-``owned`` names: the command's own output names, such as ``schedule_*.csv``), so the folder
-never mixes two runs; any other file in it is the user's and is kept.
+When a run publishes a folder into one that already holds an earlier run's results (its
+``summary.json``, campbell's ``nogo.json``), the earlier results that the new run does not
+write again are removed (:func:`staged_folder`'s ``owned`` names: the command's own output
+names, such as ``schedule_*.csv``), so the folder never mixes two runs; any other file in it
+is the user's and is kept.
 A lock is stale when its owner is gone or when it is empty or unreadable (propsched writes
 its locks whole, by a hard link of a complete file, so a live run's lock is never empty);
 a lock of another host is never taken over (the message names the file to remove).
@@ -225,11 +226,15 @@ def _make_stage(final: Path) -> Path:
     return stage
 
 
-def _stale_outputs(final: Path, written: set[str], owned: tuple[str, ...]) -> list[Path]:
+def _stale_outputs(final: Path, written: set[str], owned: tuple[str, ...],
+                   last: str) -> list[Path]:
     """Entries of ``final`` named like a result of the command (a name matching a glob of
-    ``owned``) that this run did not write: an earlier run's results. Plain files only (a
-    folder or a symbolic link of such a name is not propsched's), no hidden names."""
-    if not owned:
+    ``owned``) that this run did not write: an earlier run's results. Only in a folder that
+    holds an earlier run's ``last`` (its summary: a results folder, not one of the user's
+    where a file may merely share such a name), plain files only (a folder or a symbolic
+    link of such a name is not propsched's), no hidden names."""
+    marker = final / last
+    if not owned or not marker.is_file() or marker.is_symlink():
         return []
     return sorted(p for p in final.iterdir()
                   if p.name not in written and not p.name.startswith(".")
@@ -242,11 +247,12 @@ def staged_folder(final: str | os.PathLike, last: str = "summary.json",
                   owned: tuple[str, ...] = ()):
     """Yield a staging folder beside ``final``; if the block succeeds, publish it: renamed
     onto ``final`` when that does not exist (the folder is then complete or absent), else
-    every file of ``final`` named like a result of the command (a glob of ``owned``, e.g.
-    ``"fig*.png"``) that this run did not write removed (an earlier run's: the folder must
-    not mix two runs' results), then the new files moved in one by one (each rename
-    atomic), ``last`` last, so a complete ``last`` marks a complete folder. On failure the
-    staging folder is removed and ``final`` is unchanged."""
+    when ``final`` holds an earlier run's ``last``, every file of it named like a result of
+    the command (a glob of ``owned``, e.g. ``"fig*.png"``) that this run did not write
+    removed (an earlier run's: the folder must not mix two runs' results), then the new
+    files moved in one by one (each rename atomic), ``last`` last, so a complete ``last``
+    marks a complete folder. On failure the staging folder is removed and ``final`` is
+    unchanged."""
     final = Path(final)
     make_folders(final.parent)
     stage = _make_stage(final)
@@ -260,7 +266,7 @@ def staged_folder(final: str | os.PathLike, last: str = "summary.json",
             os.rename(stage, final)
             return
         names = sorted((p.name for p in stage.iterdir()), key=lambda n: (n == last, n))
-        for path in _stale_outputs(final, set(names), owned):
+        for path in _stale_outputs(final, set(names), owned, last):
             path.unlink(missing_ok=True)
         for name in names:
             target = final / name
