@@ -175,3 +175,26 @@ def test_a_worker_that_does_not_see_the_folder_runs_without_checkpoints(tmp_path
     result = run_job(job)
     assert not result.checkpointed and len(result.evaluations) > 0
     assert not nowhere.exists()
+
+
+def test_the_same_requirements_by_another_path_resume_the_study(tmp_path, monkeypatch):
+    """--resume with the requirements file named by another path (absolute where the study
+    was started with a relative one, or from another folder) was refused: 'the checkpoints
+    ... belong to a study with --requirements_sha256 0b1f..., not bd5f...' (the hash took in
+    the path the file was read from)."""
+    from pathlib import Path
+
+    from propsched.design.requirements import load_requirements
+
+    repo = Path(__file__).resolve().parents[1]
+    monkeypatch.chdir(repo)
+    relative = load_requirements("aircraft/velis_class.toml")
+    absolute = load_requirements(repo / "aircraft" / "velis_class.toml")
+    assert relative.source != absolute.source
+    settings = [ckpt.study_settings(["nsga2"], 1, 8, 2, 0, requirements=r)
+                for r in (relative, absolute)]
+    assert settings[0] == settings[1]
+    other = load_requirements(repo / "aircraft" / "atr72_class.toml")  # other values: differ
+    assert (ckpt.study_settings(["nsga2"], 1, 8, 2, 0, requirements=other)
+            ["requirements_sha256"] != settings[0]["requirements_sha256"])
+

@@ -114,8 +114,14 @@ def database_sha256(path: str | os.PathLike | None = None) -> str:
 def study_settings(algorithms, seeds: int, pop: int, gen: int, seed: int,
                    requirements=None) -> dict:
     """Everything the results of a study depend on (besides the code itself); the
-    requirements (None: the paper's) enter as the SHA-256 of their values."""
-    req = json.dumps(asdict(requirements), sort_keys=True) if requirements is not None else ""
+    requirements (None: the paper's) enter as the SHA-256 of their values, not of where they
+    were read from (``source``: the same file named by another path, relative or absolute,
+    resumes its study)."""
+    req = ""
+    if requirements is not None:
+        values = asdict(requirements)
+        values.pop("source")
+        req = json.dumps(values, sort_keys=True)
     return {"algorithms": list(algorithms), "seeds": int(seeds), "pop": int(pop),
             "gen": int(gen), "seed": int(seed), "database_sha256": database_sha256(),
             "compressibility": current_config().compressible,
