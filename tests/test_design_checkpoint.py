@@ -198,3 +198,16 @@ def test_the_same_requirements_by_another_path_resume_the_study(tmp_path, monkey
     assert (ckpt.study_settings(["nsga2"], 1, 8, 2, 0, requirements=other)
             ["requirements_sha256"] != settings[0]["requirements_sha256"])
 
+
+def test_a_checkpoint_overwritten_with_text_is_not_advised_to_unpickle(tmp_path):
+    """A state.npz replaced by text (a hand edit, a bad copy) quoted numpy's 'This file
+    contains pickled (object) data. If you trust the file you can load it unsafely using the
+    allow_pickle= keyword argument'."""
+    folder = tmp_path / ckpt.FOLDER
+    run_study(["nsga2"], 1, 8, 2, 0, show_progress=False, checkpoint_dir=folder)
+    (folder / ckpt.run_name("nsga2", 0) / ckpt.STATE_FILE).write_text("hello\n")
+    with pytest.raises(UserError) as exc:
+        run_study(["nsga2"], 1, 8, 2, 0, show_progress=False, checkpoint_dir=folder,
+                  resume=True)
+    assert "(not an .npz archive); delete" in str(exc.value)
+    assert "trust" not in str(exc.value) and "allow_pickle" not in str(exc.value)

@@ -75,6 +75,7 @@ import propsched
 from propsched.config import current as current_config
 from propsched.errors import UserError
 from propsched.io import atomic_path, read_json, write_json_atomic
+from propsched.io.validate import has_npz_signature
 from propsched.polars import default_database_path
 
 #: format tag of every checkpoint file (bump when the layout or the meaning changes)
@@ -281,6 +282,8 @@ class RunCheckpoint:
 
     def _read(self, path: Path) -> dict:
         try:
+            if not has_npz_signature(path):  # np.load would advise unpickling it
+                raise ValueError("not an .npz archive")
             with np.load(path, allow_pickle=False) as data:
                 arrays = {k: data[k] for k in data.files}
         except (OSError, ValueError, EOFError, zipfile.BadZipFile) as exc:

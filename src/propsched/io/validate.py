@@ -227,6 +227,14 @@ _ZIP_MAGIC = b"PK"
 _NPY_MAGIC = b"\x93NUMPY"
 
 
+def has_npz_signature(path) -> bool:
+    """Whether the file at ``path`` starts as an ``.npz`` (a zip archive) or an ``.npy``
+    does. Checked before ``np.load``, which takes any other file for a pickle and refuses it
+    with "if you trust the file, ... allow_pickle": no advice to give about a text file."""
+    with open(path, "rb") as fh:
+        return fh.read(len(_NPY_MAGIC)).startswith((_ZIP_MAGIC, _NPY_MAGIC))
+
+
 class PolarDatabaseFile:
     """The arrays of a polar database ``.npz``, each checked when first read (kind, shape,
     physical sanity: the module docstring); ``files`` lists the members. Every failure is a
@@ -242,13 +250,10 @@ class PolarDatabaseFile:
             raise UserError(f"{path}: {size / 1e6:.0f} MB is larger than any polar database "
                             f"propsched reads (limit {MAX_DATABASE_BYTES / 1e6:g} MB)")
         try:
-            with open(path, "rb") as fh:
-                head = fh.read(len(_NPY_MAGIC))
+            numpy_file = has_npz_signature(path)
         except OSError as exc:
             raise UserError(f"{path}: cannot read the polar database ({exc.strerror})") from None
-        if not head.startswith((_ZIP_MAGIC, _NPY_MAGIC)):
-            # np.load would try it as a pickle and refuse it with "if you trust the file,
-            # allow_pickle=True": no advice to give about a CSV or a text file
+        if not numpy_file:
             raise self._bad("not a readable .npz archive (it does not start as a zip archive "
                             "does)")
         try:
