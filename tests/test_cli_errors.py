@@ -158,6 +158,6 @@ def test_an_input_warning_is_one_line_and_the_run_goes_on(tmp_path, capsys):
                  "--out", str(out)])
     err = [line for line in capsys.readouterr().err.splitlines() if line.strip()]
     assert code == 0 and (out / "schedule_multi.csv").is_file()
-    assert err == [f"propsched: warning: {mission}: column(s) notes ignored (a mission CSV "
+    assert err == [f"propsched: warning: {mission}: column(s) 'notes' ignored (a mission CSV "
                    "reads step, phase, altitude_m, velocity_mps, thrust_N, duration_s, "
                    "rpm_level, rpm)"]

@@ -91,6 +91,8 @@ def test_rpm_level_column_overrides_the_phase(tmp_path):
     # the second thrust_N was called 'thrust_N.1', an unknown column, before
     ("step,phase,altitude_m,velocity_mps,thrust_N,thrust_N\n1,climb,0,50,100,100\n",
      "line 1: column 'thrust_N' given twice"),
+    ("# a comment\nstep,phase,altitude_m,velocity_mps,thrust_N,thrust_N\n1,climb,0,50,100,100\n",
+     "line 2: column 'thrust_N' given twice"),
     # one line with a field too many: named by its file line
     ("step,phase,altitude_m,velocity_mps,thrust_N\n1,climb,0,50,100\n2,climb,0,50,100,7\n",
      "line 3: 6 fields, the header has 5"),
@@ -141,7 +143,7 @@ def test_an_extra_column_is_ignored_with_a_warning(tmp_path):
                                 + "\n".join(body) + "\n", "plain.csv"))
     extra = _write(tmp_path, "step,phase,altitude_m,velocity_mps,thrust_N,notes,time_s\n"
                    + "".join(f"{b},flaps 10,{k}\n" for k, b in enumerate(body)), "extra.csv")
-    with pytest.warns(InputWarning, match=r"extra\.csv: column\(s\) notes, time_s ignored"):
+    with pytest.warns(InputWarning, match=r"extra\.csv: column\(s\) 'notes', 'time_s' ignored"):
         m = load_mission(extra)
     for field in ("altitude_m", "velocity_mps", "thrust_N", "duration_s", "phase", "rpm_level"):
         assert np.array_equal(getattr(m, field), getattr(plain, field)), field

@@ -179,13 +179,13 @@ def _field_count_error(path, exc) -> UserError:
 def _check_header(path, columns) -> None:
     """A header naming a column twice (pandas renames the second ``thrust_N.1``): a one-line
     UserError naming the column."""
-    header = next((line for line in read_text_lines(path)
-                   if line.strip() and not line.lstrip().startswith("#")), "")
+    number, header = next(((k, line) for k, line in enumerate(read_text_lines(path), start=1)
+                           if line.strip() and not line.lstrip().startswith("#")), (1, ""))
     names = [c.strip() for c in next(csv.reader([header]), [])]
     for k, name in enumerate(names):
         if name in names[:k]:
-            raise UserError(f"{path}, line 1: column {excerpt(name)} given twice; keep one",
-                            file=path, column=name)
+            raise UserError(f"{path}, line {number}: column {excerpt(name)} given twice; keep "
+                            "one", file=path, row=number, column=name)
 
 
 def load_mission(path) -> Mission:
@@ -229,7 +229,7 @@ def load_mission(path) -> Mission:
     unknown = unknown_names(list(frame.columns), REQUIRED_COLUMNS + OPTIONAL_COLUMNS, str(path),
                             "column", "mission")
     if unknown:
-        warnings.warn(f"{path}: column(s) {', '.join(unknown[:MAX_SHOWN])}"
+        warnings.warn(f"{path}: column(s) {', '.join(excerpt(c) for c in unknown[:MAX_SHOWN])}"
                       f"{' and more' if len(unknown) > MAX_SHOWN else ''} ignored (a mission "
                       f"CSV reads {', '.join(REQUIRED_COLUMNS + OPTIONAL_COLUMNS)})",
                       InputWarning, stacklevel=2)
