@@ -329,3 +329,20 @@ def test_a_requirements_material_in_another_unit_is_refused(tmp_path):
         'material = "steel"', 'material = "steel"\nE_GPa = 2e11'))
     with pytest.raises(UserError, match="E = 2e\\+11 GPa is outside"):
         load_requirements(path)
+
+
+def test_an_unstable_blade_says_what_to_check(tmp_path, capsys):
+    """The bundled propeller without its shank (a hand edit dropping 'structure') has a
+    non-positive eigenvalue at 3000 rpm; the message ended at '(edgewise instability?)' with
+    no way forward."""
+    doc = json.loads((Path(__file__).resolve().parents[1] / "src" / "propsched" / "data"
+                      / "paper_propeller.json").read_text())
+    doc.pop("structure")
+    path = tmp_path / "p.json"
+    path.write_text(json.dumps(doc))
+    out = tmp_path / "o"
+    assert main(["campbell", str(path), "--plots", "none", "--out", str(out)]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and not out.exists()
+    assert "non-positive eigenvalue at 3000 rpm" in err
+    assert "check the blade's root and section properties" in err and "--rpm-max" in err

@@ -173,6 +173,13 @@ def adapted_nodes(stations: BladeStations, n_elements: int,
     return nodes
 
 
+#: what to do about a non-positive eigenvalue (the rotating blade's stiffness lost to the
+#: centrifugal softening of its edgewise bending: too weak a root, or a property in another
+#: unit)
+UNSTABLE_FIX = ("check the blade's root and section properties (a shank, EI and mass in their "
+                "units) or sweep to a lower rpm_max")
+
+
 class BeamModel:
     """Assembled rotating-blade FE model; ``solve(omega)`` gives natural frequencies and modes.
 
@@ -480,7 +487,8 @@ class BeamModel:
             lam, vec = out if shapes else (out, None)
         if not np.all(lam > 0):
             raise UserError(f"blade {self.stations.name!r}: non-positive eigenvalue at "
-                            f"{omega_rad_s * 30 / math.pi:.0f} rpm (edgewise instability?)")
+                            f"{omega_rad_s * 30 / math.pi:.0f} rpm (edgewise instability?): "
+                            f"{UNSTABLE_FIX}", parameters=("rpm_max",))
         return (lam, vec) if shapes else lam
 
     def _eigsh(self, omega_rad_s: float, k: int):
@@ -604,7 +612,8 @@ class RitzReduction:
                                    check_finite=False)
         if not np.all(lam > 0):
             raise UserError(f"blade {self.model.stations.name!r}: non-positive eigenvalue at "
-                            f"{omega_rad_s * 30 / math.pi:.0f} rpm (edgewise instability?)")
+                            f"{omega_rad_s * 30 / math.pi:.0f} rpm (edgewise instability?): "
+                            f"{UNSTABLE_FIX}", parameters=("rpm_max",))
         return np.sqrt(lam) / (2 * math.pi), self.Q @ y
 
     def frequencies(self, omega_rad_s: float, n_modes: int | None = None) -> np.ndarray:
