@@ -419,3 +419,14 @@ def test_names_that_are_printed_hold_no_control_characters(tmp_path, capsys):
     mission.write_text(MISSION.replace("cruise", "cru\x1b[31mise"))
     code = main(["schedule", str(mission), *QUIET, "--out", str(tmp_path / "o")])
     assert "\x1b" not in _one_line_exit_2(code, capsys, "control characters")
+
+
+def test_a_broken_database_is_not_blamed_on_a_propeller_station(tmp_path, capsys):
+    """The message of a station's unknown airfoil names the propeller file and station; a
+    database that cannot be read at all is not the station's fault and keeps its own
+    message."""
+    bad = tmp_path / "db.npz"
+    bad.write_text("alpha,cl,cd\n")
+    code = main(["--polars", str(bad), "analyze", "--rpm", "2000", "--velocity", "50"])
+    err = _one_line_exit_2(code, capsys, str(bad))
+    assert err.startswith(f"propsched: error: {bad}: not a readable .npz"), err

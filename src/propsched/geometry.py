@@ -185,8 +185,9 @@ class Propeller:
                     path = Path(self.base_dir) / path
                 out.append(levels_from_csv(path, s.thickness))
             else:
+                db = load_database()  # its own errors name the database, not the station
                 with self._naming_station(s):
-                    out.append(load_database().airfoil_levels(s.airfoil))
+                    out.append(db.airfoil_levels(s.airfoil))
         return out
 
     @contextmanager
