@@ -238,3 +238,39 @@ def test_resume_with_other_requirements_names_them(small_checkpointed, capsys):
     err = capsys.readouterr().err.strip()
     assert code == 2 and "\n" not in err
     assert "with requirements of the paper, not requirements of sha256 " in err
+
+
+def test_the_same_requirements_by_another_path_resume_the_study(tmp_path, monkeypatch):
+    """--resume with the requirements file named by another path (absolute where the study
+    was started with a relative one, or from another folder) was refused: 'the checkpoints
+    ... belong to a study with --requirements_sha256 0b1f..., not bd5f...' (the hash took in
+    the path the file was read from)."""
+    from pathlib import Path
+
+    from propsched.design.requirements import load_requirements
+
+    repo = Path(__file__).resolve().parents[1]
+    monkeypatch.chdir(repo)
+    relative = load_requirements("aircraft/velis_class.toml")
+    absolute = load_requirements(repo / "aircraft" / "velis_class.toml")
+    assert relative.source != absolute.source
+    settings = [ckpt.study_settings(["nsga2"], 1, 8, 2, 0, requirements=r)
+                for r in (relative, absolute)]
+    assert settings[0] == settings[1]
+    other = load_requirements(repo / "aircraft" / "atr72_class.toml")  # other values: differ
+    assert (ckpt.study_settings(["nsga2"], 1, 8, 2, 0, requirements=other)
+            ["requirements_sha256"] != settings[0]["requirements_sha256"])
+
+
+def test_a_checkpoint_overwritten_with_text_is_not_advised_to_unpickle(tmp_path):
+    """A state.npz replaced by text (a hand edit, a bad copy) quoted numpy's 'This file
+    contains pickled (object) data. If you trust the file you can load it unsafely using the
+    allow_pickle= keyword argument'."""
+    folder = tmp_path / ckpt.FOLDER
+    run_study(["nsga2"], 1, 8, 2, 0, show_progress=False, checkpoint_dir=folder)
+    (folder / ckpt.run_name("nsga2", 0) / ckpt.STATE_FILE).write_text("hello\n")
+    with pytest.raises(UserError) as exc:
+        run_study(["nsga2"], 1, 8, 2, 0, show_progress=False, checkpoint_dir=folder,
+                  resume=True)
+    assert "(not an .npz archive); delete" in str(exc.value)
+    assert "trust" not in str(exc.value) and "allow_pickle" not in str(exc.value)

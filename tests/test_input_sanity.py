@@ -142,6 +142,11 @@ def test_broken_database_files_are_one_line_exit_2(tmp_path, small_db, capsys):
                      "--out", str(out)])
         err = _one_line_exit_2(code, capsys, str(path))
         assert text in err, (label, err)
+        # a file that is no archive (text, empty, a pickle) quoted numpy's "This file
+        # contains pickled (object) data. If you trust the file ..." before
+        said = err.replace(str(path), "")
+        if label in ("text", "empty", "pickled"):
+            assert "trust" not in said and "pickle" not in said, (label, err)
         assert not out.exists(), label
         n += 1
     assert n == 12
@@ -191,6 +196,23 @@ def test_a_given_schedule_with_wrong_steps_is_refused(tmp_path, mission, capsys,
     assert not out.exists()
 
 
+@pytest.mark.parametrize("text, message", [
+    # the second rpm column was ignored (read as 'rpm.1'): which one flew was a guess
+    ("step,rpm,rpm\n1,2000,2100\n2,2000,2100\n3,2000,2100\n4,2000,2100\n",
+     "column rpm given twice"),
+    # an empty cell was quoted as 'nan is not a positive rpm'
+    ("step,rpm\n1,2000\n2,\n3,2000\n4,2000\n", "line 3, column rpm: empty is not a positive"),
+])
+def test_a_given_schedule_with_a_doubled_column_or_empty_cell(tmp_path, mission, text,
+                                                              message):
+    from propsched.schedule.baselines import load_rpm_schedule
+
+    given = tmp_path / "g.csv"
+    given.write_text(text)
+    with pytest.raises(UserError, match=message):
+        load_rpm_schedule(given, _mission_obj(mission))
+
+
 def test_a_given_schedule_needs_a_step_column(tmp_path, mission):
     from propsched.schedule.baselines import load_rpm_schedule
 
@@ -218,6 +240,48 @@ def test_absurd_section_headers_are_refused(tmp_path, capsys, header, text):
     code = main(["campbell", "--sections", str(path), "--plots", "none", "--out", str(out)])
     _one_line_exit_2(code, capsys, text, "s.csv")
     assert not out.exists()
+
+
+def test_a_sections_csv_with_a_bom_keeps_its_header(tmp_path):
+    """Saved with a BOM (Excel's CSV UTF-8), the '# blades = 8' line before the columns was
+    not read (the BOM hid its '#'): campbell then refused orders B, 2B for want of a blade
+    count."""
+    from propsched.structure.stations import read_sections_csv
+
+    text = "# blades = 8\n# hub_radius_m = 0.15\n" + SECTIONS
+    plain, bom = tmp_path / "plain.csv", tmp_path / "bom.csv"
+    plain.write_text(text)
+    bom.write_bytes(b"\xef\xbb\xbf" + text.replace("\n", "\r\n").encode())
+    a, b = read_sections_csv(plain), read_sections_csv(bom)
+    assert b.blades == a.blades == 8 and b.hub_radius_m == a.hub_radius_m == 0.15
+    assert np.array_equal(b.r_m, a.r_m) and np.array_equal(b.EI_flap_Nm2, a.EI_flap_Nm2)
+
+
+@pytest.mark.parametrize("columns, extra, text", [
+    # a misspelt optional column silently dropped torsion before
+    (",GJ_Nm", ",1e3", "column 'GJ_Nm' is not a section-property column; did you mean GJ_Nm2?"),
+    # the second EI_edge_Nm2 was read as an ignored 'EI_edge_Nm2.1' before
+    (",EI_edge_Nm2", ",1e5", "column EI_edge_Nm2 given twice; keep one"),
+])
+def test_a_misspelt_or_doubled_sections_column_is_refused(tmp_path, columns, extra, text):
+    from propsched.structure.stations import read_sections_csv
+
+    head, *rows = SECTIONS.splitlines()
+    path = tmp_path / "s.csv"
+    path.write_text("\n".join([head + columns] + [r + extra for r in rows]) + "\n")
+    with pytest.raises(UserError, match=text):
+        read_sections_csv(path)
+
+
+def test_an_unknown_sections_column_is_ignored_with_a_warning(tmp_path):
+    from propsched.errors import InputWarning
+    from propsched.structure.stations import read_sections_csv
+
+    head, *rows = SECTIONS.splitlines()
+    path = tmp_path / "s.csv"
+    path.write_text("\n".join([head + ",notes"] + [r + ",scan" for r in rows]) + "\n")
+    with pytest.warns(InputWarning, match=r"s\.csv: column\(s\) 'notes' ignored"):
+        read_sections_csv(path)
 
 
 def test_a_non_utf8_sections_csv_is_one_line(tmp_path, capsys):
@@ -292,6 +356,23 @@ def test_a_huge_requirements_toml_is_refused_unread(tmp_path, capsys, monkeypatc
     _one_line_exit_2(code, capsys, "limit", "r.toml")
 
 
+def test_toml_files_with_a_bom_or_crlf_read_as_without(tmp_path):
+    """A requirements or powertrain TOML saved with a BOM (Windows Notepad) was refused:
+    'not valid TOML (Invalid statement (at line 1, column 1))'."""
+    from propsched.design.requirements import PAPER_REQUIREMENTS_FILE, load_requirements
+    from propsched.powertrain.files import load_powertrain
+
+    text = PAPER_REQUIREMENTS_FILE.read_text()
+    plain, bom = tmp_path / "plain.toml", tmp_path / "bom.toml"
+    plain.write_text(text)
+    bom.write_bytes(b"\xef\xbb\xbf" + text.replace("\n", "\r\n").encode())
+    assert load_requirements(bom).points == load_requirements(plain).points
+    bundled = PAPER_REQUIREMENTS_FILE.parents[1] / "powertrain"
+    pt = tmp_path / "pt.toml"
+    pt.write_bytes(b"\xef\xbb\xbf" + (bundled / "e811_class.toml").read_bytes())
+    assert load_powertrain(pt).name == load_powertrain(bundled / "e811_class.toml").name
+
+
 def test_excerpts_are_short_and_printable():
     from propsched.io.validate import excerpt
 
@@ -338,3 +419,14 @@ def test_names_that_are_printed_hold_no_control_characters(tmp_path, capsys):
     mission.write_text(MISSION.replace("cruise", "cru\x1b[31mise"))
     code = main(["schedule", str(mission), *QUIET, "--out", str(tmp_path / "o")])
     assert "\x1b" not in _one_line_exit_2(code, capsys, "control characters")
+
+
+def test_a_broken_database_is_not_blamed_on_a_propeller_station(tmp_path, capsys):
+    """The message of a station's unknown airfoil names the propeller file and station; a
+    database that cannot be read at all is not the station's fault and keeps its own
+    message."""
+    bad = tmp_path / "db.npz"
+    bad.write_text("alpha,cl,cd\n")
+    code = main(["--polars", str(bad), "analyze", "--rpm", "2000", "--velocity", "50"])
+    err = _one_line_exit_2(code, capsys, str(bad))
+    assert err.startswith(f"propsched: error: {bad}: not a readable .npz"), err

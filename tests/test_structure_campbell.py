@@ -292,3 +292,57 @@ def test_bundled_paper_propeller_gives_physical_campbell_curves():
     assert 0.0 < k < 2.5
     assert np.all(np.diff(res.freq_hz, axis=0) > 0)
     assert res.mac.min() > 0.8
+
+
+def test_a_one_element_mesh_runs_without_a_numpy_warning(tmp_path, capsys):
+    """campbell --elements 1 printed numpy's 'RuntimeWarning: invalid value encountered in
+    divide' and its source line (the flapwise share of a pure torsion mode, 0/0) on stderr of
+    a successful run."""
+    import warnings
+
+    out = tmp_path / "c"
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", RuntimeWarning)
+        assert main(["campbell", "--elements", "1", "--plots", "none", "--out", str(out)]) == 0
+    assert capsys.readouterr().err == ""
+    assert (out / "frequencies.csv").is_file() and (out / "nogo.json").is_file()
+
+
+@pytest.mark.parametrize("extra, msg", [
+    # E in Pa where GPa is asked: a blade 1e9 times too stiff was swept before (exit 0)
+    (["--E-GPa", "200e9"], "E = 2e+11 GPa is outside 0.05 .. 2000 GPa"),
+    # a density in g/cm^3: a blade 1000 times too light was swept before
+    (["--density", "7.85"], "density 7.85 kg/m^3 is outside 10 .. 30000 kg/m^3"),
+])
+def test_a_material_value_in_another_unit_is_refused(tmp_path, capsys, extra, msg):
+    out = tmp_path / "o"
+    rc = main(["campbell", "--plots", "none", "--out", str(out), *extra])
+    err = capsys.readouterr().err
+    assert rc == 2 and msg in err and err.count("\n") == 1 and not out.exists()
+
+
+def test_a_requirements_material_in_another_unit_is_refused(tmp_path):
+    from propsched.design.requirements import PAPER_REQUIREMENTS_FILE, load_requirements
+
+    path = tmp_path / "r.toml"
+    path.write_text(PAPER_REQUIREMENTS_FILE.read_text().replace(
+        'material = "steel"', 'material = "steel"\nE_GPa = 2e11'))
+    with pytest.raises(UserError, match="E = 2e\\+11 GPa is outside"):
+        load_requirements(path)
+
+
+def test_an_unstable_blade_says_what_to_check(tmp_path, capsys):
+    """The bundled propeller without its shank (a hand edit dropping 'structure') has a
+    non-positive eigenvalue at 3000 rpm; the message ended at '(edgewise instability?)' with
+    no way forward."""
+    doc = json.loads((Path(__file__).resolve().parents[1] / "src" / "propsched" / "data"
+                      / "paper_propeller.json").read_text())
+    doc.pop("structure")
+    path = tmp_path / "p.json"
+    path.write_text(json.dumps(doc))
+    out = tmp_path / "o"
+    assert main(["campbell", str(path), "--plots", "none", "--out", str(out)]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and not out.exists()
+    assert "non-positive eigenvalue at 3000 rpm" in err
+    assert "check the blade's root and section properties" in err and "--rpm-max" in err

@@ -26,6 +26,8 @@ from __future__ import annotations
 import json
 import math
 import os
+import warnings
+from contextlib import contextmanager
 from dataclasses import dataclass, field, replace
 from importlib import resources
 from itertools import pairwise
@@ -37,9 +39,9 @@ from propsched.compressibility import SectionMach, incompressible_lift
 from propsched.config import RunConfig
 from propsched.config import current as current_config
 from propsched.envelope import Envelope, envelope_from_json
-from propsched.errors import UserError
+from propsched.errors import InputWarning, UserError
 from propsched.io import read_json, write_json_atomic
-from propsched.io.validate import check_name, excerpt
+from propsched.io.validate import check_name, excerpt, unknown_names
 from propsched.polars import (
     Polar,
     PolarLevels,
@@ -145,6 +147,8 @@ class Propeller:
     #: the e^N transition setting of the polars the propeller was designed with (JSON
     #: ``"polars": {"ncrit": N}``): the later stages' default (:func:`propeller_ncrit`)
     ncrit: float | None = None
+    #: what the propeller was read from (the JSON file), for messages; not part of its value
+    source: str = field(default="", compare=False)
 
     @property
     def radius_m(self) -> float:
@@ -181,8 +185,23 @@ class Propeller:
                     path = Path(self.base_dir) / path
                 out.append(levels_from_csv(path, s.thickness))
             else:
-                out.append(load_database().airfoil_levels(s.airfoil))
+                db = load_database()  # its own errors name the database, not the station
+                with self._naming_station(s):
+                    out.append(db.airfoil_levels(s.airfoil))
         return out
+
+    @contextmanager
+    def _naming_station(self, station: AirfoilStation):
+        """A UserError about a station's airfoil (not in the database) restated with the
+        propeller and the station it comes from: the message named the airfoil only."""
+        try:
+            yield
+        except UserError as exc:
+            where = self.source or f"propeller {excerpt(self.name, 60)}"
+            k = self.stations.index(station)
+            raise UserError(f"{where}: stations[{k}] (r/R = {station.r_over_R:g}): {exc}",
+                            parameters=exc.parameters, file=self.source or exc.file,
+                            fix=exc.fix) from None
 
     def station_polars(self) -> list[Polar]:
         """The polar of each station at its fixed ``re`` (the paper's station Reynolds number;
@@ -246,7 +265,8 @@ class Propeller:
                 raise UserError(f"station at r/R={s.r_over_R} uses a polar CSV and has no "
                                 "airfoil shape; the structure model needs database airfoils "
                                 "(or give a sections table)", parameters=("sections",))
-            coords.append(db.coordinates(s.airfoil))
+            with self._naming_station(s):
+                coords.append(db.coordinates(s.airfoil))
         return np.einsum("sk,kpd->spd", self.station_weights(), np.stack(coords))
 
     def to_json(self) -> dict:
@@ -465,10 +485,28 @@ def _require(data: dict, key: str, kind, where: str):
 MAX_SECTIONS = 2000
 
 
+#: the fields of a propeller JSON, of a station and of ``sections`` (docs/reference/file-formats.md)
+TOP_FIELDS = ("format", "format_version", "name", "diameter_m", "hub_ratio", "blades",
+              "stations", "sections", "structure", "operating", "polars", "design")
+STATION_FIELDS = ("r_over_R", "airfoil", "re", "polar_csv", "thickness")
+SECTION_FIELDS = ("r_over_R", "chord_m", "twist_deg")
+
+
+def _ignore_unknown(block: dict, known: tuple[str, ...], where: str, prefix: str) -> None:
+    """A field of ``block`` not in ``known``: a misspelt one (``Re``, ``operatng``) is a
+    UserError naming the one meant, any other is ignored with an InputWarning."""
+    unknown = unknown_names(list(block), known, where, "field", "propeller")
+    if unknown:
+        shown = ", ".join(prefix + excerpt(k).strip("'") for k in unknown[:6])
+        warnings.warn(f"{where}: field(s) {shown}{' and more' if len(unknown) > 6 else ''} "
+                      f"ignored (not propeller fields)", InputWarning, stacklevel=3)
+
+
 def propeller_from_json(data, where: str = "propeller JSON", base_dir: str = ".") -> Propeller:
     """Validate a parsed propeller JSON document and build the :class:`Propeller`."""
     if not isinstance(data, dict):
         raise UserError(f"{where}: top level must be a JSON object")
+    _ignore_unknown(data, TOP_FIELDS, where, "")
     if data.get("format") != FORMAT:
         raise UserError(f"{where}: field 'format' must be {FORMAT!r}")
     version = _require(data, "format_version", int, where)
@@ -495,6 +533,7 @@ def propeller_from_json(data, where: str = "propeller JSON", base_dir: str = "."
         w = f"{where}: stations[{i}]"
         if not isinstance(st, dict):
             raise UserError(f"{w} must be an object")
+        _ignore_unknown(st, STATION_FIELDS, w, "")
         r = _require(st, "r_over_R", float, w)
         if not 0.0 <= r <= 1.0:
             raise UserError(f"{w}: r_over_R must lie in 0..1, got {r}")
@@ -512,6 +551,7 @@ def propeller_from_json(data, where: str = "propeller JSON", base_dir: str = "."
     if any(b.r_over_R <= a.r_over_R for a, b in pairwise(stations)):
         raise UserError(f"{where}: stations must be sorted by increasing r_over_R")
     sec = _require(data, "sections", dict, where)
+    _ignore_unknown(sec, SECTION_FIELDS, where, "sections.")
     arrays = {}
     for key in ("r_over_R", "chord_m", "twist_deg"):
         values = _require(sec, key, list, f"{where}: sections")
@@ -545,7 +585,7 @@ def propeller_from_json(data, where: str = "propeller JSON", base_dir: str = "."
                      twist_rad=np.radians(arrays["twist_deg"]),
                      design=design if isinstance(design, dict) else {}, base_dir=base_dir,
                      shank=shank, operating=operating, structure_info=info,
-                     ncrit=_ncrit_from_json(data.get("polars"), where))
+                     ncrit=_ncrit_from_json(data.get("polars"), where), source=where)
 
 
 def _ncrit_from_json(block, where: str) -> float | None:

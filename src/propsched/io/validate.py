@@ -67,6 +67,26 @@ def excerpt(value, limit: int = EXCERPT_CHARS) -> str:
     return repr(text[:limit] + "..." if len(text) > limit else text)
 
 
+def unknown_names(names, known, where: str, what: str, of: str) -> list[str]:
+    """The names of ``names`` (columns, keys) not in ``known``, for the caller to ignore with
+    a warning; a UserError for one that reads as a misspelt known name (the same letters in
+    another case, or a difflib ratio >= 0.8: ``duration`` for ``duration_s``, ``Re`` for
+    ``re``) when that name itself is absent: a typo must not pass as an ignored extra. The
+    message calls a name a ``what`` (column, field) of an ``of`` (mission, propeller)."""
+    import difflib
+
+    known = tuple(known)
+    unknown = [n for n in names if n not in known]
+    for name in unknown:
+        text = str(name)
+        near = [k for k in known if k.lower() == text.lower()] or difflib.get_close_matches(
+            text, known, n=1, cutoff=0.8)
+        if near and near[0] not in names:
+            raise UserError(f"{where}: {what} {excerpt(text)} is not a {of} {what}; did you "
+                            f"mean {near[0]}? rename it", file=where)
+    return unknown
+
+
 def check_labels(names, where: str, lines, column: str) -> None:
     """Every name of ``column`` (phase, level) printable and at most :data:`MAX_LABEL`
     characters."""
@@ -202,6 +222,19 @@ _KINDS = {"airfoil_names": _TEXT, "airfoil_title": _TEXT, "rejected_names": _TEX
           "rejected_reason": _TEXT, "polar_airfoil": "iu"}
 
 
+#: the first bytes of a zip archive (an .npz) and of a NumPy .npy file
+_ZIP_MAGIC = b"PK"
+_NPY_MAGIC = b"\x93NUMPY"
+
+
+def has_npz_signature(path) -> bool:
+    """Whether the file at ``path`` starts as an ``.npz`` (a zip archive) or an ``.npy``
+    does. Checked before ``np.load``, which takes any other file for a pickle and refuses it
+    with "if you trust the file, ... allow_pickle": no advice to give about a text file."""
+    with open(path, "rb") as fh:
+        return fh.read(len(_NPY_MAGIC)).startswith((_ZIP_MAGIC, _NPY_MAGIC))
+
+
 class PolarDatabaseFile:
     """The arrays of a polar database ``.npz``, each checked when first read (kind, shape,
     physical sanity: the module docstring); ``files`` lists the members. Every failure is a
@@ -216,6 +249,13 @@ class PolarDatabaseFile:
         if size > MAX_DATABASE_BYTES:
             raise UserError(f"{path}: {size / 1e6:.0f} MB is larger than any polar database "
                             f"propsched reads (limit {MAX_DATABASE_BYTES / 1e6:g} MB)")
+        try:
+            numpy_file = has_npz_signature(path)
+        except OSError as exc:
+            raise UserError(f"{path}: cannot read the polar database ({exc.strerror})") from None
+        if not numpy_file:
+            raise self._bad("not a readable .npz archive (it does not start as a zip archive "
+                            "does)")
         try:
             npz = np.load(path, allow_pickle=False)
         except (OSError, ValueError, EOFError, zipfile.BadZipFile) as exc:
