@@ -273,6 +273,41 @@ def test_a_misspelt_or_doubled_sections_column_is_refused(tmp_path, columns, ext
         read_sections_csv(path)
 
 
+@pytest.mark.parametrize("extra, text", [
+    # the first data line one field longer: pandas took span_m for an index and the
+    # message was "row 2, column twist_deg: nan is not a finite number" before
+    ({0: ",7"}, "s.csv, line 3: 6 fields, the header has 5; remove the extra commas"),
+    # every line longer (a trailing comma): "row 2, column span_m: ... strictly increasing"
+    ({0: ",", 1: ",", 2: ","}, "s.csv, line 3: 6 fields, the header has 5"),
+    # a later line: the tokenizer's own text before
+    ({2: ",7"}, "s.csv, line 5: 6 fields, the header has 5; remove the extra commas"),
+])
+def test_a_sections_line_with_a_field_too_many_is_named(tmp_path, capsys, extra, text):
+    """The same check as the mission CSV's (io.csv_field_count_error), lines counted as an
+    editor shows them (the comment line is line 1)."""
+    head, *rows = SECTIONS.splitlines()
+    rows = [r + extra.get(k, "") for k, r in enumerate(rows)]
+    path = tmp_path / "s.csv"
+    path.write_text("\n".join(["# blades = 4", head, *rows]) + "\n")
+    code = main(["campbell", "--sections", str(path), "--plots", "none",
+                 "--out", str(tmp_path / "out")])
+    _one_line_exit_2(code, capsys, text)
+
+
+def test_a_bad_sections_value_names_the_file_line(tmp_path):
+    """Numbered as the mission CSV's lines (comment and blank lines counted), not as data
+    rows ("row 2" before)."""
+    from propsched.structure.stations import read_sections_csv
+
+    head, *rows = SECTIONS.splitlines()
+    rows[1] = rows[1].replace("5.0,", "-5.0,", 1)
+    path = tmp_path / "s.csv"
+    path.write_text("\n".join(["# blades = 4", head, rows[0], "", *rows[1:]]) + "\n")
+    with pytest.raises(UserError, match=r"s\.csv, line 5, column mass_per_length_kgpm: must "
+                                        "be positive"):
+        read_sections_csv(path)
+
+
 def test_an_unknown_sections_column_is_ignored_with_a_warning(tmp_path):
     from propsched.errors import InputWarning
     from propsched.structure.stations import read_sections_csv

@@ -96,10 +96,12 @@ def test_rpm_level_column_overrides_the_phase(tmp_path):
     # one line with a field too many: named by its file line
     ("step,phase,altitude_m,velocity_mps,thrust_N\n1,climb,0,50,100\n2,climb,0,50,100,7\n",
      "line 3: 6 fields, the header has 5"),
-    # every line with a field too many: pandas took the steps for an index and blamed the
-    # step column for the phase before
+    # every line (or the first) with a field too many: pandas took the steps for an index
+    # and blamed the step column for the phase before; now the first such line is named
     ("step,phase,altitude_m,velocity_mps,thrust_N\n1,climb,0,50,100,\n",
-     "more fields than the header's 5 column(s)"),
+     "line 2: 6 fields, the header has 5"),
+    ("# a mission\nstep,phase,altitude_m,velocity_mps,thrust_N\n1,climb,0,50,100,7\n"
+     "2,climb,0,50,100\n", "line 3: 6 fields, the header has 5"),
     # empty cells were reported as "nan is not a finite number"
     ("step,phase,altitude_m,velocity_mps,thrust_N\n1,climb,,50,100\n",
      "line 2, column altitude_m: empty; give a number"),

@@ -160,11 +160,11 @@ def test_sections_csv_reads_header_hub_and_blades(tmp_path):
 @pytest.mark.parametrize("body, msg", [
     ("span_m,mass_per_length_kgpm,EI_flap_Nm2,EI_edge_Nm2\n0.1,1,1,1\n", "missing column"),
     (("span_m,mass_per_length_kgpm,EI_flap_Nm2,EI_edge_Nm2,twist_deg\n0.1,1,1,1,0\n"
-     "0.2,x,1,1,0\n"), "row 2, column mass_per_length_kgpm"),
+     "0.2,x,1,1,0\n"), "line 3, column mass_per_length_kgpm"),
     (("span_m,mass_per_length_kgpm,EI_flap_Nm2,EI_edge_Nm2,twist_deg\n0.2,1,1,1,0\n"
-     "0.1,1,1,1,0\n"), "row 2, column span_m"),
+     "0.1,1,1,1,0\n"), "line 3, column span_m"),
     (("span_m,mass_per_length_kgpm,EI_flap_Nm2,EI_edge_Nm2,twist_deg\n0.1,1,-1,1,0\n"
-     "0.2,1,1,1,0\n"), "row 1, column EI_flap_Nm2"),
+     "0.2,1,1,1,0\n"), "line 2, column EI_flap_Nm2"),
     ("span_m,mass_per_length_kgpm,EI_flap_Nm2,EI_edge_Nm2,twist_deg\n0.1,1,1,1,0\n", "at least 2"),
 ])
 def test_bad_sections_csv_is_one_line_user_error(tmp_path, body, msg):

@@ -144,6 +144,31 @@ def csv_data_line_numbers(path: str | os.PathLike) -> list[int]:
     return numbers[1:]
 
 
+def csv_field_count_error(path: str | os.PathLike, source) -> UserError | None:
+    """The one-line UserError of a CSV line with more fields than its header, naming the
+    file, the file line (comment and blank lines counted, as an editor shows) and the fix;
+    None when ``source`` shows no such line. ``source`` is what ``pandas.read_csv`` gave: its
+    ParserError (a later data line too long: pandas names the line) or the frame it read
+    (the first data line longer than the header: pandas then takes every line's first
+    fields for the index, and the frame's columns are shifted)."""
+    fix = "remove the extra commas (a trailing comma, or a value holding a comma: quote it)"
+    if isinstance(source, Exception):
+        found = re.search(r"Expected (\d+) fields in line (\d+), saw (\d+)", str(source))
+        if found is None:
+            return None
+        want, line, saw = (int(g) for g in found.groups())
+    else:
+        import pandas as pd
+
+        if isinstance(source.index, pd.RangeIndex):
+            return None
+        lines = csv_data_line_numbers(path)
+        want = len(source.columns)
+        line, saw = (lines[0] if lines else 2), want + source.index.nlevels
+    return UserError(f"{path}, line {line}: {saw} fields, the header has {want}; {fix}",
+                     file=path, row=line)
+
+
 def csv_comment_fields(path: str | os.PathLike) -> dict[str, str]:
     """``key: value`` pairs of the ``#`` comment lines before a CSV's header (keys lower
     case), e.g. ``# reference: paper``."""

@@ -12,7 +12,6 @@ from __future__ import annotations
 
 import csv
 import math
-import re
 import warnings
 from dataclasses import dataclass, replace
 
@@ -24,6 +23,7 @@ from propsched.io import (
     check_size,
     csv_comment_fields,
     csv_data_line_numbers,
+    csv_field_count_error,
     found_columns_text,
     read_text_lines,
 )
@@ -164,18 +164,6 @@ def _column(frame, col: str, path: str, lines, *, positive: bool = False, lo=Non
 MAX_SHOWN = 6
 
 
-def _field_count_error(path, exc) -> UserError:
-    """The one-line error of a line with more fields than the header (pandas' ParserError
-    names the file line: comment and blank lines counted, as an editor shows)."""
-    found = re.search(r"Expected (\d+) fields in line (\d+), saw (\d+)", str(exc))
-    if found is None:
-        return UserError(f"{path}: cannot read as CSV ({excerpt(exc, 80)}); expected columns "
-                         f"{', '.join(REQUIRED_COLUMNS)}", file=path)
-    want, line, saw = (int(g) for g in found.groups())
-    return UserError(f"{path}, line {line}: {saw} fields, the header has {want}; remove the "
-                     "extra commas (or quote a value holding a comma)", file=path, row=line)
-
-
 def _check_header(path, columns) -> None:
     """A header naming a column twice (pandas renames the second ``thrust_N.1``): a one-line
     UserError naming the column."""
@@ -208,14 +196,15 @@ def load_mission(path) -> Mission:
                         f"{','.join(REQUIRED_COLUMNS)} and one line per step",
                         file=path) from None
     except pd.errors.ParserError as exc:
-        raise _field_count_error(path, exc) from None
+        raise (csv_field_count_error(path, exc)
+               or UserError(f"{path}: cannot read as CSV ({excerpt(exc, 80)}); expected "
+                            f"columns {', '.join(REQUIRED_COLUMNS)}", file=path)) from None
     except (ValueError, OSError) as exc:
         raise UserError(f"{path}: cannot read as CSV ({excerpt(exc, 80)}); expected columns "
                         f"{', '.join(REQUIRED_COLUMNS)}") from None
-    if not isinstance(frame.index, pd.RangeIndex):  # pandas took the first field as the index
-        raise UserError(f"{path}: the lines have more fields than the header's "
-                        f"{len(frame.columns)} column(s); remove the extra commas (a trailing "
-                        "comma, or a value holding a comma: quote it)", file=path)
+    ragged = csv_field_count_error(path, frame)
+    if ragged is not None:
+        raise ragged
     frame.columns = [str(c).strip() for c in frame.columns]
     _check_header(path, frame.columns)
     missing = [c for c in REQUIRED_COLUMNS if c not in frame.columns]

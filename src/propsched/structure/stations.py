@@ -44,7 +44,7 @@ import numpy as np
 import pandas as pd
 
 from propsched.errors import InputWarning, UserError
-from propsched.io import check_size
+from propsched.io import check_size, csv_data_line_numbers, csv_field_count_error
 from propsched.io.validate import (
     check_blades,
     check_name,
@@ -308,7 +308,8 @@ def read_sections_csv(path, hub_radius_m: float | None = None,
     """Read a section-property table CSV (format in the module docstring) into BladeStations.
 
     ``hub_radius_m`` / ``blades`` override the header comments. Every problem raises a
-    UserError naming the file, row (1-based data row) and column.
+    UserError naming the file, line (the file line: comment and blank lines counted, as in
+    the mission CSV) and column.
     """
     path = Path(path)
     if not path.is_file():
@@ -322,7 +323,11 @@ def read_sections_csv(path, hub_radius_m: float | None = None,
     try:
         df = pd.read_csv(path, comment="#", skipinitialspace=True, encoding="utf-8-sig")
     except (pd.errors.ParserError, pd.errors.EmptyDataError, UnicodeDecodeError) as exc:
-        raise UserError(f"{path}: cannot read as CSV ({str(exc).splitlines()[0]})") from exc
+        raise (csv_field_count_error(path, exc)
+               or UserError(f"{path}: cannot read as CSV ({str(exc).splitlines()[0]})")) from exc
+    ragged = csv_field_count_error(path, df)
+    if ragged is not None:
+        raise ragged
     df.columns = [str(c).strip() for c in df.columns]
     twice = [c for c in df.columns if re.fullmatch(r"(.+)\.\d+", c)
              and re.fullmatch(r"(.+)\.\d+", c)[1] in df.columns]
@@ -340,28 +345,31 @@ def read_sections_csv(path, hub_radius_m: float | None = None,
     if unknown:
         warnings.warn(f"{path}: column(s) {', '.join(excerpt(c) for c in unknown[:6])} "
                       "ignored (not section-property columns)", InputWarning, stacklevel=2)
+    lines = csv_data_line_numbers(path)
+    if len(lines) != len(df):  # quoted line breaks: fall back to counting rows
+        lines = list(range(2, len(df) + 2))
     values = {}
     for col in SECTION_COLUMNS + tuple(c for c in OPTIONAL_COLUMNS if c in df.columns):
         num = pd.to_numeric(df[col], errors="coerce")
         bad = np.flatnonzero(~np.isfinite(num.to_numpy(dtype=float)))
         if bad.size:
-            raise UserError(f"{path}: row {bad[0] + 1}, column {col}: "
+            raise UserError(f"{path}, line {lines[bad[0]]}, column {col}: "
                             f"{excerpt(df[col].iloc[bad[0]])} is not a finite number",
-                            file=path, row=bad[0] + 1, column=col)
+                            file=path, row=lines[bad[0]], column=col)
         values[col] = num.to_numpy(dtype=float)
     if len(df) < 2:
         raise UserError(f"{path}: need at least 2 stations (rows), got {len(df)}")
     span = values["span_m"]
     dec = np.flatnonzero(np.diff(span) <= 0)
     if dec.size:
-        raise UserError(f"{path}: row {dec[0] + 2}, column span_m: span positions must be "
-                        "strictly increasing (distance from the rotation axis, last row = tip)",
-                        file=path, row=dec[0] + 2, column="span_m")
+        raise UserError(f"{path}, line {lines[dec[0] + 1]}, column span_m: span positions "
+                        "must be strictly increasing (distance from the rotation axis, last "
+                        "row = tip)", file=path, row=lines[dec[0] + 1], column="span_m")
     for col in ("mass_per_length_kgpm", "EI_flap_Nm2", "EI_edge_Nm2", "GJ_Nm2"):
         bad = np.flatnonzero(values[col] <= 0) if col in values else []
         if len(bad):
-            raise UserError(f"{path}: row {bad[0] + 1}, column {col}: must be positive",
-                            file=path, row=bad[0] + 1, column=col)
+            raise UserError(f"{path}, line {lines[bad[0]]}, column {col}: must be positive",
+                            file=path, row=lines[bad[0]], column=col)
     if "GJ_Nm2" in values and not {"inertia_flap_kgm", "inertia_edge_kgm"} <= set(values):
         raise UserError(f"{path}: column GJ_Nm2 (torsion) needs the columns inertia_flap_kgm "
                         "and inertia_edge_kgm (section mass moments of inertia per length)")
