@@ -83,3 +83,24 @@ def test_compressibility_setting_is_part_of_the_key(prop):
 def test_analyze_point_takes_one_point(prop):
     with pytest.raises(UserError, match="one rpm, one speed"):
         api.analyze_point(prop, rpm=1800.0, velocity_mps=[30.0, 60.0], beta75_deg=30.0)
+
+
+def test_out_of_reach_in_a_sweep_is_a_row_and_alone_an_error(prop):
+    """api.analyze: a point the trim cannot bring to the thrust is a row of status
+    unreachable (NaN blade angle and power, one InputWarning), the other rows as alone;
+    api.analyze_point of that point: its UserError (no point of the 'sweep' within reach),
+    naming what binds."""
+    from propsched.errors import InputWarning
+
+    with pytest.warns(InputWarning, match="1 of 2 points cannot reach the thrust"):
+        table = api.analyze(prop, rpm=1600.0, velocity_mps=[30.0, 70.0], altitude_m=1000.0,
+                            thrust_N=8000.0).to_dataframe()
+    assert list(table.status == "unreachable") == [True, False]
+    assert np.isnan(table.power_kW[0]) and np.isnan(table.beta75_deg[0])
+    alone = api.analyze_point(prop, rpm=1600.0, velocity_mps=70.0, altitude_m=1000.0,
+                              thrust_N=8000.0)
+    assert all(alone[c] == table[c][1] for c in NUMBERS)
+    with pytest.raises(UserError, match=r"not reachable at 30\.00 m/s and 1600 rpm: the "
+                                        "blade stalls"):
+        api.analyze_point(prop, rpm=1600.0, velocity_mps=30.0, altitude_m=1000.0,
+                          thrust_N=8000.0)

@@ -123,3 +123,48 @@ def test_a_sweep_in_small_batches_equals_the_sweep_in_one_batch(monkeypatch, tri
     batched = performance_table(prop, [1600.0, 2000.0, 2400.0], **kwargs)
     assert len(whole) == (27 if trim else 54)
     pd.testing.assert_frame_equal(whole, batched, check_exact=True)
+
+
+def test_a_point_out_of_the_thrusts_reach_is_a_flagged_row(tmp_path):
+    """8000 N at 1600 rpm: out of reach at 30 m/s (the blade stalls first), within reach at
+    70 m/s. The whole command failed before; now the sweep is written, the 30 m/s row has
+    status unreachable and empty blade angle and power, one warning line counts it, exit 0,
+    and the reachable row is the row of a sweep of that point alone, bit for bit."""
+    csv = tmp_path / "perf.csv"
+    out = run("analyze", "--rpm", "1600", "--velocity", "30,70", "--altitude", "1000",
+              "--thrust-N", "8000", "--out", str(csv))
+    assert out.returncode == 0, out.stderr
+    assert out.stderr.startswith("propsched: warning: 1 of 2 points cannot reach the thrust "
+                                 "(status unreachable") and len(out.stderr.splitlines()) == 1
+    assert "not reachable at 30.00 m/s and 1600 rpm: the blade stalls" in out.stderr
+    assert "1 with the thrust out of reach" in out.stdout
+    lines = csv.read_text().splitlines()
+    t = pd.read_csv(csv)
+    assert t.status[0] == "unreachable" and t.status[1] != "unreachable" and not t.valid[0]
+    assert t.loc[0, ["beta75_deg", "power_kW", "thrust_N", "eta"]].isna().all()
+    assert t.J[0] > 0 and t.loc[1, ["beta75_deg", "power_kW"]].notna().all()
+    alone = tmp_path / "alone.csv"
+    assert run("analyze", "--rpm", "1600", "--velocity", "70", "--altitude", "1000",
+               "--thrust-N", "8000", "--out", str(alone)).returncode == 0
+    assert alone.read_text().splitlines() == [lines[0], lines[2]]
+
+
+def test_a_sweep_out_of_reach_everywhere_is_still_refused():
+    """No point within reach: the one-line error of the first point, exit 2, as before."""
+    out = run("analyze", "--rpm", "1600", "--velocity", "30,40", "--altitude", "1000",
+              "--thrust-N", "8000")
+    assert out.returncode == 2 and len(out.stderr.splitlines()) == 1
+    assert out.stderr.startswith("propsched: error: thrust 8000.0 N is not reachable at "
+                                 "30.00 m/s and 1600 rpm: the blade stalls below the upper "
+                                 "bound")
+
+
+def test_the_unreachable_warning_names_the_cli_flag():
+    """The warning restates the library's parameter (beta75_range_deg[1]) with the flag
+    typed, as the error of a sweep out of reach everywhere does."""
+    out = run("analyze", "--rpm", "2725,3600", "--velocity", "47.3", "--thrust-N", "11137.3",
+              "--beta75-max-deg", "22")
+    assert out.returncode == 0, out.stderr
+    assert "1 of 2 points cannot reach" in out.stderr and "beta75_range_deg" not in out.stderr
+    assert "upper blade-angle bound binds (beta75 22 deg" in out.stderr
+    assert "raise --beta75-max-deg or the rpm" in out.stderr

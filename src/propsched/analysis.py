@@ -9,7 +9,10 @@ trimmed to a required thrust within the same blade-angle range as ``schedule``
 Each point's ``status`` is the BEM case status (``ok``, ``windmill``, ``beyond-data``, ...)
 and, for a converged case with sections outside their polar's trusted angle-of-attack range,
 ``stalled (k/S sections outside trusted alpha)`` (some above the range) or ``negative stall
-(k/S ...)`` (all below it): :func:`stall_status`. ``sections_outside_trusted_alpha`` counts
+(k/S ...)`` (all below it): :func:`stall_status`. A point whose thrust trim cannot reach the
+thrust within the blade-angle range is ``unreachable`` (:data:`UNREACHABLE`): its
+blade-angle-dependent figures are NaN, the others kept; a sweep warns how many points are,
+and only a sweep with no reachable point is refused. ``sections_outside_trusted_alpha`` counts
 them with the rule the schedule enforces on every step (:attr:`propsched.bem.BEMResult.
 alpha_trusted`, :func:`propsched.bem.types.alpha_in_range` on the blended polars' trusted
 range); ``valid`` stays the BEM's own verdict (a converged, physical state).
@@ -24,6 +27,7 @@ for the BEM solve.
 from __future__ import annotations
 
 import math
+import warnings
 from dataclasses import dataclass
 from functools import lru_cache
 
@@ -35,14 +39,20 @@ from propsched.bem import OK, STATUS_TEXT, LossModel, Operating, Rotor, analyze,
 from propsched.config import RunConfig
 from propsched.config import current as current_config
 from propsched.envelope import BETA75_RANGE_DEG
-from propsched.errors import UserError
+from propsched.errors import InputWarning, UserError
 from propsched.geometry import Propeller
 from propsched.polars import resolve_database_path
 
 COLUMNS = ["velocity_mps", "altitude_m", "rpm", "pitch_offset_deg", "beta75_deg", "thrust_N",
            "torque_Nm", "power_kW", "CT", "CP", "J", "eta", "tip_mach", "valid",
            "sections_outside_trusted_alpha", "status", "mach_in_range", "re_in_range"]
-__all__ = ["BETA75_RANGE_DEG", "COLUMNS", "PreparedRotor", "performance_columns",
+#: ``status`` of a point whose thrust trim cannot reach the thrust within the blade-angle range
+UNREACHABLE = "unreachable"
+#: the columns that depend on the blade angle: NaN at an unreachable point (its rpm, speed,
+#: J and tip Mach stand; ``valid`` is False and no section is counted or flagged)
+TRIMMED_COLUMNS = ("pitch_offset_deg", "beta75_deg", "thrust_N", "torque_Nm", "power_kW", "CT",
+                   "CP", "eta")
+__all__ = ["BETA75_RANGE_DEG", "COLUMNS", "UNREACHABLE", "PreparedRotor", "performance_columns",
            "performance_groups", "performance_table", "prepared_rotor", "stall_status"]
 
 
@@ -141,7 +151,8 @@ def performance_table(prop: Propeller, rpm, *, velocity_mps=None, J=None,
     """One row per (rpm, blade setting, speed): the propeller at each rpm and speed (or
     advance ratio ``J``) with blade angle(s) ``beta75_deg``, offset(s) ``pitch_offset_deg``
     (default offset 0) or trimmed to ``thrust_N`` within ``beta75_range_deg``. Units at this
-    edge: rpm, deg, kW; SI inside. The columns of :func:`performance_columns` as a table."""
+    edge: rpm, deg, kW; SI inside. The columns of :func:`performance_columns` as a table
+    (a point out of the thrust's reach: status ``unreachable``, with an InputWarning)."""
     columns, n_settings = performance_columns(
         prop, rpm, velocity_mps=velocity_mps, J=J, altitude_m=altitude_m,
         beta75_deg=beta75_deg, pitch_offset_deg=pitch_offset_deg, thrust_N=thrust_N,
@@ -156,7 +167,10 @@ def performance_columns(prop: Propeller, rpm, *, velocity_mps=None, J=None,
                         thrust_N: float | None = None, beta75_range_deg=BETA75_RANGE_DEG,
                         loss: LossModel | None = None) -> tuple[dict[str, np.ndarray], int]:
     """The :data:`COLUMNS` of :func:`performance_table` as arrays (no pandas: the per-point
-    path of the API), and the number of blade settings per rpm."""
+    path of the API), and the number of blade settings per rpm. With ``thrust_N``, the points
+    out of its reach are rows of status :data:`UNREACHABLE` (one :class:`InputWarning`
+    counting them and naming what binds at the first); none within reach: the
+    :class:`UserError` of the first point (what binds there)."""
     rpm = _positive(rpm, "rpm")
     if (velocity_mps is None) == (J is None):
         raise UserError("give the flight speeds (velocity_mps) or the advance ratios (J)",
@@ -190,12 +204,13 @@ def performance_columns(prop: Propeller, rpm, *, velocity_mps=None, J=None,
     r, p, s = (_filled(a, combos) for a in (rpm[:, None, None], settings[None, :, None],
                                              speeds[None, None, :]))
     v = s * (r / 60.0) * prop.diameter_m if J is not None else s
-    frames = []
+    frames, reached = [], []
     for part in _chunks(v.size, CHUNK_POINTS):  # bounded memory for any sweep size
         vp, rp = v[part], r[part]
         if thrust_N is not None:
-            res = _trimmed(rotor, vp, rp, float(altitude_m), t75, float(thrust_N),
-                           beta75_range_deg, loss)
+            res, reach = _trimmed(rotor, vp, rp, float(altitude_m), t75, float(thrust_N),
+                                  beta75_range_deg, loss)
+            reached.append(reach)
         else:
             op = _flight(vp, rp, float(altitude_m))
             res = analyze(rotor, op, p[None, part], loss)
@@ -214,9 +229,39 @@ def performance_columns(prop: Propeller, rpm, *, velocity_mps=None, J=None,
             "mach_in_range": res.mach_in_range[0].all(axis=-1),
             "re_in_range": res.re_in_range[0].all(axis=-1),
         })
-    if len(frames) == 1:
-        return frames[0], int(settings.size)
-    return {c: np.concatenate([f[c] for f in frames]) for c in COLUMNS}, int(settings.size)
+    columns = frames[0] if len(frames) == 1 else {
+        c: np.concatenate([f[c] for f in frames]) for c in COLUMNS}
+    if thrust_N is not None:
+        _flag_unreachable(columns, np.concatenate(reached), rotor, float(altitude_m), t75,
+                          float(thrust_N), beta75_range_deg, loss)
+    return columns, int(settings.size)
+
+
+def _flag_unreachable(columns, reach, rotor, altitude_m, t75, thrust_N, beta75_range_deg,
+                      loss) -> None:
+    """Mark the points of ``columns`` (in place) that the trim could not bring to
+    ``thrust_N`` (``reach`` False) as :data:`UNREACHABLE` rows, with one InputWarning; no
+    point within reach: the :class:`UserError` of the first (:func:`_out_of_reach`)."""
+    out = np.flatnonzero(~reach)
+    if out.size == 0:
+        return
+    j = int(out[0])
+    error = _out_of_reach(rotor, float(columns["velocity_mps"][j]), float(columns["rpm"][j]),
+                          altitude_m, t75, thrust_N, beta75_range_deg, loss)
+    if out.size == reach.size:
+        raise error
+    for c in TRIMMED_COLUMNS:
+        columns[c][out] = np.nan
+    columns["valid"][out] = False
+    columns["sections_outside_trusted_alpha"][out] = 0
+    columns["mach_in_range"][out] = True
+    columns["re_in_range"][out] = True
+    columns["status"][out] = UNREACHABLE
+    warning = InputWarning(f"{out.size} of {reach.size} points cannot reach the thrust "
+                           f"(status {UNREACHABLE}, blade angle and power empty); the first: "
+                           f"{error}")
+    warning.parameters = error.parameters  # the CLI names its flags, as in the error
+    warnings.warn(warning, stacklevel=4)
 
 
 def _filled(x, shape) -> np.ndarray:
@@ -268,8 +313,8 @@ def _flight(velocity, rpm, altitude_m: float) -> Operating:
 
 
 def _trimmed(rotor, velocity, rpm, altitude_m, t75, thrust_N, beta75_range_deg, loss):
-    """BEM result with the pitch trimmed to ``thrust_N``; a :class:`UserError` naming the
-    binding bound where the thrust is out of reach (``t75``: the twist at 75 % radius)."""
+    """BEM result with the pitch trimmed to ``thrust_N`` and the (P,) mask of the points
+    where it is within reach (``t75``: the twist at 75 % radius)."""
     if not (math.isfinite(thrust_N) and thrust_N > 0):
         raise UserError(f"thrust_N must be a positive number, got {thrust_N}",
                         parameters=("thrust_N",), value=thrust_N)
@@ -281,27 +326,32 @@ def _trimmed(rotor, velocity, rpm, altitude_m, t75, thrust_N, beta75_range_deg, 
     bounds = (math.radians(lo_deg) - t75, math.radians(hi_deg) - t75)
     op = _flight(velocity, rpm, altitude_m)
     trim = trim_pitch(rotor, op, thrust_N, pitch_bounds=bounds, loss=loss)
-    bad = np.flatnonzero(~trim.reachable[0])
-    if bad.size == 0:
-        return trim.result
-    j = int(bad[0])
-    where = f"at {velocity[j]:.2f} m/s and {rpm[j]:.0f} rpm"
-    one = Operating.flight(velocity[j:j + 1], rpm[j:j + 1], [altitude_m])
+    return trim.result, trim.reachable[0]
+
+
+def _out_of_reach(rotor, velocity, rpm, altitude_m, t75, thrust_N, beta75_range_deg,
+                  loss) -> UserError:
+    """The :class:`UserError` of a point (``velocity`` [m/s], ``rpm``) whose thrust trim
+    cannot reach ``thrust_N``: the binding blade-angle bound, or the stall below the upper
+    one, and the fix."""
+    lo_deg, hi_deg = beta75_range_deg
+    bounds = (math.radians(lo_deg) - t75, math.radians(hi_deg) - t75)
+    where = f"at {velocity:.2f} m/s and {rpm:.0f} rpm"
+    one = Operating.flight([velocity], [rpm], [altitude_m])
     at = [analyze(rotor, one, b, loss) for b in bounds]
     t_lo, t_hi = (float(r.thrust[0, 0]) for r in at)
     # the largest thrust of a valid BEM state over the range, and where it is
     scan = np.linspace(bounds[0], bounds[1], 16)
-    many = Operating.flight(np.full(16, velocity[j]), np.full(16, rpm[j]),
-                            np.full(16, altitude_m))
+    many = Operating.flight(np.full(16, velocity), np.full(16, rpm), np.full(16, altitude_m))
     res = analyze(rotor, many, scan[None, :], loss)
     valid_t = np.where(res.status[0] == OK, res.thrust[0], -np.inf)
     k = int(np.argmax(valid_t))
     top = float(valid_t[k])
     if thrust_N < t_lo and int(at[0].status[0, 0]) == OK:  # a valid BEM state at the bound
-        raise UserError(f"thrust {thrust_N:.1f} N is not reachable {where}: the lower "
-                        f"blade-angle bound binds (beta75 {lo_deg:g} deg already gives "
-                        f"{t_lo:.1f} N); lower beta75_range_deg[0] or the rpm",
-                        parameters=("beta75_range_deg[0]",))
+        return UserError(f"thrust {thrust_N:.1f} N is not reachable {where}: the lower "
+                         f"blade-angle bound binds (beta75 {lo_deg:g} deg already gives "
+                         f"{t_lo:.1f} N); lower beta75_range_deg[0] or the rpm",
+                         parameters=("beta75_range_deg[0]",))
     if k == scan.size - 1:
         why = f"the upper blade-angle bound binds (beta75 {hi_deg:g} deg gives {t_hi:.1f} N)"
         fix = "raise beta75_range_deg[1] or the rpm"
@@ -309,8 +359,8 @@ def _trimmed(rotor, velocity, rpm, altitude_m, t75, thrust_N, beta75_range_deg, 
         why = (f"the blade stalls below the upper bound (at most {top:.1f} N near beta75 "
                f"{np.degrees(scan[k] + t75):.1f} deg within {lo_deg:g}..{hi_deg:g})")
         fix = "raise the rpm"
-    raise UserError(f"thrust {thrust_N:.1f} N is not reachable {where}: {why}; {fix} or lower "
-                    "the thrust", parameters=("beta75_range_deg[1]", "thrust_N"), fix=fix)
+    return UserError(f"thrust {thrust_N:.1f} N is not reachable {where}: {why}; {fix} or lower "
+                     "the thrust", parameters=("beta75_range_deg[1]", "thrust_N"), fix=fix)
 
 
 def performance_groups(table: pd.DataFrame):

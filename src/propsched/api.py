@@ -124,7 +124,8 @@ class Analysis:
         velocity_mps, J, beta75_deg, pitch_offset_deg, thrust_N, power_kW, CT, CP, eta, ...,
         sections_outside_trusted_alpha and status: ``ok``, the BEM's case status, or
         ``stalled (k/S sections outside trusted alpha)``, :func:`propsched.analysis.
-        stall_status`)."""
+        stall_status`, or with ``thrust_N`` ``unreachable``: no blade angle within the range
+        gives it, the blade-angle-dependent figures NaN)."""
         return self.table.copy()
 
     def write(self, out_dir, name: str = "performance.csv") -> list[Path]:
@@ -144,7 +145,9 @@ def analyze(propeller=None, *, rpm, velocity_mps=None, J=None, altitude_m: float
     trimmed to ``thrust_N`` within ``beta75_range_deg`` (default: the propeller's operating
     block, else 0-75 deg; either end may be None) (the CLI's ``analyze``; numbers or
     sequences). ``config``: the physics (:class:`~propsched.config.RunConfig`; default the
-    active one with the propeller's own Ncrit, :func:`_run_config`)."""
+    active one with the propeller's own Ncrit, :func:`_run_config`). Points out of the
+    thrust's reach are rows of status ``unreachable`` (one InputWarning counts them); none
+    within reach: a UserError naming what binds at the first."""
     prop = _propeller(propeller)
     with use(_run_config(config, prop)):
         table = performance_table(prop, _floats(rpm, "rpm"), **_sweep(
@@ -164,7 +167,8 @@ def analyze_point(propeller=None, *, rpm: float, velocity_mps: float | None = No
     propeller's BEM arrays are built once per propeller content, polar database and
     compressibility setting (:func:`propsched.analysis.prepared_rotor`); pass a
     :class:`Propeller` object (a path is read again on every call). ``config`` as
-    :func:`analyze`."""
+    :func:`analyze`. A thrust out of the point's reach is a UserError naming what binds
+    (as :func:`analyze` with no point within reach), not an ``unreachable`` row."""
     prop = _propeller(propeller)
     with use(_run_config(config, prop)):
         columns, _ = performance_columns(prop, _floats(rpm, "rpm"), **_sweep(

@@ -73,4 +73,8 @@ class InternalError(Exception):
 
 class InputWarning(UserWarning):
     """Something in a user's input that propsched accepts but the user should know about (a
-    column it ignores, say): the CLI prints it as one line ``propsched: warning: ...``."""
+    column it ignores, say): the CLI prints it as one line ``propsched: warning: ...``.
+    ``parameters``: the library parameters its text names, which the CLI restates with its
+    flags as it does a :class:`UserError`'s (set on the instance warned with)."""
+
+    parameters: tuple[str, ...] = ()

@@ -7,7 +7,7 @@ from __future__ import annotations
 import argparse
 import math
 
-from propsched.analysis import performance_groups, performance_table
+from propsched.analysis import UNREACHABLE, performance_groups, performance_table
 from propsched.bem import LossModel
 from propsched.commands.common import print_table
 from propsched.envelope import provenance_text, resolve
@@ -48,9 +48,11 @@ def run(args: argparse.Namespace) -> int:
     untrusted = int((table["status"] != "ok").sum())
     if untrusted:
         stalled = int(table["status"].str.startswith(("stalled", "negative stall")).sum())
-        print(f"{untrusted} of {len(table)} points not ok ({stalled} with blade sections "
-              "outside their polars' trusted angle-of-attack range, which schedule never "
-              "flies: their figures rest on untrusted polar data)")
+        missed = int((table["status"] == UNREACHABLE).sum())
+        print(f"{untrusted} of {len(table)} points not ok ("
+              f"{f'{missed} with the thrust out of reach, ' if missed else ''}{stalled} with "
+              "blade sections outside their polars' trusted angle-of-attack range, which "
+              "schedule never flies: their figures rest on untrusted polar data)")
     if args.out:
         write_csv_atomic(args.out, table)
         print(f"wrote {args.out}")

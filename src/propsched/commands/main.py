@@ -315,12 +315,15 @@ def main(argv: list[str] | None = None) -> int:
 
 def _warning_printer(default):
     """A ``warnings.showwarning`` that prints an :class:`~propsched.errors.InputWarning` as
-    one line ``propsched: warning: ...`` (no file, line and source of the warning call) and
-    leaves every other warning to ``default``."""
+    one line ``propsched: warning: ...`` (no file, line and source of the warning call; the
+    library parameters it names restated with the CLI's flags) and leaves every other
+    warning to ``default``."""
 
     def show(message, category, filename, lineno, file=None, line=None):
         if issubclass(category, InputWarning):
-            print(f"propsched: warning: {_one_line(message)}", file=sys.stderr)
+            text = in_cli_terms(UserError(str(message),
+                                          parameters=getattr(message, "parameters", ())))
+            print(f"propsched: warning: {_one_line(text)}", file=sys.stderr)
         else:
             default(message, category, filename, lineno, file, line)
 
