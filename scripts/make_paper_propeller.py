@@ -45,9 +45,13 @@ DEFAULT_OUT = Path(__file__).resolve().parents[1] / "src" / "propsched" / "data"
 #: RPM_constraint of section 3), Campbell bands that matter in 1000-3000 rpm (section 6.2:
 #: the crossings at 1244 and 2736 rpm lie "in the aircraft operating range", those in
 #: 350-750 rpm are only passed through); blade angle 0-65 deg at 75 % radius is the bundled
-#: requirements' takeoff search bound (the paper gives none; its Table 4 flies 26.7-50.1 deg)
+#: requirements' takeoff search bound (the paper gives none; its Table 4 flies 26.7-50.1 deg).
+#: The no-go margin and engine orders (2 %, 1,2,3,4,B,2B: section 6.2) are left out: they are
+#: the built-in defaults (propsched.envelope.BUILT_IN), so the bundled propeller's bands are
+#: the same and its headlines keep saying "built-in default" for them
 PAPER_ENVELOPE = replace(
-    envelope_from_requirements(load_requirements(None)),
+    envelope_from_requirements(load_requirements(None)), campbell_margin=None,
+    campbell_orders=None,
     source="the paper's requirements, src/propsched/data/requirements/paper.toml")
 PAPER_TABLE4_TAKEOFF = {"power_kW": 942.1, "rpm": 2668, "CT": 0.369, "CP": 0.373, "eta": 0.559,
                         "beta75_deg": 26.69, "thrust_N": 11137.3, "velocity_mps": 47.30}

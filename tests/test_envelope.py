@@ -89,7 +89,8 @@ def test_campbell_range_is_the_files_campbell_rpm_else_its_rpm_and_all_clears_it
 def test_operating_block_round_trips_and_files_without_it_still_load(tmp_path):
     env = Envelope(rpm_range=(800.0, 1250.0), tip_mach_max=0.78,
                    beta75_range_rad=(math.radians(-5.0), math.radians(70.0)),
-                   campbell_rpm_range=(850.0, 1200.0), source="x.toml")
+                   campbell_rpm_range=(850.0, 1200.0), campbell_margin=0.03,
+                   campbell_orders="1,2,B", source="x.toml")
     prop = load_propeller(_propeller_file(tmp_path, env.to_json()))
     assert prop.operating == env
     prop.save(tmp_path / "again.json")
@@ -104,6 +105,10 @@ def test_operating_block_round_trips_and_files_without_it_still_load(tmp_path):
     ({"beta75_deg": [0, "75"]}, "operating.beta75_deg must be a finite number"),
     ({"rpm_limits": [800, 1250]}, "unknown field"),
     ([800, 1250], "'operating' must be an object"),
+    ({"campbell_margin": 0.0}, "campbell_margin must lie in"),
+    ({"campbell_margin": "3 %"}, "campbell_margin must be a finite number"),
+    ({"campbell_orders": "1,2,xB"}, "campbell_orders must list"),
+    ({"campbell_orders": [1, 2]}, "campbell_orders must list"),
 ])
 def test_a_bad_operating_block_is_one_error_naming_the_file_and_field(tmp_path, block,
                                                                       message):
@@ -149,9 +154,14 @@ def test_the_bundled_paper_propeller_carries_the_papers_envelope():
     op = load_propeller().operating
     assert op.rpm_range == (1000.0, 3000.0) and op.tip_mach_max == 0.8
     assert op.campbell_rpm_range == (1000.0, 3000.0)
-    # written by the rule design uses (scripts/make_paper_propeller.py)
-    assert replace(op, source="") == replace(envelope_from_requirements(load_requirements(None)),
-                                             source="")
+    # written by the rule design uses (scripts/make_paper_propeller.py), but for the no-go
+    # margin and orders, left out because they are the built-in defaults
+    paper = envelope_from_requirements(load_requirements(None))
+    assert (paper.campbell_margin, paper.campbell_orders) == (BUILT_IN.campbell_margin,
+                                                              BUILT_IN.campbell_orders)
+    assert op.campbell_margin is None and op.campbell_orders is None
+    assert replace(op, source="") == replace(paper, source="", campbell_margin=None,
+                                             campbell_orders=None)
 
 
 # ------------------------------------------------------------------------ the stages
@@ -247,3 +257,38 @@ def test_atr_chain_never_exceeds_the_aircrafts_1250_rpm_without_an_rpm_option(tm
     summary = json.loads((d / "s" / "summary.json").read_text())
     assert summary["limits"]["rpm_max"] == 1250.0
     assert summary["limits_source"]["rpm_max"] == FILE
+
+
+# ------------------------------------------- the no-go margin and orders of the requirements
+UAV25 = ROOT / "tests" / "data" / "aircraft" / "uav25.toml"  # [structure] margin = 0.03
+
+
+@pytest.fixture(scope="module")
+def uav25_design(tmp_path_factory):
+    """design.json of a small study of the 25 kg UAV, whose requirements set a 3 % margin."""
+    out = tmp_path_factory.mktemp("uav25")
+    assert main(["design", "--requirements", str(UAV25), "--pop", "8", "--gen", "2",
+                 "--seeds", "1", "--algorithms", "nsga2", "--plots", "none",
+                 "--out", str(out)]) == 0
+    return out / "design.json"
+
+
+def test_design_json_carries_the_requirements_margin_and_orders(tmp_path, uav25_design):
+    raw = tomllib.loads(UAV25.read_text())
+    block = json.loads(uav25_design.read_text())["operating"]
+    assert block["campbell_margin"] == raw["structure"]["margin"] == 0.03
+    assert block["campbell_orders"] == "1,2,3,4,B,2B"  # the file gives none: the default used
+    toml = UAV25.read_text().replace("margin = 0.03", 'margin = 0.05\norders = "1,2,B"')
+    path = tmp_path / "orders.toml"
+    path.write_text(toml)
+    env = envelope_from_requirements(load_requirements(path))
+    assert (env.campbell_margin, env.campbell_orders) == (0.05, "1,2,B")
+
+
+def test_propellers_without_a_margin_keep_the_built_in_margin_and_orders(tmp_path):
+    lim = resolve(load_propeller(None).operating)  # the bundled propeller: no margin given
+    assert (lim.campbell_margin, lim.campbell_orders) == (0.02, "1,2,3,4,B,2B")
+    assert lim.source["campbell_margin"] == lim.source["campbell_orders"] == DEFAULT
+    lim = resolve(load_propeller(_propeller_file(tmp_path, {"rpm": [1000, 2000]})).operating,
+                  campbell_margin=0.04)
+    assert lim.campbell_margin == 0.04 and lim.source["campbell_margin"] == OPTION

@@ -6,12 +6,16 @@ TOML, :func:`propsched.design.operating.envelope_from_requirements`; optional, e
 optional)::
 
     "operating": {"rpm": [800, 1250], "tip_mach_max": 0.8, "beta75_deg": [0, 75],
-                  "campbell_rpm": [800, 1250], "source": "aircraft/atr72_class.toml"}
+                  "campbell_rpm": [800, 1250], "campbell_margin": 0.02,
+                  "campbell_orders": "1,2,3,4,B,2B", "source": "aircraft/atr72_class.toml"}
 
 ``rpm``: the rotational speeds the aircraft allows; ``tip_mach_max``: the helical tip-Mach
 limit; ``beta75_deg``: the blade angle at 75 % radius (twist(0.75 R) + collective offset, the
 schedule CSVs' ``beta75_deg``); ``campbell_rpm``: the rpm range in which Campbell no-go bands
-matter (the requirements' structural keep-clear range, else the rpm range).
+matter (the requirements' structural keep-clear range, else the rpm range);
+``campbell_margin`` and ``campbell_orders``: the relative frequency margin and the engine
+orders ("1,2,3,4,B,2B", B = blade count) of those no-go bands (the requirements'
+``[structure] margin`` and ``orders``).
 
 The rule (:func:`resolve`), the same for the CLI and the Python API: each limit is taken from
 the explicit option if one is given (``option``), else from the propeller's operating block
@@ -26,6 +30,7 @@ SI inside (rpm stays rpm, angles in radians); degrees only in the JSON.
 from __future__ import annotations
 
 import math
+import re
 from dataclasses import dataclass, field
 
 from propsched.errors import UserError
@@ -42,6 +47,8 @@ class Envelope:
     tip_mach_max: float | None = None
     beta75_range_rad: tuple[float, float] | None = None
     campbell_rpm_range: tuple[float, float] | None = None
+    campbell_margin: float | None = None
+    campbell_orders: str | None = None
     source: str = ""
 
     def to_json(self) -> dict:
@@ -55,14 +62,18 @@ class Envelope:
             out["beta75_deg"] = [round(math.degrees(v), 9) for v in self.beta75_range_rad]
         if self.campbell_rpm_range is not None:
             out["campbell_rpm"] = [float(v) for v in self.campbell_rpm_range]
+        if self.campbell_margin is not None:
+            out["campbell_margin"] = float(self.campbell_margin)
+        if self.campbell_orders is not None:
+            out["campbell_orders"] = self.campbell_orders
         if self.source:
             out["source"] = self.source
         return out
 
 
     def describe(self) -> str:
-        """``rpm 800-1250, tip Mach 0.8, beta75 0-75 deg, Campbell range 800-1250 rpm (from
-        SOURCE)``: the fields given, for a headline."""
+        """``rpm 800-1250, tip Mach 0.8, beta75 0-75 deg, Campbell range 800-1250 rpm, no-go
+        margin 2 %, EO 1,2,3,4,B,2B (from SOURCE)``: the fields given, for a headline."""
         parts = []
         if self.rpm_range is not None:
             parts.append(f"rpm {self.rpm_range[0]:g}-{self.rpm_range[1]:g}")
@@ -74,20 +85,27 @@ class Envelope:
         if self.campbell_rpm_range is not None:
             lo, hi = self.campbell_rpm_range
             parts.append(f"Campbell range {lo:g}-{hi:g} rpm")
+        if self.campbell_margin is not None:
+            parts.append(f"no-go margin {100 * self.campbell_margin:g} %")
+        if self.campbell_orders is not None:
+            parts.append(f"EO {self.campbell_orders}")
         return (", ".join(parts) or "no limits") + (f" (from {self.source})" if self.source
                                                     else "")
 
 
 #: the limits when neither an option nor the propeller file gives one: rpm 800-3000, tip Mach
 #: 0.8 (the paper's), blade angle at 75 % radius 0-75 deg (fine pitch to near feather, not
-#: meant to be active), Campbell bands over the whole sweep (no operating range)
+#: meant to be active), Campbell bands over the whole sweep (no operating range) of engine
+#: orders 1, 2, 3, 4, B, 2B within a 2 % frequency margin (the paper's, section 6.2)
 BETA75_RANGE_DEG = (0.0, 75.0)
 BUILT_IN = Envelope(rpm_range=(800.0, 3000.0), tip_mach_max=0.8,
                     beta75_range_rad=tuple(map(math.radians, BETA75_RANGE_DEG)),
-                    campbell_rpm_range=None)
+                    campbell_rpm_range=None, campbell_margin=0.02,
+                    campbell_orders="1,2,3,4,B,2B")
 #: top of the Campbell sweep when no option and no file range asks for more [rpm]
 CAMPBELL_RPM_MAX = 3000.0
-KEYS = ("rpm", "tip_mach_max", "beta75_deg", "campbell_rpm", "source")
+KEYS = ("rpm", "tip_mach_max", "beta75_deg", "campbell_rpm", "campbell_margin",
+        "campbell_orders", "source")
 
 
 def _number(value, where: str, key: str) -> float:
@@ -109,6 +127,11 @@ def _pair(raw: dict, key: str, where: str, lo: float, hi: float, unit: str):
     return a, b
 
 
+#: one engine order of ``campbell_orders``: N or NB (B = blade count), N a positive integer
+#: (the syntax of :func:`propsched.structure.resonance.parse_orders`)
+_ORDER = re.compile(r"\s*(?:[1-9][0-9]*|(?:[1-9][0-9]*)?\s*[bB])\s*")
+
+
 def envelope_from_json(raw, where: str) -> Envelope | None:
     """Validate a propeller JSON's optional ``operating`` block (None when absent)."""
     if raw is None:
@@ -127,12 +150,24 @@ def envelope_from_json(raw, where: str) -> Envelope | None:
         tip = _number(raw["tip_mach_max"], where, "tip_mach_max")
         if not 0.1 < tip <= 1.5:
             raise UserError(f"{where}: operating.tip_mach_max must lie in (0.1, 1.5], got {tip}")
+    margin = None
+    if "campbell_margin" in raw:
+        margin = _number(raw["campbell_margin"], where, "campbell_margin")
+        if not 0 < margin < 1:
+            raise UserError(f"{where}: operating.campbell_margin must lie in (0, 1) (0.02 = "
+                            f"2 %), got {margin}")
+    orders = raw.get("campbell_orders")
+    if orders is not None and not (isinstance(orders, str) and all(
+            _ORDER.fullmatch(t) for t in orders.split(","))):
+        raise UserError(f"{where}: operating.campbell_orders must list positive engine orders "
+                        f"and B multiples like \"1,2,3,4,B,2B\", got {orders!r}")
     source = raw.get("source", "")
     if not isinstance(source, str):
         raise UserError(f"{where}: operating.source must be a string, got {source!r}")
     return Envelope(rpm_range=rpm, tip_mach_max=tip,
                     beta75_range_rad=None if beta is None else tuple(map(math.radians, beta)),
-                    campbell_rpm_range=campbell, source=source)
+                    campbell_rpm_range=campbell, campbell_margin=margin,
+                    campbell_orders=orders, source=source)
 
 
 @dataclass(frozen=True)
@@ -147,6 +182,8 @@ class Resolved:
     tip_mach_max: float
     campbell_range: tuple[float, float] | None
     campbell_rpm_max: float
+    campbell_margin: float
+    campbell_orders: str
     source: dict[str, str] = field(default_factory=dict)
 
 
@@ -173,13 +210,16 @@ def _numbers(values, name: str) -> tuple[float, ...]:
 def resolve(envelope: Envelope | None, *, rpm_min: float | None = None,
             rpm_max: float | None = None, beta75_min_rad: float | None = None,
             beta75_max_rad: float | None = None, tip_mach_max: float | None = None,
-            campbell_range=None, campbell_rpm_max: float | None = None) -> Resolved:
+            campbell_range=None, campbell_rpm_max: float | None = None,
+            campbell_margin: float | None = None,
+            campbell_orders: str | None = None) -> Resolved:
     """Every limit from the explicit value given (not None), else the propeller's
     ``envelope``, else :data:`BUILT_IN`. ``campbell_range`` "all" asks for every band (no
     range); without it, the file's ``campbell_rpm``, else its ``rpm`` range, else none. The
     Campbell sweep top ``campbell_rpm_max`` defaults to :data:`CAMPBELL_RPM_MAX`, raised to
-    the file's highest rpm. A range whose ends come from different places and cross is one
-    UserError naming both."""
+    the file's highest rpm; the no-go margin ``campbell_margin`` and engine orders
+    ``campbell_orders`` follow the rule of every limit. A range whose ends come from different
+    places and cross is one UserError naming both."""
     env = envelope or Envelope()
     src: dict[str, str] = {}
     f_rpm = env.rpm_range or (None, None)
@@ -193,14 +233,18 @@ def resolve(envelope: Envelope | None, *, rpm_min: float | None = None,
                                 BUILT_IN.beta75_range_rad[1], src),
         "tip_mach_max": _pick("tip_mach_max", tip_mach_max, env.tip_mach_max,
                               BUILT_IN.tip_mach_max, src),
+        "campbell_margin": _pick("campbell_margin", campbell_margin, env.campbell_margin,
+                                 BUILT_IN.campbell_margin, src),
+        "campbell_orders": _pick("campbell_orders", campbell_orders, env.campbell_orders,
+                                 BUILT_IN.campbell_orders, src),
     }
     for lo, hi, unit, scale in (("rpm_min", "rpm_max", "rpm", 1.0),
                                 ("beta75_min", "beta75_max", "deg", 180.0 / math.pi)):
         a, b = out[_FIELD.get(lo, lo)], out[_FIELD.get(hi, hi)]
         if a >= b and src[lo] != src[hi]:
-            raise UserError(f"{lo} {a * scale:g} {unit} ({_origin(src[lo], env)}) is "
+            raise UserError(f"{lo} {a * scale:g} {unit} ({origin(src[lo], env)}) is "
                             f"not below {hi} {b * scale:g} {unit} "
-                            f"({_origin(src[hi], env)}); give both ends of the range",
+                            f"({origin(src[hi], env)}); give both ends of the range",
                             parameters=(lo, hi))
     file_campbell = env.campbell_rpm_range or env.rpm_range
     if isinstance(campbell_range, str):
@@ -226,13 +270,16 @@ def resolve(envelope: Envelope | None, *, rpm_min: float | None = None,
 _FIELD = {"beta75_min": "beta75_min_rad", "beta75_max": "beta75_max_rad"}
 
 
-def _origin(source: str, env: Envelope) -> str:
-    return f"{source}, from {env.source}" if source == FILE and env.source else source
+def origin(source: str, env: Envelope | None) -> str:
+    """``propeller file, from aircraft/uav25.toml`` when a limit came from a file whose block
+    names its source, else ``source``."""
+    return f"{source}, from {env.source}" if source == FILE and env and env.source else source
 
 
 def provenance_text(limits, source: dict, names) -> str:
     """``rpm 800-1250 [propeller file], ...``: the limits ``names`` (``rpm``, ``beta75``,
-    ``tip_mach_max``, ``campbell_range``, ``campbell_rpm_max``) of ``limits`` (a
+    ``tip_mach_max``, ``campbell_range``, ``campbell_rpm_max``, ``campbell_margin``,
+    ``campbell_orders``) of ``limits`` (a
     :class:`Resolved` or anything with its attribute names) and where each came from
     (``source``, by limit name), for a headline."""
     r, s = limits, source
@@ -253,6 +300,11 @@ def provenance_text(limits, source: dict, names) -> str:
         elif name == "campbell_rpm_max":
             parts.append(f"sweep to {r.campbell_rpm_max:g} rpm "
                          f"[{s.get('campbell_rpm_max', 'given')}]")
+        elif name == "campbell_margin":
+            parts.append(f"margin {100 * r.campbell_margin:g} % "
+                         f"[{s.get('campbell_margin', 'given')}]")
+        elif name == "campbell_orders":
+            parts.append(f"EO {r.campbell_orders} [{s.get('campbell_orders', 'given')}]")
         else:
             raise ValueError(f"unknown limit {name!r}")
     return ", ".join(parts)

@@ -12,7 +12,10 @@ leaves out is derived:
   when none of them is flown at a free blade angle;
 * ``tip_mach_max``: ``[constraints] tip_mach``;
 * ``campbell_rpm``: the ``[structure] keep_clear_rpm`` range when given (where the design
-  kept no-go bands away), else the rpm range.
+  kept no-go bands away), else the rpm range;
+* ``campbell_margin`` and ``campbell_orders``: the ``[structure] margin`` and ``orders`` the
+  design's structural checks used (their defaults, 2 % and 1,2,3,4,B,2B, when the file
+  gives none), so the no-go bands of the designed propeller are the requirements'.
 
 The union is the envelope, not a per-phase schedule: a file that allows 800-1250 rpm at
 takeoff and 800-1000 rpm in cruise gives 800-1250 rpm.
@@ -41,4 +44,5 @@ def envelope_from_requirements(req: Requirements) -> Envelope:
                     beta75_range_rad=given.beta75_range_rad or beta,
                     campbell_rpm_range=given.campbell_rpm_range or tuple(
                         map(float, keep_clear or rpm)),
-                    source=req.source)
+                    campbell_margin=float(req.blade.margin),
+                    campbell_orders=req.blade.orders, source=req.source)

@@ -527,7 +527,8 @@ def _structure(top: _Table) -> tuple[StructuralMargin | None, BladeStructure]:
                                 material=material, elements=elements, rpm_samples=samples,
                                 shank=shank)
     s.done()
-    return nogo, BladeStructure(material, construction, rule, checks, margin, elements, source)
+    return nogo, BladeStructure(material, construction, rule, checks, margin, elements, source,
+                                orders)
 
 
 def _material(s: _Table) -> Material:

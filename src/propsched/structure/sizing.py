@@ -96,7 +96,9 @@ class BladeStructure:
     """The requirements' blade structure: material, construction, shank rule and whether the
     design stage checks the root stress and the first-flap 1/rev crossing (``checks``, with
     the band ``margin``) on ``elements`` adapted beam elements (at the two ends of the rpm
-    range: :mod:`propsched.design.structural`)."""
+    range: :mod:`propsched.design.structural`); ``margin`` and the engine ``orders`` are
+    also the no-go bands' that ``campbell`` and ``schedule --nogo auto`` use for the design
+    (its JSON ``operating`` block, :mod:`propsched.design.operating`)."""
 
     material: Material = STEEL
     construction: str = "solid"
@@ -105,6 +107,7 @@ class BladeStructure:
     margin: float = 0.02
     elements: int = 40
     source: str = ""
+    orders: str = "1,2,3,4,B,2B"
 
     def to_json(self) -> dict:
         out = {"material": self.material.to_json(), "construction": self.construction,
