@@ -9,6 +9,7 @@ import tomllib
 from dataclasses import replace
 from pathlib import Path
 
+import numpy as np
 import pandas as pd
 import pytest
 
@@ -212,7 +213,8 @@ def test_campbell_keeps_the_bands_of_the_files_operating_range(tmp_path, capsys)
     prop = _propeller_file(tmp_path, {"rpm": [1000, 2000], "campbell_rpm": [1400, 2000]})
     run = propsched.campbell(prop, rpm_step=200, elements=12)
     assert run.operating_range == [1400.0, 2000.0]
-    assert run.limits_source == {"campbell_range": FILE, "campbell_rpm_max": DEFAULT}
+    assert run.limits_source == {"campbell_range": FILE, "campbell_rpm_max": DEFAULT,
+                                 "campbell_margin": DEFAULT, "campbell_orders": DEFAULT}
     assert all(b.rpm_max >= 1400.0 and b.rpm_min <= 2000.0 for b in run.bands)
     every = propsched.campbell(prop, rpm_step=200, elements=12, operating_range="all")
     assert every.operating_range is None and len(every.bands) > len(run.bands)
@@ -273,6 +275,19 @@ def uav25_design(tmp_path_factory):
     return out / "design.json"
 
 
+def _band_edge_ratios(folder) -> list[float]:
+    """EO rpm/60 / f(rpm) at both edges of every band of a campbell folder, f the band's mode
+    interpolated in frequencies.csv: 1 -+ margin (|EO rpm/60 - f| = margin f at an edge)."""
+    nogo = json.loads((Path(folder) / "nogo.json").read_text())
+    freq = pd.read_csv(Path(folder) / "frequencies.csv")
+    out = []
+    for b in nogo["bands"]:
+        for rpm in (b["rpm_min"], b["rpm_max"]):
+            f = float(np.interp(rpm, freq["rpm"], freq[f"{b['mode']}_Hz"]))
+            out.append(b["engine_order"] * rpm / 60.0 / f)
+    return out
+
+
 def test_design_json_carries_the_requirements_margin_and_orders(tmp_path, uav25_design):
     raw = tomllib.loads(UAV25.read_text())
     block = json.loads(uav25_design.read_text())["operating"]
@@ -283,6 +298,53 @@ def test_design_json_carries_the_requirements_margin_and_orders(tmp_path, uav25_
     path.write_text(toml)
     env = envelope_from_requirements(load_requirements(path))
     assert (env.campbell_margin, env.campbell_orders) == (0.05, "1,2,B")
+
+
+def test_campbell_of_a_design_uses_its_margin_unless_margin_is_given(tmp_path, capsys,
+                                                                    uav25_design):
+    common = ["--rpm-step", "250", "--elements", "12", "--plots", "none"]
+    assert main(["campbell", str(uav25_design), *common, "--out", str(tmp_path / "f")]) == 0
+    out = capsys.readouterr().out
+    assert f"margin 3 % [propeller file, from {UAV25.relative_to(ROOT)}]" in out or \
+        f"margin 3 % [propeller file, from {UAV25}]" in out
+    nogo = json.loads((tmp_path / "f" / "nogo.json").read_text())
+    assert nogo["margin"] == 0.03 and nogo["limits_source"]["margin"] == FILE
+    ratios = _band_edge_ratios(tmp_path / "f")
+    assert len(ratios) >= 2
+    # each edge at 1 -+ 3 % (2 % would be 0.98 / 1.02); the slack is the linear
+    # interpolation of f over the 250 rpm steps of frequencies.csv
+    assert all(min(abs(r - 0.97), abs(r - 1.03)) < 2e-3 for r in ratios), ratios
+    # the option overrides the file
+    assert main(["campbell", str(uav25_design), *common, "--margin", "0.02",
+                 "--out", str(tmp_path / "o")]) == 0
+    assert "margin 2 % [option]" in capsys.readouterr().out
+    nogo = json.loads((tmp_path / "o" / "nogo.json").read_text())
+    assert nogo["margin"] == 0.02 and nogo["limits_source"]["margin"] == OPTION
+    ratios = _band_edge_ratios(tmp_path / "o")
+    assert len(ratios) >= 2
+    assert all(min(abs(r - 0.98), abs(r - 1.02)) < 2e-3 for r in ratios), ratios
+
+
+def test_the_api_and_nogo_auto_use_the_files_margin_and_orders(uav25_design):
+    from propsched.schedule.branch import bands_from_nogo, load_bands
+
+    prop = load_propeller(uav25_design)
+    run = propsched.campbell(prop, rpm_step=250, elements=12)
+    assert run.margin == 0.03 and run.limits_source["campbell_margin"] == FILE
+    assert run.orders == sorted({1, 2, 3, 4, prop.blades, 2 * prop.blades})
+    given = propsched.campbell(prop, rpm_step=250, elements=12, margin=0.02, orders=[1, 2])
+    assert (given.margin, given.orders) == (0.02, [1, 2])
+    assert given.limits_source["campbell_margin"] == given.limits_source["campbell_orders"] \
+        == OPTION
+    # schedule --nogo auto (and schedule_mission(bands="auto")): the file's 3 % bands
+    lo, hi = prop.operating.rpm_range
+    bands, text = load_bands("auto", prop, None, rpm_range=(lo, hi))
+    assert "margin 3 %; orders and margin from the propeller file" in text
+    # the same bands as the API's campbell of the file at its 3 % (the old code: 2 %)
+    same = propsched.campbell(prop, rpm_max=hi, operating_range=(lo, hi))
+    assert same.margin == 0.03 and len(bands) >= 1
+    assert [(b.rpm_min, b.rpm_max) for b in bands] == \
+        [(b.rpm_min, b.rpm_max) for b in bands_from_nogo(same.bands)]
 
 
 def test_propellers_without_a_margin_keep_the_built_in_margin_and_orders(tmp_path):

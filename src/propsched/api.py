@@ -292,8 +292,9 @@ class CampbellRun:
     bands: list[NogoBand]
     crossings: list[Crossing]
     meta: dict
-    #: where the operating range and the sweep's top rpm came from (``option``,
-    #: ``propeller file``, ``built-in default``; :func:`propsched.envelope.resolve`)
+    #: where the operating range, the sweep's top rpm, the margin and the engine orders came
+    #: from (``option``, ``propeller file``, ``built-in default``;
+    #: :func:`propsched.envelope.resolve`)
     limits_source: dict = field(default_factory=dict)
 
     def to_dataframe(self) -> pd.DataFrame:
@@ -310,7 +311,7 @@ class CampbellRun:
 
 
 def campbell(propeller=None, *, rpm_max: float | None = None, rpm_step: float = 100.0,
-             orders: str | Sequence[int] = "1,2,3,4,B,2B", margin: float = 0.02,
+             orders: str | Sequence[int] | None = None, margin: float | None = None,
              operating_range: Sequence[float] | str | None = None,
              elements: int | None = None, grading: float | None = None,
              properties: str = "stations", modes: int | None = None,
@@ -325,7 +326,9 @@ def campbell(propeller=None, *, rpm_max: float | None = None, rpm_step: float = 
     when a propeller is given (default: its own, the JSON ``structure.material`` every
     designed propeller carries, else steel), or the one the given stations were built with
     (recorded in nogo.json). ``orders`` as the CLI's text ("1,2,3,4,B,2B", B = blade count)
-    or integers; ``margin`` relative (0.02 = 2 %); ``operating_range`` [rpm] keeps the bands
+    or integers; ``margin`` relative (0.02 = 2 %); both left None come from the propeller's
+    operating block (``campbell_orders``, ``campbell_margin``: a designed propeller carries
+    its requirements'), else 1,2,3,4,B,2B and 2 %; ``operating_range`` [rpm] keeps the bands
     intersecting it ("all": every band); ``modes`` tracks the lowest N modes instead of every
     mode below the highest engine order. ``operating_range`` and ``rpm_max`` left None come
     from the propeller's operating block (``campbell_rpm``, else ``rpm``; the sweep reaches
@@ -354,8 +357,12 @@ def campbell(propeller=None, *, rpm_max: float | None = None, rpm_step: float = 
         prop = _propeller(propeller)
         envelope = operating if operating is not None else prop.operating
         st = blade_stations(prop, material)
-    lim = resolve(envelope, campbell_range=operating_range, campbell_rpm_max=rpm_max)
+    given_orders = orders if orders is None or isinstance(orders, str) else \
+        ",".join(map(str, orders))  # integers given: their text, for where they came from
+    lim = resolve(envelope, campbell_range=operating_range, campbell_rpm_max=rpm_max,
+                  campbell_margin=margin, campbell_orders=given_orders)
     operating_range, rpm_max = lim.campbell_range, lim.campbell_rpm_max
+    margin, orders = lim.campbell_margin, lim.campbell_orders if orders is None else orders
     eos = (parse_orders(orders, st.blades) if isinstance(orders, str)
            else check_orders(orders))
     op = check_range(None if operating_range is None else list(operating_range))
@@ -372,7 +379,9 @@ def campbell(propeller=None, *, rpm_max: float | None = None, rpm_step: float = 
             "torsion": result.model.torsion, "precone_deg": math.degrees(st.precone_rad),
             "tip_mass": None if st.tip is None else vars(st.tip),
             "limits_source": {"operating_range_rpm": lim.source["campbell_range"],
-                              "rpm_max": lim.source["campbell_rpm_max"]}}
+                              "rpm_max": lim.source["campbell_rpm_max"],
+                              "margin": lim.source["campbell_margin"],
+                              "engine_orders": lim.source["campbell_orders"]}}
     if "shank" in st.meta:
         meta["shank"] = st.meta["shank"]
     if material is not None:
@@ -382,7 +391,8 @@ def campbell(propeller=None, *, rpm_max: float | None = None, rpm_step: float = 
         meta["material"] = {k: st.meta[k] for k in ("material", "E_Pa", "rho_kgpm3")}
     return CampbellRun(st, result, eos, margin, op, find_nogo_bands(result, eos, margin, op),
                        find_crossings(result, eos), meta,
-                       {k: lim.source[k] for k in ("campbell_range", "campbell_rpm_max")})
+                       {k: lim.source[k] for k in ("campbell_range", "campbell_rpm_max",
+                                                   "campbell_margin", "campbell_orders")})
 
 
 # ------------------------------------------------------------------------------ schedule

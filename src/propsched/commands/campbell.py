@@ -11,7 +11,7 @@ from propsched.api import campbell, write_figures
 from propsched.commands.common import (
     holding_output_lock,
 )
-from propsched.envelope import Envelope, resolve
+from propsched.envelope import Envelope, origin, resolve
 from propsched.errors import UserError
 from propsched.geometry import load_propeller
 from propsched.io import staged_folder
@@ -93,12 +93,14 @@ def run(args: argparse.Namespace) -> int:
         if args.plots != "none":
             files += write_figures(run_, stage, zoom=zoom)
     written = [out / p.relative_to(stage) for p in files]
-    _print_summary(st, run_.result, args.properties, run_.orders, args.margin,
+    _print_summary(st, run_.result, args.properties, run_.orders, run_.margin,
                    run_.operating_range, run_.crossings, run_.bands)
     src, rng = run_.limits_source, run_.operating_range
     print("limits: operating range " + (f"{rng[0]:g}-{rng[1]:g} rpm" if rng else "all bands")
           + f" [{src['campbell_range']}], sweep to {run_.result.rpm[-1]:g} rpm "
-          f"[{src['campbell_rpm_max']}]")
+          f"[{src['campbell_rpm_max']}], margin {100 * run_.margin:g} % "
+          f"[{origin(src['campbell_margin'], envelope)}], EO {','.join(map(str, run_.orders))} "
+          f"[{origin(src['campbell_orders'], envelope)}]")
     print(f"wrote {', '.join(str(p) for p in written)}")
     return 0
 

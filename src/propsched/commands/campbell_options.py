@@ -28,10 +28,12 @@ def add_arguments(p) -> None:
                         "file's highest operating rpm if above)")
     p.add_argument("--rpm-step", type=number, default=100.0,
                    help="rpm step of the sweep [rpm] (default 100)")
-    p.add_argument("--orders", default="1,2,3,4,B,2B",
-                   help="engine orders, B = blade count (default 1,2,3,4,B,2B)")
-    p.add_argument("--margin", type=number, default=0.02,
-                   help="relative frequency margin [-] (default 0.02, i.e. 2 %%)")
+    p.add_argument("--orders", default=None,
+                   help="engine orders, B = blade count (default: the propeller file's "
+                        "operating campbell_orders, else 1,2,3,4,B,2B)")
+    p.add_argument("--margin", type=number, default=None,
+                   help="relative frequency margin [-] (default: the propeller file's "
+                        "operating campbell_margin, else 0.02, i.e. 2 %%)")
     p.add_argument("--operating-range", type=_range_or_all, default=None,
                    help="LO,HI [rpm]: keep only bands that intersect this range, or 'all' "
                         "(default: the propeller file's operating block, campbell_rpm else "

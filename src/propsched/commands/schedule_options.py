@@ -52,7 +52,8 @@ def add_arguments(p) -> None:
                    help="skip the power map and schedule diagnostics (saves ~1-3 s)")
     p.add_argument("--nogo", default="auto",
                    help="no-go rpm bands: auto (computed from the propeller's Campbell "
-                        "diagram), none, or a nogo.json path")
+                        "diagram, with the engine orders and margin of its operating block, "
+                        "else 1,2,3,4,B,2B and 2 %%), none, or a nogo.json path")
     envelope = ("(default: the propeller file's operating block, else %s; the headline says "
                 "which)")
     p.add_argument("--rpm-min", type=number, default=None,

@@ -29,6 +29,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from propsched.envelope import FILE, resolve
 from propsched.errors import UserError
 from propsched.schedule.nlp import NLPSolution
 from propsched.schedule.problem import ModeProblem
@@ -70,25 +71,40 @@ def load_bands(spec: str | None, prop, prop_path=None, rpm_range=(0.0, math.inf)
     """Bands for ``--nogo`` ``none`` | ``auto`` | FILE, and a text saying where they came from.
 
     ``auto`` runs the blade-dynamics analysis of the propeller
-    (:func:`propsched.structure.campbell.nogo_bands`: engine orders 1, 2, 3, 4, B, 2B,
-    +-2 % margin, bands intersecting the rpm limits).
+    (:func:`propsched.structure.campbell.nogo_bands`, bands intersecting the rpm limits) with
+    the engine orders and frequency margin of the propeller's operating block
+    (``campbell_orders``, ``campbell_margin``: a designed propeller carries its requirements'),
+    else 1, 2, 3, 4, B, 2B within +-2 % (:func:`propsched.envelope.resolve`); the text says
+    which came from the propeller file.
     """
     if spec is None or spec.lower() == "none":
         return [], "none"
     if spec.lower() == "auto":
         # imported here: the blade dynamics (scipy.interpolate, .optimize) cost ~0.3-0.9 s of
         # start-up that --nogo none / FILE runs do not need
+        from propsched.geometry import load_propeller
         from propsched.structure.campbell import nogo_bands
 
+        if prop is None:  # None, None: the bundled propeller
+            prop = load_propeller(prop_path)
+        envelope = getattr(prop, "operating", None)
+        lim = resolve(envelope)
         try:
-            raw = nogo_bands(prop if prop is not None else prop_path,
-                             rpm_max=max(rpm_range[1], 100.0) if math.isfinite(rpm_range[1])
-                             else 3000.0, operating_range=rpm_range)
+            raw = nogo_bands(prop, rpm_max=max(rpm_range[1], 100.0)
+                             if math.isfinite(rpm_range[1]) else 3000.0,
+                             orders=lim.campbell_orders, margin=lim.campbell_margin,
+                             operating_range=rpm_range)
         except UserError as exc:
             raise UserError(f"bands auto: {exc}; or give bands FILE (a nogo.json) or "
                             "bands none", parameters=("bands",)) from None
-        return bands_from_nogo(raw), "auto (blade dynamics of the propeller, EO 1,2,3,4,B,2B, " \
-                                     "margin 2 %)"
+        from_file = [n for n, k in (("orders", "campbell_orders"), ("margin", "campbell_margin"))
+                     if lim.source[k] == FILE]
+        origin = "" if not from_file else (
+            f"; {' and '.join(from_file)} from the propeller file"
+            + (f" ({envelope.source})" if envelope.source else ""))
+        return bands_from_nogo(raw), ("auto (blade dynamics of the propeller, EO "
+                                      f"{lim.campbell_orders}, margin "
+                                      f"{100 * lim.campbell_margin:g} %{origin})")
     return bands_from_nogo(load_nogo(spec)), str(spec)
 
 
