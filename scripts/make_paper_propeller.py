@@ -11,10 +11,15 @@ objective (minimum power over rpm and pitch for 11135 N at 47.30 m/s, sea level,
 Mach < 0.8) and stores both objectives in the file's ``design`` block. The loss model is the
 paper's (Prandtl tip loss only, :data:`propsched.design.problem.PAPER_LOSS`), as in the
 design study. The file's ``operating`` block is the envelope of the paper's requirements, by
-the rule ``design`` writes into every design.json (:data:`PAPER_ENVELOPE`).
+the rule ``design`` writes into every design.json (:data:`PAPER_ENVELOPE`). The physics is
+:data:`propsched.config.PAPER` (Mach-0 polars of the Ncrit-9 database at each station's fixed
+Reynolds number), whatever the process's configuration, so the file is reproduced. The
+``structure`` block (a plausible root shank, not designed here: its note says how it was
+sized) is carried over from the shipped file.
 
 Usage: ``python scripts/make_paper_propeller.py [--out PATH] [--check]``
-(``--check`` prints the result and compares with the shipped file without writing).
+(``--check`` compares the result with the shipped file without writing: exit 1 naming the
+fields that differ by more than 1e-9 relative, the database's file name and size apart).
 """
 
 from __future__ import annotations
@@ -29,10 +34,12 @@ from pathlib import Path
 import numpy as np
 
 from propsched.bem import Operating, Rotor, analyze, trim_pitch
+from propsched.config import PAPER, use
 from propsched.design.mil import PAPER_TOC, design_propeller
 from propsched.design.operating import envelope_from_requirements
 from propsched.design.problem import PAPER_LOSS, point_power
 from propsched.design.requirements import load_requirements
+from propsched.geometry import load_propeller
 from propsched.polars import load_database
 
 AIRFOILS = ("fx74cl6140", "nplx", "naca653218", "m5")
@@ -115,24 +122,54 @@ def build():
                                   "eta": round(float(r4.eta[0, 0]), 4),
                                   "beta75_deg": round(math.degrees(beta75_4), 3)},
     })
-    return replace(prop, design=design, operating=PAPER_ENVELOPE)
+    shipped = load_propeller(DEFAULT_OUT)
+    return replace(prop, design=design, operating=PAPER_ENVELOPE, shank=shipped.shank,
+                   structure_info=shipped.structure_info)
+
+
+def differences(new, old, path="", rtol=1e-9) -> list[str]:
+    """The JSON paths where ``new`` and ``old`` differ (numbers by more than ``rtol``
+    relative), the polar database's file name and size apart (the database grows and was
+    renamed; the propeller's numbers say whether its polars are the same)."""
+    if path == "/design/polar_database":
+        return []
+    if isinstance(new, dict) and isinstance(old, dict):
+        return [p for k in sorted(set(new) | set(old))
+                for p in ([f"{path}/{k}"] if (k in new) != (k in old)
+                          else differences(new[k], old[k], f"{path}/{k}", rtol))]
+    if isinstance(new, list) and isinstance(old, list):
+        if len(new) != len(old):
+            return [path]
+        return [p for i, (a, b) in enumerate(zip(new, old, strict=True))
+                for p in differences(a, b, f"{path}[{i}]", rtol)]
+    numbers = (int, float)
+    if isinstance(new, numbers) and isinstance(old, numbers) and not isinstance(new, bool):
+        return [] if math.isclose(new, old, rel_tol=rtol, abs_tol=1e-300) else [path]
+    return [] if new == old else [path]
 
 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--out", type=Path, default=DEFAULT_OUT)
-    ap.add_argument("--check", action="store_true", help="print only, do not write")
+    ap.add_argument("--check", action="store_true",
+                    help="compare with the shipped file, do not write")
     args = ap.parse_args(argv)
-    prop = build()
+    with use(PAPER):
+        prop = build()
     d = prop.design
     print(json.dumps({k: d[k] for k in ("P_TOC_kW", "takeoff", "paper_table4_takeoff",
                                         "at_paper_table4_point", "station_re_actual",
                                         "re_consistent")}, indent=1))
     print("stations:", [(s.airfoil, s.re) for s in prop.stations])
     print("c/R:", np.round(prop.chord_m / prop.radius_m, 4).tolist())
-    if not args.check:
-        prop.save(args.out)
-        print(f"wrote {args.out}")
+    if args.check:
+        diff = differences(json.loads(json.dumps(prop.to_json())),
+                           json.loads(DEFAULT_OUT.read_text()))
+        print("same as the shipped file" if not diff else
+              f"differs from the shipped file in {len(diff)} fields: {', '.join(diff[:8])}")
+        return 1 if diff else 0
+    prop.save(args.out)
+    print(f"wrote {args.out}")
     return 0
 
 

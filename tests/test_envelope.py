@@ -165,6 +165,28 @@ def test_the_bundled_paper_propeller_carries_the_papers_envelope():
                                              campbell_orders=None)
 
 
+def test_the_bundled_paper_propeller_is_what_its_script_builds(capsys):
+    """scripts/make_paper_propeller.py --check rebuilds the bundled propeller (under
+    config.PAPER, whatever the process configuration: the default Ncrit-6 database gave
+    chords 25 % apart) and finds every field within 1e-9 relative of the shipped file; its
+    comparison names a field that differs."""
+    import sys
+    from pathlib import Path
+
+    scripts = Path(__file__).resolve().parents[1] / "scripts"
+    sys.path.insert(0, str(scripts))
+    try:
+        import make_paper_propeller as script
+    finally:
+        sys.path.remove(str(scripts))
+    assert script.main(["--check"]) == 0
+    assert capsys.readouterr().out.rstrip().endswith("same as the shipped file")
+    old = {"sections": {"chord_m": [0.1, 0.2]}, "design": {"polar_database": {"path": "a"}}}
+    new = {"sections": {"chord_m": [0.1, 0.2 * (1 + 1e-6)]},
+           "design": {"polar_database": {"path": "b"}}}
+    assert script.differences(new, old) == ["/sections/chord_m[1]"]
+
+
 # ------------------------------------------------------------------------ the stages
 def test_schedule_takes_its_limits_from_the_propeller_file_unless_an_option_is_given(
         tmp_path, capsys):
