@@ -199,7 +199,7 @@ def test_a_given_schedule_with_wrong_steps_is_refused(tmp_path, mission, capsys,
 @pytest.mark.parametrize("text, message", [
     # the second rpm column was ignored (read as 'rpm.1'): which one flew was a guess
     ("step,rpm,rpm\n1,2000,2100\n2,2000,2100\n3,2000,2100\n4,2000,2100\n",
-     "column rpm given twice"),
+     "line 1: column 'rpm' given twice; keep the one to fly"),
     # an empty cell was quoted as 'nan is not a positive rpm'
     ("step,rpm\n1,2000\n2,\n3,2000\n4,2000\n", "line 3, column rpm: empty is not a positive"),
 ])
@@ -261,7 +261,7 @@ def test_a_sections_csv_with_a_bom_keeps_its_header(tmp_path):
     # a misspelt optional column silently dropped torsion before
     (",GJ_Nm", ",1e3", "column 'GJ_Nm' is not a section-property column; did you mean GJ_Nm2?"),
     # the second EI_edge_Nm2 was read as an ignored 'EI_edge_Nm2.1' before
-    (",EI_edge_Nm2", ",1e5", "column EI_edge_Nm2 given twice; keep one"),
+    (",EI_edge_Nm2", ",1e5", "column 'EI_edge_Nm2' given twice; keep one"),
 ])
 def test_a_misspelt_or_doubled_sections_column_is_refused(tmp_path, columns, extra, text):
     from propsched.structure.stations import read_sections_csv

@@ -134,6 +134,23 @@ def read_text_lines(path: str | os.PathLike) -> list[str]:
     return Path(path).read_text(encoding="utf-8-sig", errors="replace").splitlines()
 
 
+def check_unique_columns(path: str | os.PathLike, fix: str = "keep one") -> None:
+    """A CSV header naming a column twice (pandas renames the second ``thrust_N.1``, which
+    then passes as another column): a one-line UserError naming the file, the header line
+    (the first that is neither blank nor a ``#`` comment) and the column, then ``fix``."""
+    import csv
+
+    number, header = next(((k, line) for k, line in enumerate(read_text_lines(path), start=1)
+                           if line.strip() and not line.lstrip().startswith("#")), (1, ""))
+    names = [c.strip() for c in next(csv.reader([header]), [])]
+    for k, name in enumerate(names):
+        if name in names[:k]:
+            from propsched.io.validate import excerpt
+
+            raise UserError(f"{path}, line {number}: column {excerpt(name)} given twice; {fix}",
+                            file=path, row=number, column=name)
+
+
 def csv_data_line_numbers(path: str | os.PathLike) -> list[int]:
     """File line number (1-based) of each data row of a CSV read with ``comment="#"``: the
     header is the first line that is neither blank nor a ``#`` comment, and blank and comment

@@ -37,7 +37,7 @@ import numpy as np
 from propsched.atmosphere import isa
 from propsched.bem import OK, Operating, tip_mach_rpm, trim_pitch
 from propsched.errors import UserError
-from propsched.io import check_size, csv_data_line_numbers
+from propsched.io import check_size, check_unique_columns, csv_data_line_numbers
 from propsched.io.validate import excerpt, given_step_order
 from propsched.schedule import export
 from propsched.schedule.branch import Band, band_index
@@ -165,10 +165,7 @@ def load_rpm_schedule(path, mission: Mission) -> np.ndarray:
     reject_renamed(frame.columns, str(path))
     if "rpm" not in frame.columns:
         raise UserError(f"{path}: no rpm column; a given rpm schedule needs columns step, rpm")
-    for name in ("step", "rpm"):  # pandas renames the second of two equal names 'rpm.1'
-        if f"{name}.1" in frame.columns:
-            raise UserError(f"{path}: column {name} given twice; keep the one to fly",
-                            file=path, column=name)
+    check_unique_columns(path, "keep the one to fly")
     if len(frame) != mission.n_steps:
         raise UserError(f"{path}: {len(frame)} rows, the mission has {mission.n_steps} steps; "
                         "give one rpm per step")

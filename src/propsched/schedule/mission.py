@@ -10,7 +10,6 @@ nominal :data:`DEFAULT_STEP_S` is used only to express energies in kWh — the e
 
 from __future__ import annotations
 
-import csv
 import math
 import warnings
 from dataclasses import dataclass, replace
@@ -21,11 +20,11 @@ from propsched.atmosphere import H_MAX, H_MIN
 from propsched.errors import InputWarning, UserError
 from propsched.io import (
     check_size,
+    check_unique_columns,
     csv_comment_fields,
     csv_data_line_numbers,
     csv_field_count_error,
     found_columns_text,
-    read_text_lines,
 )
 from propsched.io.validate import check_labels, excerpt, unknown_names
 
@@ -41,6 +40,8 @@ def reject_renamed(columns, where: str) -> None:
     if old:
         raise UserError(f"{where}: column {old[0]} was renamed to {RENAMED_COLUMNS[old[0]]} "
                         "(format version 2); rename the column", file=where, column=old[0])
+
+
 #: Step length assumed when the mission has no duration_s column [s].
 DEFAULT_STEP_S = 60.0
 
@@ -164,18 +165,6 @@ def _column(frame, col: str, path: str, lines, *, positive: bool = False, lo=Non
 MAX_SHOWN = 6
 
 
-def _check_header(path, columns) -> None:
-    """A header naming a column twice (pandas renames the second ``thrust_N.1``): a one-line
-    UserError naming the column."""
-    number, header = next(((k, line) for k, line in enumerate(read_text_lines(path), start=1)
-                           if line.strip() and not line.lstrip().startswith("#")), (1, ""))
-    names = [c.strip() for c in next(csv.reader([header]), [])]
-    for k, name in enumerate(names):
-        if name in names[:k]:
-            raise UserError(f"{path}, line {number}: column {excerpt(name)} given twice; keep "
-                            "one", file=path, row=number, column=name)
-
-
 def load_mission(path) -> Mission:
     """Read and validate a mission CSV (format: ``missions/README.md``).
 
@@ -206,7 +195,7 @@ def load_mission(path) -> Mission:
     if ragged is not None:
         raise ragged
     frame.columns = [str(c).strip() for c in frame.columns]
-    _check_header(path, frame.columns)
+    check_unique_columns(path)
     missing = [c for c in REQUIRED_COLUMNS if c not in frame.columns]
     if missing:
         raise UserError(f"{path}: missing column(s) {', '.join(missing)}; "

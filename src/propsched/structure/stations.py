@@ -44,7 +44,12 @@ import numpy as np
 import pandas as pd
 
 from propsched.errors import InputWarning, UserError
-from propsched.io import check_size, csv_data_line_numbers, csv_field_count_error
+from propsched.io import (
+    check_size,
+    check_unique_columns,
+    csv_data_line_numbers,
+    csv_field_count_error,
+)
 from propsched.io.validate import (
     check_blades,
     check_name,
@@ -329,11 +334,7 @@ def read_sections_csv(path, hub_radius_m: float | None = None,
     if ragged is not None:
         raise ragged
     df.columns = [str(c).strip() for c in df.columns]
-    twice = [c for c in df.columns if re.fullmatch(r"(.+)\.\d+", c)
-             and re.fullmatch(r"(.+)\.\d+", c)[1] in df.columns]
-    if twice:  # pandas renames the second of two equal names 'EI_edge_Nm2.1'
-        raise UserError(f"{path}: column {twice[0].rsplit('.', 1)[0]} given twice; keep one",
-                        file=path, column=twice[0].rsplit(".", 1)[0])
+    check_unique_columns(path)
     missing = [c for c in SECTION_COLUMNS if c not in df.columns]
     if missing:
         raise UserError(f"{path}: missing column(s) {', '.join(missing)}; expected "
