@@ -128,7 +128,8 @@ def _pair(raw: dict, key: str, where: str, lo: float, hi: float, unit: str):
 
 
 #: one engine order of ``campbell_orders``: N or NB (B = blade count), N a positive integer
-#: (the syntax of :func:`propsched.structure.resonance.parse_orders`)
+#: (the syntax of :func:`propsched.structure.resonance.parse_orders`, which this lower layer
+#: may not import: tests/test_import_graph.py)
 _ORDER = re.compile(r"\s*(?:[1-9][0-9]*|(?:[1-9][0-9]*)?\s*[bB])\s*")
 
 
